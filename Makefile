@@ -1,0 +1,41 @@
+# Set-up and run targets. `make test` and `make demo` each create the environment first.
+PY ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export MUJOCO_GL ?= egl
+
+.PHONY: venv install test test-fast demo bench clean system-deps
+
+system-deps:
+	@# Headless rendering (software EGL); needs root, skipped quietly otherwise.
+	@if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = "0" ]; then \
+	  dpkg -s libegl1 libegl-mesa0 libgl1 >/dev/null 2>&1 || \
+	  (apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1 >/dev/null); \
+	fi
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+
+$(STAMP): $(BIN)/python setup.cfg pyproject.toml
+	@# torch pinned here: a local CPU build; an unpinned torch pulls a multi-GB CUDA build.
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e ".[dev]"
+	touch $(STAMP)
+
+venv install: system-deps $(STAMP)
+
+test: install
+	$(BIN)/python -m pytest -q
+
+test-fast: install
+	$(BIN)/python -m pytest -q -m "not slow"
+
+demo: install
+	$(BIN)/synagent data synth --out runs/demo/data --seed 0
+	$(BIN)/synagent data info runs/demo/data
+	$(BIN)/synagent data check runs/demo/data
+
+clean:
+	rm -rf $(VENV) runs .pytest_cache
