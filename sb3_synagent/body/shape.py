@@ -77,6 +77,8 @@ def _group_masks() -> dict[str, np.ndarray]:
     masks = {c: np.zeros((n, 3)) for c in SHAPE_COMPONENTS}
     masks["stature"][:] = 1.0
     for side in "LR":
+        # the toe joint's height above the sole is fixed by the flat-foot geometry
+        masks["stature"][idx[f"{side}_Toe"], 2] = 0.0
         for b in ("Knee", "Ankle"):
             masks["leg_length"][idx[f"{side}_{b}"], 2] = 1.0
         masks["hip_width"][idx[f"{side}_Hip"], 1] = 1.0

@@ -1,0 +1,130 @@
+"""The embedded synthetic dataset: kinematic clips of one or two people carrying objects.
+
+Deterministic by seed. Clips can be made on any body shape (to imitate directly with the
+simulated agent, whose shape is the default) and come by default on five distinct subject
+shapes, so that retargeting has real work to do.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from sb3_synagent import __version__
+from sb3_synagent.body.kinematics import Skeleton
+from sb3_synagent.body.skeleton import BODY_NAMES
+from sb3_synagent.common.rotations import matrix_to_euler_xyz, matrix_to_quat
+from sb3_synagent.motion.clip import AgentMotion, Clip
+from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.motion.synthetic.scenes import ScriptError, pair_script, play, solo_script
+from sb3_synagent.objects.catalogue import CATALOGUE, make_object
+
+log = logging.getLogger(__name__)
+
+#: Five subject shapes (see :data:`sb3_synagent.body.shape.SHAPE_COMPONENTS`): tall and long
+#: legged, short and broad, long armed, narrow, stocky.
+SUBJECT_SHAPES: dict[str, tuple[float, ...]] = {
+    "subj_tall": (2.5, 1.0, 0.5, 0.0, 0.5, 0.0, -0.5, 0.5, 1.0, 0.0),
+    "subj_short": (-2.5, -0.5, 0.0, -0.5, 1.0, 1.0, 1.0, -0.5, -1.0, 0.5),
+    "subj_longarm": (0.5, -1.0, 0.0, 2.0, 0.0, -0.5, 0.0, 0.5, 0.0, -0.5),
+    "subj_narrow": (0.0, 0.5, 1.0, 0.5, -2.0, -1.5, -1.5, 0.0, 0.5, 0.0),
+    "subj_stocky": (-1.0, -1.5, -1.0, -1.0, 1.5, 2.0, 2.5, 0.0, -0.5, 1.0),
+}
+AGENT_SUBJECT = "agent"
+
+SOLO_OBJECTS: tuple[str, ...] = (
+    "box_small", "box_medium", "box_flat", "plasticbox", "bucket_small", "bucket_large",
+    "trashcan", "woodchair", "stool", "monitor", "monitor_wide", "suitcase",
+)
+PAIR_OBJECTS: tuple[str, ...] = (
+    "table_large", "table_coffee", "box_long", "table_small", "box_large", "table_round",
+)
+DEFAULT_FPS = 30.0
+
+
+def _agent(skel: Skeleton, pos: np.ndarray, rot: np.ndarray, shape: np.ndarray,
+           obj_pos: np.ndarray, obj_quat: np.ndarray, points: np.ndarray) -> AgentMotion:
+    labels = labels_from_distance(surface_distances(pos, obj_pos, obj_quat, points))
+    return AgentMotion(BODY_NAMES, pos, matrix_to_quat(rot), labels,
+                       matrix_to_euler_xyz(skel.local_from_world(rot)), "synagent",
+                       np.asarray(shape, float))
+
+
+def make_clip(name: str, object_name: str, shapes: Sequence[Sequence[float]], seed: int,
+              fps: float = DEFAULT_FPS, subset: str = "default") -> Clip:
+    """One synthetic clip: a solo carry for one shape, a joint carry for two.
+
+    :raises ScriptError: when the object cannot be carried that way by those bodies
+    """
+    rng = np.random.default_rng(seed)
+    asset = make_object(object_name)
+    skels = [Skeleton.from_shape(np.asarray(s, float), "full") for s in shapes]
+    if len(skels) == 1:
+        tl, grasps = solo_script(skels[0], asset, rng, fps)
+    elif len(skels) == 2:
+        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps)
+    else:
+        raise ValueError(f"synthetic clips have 1 or 2 people, got {len(skels)}")
+    bodies, obj_pos, obj_rot, _ = play(skels, tl, grasps, fps)
+    obj_quat = matrix_to_quat(obj_rot)
+    agents = [_agent(s, p, r, s.shape, obj_pos, obj_quat, asset.surface_points)
+              for s, (p, r) in zip(skels, bodies)]
+    return Clip(name, fps, agents, object_name, obj_pos, obj_quat, subset,
+                {"source": "synthetic", "seed": int(seed), "generator": __version__,
+                 "script": "solo_carry" if len(skels) == 1 else "pair_carry"})
+
+
+def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = None,
+               solo_per_subject: int = 3, pairs: int = 4, agent_shape: Sequence[float] | None
+               = None, fps: float = DEFAULT_FPS, progress: bool = False) -> Dataset:
+    """Write a synthetic dataset to ``out``.
+
+    :param subjects: names from :data:`SUBJECT_SHAPES` and/or ``"agent"`` (the simulated
+        agent's own shape, ``agent_shape``, default the template); all five subjects if None
+    :param solo_per_subject: solo clips per subject (each with a different object)
+    :param pairs: two-person clips (subjects paired in turn)
+    """
+    subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
+    shapes: dict[str, tuple[float, ...]] = {}
+    for s in subjects:
+        if s == AGENT_SUBJECT:
+            shapes[s] = tuple(agent_shape) if agent_shape is not None else (0.0,) * 10
+        elif s in SUBJECT_SHAPES:
+            shapes[s] = SUBJECT_SHAPES[s]
+        else:
+            raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
+    rng = np.random.default_rng(seed)
+    jobs: list[tuple[str, str, list, str]] = []
+    for i, s in enumerate(subjects):
+        objs = rng.permutation(SOLO_OBJECTS)[:solo_per_subject]
+        for j, obj in enumerate(objs):
+            jobs.append((f"{s}_{obj}_{j:03d}", str(obj), [shapes[s]], s))
+    for k in range(pairs if len(subjects) >= 1 else 0):
+        a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
+        obj = PAIR_OBJECTS[k % len(PAIR_OBJECTS)]
+        jobs.append((f"pair_{a}_{b}_{obj}_{k:03d}", obj, [shapes[a], shapes[b]],
+                     f"pair_{CATALOGUE[obj].category}"))
+    ds = Dataset.create(out, name=Path(out).name, description="synthetic carry clips",
+                        created_by={"generator": "sb3_synagent.motion.synthetic",
+                                    "version": __version__, "seed": seed,
+                                    "subjects": {s: list(v) for s, v in shapes.items()}})
+    seeds = rng.integers(0, 2**31 - 1, size=len(jobs))
+    items = list(zip(jobs, seeds))
+    if progress:
+        from tqdm import tqdm
+
+        items = tqdm(items, desc="synth", unit="clip")
+    for (name, obj, body_shapes, subset), clip_seed in items:
+        try:
+            clip = make_clip(name, obj, body_shapes, int(clip_seed), fps, subset)
+        except ScriptError as exc:
+            log.warning("skipping %s: %s", name, exc)
+            continue
+        ds.add_object(obj, {"kind": "catalogue", "name": obj})
+        ds.add_clip(clip)
+    ds.save()
+    return ds
