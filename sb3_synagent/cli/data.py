@@ -1,0 +1,149 @@
+"""``synagent data synth | import | info | check``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+from sb3_synagent.common.io import atomic_write_json
+
+
+def register(sub) -> None:
+    p = sub.add_parser("data", help="make, import and inspect motion datasets")
+    dsub = p.add_subparsers(dest="data_command", required=True)
+
+    s = dsub.add_parser("synth", help="generate the synthetic carry dataset")
+    s.add_argument("--out", required=True, type=Path, help="new dataset folder")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--subjects", nargs="+", default=None,
+                   help="subject shapes (default: the five built-in subjects); 'agent' = the "
+                        "simulated agent's own shape")
+    s.add_argument("--agent-shape", type=float, nargs=10, default=None, metavar="B",
+                   help="shape vector of the 'agent' subject (default: the template)")
+    s.add_argument("--solo-per-subject", type=int, default=3)
+    s.add_argument("--pairs", type=int, default=4)
+    s.add_argument("--fps", type=float, default=30.0)
+    s.set_defaults(func=cmd_synth)
+
+    i = dsub.add_parser("import", help="import real motion data into a native dataset")
+    i.add_argument("source", choices=("intermimic", "omomo", "core4d"))
+    i.add_argument("src", type=Path, help="file or folder to import")
+    i.add_argument("--out", required=True, type=Path, help="new dataset folder")
+    i.add_argument("--objects", type=Path, default=None,
+                   help="folder with the objects' meshes (<name>/<name>.obj, sample_points.npy)")
+    i.add_argument("--strict", action="store_true", help="stop at the first bad file")
+    i.add_argument("--allow-pickle", action="store_true",
+                   help="allow unpickling (OMOMO raw, CORE4D): only for files you trust, "
+                        "unpickling runs code from the file")
+    i.add_argument("--fps", type=float, default=None,
+                   help="frame rate (InterMimic/OMOMO default 30; required for CORE4D)")
+    i.add_argument("--up-axis", choices=("y", "z"), default=None,
+                   help="source up axis (required for CORE4D)")
+    i.add_argument("--object", default=None, help="object name (CORE4D)")
+    i.set_defaults(func=cmd_import)
+
+    f = dsub.add_parser("info", help="summarise a dataset")
+    f.add_argument("dataset", type=Path)
+    f.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    f.set_defaults(func=cmd_info)
+
+    c = dsub.add_parser("check", help="kinematic quality figures per clip")
+    c.add_argument("dataset", type=Path)
+    c.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    c.add_argument("--out", type=Path, default=None, help="also write the JSON report here")
+    c.set_defaults(func=cmd_check)
+
+
+def cmd_synth(args: argparse.Namespace) -> int:
+    from sb3_synagent.motion.synthetic import synthesize
+
+    ds = synthesize(args.out, seed=args.seed, subjects=args.subjects,
+                    solo_per_subject=args.solo_per_subject, pairs=args.pairs,
+                    agent_shape=args.agent_shape, fps=args.fps, progress=True)
+    print(f"wrote {len(ds)} clips to {args.out}")
+    return 0
+
+
+def cmd_import(args: argparse.Namespace) -> int:
+    from sb3_synagent.motion import importers
+
+    if args.source == "intermimic":
+        report = importers.import_intermimic(args.src, args.out, args.objects,
+                                             fps=args.fps or 30.0, strict=args.strict,
+                                             progress=True)
+    elif args.source == "omomo":
+        report = importers.import_omomo_raw(args.src, args.out, args.objects,
+                                            allow_pickle=args.allow_pickle, strict=args.strict,
+                                            progress=True)
+    else:
+        missing = [n for n, v in (("--fps", args.fps), ("--up-axis", args.up_axis),
+                                  ("--object", args.object)) if v is None]
+        if missing:
+            raise ValueError(f"CORE4D import needs {', '.join(missing)}: CORE4D documents "
+                             "neither its frame rate nor its up axis, and we never guess them")
+        report = importers.import_core4d(args.src, args.out, args.fps, args.up_axis,
+                                         args.object, args.objects,
+                                         allow_pickle=args.allow_pickle, strict=args.strict,
+                                         progress=True)
+    print(report.summary())
+    return 0
+
+
+def dataset_info(root: Path) -> dict:
+    from sb3_synagent.motion import Dataset
+
+    ds = Dataset.load(root)
+    per: dict[str, dict] = defaultdict(lambda: {"clips": 0, "frames": 0, "seconds": 0.0,
+                                                "agents": set(), "objects": set()})
+    for e in ds.clips:
+        row = per[e.subset]
+        row["clips"] += 1
+        row["frames"] += e.n_frames
+        row["seconds"] += e.n_frames / e.fps
+        row["agents"].add(e.n_agents)
+        row["objects"].add(e.object)
+    subsets = {k: {**v, "agents": sorted(v["agents"]), "objects": sorted(v["objects"])}
+               for k, v in sorted(per.items())}
+    return {"dataset": str(root), "name": ds.name, "clips": len(ds),
+            "frames": sum(e.n_frames for e in ds.clips),
+            "seconds": round(sum(e.n_frames / e.fps for e in ds.clips), 2),
+            "objects": sorted(ds.objects), "subsets": subsets}
+
+
+def cmd_info(args: argparse.Namespace) -> int:
+    info = dataset_info(args.dataset)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    print(f"{info['name']}: {info['clips']} clips, {info['frames']} frames "
+          f"({info['seconds']:.1f} s), {len(info['objects'])} objects")
+    print(f"{'subset':<20} {'clips':>5} {'frames':>7} {'seconds':>8}  agents  objects")
+    for name, row in info["subsets"].items():
+        print(f"{name:<20} {row['clips']:>5} {row['frames']:>7} {row['seconds']:>8.1f}  "
+              f"{','.join(map(str, row['agents'])):<6}  {', '.join(row['objects'])}")
+    return 0
+
+
+def cmd_check(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from sb3_synagent.motion import Dataset
+    from sb3_synagent.motion.quality import clip_quality, format_table, summarize
+
+    ds = Dataset.load(args.dataset)
+    rows = []
+    for clip in tqdm(ds.iter_clips(), total=len(ds), desc="check", unit="clip",
+                     file=sys.stderr, disable=args.json):
+        rows.append(clip_quality(clip, ds.object_asset(clip.object_name).surface_points))
+    report = {"dataset": str(args.dataset), "summary": summarize(rows),
+              "clips": [r.as_dict() for r in rows]}
+    if args.out:
+        atomic_write_json(args.out, report)
+    if args.json:
+        print(json.dumps(report, indent=2))
+    else:
+        print(format_table(rows, report["summary"]))
+    return 0
