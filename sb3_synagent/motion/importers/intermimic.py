@@ -97,8 +97,9 @@ def read_intermimic(path: str | Path, known_objects: set[str] | None = None,
     for name, q in (("root_quat_xyzw", x[:, 3:7]), ("object_quat_xyzw", x[:, 321:325]),
                     ("body_quat_xyzw", body_q)):
         check_unit_quats(path, f"{name} (columns {COLUMNS[name].start}:{COLUMNS[name].stop})", q)
-    labels = np.rint(x[:, COLUMNS["contact_labels"]]).astype(np.int8)
-    if not np.isin(labels, (-1, 0, 1)).all():
+    raw_labels = x[:, COLUMNS["contact_labels"]]
+    labels = raw_labels.astype(np.int8)
+    if not np.isin(raw_labels, (-1.0, 0.0, 1.0)).all():
         raise MotionFormatError(path, "contact_labels (columns 331:383)",
                                 "labels must be -1, 0 or +1")
     # World rotations from the root and the exponential maps: the same as the stored body
