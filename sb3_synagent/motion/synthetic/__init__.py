@@ -38,7 +38,7 @@ AGENT_SUBJECT = "agent"
 
 SOLO_OBJECTS: tuple[str, ...] = (
     "box_small", "box_medium", "box_flat", "plasticbox", "bucket_small", "bucket_large",
-    "trashcan", "woodchair", "stool", "monitor", "monitor_wide", "suitcase",
+    "trashcan", "woodchair", "stool", "monitor", "suitcase",
 )
 PAIR_OBJECTS: tuple[str, ...] = (
     "table_large", "table_coffee", "box_long", "table_small", "box_large", "table_round",
@@ -98,33 +98,46 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
         else:
             raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
     rng = np.random.default_rng(seed)
-    jobs: list[tuple[str, str, list, str]] = []
-    for i, s in enumerate(subjects):
-        objs = rng.permutation(SOLO_OBJECTS)[:solo_per_subject]
-        for j, obj in enumerate(objs):
-            jobs.append((f"{s}_{obj}_{j:03d}", str(obj), [shapes[s]], s))
-    for k in range(pairs if len(subjects) >= 1 else 0):
+    # per job: candidate (object, seed) pairs, tried in turn until one can be played
+    jobs: list[tuple[str, list, str, list[tuple[str, int]]]] = []
+    for s in subjects:
+        order = rng.permutation(SOLO_OBJECTS)
+        seeds = rng.integers(0, 2**31 - 1, size=len(order))
+        for j in range(min(solo_per_subject, len(order))):
+            cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
+            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands))
+    for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
-        obj = PAIR_OBJECTS[k % len(PAIR_OBJECTS)]
-        jobs.append((f"pair_{a}_{b}_{obj}_{k:03d}", obj, [shapes[a], shapes[b]],
-                     f"pair_{CATALOGUE[obj].category}"))
+        order = np.roll(np.array(PAIR_OBJECTS), -k)
+        seeds = rng.integers(0, 2**31 - 1, size=len(order))
+        jobs.append((f"pair_{a}_{b}_{{obj}}_{k:03d}", [shapes[a], shapes[b]], "pair",
+                     [(str(o), int(sd)) for o, sd in zip(order, seeds)]))
     ds = Dataset.create(out, name=Path(out).name, description="synthetic carry clips",
                         created_by={"generator": "sb3_synagent.motion.synthetic",
                                     "version": __version__, "seed": seed,
                                     "subjects": {s: list(v) for s, v in shapes.items()}})
-    seeds = rng.integers(0, 2**31 - 1, size=len(jobs))
-    items = list(zip(jobs, seeds))
+    used: set[tuple[str, ...]] = set()
+    items = jobs
     if progress:
         from tqdm import tqdm
 
-        items = tqdm(items, desc="synth", unit="clip")
-    for (name, obj, body_shapes, subset), clip_seed in items:
-        try:
-            clip = make_clip(name, obj, body_shapes, int(clip_seed), fps, subset)
-        except ScriptError as exc:
-            log.warning("skipping %s: %s", name, exc)
-            continue
-        ds.add_object(obj, {"kind": "catalogue", "name": obj})
-        ds.add_clip(clip)
+        items = tqdm(jobs, desc="synth", unit="clip")
+    for pattern, body_shapes, subset, cands in items:
+        for obj, clip_seed in cands:
+            key = (subset, obj) if subset != "pair" else (pattern, obj)
+            if key in used:
+                continue
+            sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
+            try:
+                clip = make_clip(pattern.format(obj=obj), obj, body_shapes, clip_seed, fps, sub)
+            except ScriptError as exc:
+                log.info("%s cannot be played with %s: %s", pattern, obj, exc)
+                continue
+            used.add(key)
+            ds.add_object(obj, {"kind": "catalogue", "name": obj})
+            ds.add_clip(clip)
+            break
+        else:
+            log.warning("no object could be played for %s", pattern)
     ds.save()
     return ds

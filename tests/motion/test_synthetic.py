@@ -1,0 +1,72 @@
+import numpy as np
+import pytest
+
+from sb3_synagent.body.kinematics import Skeleton
+from sb3_synagent.body.skeleton import HAND_BODIES
+from sb3_synagent.motion.quality import clip_quality, summarize
+from sb3_synagent.motion.synthetic import SUBJECT_SHAPES, make_clip, synthesize
+
+
+def test_same_seed_same_clip_other_seed_other_clip():
+    a = make_clip("c", "box_medium", [SUBJECT_SHAPES["subj_tall"]], seed=5)
+    b = make_clip("c", "box_medium", [SUBJECT_SHAPES["subj_tall"]], seed=5)
+    c = make_clip("c", "box_medium", [SUBJECT_SHAPES["subj_tall"]], seed=6)
+    np.testing.assert_array_equal(a.agents[0].body_pos, b.agents[0].body_pos)
+    assert a.n_frames != c.n_frames or not np.allclose(a.object_pos, c.object_pos)
+
+
+def test_five_distinct_subject_shapes():
+    shapes = np.array(list(SUBJECT_SHAPES.values()))
+    assert len(shapes) >= 5
+    dists = np.linalg.norm(shapes[:, None] - shapes[None], axis=-1)
+    assert dists[~np.eye(len(shapes), dtype=bool)].min() > 1.0
+
+
+def test_clip_belongs_to_the_body_it_was_made_for():
+    shape = np.array([1.0, 0.5, 0, -1, 0.5, 0, 0, 0, 0, 0])
+    clip = make_clip("c", "bucket_small", [shape], seed=1)
+    a = clip.agents[0]
+    np.testing.assert_array_equal(a.shape, shape)
+    skel = Skeleton.from_shape(shape, "full")
+    pos, _ = skel.forward_angles(a.root_pos, a.root_quat, a.joint_angles)
+    np.testing.assert_allclose(pos, a.body_pos, atol=1e-5)  # angles, rotations, positions agree
+
+
+@pytest.mark.parametrize("obj,n", [("box_flat", 1), ("woodchair", 1), ("table_large", 2),
+                                   ("box_long", 2)])
+def test_plausible_enough_to_imitate(obj, n):
+    shapes = [SUBJECT_SHAPES["subj_short"], SUBJECT_SHAPES["subj_tall"]][:n]
+    clip = make_clip("c", obj, shapes, seed=2)
+    from sb3_synagent.objects import make_object
+
+    q = clip_quality(clip, make_object(obj).surface_points)
+    assert q.foot_skate_mm < 1.0  # feet still during stance
+    assert q.ground_penetration_mm == 0.0
+    assert q.hand_gap_cm < 6.0  # wrists on the surface while carrying
+    assert q.object_floating_pct < 2.0 and q.object_penetration_mm < 1.0
+    for a in clip.agents:  # both hands hold the object for a good part of the clip
+        hands = [a.body_index(h) for h in HAND_BODIES]
+        assert (a.contact[:, hands] == 1).all(axis=1).mean() > 0.2
+    lifted = clip.object_pos[:, 2] - clip.object_pos[0, 2]
+    assert lifted.max() > 0.3 and abs(lifted[-1]) < 1e-6  # lifted, then put back down
+
+
+def test_dataset_has_solo_and_pair_clips_on_every_subject(tmp_path):
+    ds = synthesize(tmp_path / "d", seed=0, solo_per_subject=1, pairs=2)
+    subsets = ds.subsets()
+    assert all(s in subsets for s in SUBJECT_SHAPES)
+    assert {e.n_agents for e in ds.clips} == {1, 2}
+    rows = [clip_quality(c, ds.object_asset(c.object_name).surface_points)
+            for c in ds.iter_clips()]
+    s = summarize(rows)
+    assert s["foot_skate_mm"] < 1.0 and s["ground_penetration_mm_max"] == 0.0
+
+
+def test_agent_subject_uses_the_agent_shape(tmp_path):
+    shape = [0.5] * 10
+    ds = synthesize(tmp_path / "d", subjects=["agent"], solo_per_subject=1, pairs=0,
+                    agent_shape=shape)
+    (clip,) = list(ds.iter_clips())
+    np.testing.assert_allclose(clip.agents[0].shape, shape)
+    with pytest.raises(KeyError, match="unknown subject"):
+        synthesize(tmp_path / "e", subjects=["nobody"])
