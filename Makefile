@@ -33,7 +33,7 @@ test-fast: install
 	$(BIN)/python -m pytest -q -m "not slow"
 
 demo: install
-	$(BIN)/synagent data synth --out runs/demo/data --seed 0
+	$(BIN)/synagent data synth --out runs/demo/data --seed 0 --overwrite
 	$(BIN)/synagent data info runs/demo/data
 	$(BIN)/synagent data check runs/demo/data
 

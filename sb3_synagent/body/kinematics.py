@@ -11,7 +11,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_synagent.body.shape import check_shape, offsets_for_shape
-from sb3_synagent.body.skeleton import BODY_NAMES, HandsMode, body_names, parent_indices
+from sb3_synagent.body.skeleton import (
+    BODY_NAMES,
+    HandsMode,
+    body_names,
+    joint_range_deg,
+    parent_indices,
+)
 from sb3_synagent.common.rotations import (
     euler_xyz_to_matrix,
     matrix_to_euler_xyz,
@@ -92,9 +98,74 @@ class Skeleton:
         return np.swapaxes(par, -1, -2) @ world_rot[:, 1:]
 
 
+def _wrap(a: np.ndarray) -> np.ndarray:
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def hinge_angles(local_rot: np.ndarray, body_names: tuple[str, ...]) -> np.ndarray:
+    """Hinge angles ``(T, J, 3)`` (x, y, z) of local rotations ``(T, J, 3, 3)``.
+
+    Every rotation has two x-y-z decompositions, ``(a, b, c)`` and ``(a + pi, pi - b, c + pi)``;
+    a knee bent past 90 degrees is ``(0, 100, 0)`` in one and ``(180, 80, 180)`` in the other.
+    For each joint the one inside (or least outside) the joint's ranges wins.
+
+    :param body_names: the ``J`` (non-root) bodies the rotations belong to
+    """
+    first = matrix_to_euler_xyz(local_rot)
+    second = _wrap(first + np.array([np.pi, 0.0, np.pi]))
+    second[..., 1] = _wrap(np.pi - first[..., 1])
+    ranges = np.deg2rad(np.stack([joint_range_deg(n) for n in body_names]))  # (J, 3, 2)
+
+    def outside(sol: np.ndarray) -> np.ndarray:
+        excess = np.maximum(ranges[..., 0] - sol, 0) + np.maximum(sol - ranges[..., 1], 0)
+        return excess.sum(-1) + 1e-3 * (np.abs(sol[..., 0]) + np.abs(sol[..., 2]))
+
+    pick = outside(second) < outside(first)
+    angles = np.where(pick[..., None], second, first)
+    return _continuous_near_lock(local_rot, angles) if angles.ndim == 3 else angles
+
+
+_LOCK_COS = 0.35  # |cos(y)| below this: x and z start to trade off (gimbal lock at y = 90 deg)
+_LOCK_DAMPING = 0.03
+_LOCK_TOLERANCE = np.deg2rad(3.0)
+
+
+def _continuous_near_lock(local_rot: np.ndarray, angles: np.ndarray, iters: int = 10
+                          ) -> np.ndarray:
+    """Near gimbal lock (y near +-90 deg, e.g. the hips in a deep squat) the exact x and z
+    angles swing by up to 180 degrees within a few frames, which no PD loop can follow. There
+    the angles are re-solved by damped least squares from the previous frame's: they move
+    continuously and reproduce the rotation to within 3 degrees (exact again away from the
+    lock). Positions and rotations of a clip are stored exactly; only its hinge angles are
+    this smoothed representation."""
+    out = angles.copy()
+    near = np.abs(np.cos(angles[..., 1])) < _LOCK_COS
+    eye = np.eye(3)
+    for t in range(1, len(out)):
+        j = np.flatnonzero(near[t])
+        if j.size == 0:
+            continue
+        target = local_rot[t, j]
+        prev = out[t - 1, j]
+        theta = prev.copy()
+        for _ in range(iters):
+            base = euler_xyz_to_matrix(theta)
+            r = (base - target).reshape(len(j), 9)
+            jac = np.stack([(euler_xyz_to_matrix(theta + 1e-6 * eye[k]) - base)
+                            .reshape(len(j), 9) / 1e-6 for k in range(3)], axis=-1)
+            h = np.swapaxes(jac, 1, 2) @ jac + _LOCK_DAMPING * eye
+            g = np.einsum("jnk,jn->jk", jac, r) + _LOCK_DAMPING * (theta - prev)
+            theta = theta - np.linalg.solve(h, g[..., None])[..., 0]
+        rel = np.swapaxes(euler_xyz_to_matrix(theta), -1, -2) @ target
+        err = np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1))
+        ok = err < _LOCK_TOLERANCE
+        out[t, j[ok]] = _wrap(theta[ok])
+    return out
+
+
 def angles_from_world(skeleton: Skeleton, world_rot: np.ndarray) -> np.ndarray:
-    """Hinge angles ``(T, B-1, 3)`` in the x-y-z convention from world rotations."""
-    return matrix_to_euler_xyz(skeleton.local_from_world(world_rot))
+    """Hinge angles ``(T, B-1, 3)`` of our convention from world rotations ``(T, B, 3, 3)``."""
+    return hinge_angles(skeleton.local_from_world(world_rot), skeleton.names[1:])
 
 
 def world_quats(world_rot: np.ndarray) -> np.ndarray:

@@ -97,7 +97,9 @@ _RANGES_DEG: dict[str, tuple[tuple[float, float], ...]] = {
     "Thorax": ((-30, 30), (-30, 30), (-40, 30)),
     "Shoulder": ((-170, 90), (-150, 150), (-170, 100)),
     "Elbow": ((-20, 20), (-120, 120), (-160, 10)),
-    "Wrist": ((-80, 80), (-80, 80), (-80, 80)),
+    # wrist: flexion (x), roll about the hand (y, standing in for forearm pronation, which the
+    # elbow's hinges cannot make once bent), deviation (z)
+    "Wrist": ((-80, 80), (-130, 130), (-60, 60)),
     "Finger": ((-110, 15), (-15, 15), (-25, 25)),
     "Thumb": ((-80, 80), (-80, 80), (-80, 80)),
 }

@@ -26,6 +26,8 @@ def register(sub) -> None:
     s.add_argument("--solo-per-subject", type=int, default=3)
     s.add_argument("--pairs", type=int, default=4)
     s.add_argument("--fps", type=float, default=30.0)
+    s.add_argument("--overwrite", action="store_true",
+                   help="replace an existing dataset in --out (only a folder with a manifest)")
     s.set_defaults(func=cmd_synth)
 
     i = dsub.add_parser("import", help="import real motion data into a native dataset")
@@ -58,8 +60,13 @@ def register(sub) -> None:
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
+    from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.motion.synthetic import synthesize
 
+    if args.overwrite and (args.out / MANIFEST).exists():
+        import shutil
+
+        shutil.rmtree(args.out)
     ds = synthesize(args.out, seed=args.seed, subjects=args.subjects,
                     solo_per_subject=args.solo_per_subject, pairs=args.pairs,
                     agent_shape=args.agent_shape, fps=args.fps, progress=True)

@@ -43,3 +43,25 @@ def test_bad_shape_vectors_are_rejected():
         offsets_for_shape(np.zeros(9))
     with pytest.raises(ValueError, match="range"):
         offsets_for_shape(np.full(10, np.nan))
+
+
+def test_hinge_angles_pick_the_decomposition_inside_the_joint_range():
+    from sb3_synagent.body.kinematics import hinge_angles
+    from sb3_synagent.common.rotations import rot_y
+
+    knee = rot_y(np.deg2rad(100.0))[None, None]  # bent past 90 degrees
+    np.testing.assert_allclose(np.degrees(hinge_angles(knee, ("L_Knee",))[0, 0]), [0, 100, 0],
+                               atol=1e-9)
+
+
+def test_hinge_angles_stay_continuous_through_gimbal_lock():
+    from sb3_synagent.body.kinematics import hinge_angles
+    from sb3_synagent.common.rotations import euler_xyz_to_matrix, rot_y, rot_z
+
+    flex = np.deg2rad(np.linspace(-60, -120, 61))  # hip flexing through -90 degrees
+    local = (rot_y(flex) @ rot_z(np.deg2rad(12.0)))[:, None]  # with a little thigh twist
+    ang = hinge_angles(local, ("L_Hip",))[:, 0]
+    assert np.abs(np.diff(ang, axis=0)).max() < np.deg2rad(15)
+    rel = np.swapaxes(euler_xyz_to_matrix(ang), -1, -2) @ local[:, 0]
+    err = np.degrees(np.arccos(np.clip((np.trace(rel, axis1=-2, axis2=-1) - 1) / 2, -1, 1)))
+    assert err.max() < 3.0 and err[0] < 1e-6 and err[-1] < 0.5

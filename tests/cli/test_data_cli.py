@@ -26,6 +26,10 @@ def test_synth_info_check(tmp_path, capsys):
     assert json.loads((tmp_path / "q.json").read_text()) == report
     assert main(["data", "check", str(out)]) == 0
     table = capsys.readouterr().out
+    assert main(["data", "synth", "--out", str(out), "--subjects", "agent", "--pairs", "0",
+                 "--solo-per-subject", "1"]) == 2  # refuses to overwrite by default
+    assert main(["data", "synth", "--out", str(out), "--subjects", "agent", "--pairs", "0",
+                 "--solo-per-subject", "1", "--overwrite"]) == 0
     assert "skate mm/fr" in table and table.strip().splitlines()[-1].startswith("all")
 
 

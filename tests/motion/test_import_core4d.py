@@ -93,6 +93,13 @@ def test_each_kind_of_bad_sequence_is_named(pair_clip, tmp_path, breakage, field
     assert err.value.field == field
 
 
+def test_unknown_object_is_named(pair_clip, tmp_path):
+    _write_sequence(tmp_path / "src" / "a", pair_clip)
+    with pytest.raises(KeyError, match="unknown object 'spaceship'"):
+        import_core4d(tmp_path / "src", tmp_path / "out", 30.0, "y", "spaceship",
+                      allow_pickle=True)
+
+
 def test_folder_of_sequences_skips_bad_ones(pair_clip, tmp_path):
     src = tmp_path / "src"
     _write_sequence(src / "a", pair_clip)

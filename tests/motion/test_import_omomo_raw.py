@@ -92,6 +92,12 @@ def test_each_kind_of_bad_sequence_is_named(sequence, tmp_path, edit, field):
     assert err.value.field == field and "bad.p" in str(err.value)
 
 
+def test_absurd_fps_is_refused(sequence, tmp_path):
+    path = _dump(tmp_path / "train.p", [sequence[0]])
+    with pytest.raises(MotionFormatError, match="fps"):
+        read_omomo_raw(path, allow_pickle=True, fps=2.0)
+
+
 def test_mixed_file_keeps_good_sequences(sequence, tmp_path):
     good = sequence[0]
     unknown = dict(good, seq_name="sub3_spaceship_000")

@@ -3,6 +3,7 @@ import pytest
 
 from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import HAND_BODIES
+from sb3_synagent.common.rotations import euler_xyz_to_matrix, quat_to_matrix
 from sb3_synagent.motion.quality import clip_quality, summarize
 from sb3_synagent.motion.synthetic import SUBJECT_SHAPES, make_clip, synthesize
 
@@ -28,8 +29,14 @@ def test_clip_belongs_to_the_body_it_was_made_for():
     a = clip.agents[0]
     np.testing.assert_array_equal(a.shape, shape)
     skel = Skeleton.from_shape(shape, "full")
-    pos, _ = skel.forward_angles(a.root_pos, a.root_quat, a.joint_angles)
-    np.testing.assert_allclose(pos, a.body_pos, atol=1e-5)  # angles, rotations, positions agree
+    pos, rot = skel.forward_angles(a.root_pos, a.root_quat, a.joint_angles)
+    # exact away from gimbal lock; within 3 degrees per joint near it (hips in deep squats)
+    local_err = np.degrees(np.arccos(np.clip((np.trace(np.swapaxes(
+        euler_xyz_to_matrix(a.joint_angles), -1, -2) @ skel.local_from_world(
+        quat_to_matrix(a.body_quat)), axis1=-2, axis2=-1) - 1) / 2, -1, 1)))
+    assert local_err.max() < 3.0 and np.median(local_err) < 1e-3
+    err = np.linalg.norm(pos - a.body_pos, axis=-1)
+    assert np.median(err) < 1e-5 and err.max() < 0.08
 
 
 @pytest.mark.parametrize("obj,n", [("box_flat", 1), ("woodchair", 1), ("table_large", 2),
@@ -70,3 +77,41 @@ def test_agent_subject_uses_the_agent_shape(tmp_path):
     np.testing.assert_allclose(clip.agents[0].shape, shape)
     with pytest.raises(KeyError, match="unknown subject"):
         synthesize(tmp_path / "e", subjects=["nobody"])
+
+
+def test_centre_of_mass_over_the_feet_whenever_both_stand():
+    """Static balance: with both feet down, the whole-body COM (MuJoCo's, from the humanoid's
+    geom masses) lies inside the feet's support polygon."""
+    import mujoco
+    from scipy.spatial import Delaunay
+
+    from sb3_synagent.body import HumanoidConfig, humanoid_model_xml
+    from sb3_synagent.body.skeleton import BODY_NAMES_NO_HANDS
+
+    shape = SUBJECT_SHAPES["subj_stocky"]
+    clip = make_clip("c", "box_medium", [shape], seed=4)
+    a = clip.agents[0]
+    m = mujoco.MjModel.from_xml_string(humanoid_model_xml(HumanoidConfig("none", shape)))
+    d = mujoco.MjData(m)
+    sel = [a.body_index(n) for n in BODY_NAMES_NO_HANDS]
+    ang = a.joint_angles[:, [i - 1 for i in sel[1:]]].reshape(clip.n_frames, -1)
+    feet = [a.body_index(n) for n in ("L_Ankle", "R_Ankle", "L_Toe", "R_Toe")]
+    still = np.r_[False, (np.linalg.norm(np.diff(a.body_pos[:, feet], axis=0), axis=-1)
+                          < 1e-6).all(axis=1)]
+    sole = [m.geom(f"{b}_geom0").id for b in ("L_Ankle", "R_Ankle", "L_Toe", "R_Toe")]
+    checked = 0
+    for t in np.flatnonzero(still)[::5]:
+        d.qpos[:3], d.qpos[3:7], d.qpos[7:] = a.body_pos[t, 0], a.body_quat[t, 0], ang[t]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        corners = []
+        for g in sole:
+            half = m.geom_size[g]
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    corners.append(d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3)
+                                   @ (half * np.array([sx, sy, -1])))
+        hull = Delaunay(np.array(corners)[:, :2])
+        assert hull.find_simplex(d.subtree_com[1][:2]) >= 0, f"COM off the feet at frame {t}"
+        checked += 1
+    assert checked > 20

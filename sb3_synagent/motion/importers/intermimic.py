@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_synagent.body.kinematics import hinge_angles
 from sb3_synagent.body.skeleton import BODY_NAMES, FINGER_BODIES, parent_indices
 from sb3_synagent.common.rotations import (
     axis_angle_to_matrix,
-    matrix_to_euler_xyz,
     matrix_to_quat,
     quat_from_xyzw,
     quat_normalize,
@@ -114,7 +114,7 @@ def read_intermimic(path: str | Path, known_objects: set[str] | None = None,
     known = np.array([n not in FINGER_BODIES for n in BODY_NAMES])
     pos = pose_fingers(pos, rot, known)
     agent = AgentMotion(BODY_NAMES, pos, matrix_to_quat(rot), labels,
-                        matrix_to_euler_xyz(local), skeleton="smplx_subject", shape=None)
+                        hinge_angles(local, BODY_NAMES[1:]), skeleton="smplx_subject", shape=None)
     return Clip(path.stem, float(fps), [agent], obj, x[:, 318:321].copy(),
                 quat_normalize(quat_from_xyzw(x[:, 321:325])), subset=subject,
                 meta={"source": "intermimic", "file": path.name, "subject": subject,

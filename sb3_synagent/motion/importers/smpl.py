@@ -11,7 +11,8 @@ import numpy as np
 
 from sb3_synagent.body.shape import template_offsets
 from sb3_synagent.body.skeleton import BODY_NAMES, FINGER_BODIES, parent_indices
-from sb3_synagent.common.rotations import matrix_to_euler_xyz, matrix_to_quat, rot_x
+from sb3_synagent.body.kinematics import hinge_angles
+from sb3_synagent.common.rotations import matrix_to_quat, rot_x
 
 #: SMPL/SMPL-X body joints 0-21 in their file order, with our names.
 SMPL_BODY_JOINTS: tuple[str, ...] = (
@@ -99,7 +100,7 @@ def local_angles(rot: np.ndarray) -> np.ndarray:
     """``(T, 51, 3)`` hinge angles of our convention from world rotations ``(T, 52, 3, 3)``."""
     parents = parent_indices(BODY_NAMES)
     local = np.swapaxes(rot[:, parents[1:]], -1, -2) @ rot[:, 1:]
-    return matrix_to_euler_xyz(local)
+    return hinge_angles(local, BODY_NAMES[1:])
 
 
 def quats(rot: np.ndarray) -> np.ndarray:

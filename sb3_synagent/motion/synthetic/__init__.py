@@ -14,9 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from sb3_synagent import __version__
-from sb3_synagent.body.kinematics import Skeleton
+from sb3_synagent.body.kinematics import Skeleton, angles_from_world
 from sb3_synagent.body.skeleton import BODY_NAMES
-from sb3_synagent.common.rotations import matrix_to_euler_xyz, matrix_to_quat
+from sb3_synagent.common.rotations import matrix_to_quat
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
 from sb3_synagent.motion.dataset import Dataset
@@ -50,7 +50,7 @@ def _agent(skel: Skeleton, pos: np.ndarray, rot: np.ndarray, shape: np.ndarray,
            obj_pos: np.ndarray, obj_quat: np.ndarray, points: np.ndarray) -> AgentMotion:
     labels = labels_from_distance(surface_distances(pos, obj_pos, obj_quat, points))
     return AgentMotion(BODY_NAMES, pos, matrix_to_quat(rot), labels,
-                       matrix_to_euler_xyz(skel.local_from_world(rot)), "synagent",
+                       angles_from_world(skel, rot), "synagent",
                        np.asarray(shape, float))
 
 

@@ -105,13 +105,11 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
         r_sh = align(_rest_dir(skel, f"{s}_Elbow"), X, u1, bend)
         r_fa = align(_rest_dir(skel, f"{s}_Wrist"), X, u2,
                      orthogonal_part(-u1, u2) + 1e-3 * r_sh[..., 0])
-        r_hand = hand_frame(sign, tg.fingers_dir[:, k], tg.palm_dir[:, k])
-        res = np.swapaxes(r_fa, -1, -2) @ r_hand
-        twist = np.clip(np.arctan2(res[:, 0, 2] - res[:, 2, 0], res[:, 0, 0] + res[:, 2, 2]),
-                        -1.6, 1.6)
+        # the elbow only flexes (its x-y-z hinges cannot twist about the bent forearm):
+        # the wrist's roll hinge takes the hand's pronation
         rot[f"{s}_Shoulder"] = r_sh
-        rot[f"{s}_Elbow"] = r_fa @ rot_y(twist)
-        rot[f"{s}_Wrist"] = r_hand
+        rot[f"{s}_Elbow"] = r_fa
+        rot[f"{s}_Wrist"] = hand_frame(sign, tg.fingers_dir[:, k], tg.palm_dir[:, k])
     world = np.empty((len(tg.pelvis), skel.n_bodies, 3, 3))
     for i, name in enumerate(skel.names):
         if name in rot:

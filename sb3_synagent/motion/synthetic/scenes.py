@@ -170,9 +170,9 @@ def _hold_lift_carry(tl: Timeline, fps, rng, stances, headings, c0, psi_o, offse
     """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
-    n = _frames(0.8, fps)
+    n = _frames(1.5, fps)
     tl.add(stances, headings, min_jerk(np.linspace(0, 1, n)), c0, psi_o)
-    n = _frames(1.2, fps)
+    n = _frames(1.6, fps)
     s = min_jerk(np.linspace(0, 1, n))[:, None]
     if solo:
         carry0 = np.r_[stances[0], 0.0] + yaw_matrix(np.array(headings[0])) @ offset
@@ -200,12 +200,12 @@ def _hold_lift_carry(tl: Timeline, fps, rng, stances, headings, c0, psi_o, offse
         tl.add(people, heads, np.ones(len(xy)), obj, yaw)
     people, heads, obj_end, yaw_end = tl.last()
     ground = np.r_[obj_end[:2], c0[2]]
-    n = _frames(1.2, fps)
+    n = _frames(1.6, fps)
     s = min_jerk(np.linspace(0, 1, n))[:, None]
     tl.add(people, heads, np.ones(n), (1 - s) * obj_end + s * ground, yaw_end)
-    n = _frames(0.7, fps)
+    n = _frames(1.2, fps)
     tl.add(people, heads, 1 - min_jerk(np.linspace(0, 1, n)), ground, yaw_end)
-    tl.add(people, heads, np.zeros(_frames(1.2, fps)), ground, yaw_end)
+    tl.add(people, heads, np.zeros(_frames(1.5, fps)), ground, yaw_end)
 
 
 def pair_script(skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.random.Generator,
