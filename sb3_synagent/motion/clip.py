@@ -175,7 +175,8 @@ class Clip:
         return clip
 
 
-def _check_array(source, name: str, arr: np.ndarray | None, shape: tuple) -> None:
+def check_array(source, name: str, arr: np.ndarray | None, shape: tuple) -> None:
+    """Raise unless ``arr`` has ``shape`` (None = any size) and only finite values."""
     if arr is None:
         raise MotionFormatError(source, name, "missing")
     if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
@@ -183,7 +184,7 @@ def _check_array(source, name: str, arr: np.ndarray | None, shape: tuple) -> Non
         raise MotionFormatError(source, name, f"shape {tuple(arr.shape)}, expected {want}")
     if not np.all(np.isfinite(arr)):
         bad = int(np.argwhere(~np.isfinite(arr))[0][0])
-        raise MotionFormatError(source, name, f"contains NaN or Inf (first at frame {bad})")
+        raise MotionFormatError(source, name, f"contains NaN or Inf (first at index {bad})")
 
 
 def check_unit_quats(source, name: str, q: np.ndarray, tol: float = QUAT_TOLERANCE) -> None:
@@ -207,20 +208,20 @@ def validate_clip(clip: Clip, source: str | Path = "<clip>") -> None:
     t = clip.n_frames
     if t < 2:
         raise MotionFormatError(source, "object_pos", f"needs at least 2 frames, got {t}")
-    _check_array(source, "object_pos", clip.object_pos, (t, 3))
-    _check_array(source, "object_quat", clip.object_quat, (t, 4))
+    check_array(source, "object_pos", clip.object_pos, (t, 3))
+    check_array(source, "object_quat", clip.object_quat, (t, 4))
     check_unit_quats(source, "object_quat", clip.object_quat)
     if not clip.agents:
         raise MotionFormatError(source, "agents", "a clip needs at least one agent")
     for i, a in enumerate(clip.agents):
         b = len(a.body_names)
-        _check_array(source, f"agent{i}_body_pos", a.body_pos, (t, b, 3))
-        _check_array(source, f"agent{i}_body_quat", a.body_quat, (t, b, 4))
+        check_array(source, f"agent{i}_body_pos", a.body_pos, (t, b, 3))
+        check_array(source, f"agent{i}_body_quat", a.body_quat, (t, b, 4))
         check_unit_quats(source, f"agent{i}_body_quat", a.body_quat)
-        _check_array(source, f"agent{i}_contact", a.contact, (t, b))
+        check_array(source, f"agent{i}_contact", a.contact, (t, b))
         if not np.isin(a.contact, (-1, 0, 1)).all():
             raise MotionFormatError(source, f"agent{i}_contact", "labels must be -1, 0 or +1")
         if a.joint_angles is not None:
-            _check_array(source, f"agent{i}_joint_angles", a.joint_angles, (t, b - 1, 3))
+            check_array(source, f"agent{i}_joint_angles", a.joint_angles, (t, b - 1, 3))
         if a.shape is not None:
-            _check_array(source, f"agent{i}_shape", np.asarray(a.shape), (10,))
+            check_array(source, f"agent{i}_shape", np.asarray(a.shape), (10,))

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from sb3_synagent.motion.clip import Clip, MotionFormatError
+from sb3_synagent.motion.clip import Clip, MotionFormatError, check_array
 
 log = logging.getLogger(__name__)
 
@@ -80,10 +80,5 @@ def field_array(source: Any, data: dict, key: str, shape: tuple, dtype=np.float6
         arr = np.asarray(data[key], dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise MotionFormatError(source, key, f"not numeric ({exc})") from exc
-    if arr.ndim != len(shape) or any(s is not None and a != s for a, s in zip(arr.shape, shape)):
-        want = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
-        raise MotionFormatError(source, key, f"shape {tuple(arr.shape)}, expected {want}")
-    if not np.all(np.isfinite(arr)):
-        frame = int(np.argwhere(~np.isfinite(arr))[0][0])
-        raise MotionFormatError(source, key, f"contains NaN or Inf (first at index {frame})")
+    check_array(source, key, arr, shape)
     return arr
