@@ -120,11 +120,23 @@ def hinge_angles(local_rot: np.ndarray, body_names: tuple[str, ...]) -> np.ndarr
         excess = np.maximum(ranges[..., 0] - sol, 0) + np.maximum(sol - ranges[..., 1], 0)
         return excess.sum(-1) + 1e-3 * (np.abs(sol[..., 0]) + np.abs(sol[..., 2]))
 
-    pick = outside(second) < outside(first)
-    angles = np.where(pick[..., None], second, first)
-    return _continuous_near_lock(local_rot, angles) if angles.ndim == 3 else angles
+    if first.ndim < 3:
+        return np.where((outside(second) < outside(first))[..., None], second, first)
+    # over time, switching decompositions costs CONTINUITY per radian of jump, so a joint
+    # outside its range in both keeps the one it had instead of flipping back and forth
+    cost1, cost2 = outside(first), outside(second)
+    angles = np.empty_like(first)
+    prev = np.where((cost2 < cost1)[0, :, None], second[0], first[0])
+    angles[0] = prev
+    for t in range(1, len(first)):
+        c1 = cost1[t] + _CONTINUITY * np.abs(_wrap(first[t] - prev)).sum(-1)
+        c2 = cost2[t] + _CONTINUITY * np.abs(_wrap(second[t] - prev)).sum(-1)
+        prev = np.where((c2 < c1)[:, None], second[t], first[t])
+        angles[t] = prev
+    return _continuous_near_lock(local_rot, angles)
 
 
+_CONTINUITY = 0.3
 _LOCK_COS = 0.35  # |cos(y)| below this: x and z start to trade off (gimbal lock at y = 90 deg)
 _LOCK_DAMPING = 0.03
 _LOCK_TOLERANCE = np.deg2rad(3.0)

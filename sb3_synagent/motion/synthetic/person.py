@@ -27,8 +27,9 @@ from sb3_synagent.motion.synthetic.posing import SIDES, BodyTargets, pose, upper
 Z = np.array([0.0, 0.0, 1.0])
 ARM_MARGIN = 0.95  # fraction of the arm's length a target may be from the shoulder
 LEG_MARGIN = 0.985
-PALM_OFFSET = 0.022  # wrist joint above the surface the palm rests on
+PALM_OFFSET = 0.026  # wrist joint above the surface the palm rests on
 PALM_REACH = 0.05  # palm centre ahead of the wrist joint along the fingers
+REACH_TOLERANCE = 0.02  # a held hand may end this far from its target
 
 
 @dataclass
@@ -53,22 +54,25 @@ class PersonTrack:
     :param heading: ``(T,)`` facing direction
     :param hold: ``(T,)`` in [0, 1], 0 = hands at rest, 1 = hands on the grasps
     :param grasps: left and right :class:`Grasp`
+    :param elbow_pole: (outwards, backwards) pull of the elbows: a side grasp keeps the elbows
+        out of the object's way, a grasp in front of the body lets them hang back
     """
 
     loco_xy: np.ndarray
     heading: np.ndarray
     hold: np.ndarray
     grasps: tuple[Grasp, Grasp]
+    elbow_pole: tuple[float, float] = (0.6, 1.0)
 
 
 @dataclass(frozen=True)
 class Posture:
     """The squat-and-lean path: ``lam`` = 0 stands, 1 is the deepest reach."""
 
-    drop: float = 0.42
-    back: float = 0.12
-    pitch: float = 0.3
-    lean: float = 0.85
+    drop: float = 0.5
+    back: float = 0.1
+    pitch: float = 0.35
+    lean: float = 1.15
 
     def __call__(self, lam: np.ndarray) -> tuple[np.ndarray, ...]:
         return self.drop * lam, self.back * lam, self.pitch * lam, self.lean * lam
@@ -90,9 +94,13 @@ def _hand_targets(skel, track, obj_pos, obj_rot, shoulders_rest, rh):
         normal = obj_rot @ g.normal
         fdir = obj_rot @ g.fingers
         grasp_wrist = point + PALM_OFFSET * normal - PALM_REACH * fdir
+        # come in from outside the object: rest -> 8 cm off the surface -> onto it
+        pre_wrist = grasp_wrist + 0.08 * normal
         rest_wrist = shoulders_rest[k] - 0.93 * arm * Z + 0.05 * sign * left + 0.03 * fwd
         rest_fingers = normalize(-Z + 0.2 * fwd)
-        wrists[:, k] = (1 - w) * rest_wrist + w * grasp_wrist
+        a = np.clip(w / 0.7, 0.0, 1.0)
+        b = np.clip((w - 0.7) / 0.3, 0.0, 1.0)
+        wrists[:, k] = (1 - a) * rest_wrist + a * ((1 - b) * pre_wrist + b * grasp_wrist)
         fingers[:, k] = normalize((1 - w) * rest_fingers + w * fdir)
         palms[:, k] = normalize((1 - w) * (-sign * left) + w * (-normal) + 1e-6 * fwd)
     return wrists, fingers, palms
@@ -129,8 +137,11 @@ def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np
            + np.linalg.norm(skel.offsets[skel.index("L_Wrist")]))
     cap0 = leg_cap(track.loco_xy)
 
+    leg_ratio = leg / 0.775  # the posture path is written for the template's legs
+
     def pelvis_for(lam: np.ndarray) -> tuple[np.ndarray, ...]:
         drop, back, pitch, lean = posture(lam)
+        drop, back = drop * leg_ratio, back * leg_ratio
         xy = track.loco_xy - back[:, None] * rh[:, :2, 0]
         z = np.minimum(z_stand - drop, cap0)
         return np.concatenate([xy, z[:, None]], axis=1), pitch, lean
@@ -156,8 +167,15 @@ def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np
     pelvis[:, 2] = smooth_lower(np.minimum(pelvis[:, 2], leg_cap(pelvis[:, :2])), int(0.3 * fps))
     curl = 0.15 * track.hold + 0.35 * (1 - track.hold)
     targets = BodyTargets(pelvis, track.heading, lean, pitch, ankles, foot_yaw, wrists,
-                          fingers, palms, np.stack([curl, curl], axis=1))
-    return pose(skel, targets)
+                          fingers, palms, np.stack([curl, curl], axis=1), track.elbow_pole)
+    pos, rot = pose(skel, targets)
+    held = track.hold > 0.999
+    hands = [skel.index("L_Wrist"), skel.index("R_Wrist")]
+    miss = np.linalg.norm(pos[:, hands] - wrists, axis=-1)[held]
+    if miss.size and miss.max() > REACH_TOLERANCE:
+        raise ValueError(f"the hands stay {miss.max():.2f} m short of their grasps: out of reach "
+                         "for this body")
+    return pos, rot
 
 
 def _grasp_at(query: np.ndarray, closest, forward: np.ndarray) -> Grasp:

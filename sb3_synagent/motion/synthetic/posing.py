@@ -34,6 +34,7 @@ class BodyTargets:
     :param fingers_dir: ``(T, 2, 3)`` where the fingers point
     :param palm_dir: ``(T, 2, 3)`` where the palm faces
     :param finger_curl: ``(T, 2)`` flexion of each finger joint, rad
+    :param elbow_pole: how far the elbows point (outwards, backwards), relative to down
     """
 
     pelvis: np.ndarray
@@ -46,6 +47,7 @@ class BodyTargets:
     fingers_dir: np.ndarray
     palm_dir: np.ndarray
     finger_curl: np.ndarray
+    elbow_pole: tuple[float, float] = (0.6, 1.0)
 
 
 def _length(skel: Skeleton, name: str) -> float:
@@ -97,7 +99,8 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
         rot[f"{s}_Toe"] = rot[f"{s}_Ankle"]
         # arm: elbow down, out and back
         shoulder = pos[f"{s}_Shoulder"]
-        apole = normalize(-Z + 0.5 * sign * left - 0.4 * fwd)
+        out, back = tg.elbow_pole
+        apole = normalize(-Z + out * sign * left - back * fwd)
         elbow, wrist = two_bone(shoulder, tg.wrists[:, k], _length(skel, f"{s}_Elbow"),
                                 _length(skel, f"{s}_Wrist"), apole)
         u1, u2 = normalize(elbow - shoulder), normalize(wrist - elbow)

@@ -28,6 +28,10 @@ from sb3_synagent.objects.asset import ObjectAsset
 
 WALK_SPEED = 0.9
 CARRY_SPEED = 0.75
+STANCE_GAP = 0.3  # root to the object's near face when picking up: room for the knees
+CARRY_GAP = 0.22  # root to the carried object's near face: room for the thighs
+SIDE_GRASP_ELBOWS = (1.2, 0.7)  # (outwards, backwards): forearms clear of the object's sides
+END_GRASP_ELBOWS = (0.6, 1.0)
 
 
 class ScriptError(ValueError):
@@ -149,8 +153,8 @@ def solo_script(skel: Skeleton, asset: ObjectAsset, rng: np.random.Generator, fp
     psi_o = rng.uniform(-np.pi, np.pi)
     c0 = np.r_[rng.uniform(-0.5, 0.5, 2), asset.rest_height]
     psi_p = psi_o + fwd_angle
-    stance = c0[:2] - _dir(psi_p) * (depth / 2 + 0.3)
-    offset = np.array([depth / 2 + 0.14, 0.0, 0.0])
+    stance = c0[:2] - _dir(psi_p) * (depth / 2 + STANCE_GAP)
+    offset = np.array([depth / 2 + CARRY_GAP, 0.0, 0.0])
     yaw_rel = -fwd_angle
     offset[2] = carry_height(skel, [_grasp_in_person(g, offset, yaw_rel) for g in grasps])
 
@@ -260,7 +264,11 @@ def play(skels: list[Skeleton], tl: Timeline, grasps, fps: float):
     obj_rot = yaw_matrix(obj_yaw)
     bodies = []
     for i, skel in enumerate(skels):
-        track = PersonTrack(xy[i], heading[i], hold, tuple(grasps[i]))
-        bodies.append(realize(skel, track, obj_pos, obj_rot, fps))
+        pole = SIDE_GRASP_ELBOWS if len(skels) == 1 else END_GRASP_ELBOWS
+        track = PersonTrack(xy[i], heading[i], hold, tuple(grasps[i]), pole)
+        try:
+            bodies.append(realize(skel, track, obj_pos, obj_rot, fps))
+        except ValueError as exc:
+            raise ScriptError(str(exc)) from exc
     return bodies, obj_pos, obj_rot, hold
 

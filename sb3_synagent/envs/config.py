@@ -1,0 +1,94 @@
+"""The environment's typed configuration (YAML and keyword arguments only hold its values)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+from typing import Any, Literal
+
+from sb3_synagent.body.skeleton import HandsMode
+from sb3_synagent.envs.terms.rewards import RewardWeights
+from sb3_synagent.envs.terms.terminations import TerminationThresholds
+
+Task = Literal["imitation", "trajectory"]
+ActionMode = Literal["absolute", "residual"]
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything a :class:`~sb3_synagent.envs.CoopManipulationEnv` needs.
+
+    :param dataset: folder of a native dataset (``synagent data synth`` / ``import``)
+    :param clips: clip names to use (default: all, or those of ``subset``)
+    :param subset: use only this subset's clips
+    :param n_agents: humanoids in the scene (1, 2, or more)
+    :param duplicate: one-person clips are duplicated into every agent (Stage I augmentation)
+    :param duplicate_offset: the duplicates stand up to this far (m) from the original
+    :param hands: ``"none"`` (22 bodies) or ``"full"`` (52 bodies)
+    :param agent_shape: the agents' shape vector (None = template)
+    :param transfer: ``"retargeted"`` (clips must match the agent's body) or ``"direct"`` (copy
+        joint rotations of clips made for another body, with a warning)
+    :param task: ``"imitation"`` (track the clip) or ``"trajectory"`` (move the object along the
+        clip's object path, no agent reference in the observation)
+    :param trajectory_horizon: T future object positions in the trajectory observation
+    :param control_hz: policy rate; the physics step is ``1 / (control_hz * substeps)``
+    :param substeps: physics steps per control step
+    :param agent_collisions: agents collide with each other (off only for Stage I)
+    :param action_mode: ``"absolute"`` PD targets (the paper's form, actions in [-1, 1] map to
+        each hinge's range) or ``"residual"`` (target = next reference angle + scale * action)
+    :param residual_scale: radians per unit action in residual mode
+    :param random_start: reference state initialisation at a random frame
+    :param start_at_zero_prob: with random starts, the probability of starting at frame 0
+    :param min_remaining_steps: a random start leaves at least this many steps of clip
+    :param max_episode_steps: truncation limit (None = the clip's end)
+    :param obs_terms: observation term names (None = the task's default)
+    :param contact_force: newtons above which a body touches the object
+    :param contact_mode: ``"force_or_near"`` (a body touches when pressed or its joint is within
+        the +1 label distance of the surface, so a kinematic replay matches its labels) or
+        ``"force"``
+    :param render_size: (width, height) of ``render()`` frames
+    """
+
+    dataset: str
+    clips: tuple[str, ...] | None = None
+    subset: str | None = None
+    n_agents: int = 2
+    duplicate: bool = False
+    duplicate_offset: float = 0.0
+    hands: HandsMode = "none"
+    agent_shape: tuple[float, ...] | None = None
+    transfer: Literal["retargeted", "direct"] = "retargeted"
+    task: Task = "imitation"
+    trajectory_horizon: int = 10
+    control_hz: float = 30.0
+    substeps: int = 4
+    agent_collisions: bool = False
+    action_mode: ActionMode = "absolute"
+    residual_scale: float = 0.25
+    random_start: bool = True
+    start_at_zero_prob: float = 0.1
+    min_remaining_steps: int = 10
+    max_episode_steps: int | None = None
+    obs_terms: tuple[str, ...] | None = None
+    contact_force: float = 0.1
+    contact_mode: Literal["force_or_near", "force"] = "force_or_near"
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    termination: TerminationThresholds = field(default_factory=TerminationThresholds)
+    render_size: tuple[int, int] = (480, 360)
+
+    @classmethod
+    def from_dict(cls, values: dict[str, Any], source: str = "<config>") -> EnvConfig:
+        """Build from plain values (YAML); an unknown key is an error naming key and source."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise KeyError(f"{source}: unknown environment option '{unknown[0]}' (known: "
+                           f"{', '.join(sorted(known))})")
+        values = dict(values)
+        if isinstance(values.get("reward"), dict):
+            values["reward"] = RewardWeights(**values["reward"])
+        if isinstance(values.get("termination"), dict):
+            values["termination"] = TerminationThresholds(**values["termination"])
+        for key in ("clips", "agent_shape", "obs_terms", "render_size"):
+            if isinstance(values.get(key), list):
+                values[key] = tuple(values[key])
+        return cls(**values)

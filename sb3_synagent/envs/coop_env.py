@@ -1,0 +1,335 @@
+"""The cooperative imitation environment: a PettingZoo ``ParallelEnv`` over one MuJoCo scene.
+
+N humanoids and one object; each episode tracks one clip (or, in the trajectory task, moves the
+object along the clip's object path). All agents end together: the scene is shared.
+"""
+
+from __future__ import annotations
+
+import functools
+import warnings
+import zlib
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from scipy.spatial import cKDTree
+
+from sb3_synagent.body.skeleton import HAND_BODIES
+from sb3_synagent.common.rotations import quat_conj, quat_rotate
+from sb3_synagent.envs.config import EnvConfig
+from sb3_synagent.envs.reference import Reference, build_reference
+from sb3_synagent.envs.sim_state import SimState, StateReader
+from sb3_synagent.envs.terms import observations as obs_terms
+from sb3_synagent.envs.terms import rewards as rw
+from sb3_synagent.envs.terms import terminations as tm
+from sb3_synagent.motion.augment import duplicate_agent
+from sb3_synagent.motion.clip import Clip
+from sb3_synagent.motion.contacts import CONTACT_NEAR
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.sim.contacts import agent_contact_forces
+from sb3_synagent.sim.scene import Scene, SceneConfig
+
+
+class CoopManipulationEnv(ParallelEnv):
+    """Cooperative humanoid manipulation (see :class:`EnvConfig` for every option).
+
+    Observations are ``float32`` vectors in each agent's heading frame; actions are in
+    ``[-1, 1]`` per hinge. ``info`` carries every reward factor (``reward/<name>``), every
+    deviation (``dev/<name>``), ``success``, ``unstable`` and the termination reason.
+    """
+
+    metadata = {"render_modes": ["rgb_array"], "name": "synagent_coop_v0"}
+
+    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
+                 **kwargs: Any):
+        self.config = config or EnvConfig.from_dict(kwargs, "CoopManipulationEnv(...)")
+        c = self.config
+        self.render_mode = render_mode
+        self.dataset = Dataset.load(c.dataset)
+        self.clip_names = self._select_clips()
+        self.possible_agents = [f"agent_{i}" for i in range(c.n_agents)]
+        self.agents: list[str] = []
+        self._scenes: dict[str, Scene] = {}
+        self._readers: dict[str, StateReader] = {}
+        self._refs: dict[str, Reference] = {}
+        self._clips: dict[str, Clip] = {}
+        self._trees: dict[str, cKDTree] = {}
+        self._renderer = None
+        self._rng = np.random.default_rng()
+        self.obs_names = c.obs_terms or (obs_terms.IMITATION_OBS if c.task == "imitation"
+                                         else obs_terms.TRAJECTORY_OBS)
+        self._load(self.clip_names[0])
+        self.t = 0
+        self._obs_dim = self._observe_state(self.reader.read())[0].shape[1]
+        n_act = 3 * (self._n_bodies - 1)
+        self._action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
+        self.state_space = spaces.Box(-np.inf, np.inf, (c.n_agents * self._obs_dim,),
+                                      np.float32)
+
+    # -- PettingZoo API ------------------------------------------------------------------
+    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as required
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_space
+
+    @functools.lru_cache(maxsize=None)  # noqa: B019
+    def action_space(self, agent: str) -> spaces.Box:
+        return self._action_space
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        options = options or {}
+        name = options.get("clip") or self.clip_names[self._rng.integers(len(self.clip_names))]
+        self._load(name)
+        ref = self.ref
+        last = max(ref.n_steps - 1 - self.config.min_remaining_steps, 0)
+        if "start" in options:
+            start = int(options["start"])
+        elif self.config.random_start and self._rng.random() >= self.config.start_at_zero_prob:
+            start = int(self._rng.integers(0, last + 1))
+        else:
+            start = 0
+        self.t = start
+        self.steps = 0
+        self.agents = list(self.possible_agents)
+        self._mismatch = np.zeros(self.config.n_agents, int)
+        self.set_reference_state(start)
+        obs = self._observe_state(self.reader.read())[0]
+        self._last_obs = obs
+        infos = {a: {"clip": name, "frame": start} for a in self.agents}
+        return {a: obs[i] for i, a in enumerate(self.agents)}, infos
+
+    def step(self, actions: dict[str, np.ndarray]):
+        c, ref = self.config, self.ref
+        n = c.n_agents
+        act = np.stack([np.asarray(actions[a], np.float64) for a in self.possible_agents])
+        act = np.clip(act, -1.0, 1.0)
+        nxt = min(self.t + 1, ref.n_steps - 1)
+        for i, slot in enumerate(self.scene.agents):
+            if c.action_mode == "residual":
+                target = ref.joint_angles[nxt, i] + c.residual_scale * act[i]
+            else:
+                target = slot.ctrl_low + (act[i] + 1.0) * 0.5 * (slot.ctrl_high - slot.ctrl_low)
+            self.scene.data.ctrl[slot.ctrl] = target
+        stable = self.scene.step(c.substeps)
+        self.t, self.steps = nxt, self.steps + 1
+        if not stable:
+            return self._finish(self._last_obs, np.zeros(n), "unstable", success=False,
+                                extra={"unstable": True})
+        obs, rewards, factors, reason = self.evaluate()
+        success = reason is None and self.t >= ref.n_steps - 1
+        truncated = (reason is None and not success and c.max_episode_steps is not None
+                     and self.steps >= c.max_episode_steps)
+        if reason is None and not success and not truncated:
+            infos = {a: dict(factors[i]) for i, a in enumerate(self.agents)}
+            zeros = {a: False for a in self.agents}
+            return ({a: obs[i] for i, a in enumerate(self.agents)},
+                    {a: float(rewards[i]) for i, a in enumerate(self.agents)}, zeros,
+                    dict(zeros), infos)
+        label = "clip_end" if success else ("time_limit" if truncated else reason)
+        return self._finish(obs, rewards, label, success=success, truncated=truncated,
+                            factors=factors)
+
+    def evaluate(self):
+        """Observation ``(N, D)``, rewards ``(N,)``, per-agent factor dicts and the termination
+        rule that fired (or None) for the current simulated state at the current step."""
+        state = self.reader.read()
+        obs, ctx, contact, forces = self._observe_state(state)
+        self._last_obs = obs
+        rewards, factors = self._rewards(state, ctx, contact, forces)
+        return obs, rewards, factors, self._terminated(state, contact)
+
+    def replay(self, t: int):
+        """Kinematic replay: put the scene in the reference state of step ``t`` and evaluate
+        it (what a perfect tracker would be scored)."""
+        self.t = int(t)
+        self.set_reference_state(self.t)
+        return self.evaluate()
+
+    def state(self) -> np.ndarray:
+        """Global state: every agent's observation, concatenated (for a centralised critic)."""
+        return self._last_obs.reshape(-1).astype(np.float32)
+
+    def render(self) -> np.ndarray | None:
+        if self.render_mode != "rgb_array":
+            warnings.warn("render() needs render_mode='rgb_array'", stacklevel=2)
+            return None
+        from sb3_synagent.envs.render import render_scene
+
+        self._renderer = render_scene(self.scene, self._renderer, self.config.render_size)
+        return self._renderer.frame
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- episode setup -------------------------------------------------------------------
+    def _select_clips(self) -> list[str]:
+        c = self.config
+        names = list(c.clips) if c.clips else [e.name for e in self.dataset.clips
+                                                if c.subset is None or e.subset == c.subset]
+        missing = set(names) - set(self.dataset.names())
+        if missing:
+            raise KeyError(f"{c.dataset}: no clip named '{sorted(missing)[0]}'")
+        entries = {e.name: e for e in self.dataset.clips}
+        usable = [n for n in names if entries[n].n_agents == c.n_agents
+                  or (c.duplicate and entries[n].n_agents == 1)]
+        if not usable:
+            raise ValueError(f"{c.dataset}: no clip with {c.n_agents} agent(s) among the "
+                             f"selected ones" + ("" if c.duplicate else
+                                                 " (duplicate=True turns 1-person clips into "
+                                                 f"{c.n_agents}-agent ones)"))
+        return usable
+
+    def _load(self, name: str) -> None:
+        """Make ``name`` the current clip: its scene (one per object) and its reference."""
+        c = self.config
+        if name not in self._clips:
+            clip = self.dataset.clip(name)
+            if clip.n_agents == 1 and c.n_agents > 1:
+                asset = self.dataset.object_asset(clip.object_name)
+                rng = np.random.default_rng(zlib.crc32(name.encode()))
+                dup = [duplicate_agent(clip, rng=rng, max_offset=c.duplicate_offset,
+                                       surface_points=asset.surface_points).agents[1]
+                       for _ in range(c.n_agents - 1)]
+                clip = clip.with_agents(clip.agents + dup)
+            self._clips[name] = clip
+        clip = self._clips[name]
+        obj = clip.object_name
+        if obj not in self._scenes:
+            shapes = None if c.agent_shape is None else (c.agent_shape,) * c.n_agents
+            scene = Scene(SceneConfig(c.n_agents, c.hands, shapes, c.agent_collisions,
+                                      1.0 / (c.control_hz * c.substeps)),
+                          self.dataset.object_asset(obj))
+            self._scenes[obj] = scene
+            self._readers[obj] = StateReader(scene)
+            self._trees[obj] = cKDTree(scene.object.surface_points)
+        if name not in self._refs:
+            skels = [a.skeleton for a in self._scenes[obj].agents]
+            self._refs[name] = build_reference(clip, skels,
+                                               self._scenes[obj].object.surface_points,
+                                               c.control_hz, c.transfer)
+        if self._renderer is not None and self._scenes[obj] is not getattr(self, "scene", None):
+            self._renderer.close()
+            self._renderer = None
+        self.scene, self.reader, self.ref = self._scenes[obj], self._readers[obj], self._refs[name]
+        self._tree = self._trees[obj]
+        self._n_bodies = len(self.scene.agents[0].body_ids)
+        names = self.scene.agents[0].skeleton.names
+        self._hands = np.array([names.index(h) for h in HAND_BODIES])
+
+    def set_reference_state(self, t: int) -> None:
+        """Put every agent and the object in the reference state of step ``t``."""
+        ref = self.ref
+        for i, slot in enumerate(self.scene.agents):
+            root_w = ref.body_angvel[t, i, 0]
+            local_w = quat_rotate(quat_conj(ref.body_quat[t, i, 0]), root_w)
+            self.scene.set_agent_state(i, ref.body_pos[t, i, 0], ref.body_quat[t, i, 0],
+                                       ref.joint_angles[t, i], ref.body_linvel[t, i, 0],
+                                       local_w, ref.joint_vel[t, i])
+        oq = ref.object_quat[t]
+        self.scene.set_object_state(ref.object_pos[t], oq, ref.object_linvel[t],
+                                    quat_rotate(quat_conj(oq), ref.object_angvel[t]))
+        self.scene.forward()
+
+    # -- terms ---------------------------------------------------------------------------
+    def _ig(self, state: SimState) -> tuple[np.ndarray, np.ndarray]:
+        """World vectors ``(N, B, 3)`` from each body to the nearest surface point, and their
+        lengths ``(N, B)`` (KD-tree query in the object frame)."""
+        rel = quat_rotate(quat_conj(state.object_quat), state.body_pos - state.object_pos)
+        dist, idx = self._tree.query(rel.reshape(-1, 3))
+        nearest = self.scene.object.surface_points[idx].reshape(rel.shape)
+        return quat_rotate(state.object_quat, nearest - rel), dist.reshape(rel.shape[:2])
+
+    def _observe_state(self, state: SimState):
+        """Observation, its context, contact indicators ``(N, B)`` and forces ``(N, B)``."""
+        ig, ig_dist = self._ig(state)
+        forces, _ = agent_contact_forces(self.scene)
+        touch = forces > self.config.contact_force
+        if self.config.contact_mode == "force_or_near":
+            touch |= ig_dist < CONTACT_NEAR
+        contact = touch.astype(np.float64)
+        obs, ctx = self._observe(state, contact, ig)
+        return obs, ctx, contact, forces
+
+    def _observe(self, state: SimState, contact: np.ndarray, ig: np.ndarray):
+        ref, t = self.ref, self.t
+        nxt = min(t + 1, ref.n_steps - 1)
+        horizon = np.clip(np.arange(t + 1, t + 1 + self.config.trajectory_horizon), 0,
+                          ref.n_steps - 1)
+        ctx = obs_terms.ObsContext(
+            state.body_pos, state.body_quat, state.body_linvel, state.body_angvel, contact,
+            state.object_pos, state.object_quat, state.object_linvel, state.object_angvel, ig,
+            ref.body_pos[t], ref.object_pos[t], ref.ig[t], ref.body_pos[nxt],
+            ref.body_quat[nxt], ref.object_pos[nxt], ref.object_quat[nxt], ref.ig[nxt],
+            ref.object_pos[horizon])
+        return obs_terms.compose(ctx, self.obs_names), ctx
+
+    def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):
+        c, ref, t = self.config, self.ref, self.t
+        n = c.n_agents
+        if c.task == "trajectory":
+            f = rw.trajectory_factor(state.object_pos, ref.object_pos[t], c.reward.trajectory, n)
+            dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
+            return f, [{"reward/trajectory": float(f[i]), "dev/object_dist": dist}
+                       for i in range(n)]
+        dev = {
+            "body_pos": rw.body_position_deviation(state.body_pos, ref.body_pos[t], ref.ig[t],
+                                                   c.reward.near_object),
+            "body_rot": np.mean(rw.quat_angle(state.body_quat, ref.body_quat[t]) ** 2, axis=1),
+            "body_vel": rw.mean_sq(state.body_linvel, ref.body_linvel[t]),
+            "body_angvel": rw.mean_sq(state.body_angvel, ref.body_angvel[t]),
+            "object_pos": np.full(n, np.sum((state.object_pos - ref.object_pos[t]) ** 2)),
+            "object_rot": np.full(n, rw.quat_angle(state.object_quat, ref.object_quat[t]) ** 2),
+            "object_vel": np.full(n, np.sum((state.object_linvel - ref.object_linvel[t]) ** 2)),
+            "object_angvel": np.full(n, np.sum((state.object_angvel - ref.object_angvel[t])
+                                               ** 2)),
+            "ig": rw.mean_sq(ctx.ig, ref.ig[t]),
+        }
+        factors = {"imitation": rw.imitation_factor(dev, c.reward),
+                   "contact": rw.contact_factor(ref.contact[t], contact, c.reward.contact),
+                   "energy": rw.energy_factor(state.joint_vel, forces, c.reward)}
+        total = factors["imitation"] * factors["contact"] * factors["energy"]
+        infos = [{**{f"reward/{k}": float(v[i]) for k, v in factors.items()},
+                  **{f"dev/{k}": float(v[i]) for k, v in dev.items()}} for i in range(n)]
+        return total, infos
+
+    def _terminated(self, state: SimState, contact: np.ndarray) -> str | None:
+        c, ref, t = self.config, self.ref, self.t
+        th = c.termination
+        n = c.n_agents
+        rules = {
+            "root_height": tm.root_too_low(state.body_pos[:, 0], th.root_height),
+            "object_error": tm.object_error_exceeded(state.object_pos, ref.object_pos[t],
+                                                     th.object_error, n),
+        }
+        if c.task == "imitation":
+            rules["body_error"] = tm.body_error_exceeded(state.body_pos, ref.body_pos[t],
+                                                         th.body_error)
+            rules["hand_contact"], self._mismatch = tm.hand_mismatch(
+                ref.contact[t][:, self._hands], contact[:, self._hands], self._mismatch,
+                th.hand_mismatch_frames)
+        for name, fired in rules.items():
+            if fired.any():
+                return name
+        return None
+
+    def _finish(self, obs, rewards, reason: str, success: bool, truncated: bool = False,
+                factors=None, extra=None):
+        agents = list(self.agents)
+        infos = {}
+        for i, a in enumerate(agents):
+            info = dict(factors[i]) if factors else {}
+            info.update({"success": bool(success), "termination": reason,
+                         "clip": self.ref.clip_name, "frame": self.t,
+                         "unstable": False, **(extra or {})})
+            infos[a] = info
+        out = ({a: obs[i] for i, a in enumerate(agents)},
+               {a: float(rewards[i]) for i, a in enumerate(agents)},
+               {a: not truncated for a in agents}, {a: bool(truncated) for a in agents}, infos)
+        self.agents = []
+        return out

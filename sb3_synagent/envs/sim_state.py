@@ -1,0 +1,50 @@
+"""Read the simulated state of every agent and the object out of MuJoCo's arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sb3_synagent.common.rotations import quat_rotate
+from sb3_synagent.sim.scene import Scene
+
+
+@dataclass
+class SimState:
+    """World-frame state, ``N`` agents, ``B`` bodies, ``J`` hinges each."""
+
+    body_pos: np.ndarray  # (N, B, 3)
+    body_quat: np.ndarray  # (N, B, 4)
+    body_linvel: np.ndarray  # (N, B, 3)
+    body_angvel: np.ndarray  # (N, B, 3)
+    joint_vel: np.ndarray  # (N, J)
+    object_pos: np.ndarray  # (3,)
+    object_quat: np.ndarray  # (4,)
+    object_linvel: np.ndarray  # (3,)
+    object_angvel: np.ndarray  # (3,)
+
+
+class StateReader:
+    """Index arrays prepared once per scene, so each read is a few vectorised gathers."""
+
+    def __init__(self, scene: Scene):
+        self.scene = scene
+        m = scene.model
+        self.body_ids = np.stack([a.body_ids for a in scene.agents])  # (N, B)
+        self.root_of = m.body_rootid[self.body_ids]
+        self.hinge_vel = np.stack([np.arange(a.qvel.start + 6, a.qvel.stop)
+                                   for a in scene.agents])
+
+    def read(self) -> SimState:
+        d = self.scene.data
+        ids = self.body_ids
+        pos = d.xpos[ids]
+        cvel = d.cvel[ids]
+        ang = cvel[..., :3]
+        # cvel's linear part is the velocity of the point at the tree's subtree centre of mass
+        lin = cvel[..., 3:] + np.cross(ang, pos - d.subtree_com[self.root_of])
+        oq = d.qpos[self.scene.object_qpos]
+        ov = d.qvel[self.scene.object_qvel]
+        return SimState(pos, d.xquat[ids], lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
+                        oq[3:].copy(), ov[:3].copy(), quat_rotate(oq[3:], ov[3:]))

@@ -1,0 +1,1 @@
+"""Observation, reward and termination terms: pure functions of arrays, composed by name."""

@@ -1,0 +1,95 @@
+"""Reward factors: R = imitation x contact x energy (the paper's product), each an ``(N,)`` array.
+
+``imitation = exp(-sum_k lambda_k D_k)`` over named deviations ``D_k`` (body position, rotation,
+velocities, object pose and velocity, interaction graph); ``contact = exp(-lambda_c * mean
+mismatch over labelled bodies)``; ``energy = exp(-lambda_v mean|joint velocity| - lambda_f
+max contact force)``. The trajectory task replaces them with one factor on the object's distance
+to its target. Every factor and deviation is reported by name.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sb3_synagent.common.rotations import quat_conj, quat_mul
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """The lambdas (the same for every object, clip and stage, as the paper insists).
+
+    :param deviation: ``lambda_k`` per deviation name (``body_pos`` in m^2, ``body_rot`` in rad^2,
+        velocities in (m/s)^2 and (rad/s)^2)
+    :param contact: ``lambda_c`` on the mean contact mismatch
+    :param joint_vel: ``lambda_v`` on the mean absolute hinge velocity, per rad/s
+    :param force: ``lambda_f`` on the largest body-object contact force, per newton
+    :param trajectory: on the object's distance (m) to its target, trajectory task
+    :param near_object: bodies near the object weigh more in ``body_pos``: ``exp(-k d)``
+    """
+
+    deviation: dict[str, float] = field(default_factory=lambda: {
+        "body_pos": 20.0, "body_rot": 2.0, "body_vel": 0.05, "body_angvel": 0.005,
+        "object_pos": 20.0, "object_rot": 2.0, "object_vel": 0.1, "object_angvel": 0.01,
+        "ig": 20.0,
+    })
+    contact: float = 2.0
+    joint_vel: float = 0.002
+    force: float = 1e-4
+    trajectory: float = 5.0
+    near_object: float = 5.0
+
+
+def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle between unit quaternions (``(..., 4)``), radians."""
+    d = quat_mul(a, quat_conj(b))
+    return 2 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
+
+
+def body_position_deviation(pos: np.ndarray, ref: np.ndarray, ref_ig: np.ndarray,
+                            near_object: float) -> np.ndarray:
+    """``(N,)`` weighted mean squared body position error; weights ``0.5 / B + 0.5 *
+    softmax(-near_object * |ig_ref|)`` so the bodies near the object count most.
+
+    :param pos: ``(N, B, 3)``; ``ref``: ``(N, B, 3)``; ``ref_ig``: ``(N, B, 3)``
+    """
+    near = np.exp(-near_object * np.linalg.norm(ref_ig, axis=-1))
+    w = 0.5 / pos.shape[1] + 0.5 * near / near.sum(axis=1, keepdims=True)
+    return np.sum(w * np.sum((pos - ref) ** 2, axis=-1), axis=1)
+
+
+def mean_sq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(N,)`` mean over bodies of ``|a - b|^2`` for ``(N, B, 3)`` arrays."""
+    return np.mean(np.sum((a - b) ** 2, axis=-1), axis=1)
+
+
+def imitation_factor(dev: dict[str, np.ndarray], weights: RewardWeights) -> np.ndarray:
+    """``exp(-sum_k lambda_k D_k)`` over the named deviations ``D_k`` (each ``(N,)``)."""
+    total = sum(weights.deviation[k] * v for k, v in dev.items())
+    return np.exp(-total)
+
+
+def contact_factor(labels: np.ndarray, contact: np.ndarray, weight: float) -> np.ndarray:
+    """``exp(-lambda_c * mismatch)``: the mean over bodies labelled +1 or -1 of
+    ``|[label == +1] - contact|``; bodies labelled 0 are ignored.
+
+    :param labels: ``(N, B)`` reference labels; ``contact``: ``(N, B)`` 0/1 simulated
+    """
+    care = labels != 0
+    miss = np.abs((labels == 1).astype(float) - contact) * care
+    return np.exp(-weight * miss.sum(axis=1) / np.maximum(care.sum(axis=1), 1))
+
+
+def energy_factor(joint_vel: np.ndarray, forces: np.ndarray, weights: RewardWeights
+                  ) -> np.ndarray:
+    """``exp(-lambda_v mean|qdot| - lambda_f max f)``; ``joint_vel`` ``(N, J)``, ``forces``
+    ``(N, B)`` newtons."""
+    return np.exp(-weights.joint_vel * np.abs(joint_vel).mean(axis=1)
+                  - weights.force * forces.max(axis=1))
+
+
+def trajectory_factor(object_pos: np.ndarray, target: np.ndarray, weight: float, n: int
+                      ) -> np.ndarray:
+    """``exp(-lambda |p_o - p_target|)``, the same for all ``n`` agents."""
+    return np.full(n, np.exp(-weight * np.linalg.norm(object_pos - target)))
