@@ -36,6 +36,7 @@ demo: install
 	$(BIN)/synagent data synth --out runs/demo/data --seed 0 --overwrite
 	$(BIN)/synagent data info runs/demo/data
 	$(BIN)/synagent data check runs/demo/data
+	$(BIN)/synagent play --dataset runs/demo/data --pick pair --every 2 --out runs/demo/pair_carry.mp4
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data
+from sb3_synagent.cli import data, play
 
 
 class UserError(Exception):
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
     data.register(sub)
+    play.register(sub)
     return parser
 
 

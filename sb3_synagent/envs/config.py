@@ -24,7 +24,8 @@ class EnvConfig:
     :param duplicate: one-person clips are duplicated into every agent (Stage I augmentation)
     :param duplicate_offset: the duplicates stand up to this far (m) from the original
     :param hands: ``"none"`` (22 bodies) or ``"full"`` (52 bodies)
-    :param agent_shape: the agents' shape vector (None = template)
+    :param agent_shape: the agents' shape vector (None = template), or ``"clip"``: each episode's
+        agents take the shapes its clip was made for (replaying synthetic clips on their bodies)
     :param transfer: ``"retargeted"`` (clips must match the agent's body) or ``"direct"`` (copy
         joint rotations of clips made for another body, with a warning)
     :param task: ``"imitation"`` (track the clip) or ``"trajectory"`` (move the object along the
@@ -55,7 +56,7 @@ class EnvConfig:
     duplicate: bool = False
     duplicate_offset: float = 0.0
     hands: HandsMode = "none"
-    agent_shape: tuple[float, ...] | None = None
+    agent_shape: tuple[float, ...] | Literal["clip"] | None = None
     transfer: Literal["retargeted", "direct"] = "retargeted"
     task: Task = "imitation"
     trajectory_horizon: int = 10

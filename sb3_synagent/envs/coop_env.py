@@ -200,27 +200,39 @@ class CoopManipulationEnv(ParallelEnv):
             self._clips[name] = clip
         clip = self._clips[name]
         obj = clip.object_name
-        if obj not in self._scenes:
-            shapes = None if c.agent_shape is None else (c.agent_shape,) * c.n_agents
+        shapes = self._shapes_for(clip)
+        key = (obj, shapes)
+        if key not in self._scenes:
             scene = Scene(SceneConfig(c.n_agents, c.hands, shapes, c.agent_collisions,
                                       1.0 / (c.control_hz * c.substeps)),
                           self.dataset.object_asset(obj))
-            self._scenes[obj] = scene
-            self._readers[obj] = StateReader(scene)
-            self._trees[obj] = cKDTree(scene.object.surface_points)
+            self._scenes[key] = scene
+            self._readers[key] = StateReader(scene)
+            self._trees[key] = cKDTree(scene.object.surface_points)
         if name not in self._refs:
-            skels = [a.skeleton for a in self._scenes[obj].agents]
+            skels = [a.skeleton for a in self._scenes[key].agents]
             self._refs[name] = build_reference(clip, skels,
-                                               self._scenes[obj].object.surface_points,
+                                               self._scenes[key].object.surface_points,
                                                c.control_hz, c.transfer)
-        if self._renderer is not None and self._scenes[obj] is not getattr(self, "scene", None):
+        if self._renderer is not None and self._scenes[key] is not getattr(self, "scene", None):
             self._renderer.close()
             self._renderer = None
-        self.scene, self.reader, self.ref = self._scenes[obj], self._readers[obj], self._refs[name]
-        self._tree = self._trees[obj]
+        self.scene, self.reader, self.ref = self._scenes[key], self._readers[key], self._refs[name]
+        self._tree = self._trees[key]
         self._n_bodies = len(self.scene.agents[0].body_ids)
         names = self.scene.agents[0].skeleton.names
         self._hands = np.array([names.index(h) for h in HAND_BODIES])
+
+    def _shapes_for(self, clip: Clip) -> tuple | None:
+        shape = self.config.agent_shape
+        if shape is None:
+            return None
+        if shape != "clip":
+            return (tuple(shape),) * self.config.n_agents
+        if any(a.shape is None for a in clip.agents):
+            raise ValueError(f"clip '{clip.name}' was not made on our humanoid, so "
+                             "agent_shape='clip' has no shape to take; retarget it first")
+        return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)
 
     def set_reference_state(self, t: int) -> None:
         """Put every agent and the object in the reference state of step ``t``."""

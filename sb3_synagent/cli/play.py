@@ -1,0 +1,94 @@
+"""``synagent play``: replay a clip in the simulator to an mp4 and a PNG contact sheet."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+
+def register(sub) -> None:
+    p = sub.add_parser("play", help="replay a clip in the simulator to a video and a PNG")
+    p.add_argument("clip", nargs="?", default=None, help="clip name (or use --pick)")
+    p.add_argument("--dataset", required=True, type=Path)
+    p.add_argument("--pick", choices=("solo", "pair"), default=None,
+                   help="take the dataset's first one- or two-person clip")
+    p.add_argument("--out", type=Path, default=Path("play.mp4"), help="video file (.mp4)")
+    p.add_argument("--sheet", type=Path, default=None,
+                   help="PNG contact sheet (default: next to the video)")
+    p.add_argument("--mode", choices=("kinematic", "pd"), default="kinematic",
+                   help="kinematic: the reference state every frame; pd: open-loop PD "
+                        "tracking of the reference joint angles from its first frame")
+    p.add_argument("--hands", choices=("none", "full"), default="full")
+    p.add_argument("--body", choices=("clip", "agent"), default="clip",
+                   help="clip: humanoids with the shapes the clip was made for; agent: the "
+                        "template humanoid, copying the clip's joint rotations")
+    p.add_argument("--every", type=int, default=1, help="render every k-th step")
+    p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
+    p.set_defaults(func=cmd_play)
+
+
+def _pick(dataset, clip: str | None, pick: str | None) -> str:
+    if clip:
+        return clip
+    want = 2 if pick == "pair" else 1
+    for e in dataset.clips:
+        if e.n_agents == want:
+            return e.name
+    raise ValueError(f"{dataset.root}: no {pick or 'solo'} clip to play")
+
+
+def cmd_play(args: argparse.Namespace) -> int:
+    if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY"):
+        os.environ["MUJOCO_GL"] = "egl"  # headless: software EGL (must precede mujoco import)
+    from tqdm import tqdm
+
+    from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+    from sb3_synagent.envs.render import contact_sheet, write_video
+    from sb3_synagent.envs.terms.terminations import TerminationThresholds
+    from sb3_synagent.motion import Dataset
+
+    ds = Dataset.load(args.dataset)
+    name = _pick(ds, args.clip, args.pick)
+    entry = next((e for e in ds.clips if e.name == name), None)
+    if entry is None:
+        raise KeyError(f"{args.dataset}: no clip named '{name}'")
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    never = TerminationThresholds(body_error=1e9, object_error=1e9, root_height=-1e9,
+                                  hand_mismatch_frames=10**9)
+    config = EnvConfig(str(args.dataset), clips=(name,), n_agents=entry.n_agents,
+                       hands=args.hands, agent_shape="clip" if args.body == "clip" else None,
+                       transfer="retargeted" if args.body == "clip" else "direct",
+                       action_mode="residual", random_start=False,
+                       termination=never if args.mode == "kinematic" else TerminationThresholds(),
+                       render_size=(width, height))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore" if args.body == "clip" else "default")
+        env = CoopManipulationEnv(config, render_mode="rgb_array")
+        env.reset(seed=0, options={"clip": name, "start": 0})
+    frames, steps = [], env.ref.n_steps
+    zero = {a: np.zeros(env.action_space(a).shape, np.float32) for a in env.possible_agents}
+    ended = None
+    for t in tqdm(range(steps), desc=f"play {name}", unit="step", file=sys.stderr):
+        if args.mode == "kinematic":
+            env.replay(t)
+        elif t > 0:
+            _, _, term, trunc, infos = env.step(zero)
+            if not env.agents:
+                ended = next(iter(infos.values())).get("termination")
+        if t % args.every == 0 or ended:
+            frames.append(env.render())
+        if ended:
+            break
+    env.close()
+    fps = config.control_hz / args.every
+    write_video(frames, args.out, fps)
+    sheet = args.sheet or args.out.with_suffix(".png")
+    contact_sheet(frames, sheet)
+    note = f" (ended at step {t}: {ended})" if ended and ended != "clip_end" else ""
+    print(f"{name}: {len(frames)} frames -> {args.out}, contact sheet {sheet}{note}")
+    return 0
