@@ -7,6 +7,8 @@ from pathlib import Path
 
 import pytest
 
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede importing mujoco
+
 ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
 OMOMO = SHARED / "omomo_intermimic"
@@ -36,3 +38,29 @@ def synth_dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("synth") / "ds"
     return synthesize(out, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=2,
                       pairs=1)
+
+
+@pytest.fixture(scope="session")
+def agent_dataset(tmp_path_factory):
+    """Synthetic clips made for the simulated agent's own (template) body: 2 solo + 1 pair."""
+    from sb3_synagent.motion.synthetic import synthesize
+
+    out = tmp_path_factory.mktemp("agent") / "ds"
+    return synthesize(out, seed=1, subjects=["agent"], solo_per_subject=2, pairs=1)
+
+
+@pytest.fixture(scope="session")
+def real_dataset(tmp_path_factory):
+    """Three real OMOMO clips imported from ../shared (skipped when absent)."""
+    from sb3_synagent.motion.importers import import_intermimic
+
+    clips = need_shared(OMOMO / "clips")
+    src = tmp_path_factory.mktemp("real_src")
+    for name in ("sub8_largebox_000.pt", "sub8_plasticbox_001.pt", "sub2_woodchair_003.pt"):
+        (src / name).symlink_to(clips / name)
+    out = tmp_path_factory.mktemp("real") / "ds"
+    report = import_intermimic(src, out, OMOMO / "objects")
+    assert report.ok
+    from sb3_synagent.motion import Dataset
+
+    return Dataset.load(out)

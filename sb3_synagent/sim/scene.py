@@ -18,6 +18,9 @@ from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import HandsMode
 from sb3_synagent.objects.asset import ObjectAsset
 
+#: MuJoCo's own instability warnings (it resets the data when one fires)
+_INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
+                mujoco.mjtWarning.mjWARN_BADQACC)
 FLOOR_BIT = 1
 OBJECT_BIT = 2
 AGENT_COLOURS = ((0.35, 0.55, 0.9, 1.0), (0.4, 0.8, 0.45, 1.0), (0.9, 0.5, 0.35, 1.0),
@@ -189,13 +192,12 @@ class Scene:
     def step(self, n_substeps: int) -> bool:
         """Advance ``n_substeps`` physics steps; False if the simulation became unstable."""
         m, d = self.model, self.data
-        warn = d.warning[mujoco.mjtWarning.mjWARN_BADQACC]
-        before = warn.number
+        before = sum(d.warning[w].number for w in _INSTABILITY)
         for _ in range(n_substeps):
             mujoco.mj_step(m, d)
         # positions and velocities of bodies for the new state (collisions stay one substep old)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
-        return warn.number == before and bool(np.isfinite(d.qpos).all()
-                                              and np.isfinite(d.qvel).all())
+        after = sum(d.warning[w].number for w in _INSTABILITY)
+        return after == before and bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())

@@ -100,14 +100,17 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
         # arm: elbow down, out and back
         shoulder = pos[f"{s}_Shoulder"]
         out, back = tg.elbow_pole
-        apole = normalize(-Z + out * sign * left - back * fwd)
+        # the pole must stay across the limb: hanging arms with a downward pole flip their roll
+        apole = normalize(-0.3 * Z + out * sign * left - back * fwd)
         elbow, wrist = two_bone(shoulder, tg.wrists[:, k], _length(skel, f"{s}_Elbow"),
                                 _length(skel, f"{s}_Wrist"), apole)
         u1, u2 = normalize(elbow - shoulder), normalize(wrist - elbow)
-        bend = orthogonal_part(u2, u1) + 1e-3 * orthogonal_part(-apole, u1)
+        bend = orthogonal_part(u2, u1) + 0.1 * orthogonal_part(-apole, u1)
         r_sh = align(_rest_dir(skel, f"{s}_Elbow"), X, u1, bend)
-        r_fa = align(_rest_dir(skel, f"{s}_Wrist"), X, u2,
-                     orthogonal_part(-u1, u2) + 1e-3 * r_sh[..., 0])
+        # the forearm is the upper arm turned about its own z by the flexion: a pure hinge,
+        # smooth even when the arm straightens (aligning frames there would flip the roll)
+        flex = np.arccos(np.clip(np.sum(u1 * u2, axis=-1), -1.0, 1.0))
+        r_fa = r_sh @ rot_z(-sign * flex)
         # the elbow only flexes (its x-y-z hinges cannot twist about the bent forearm):
         # the wrist's roll hinge takes the hand's pronation
         rot[f"{s}_Shoulder"] = r_sh

@@ -1,0 +1,100 @@
+"""Hand-worked truth for every reward factor, termination rule and observation frame."""
+
+import numpy as np
+import pytest
+
+from sb3_synagent.common.rotations import axis_angle_to_quat
+from sb3_synagent.envs.terms import observations as ob
+from sb3_synagent.envs.terms import rewards as rw
+from sb3_synagent.envs.terms import terminations as tm
+
+W = rw.RewardWeights()
+
+
+def test_imitation_factor_is_exp_of_weighted_deviations():
+    dev = {"body_pos": np.array([0.01, 0.0]), "object_rot": np.array([0.0, 0.5])}
+    f = rw.imitation_factor(dev, W)
+    np.testing.assert_allclose(f, [np.exp(-20 * 0.01), np.exp(-2 * 0.5)])
+
+
+def test_body_position_deviation_weights_bodies_near_the_object():
+    pos = np.zeros((1, 2, 3))
+    ref = np.zeros((1, 2, 3))
+    ref[0, 0, 0] = 0.1  # body 0 is 10 cm off
+    near = np.array([[[0.0, 0, 0], [1.0, 0, 0]]])  # body 0 touches the object, body 1 is 1 m away
+    w0 = 0.25 + 0.5 * 1 / (1 + np.exp(-5))
+    assert rw.body_position_deviation(pos, ref, near, 5.0)[0] == pytest.approx(w0 * 0.01)
+    far = near[:, ::-1]
+    w0_far = 0.25 + 0.5 * np.exp(-5) / (1 + np.exp(-5))
+    assert rw.body_position_deviation(pos, ref, far, 5.0)[0] == pytest.approx(w0_far * 0.01)
+
+
+def test_contact_factor_counts_only_labelled_bodies():
+    labels = np.array([[1, 1, 0, -1, -1]])
+    contact = np.array([[1.0, 0.0, 1.0, 1.0, 0.0]])  # one +1 missed, one -1 touching
+    f = rw.contact_factor(labels, contact, 2.0)
+    assert f[0] == pytest.approx(np.exp(-2.0 * 2 / 4))
+    assert rw.contact_factor(labels, np.array([[1.0, 1, 0, 0, 0]]), 2.0)[0] == 1.0
+
+
+def test_energy_factor():
+    qdot = np.array([[1.0, -3.0]])
+    f = np.array([[10.0, 500.0]])
+    assert rw.energy_factor(qdot, f, W)[0] == pytest.approx(np.exp(-0.002 * 2 - 1e-4 * 500))
+
+
+def test_trajectory_factor():
+    f = rw.trajectory_factor(np.array([1.0, 0, 0]), np.array([1.0, 0.3, 0.4]), 5.0, 3)
+    np.testing.assert_allclose(f, np.exp(-5 * 0.5))
+
+
+def test_quat_angle():
+    q = axis_angle_to_quat(np.array([0.0, 0.0, 0.7]))
+    assert rw.quat_angle(q, np.array([1.0, 0, 0, 0])) == pytest.approx(0.7)
+    assert rw.quat_angle(-q, q) == pytest.approx(0.0, abs=1e-7)
+
+
+def test_body_error_rule():
+    ref = np.zeros((2, 3, 3))
+    pos = ref.copy()
+    pos[1, :, 2] = 0.6
+    np.testing.assert_array_equal(tm.body_error_exceeded(pos, ref, 0.5), [False, True])
+
+
+def test_object_error_and_root_height_rules():
+    assert tm.object_error_exceeded(np.zeros(3), np.array([0.3, 0.4, 0.0]), 0.5, 2).tolist() \
+        == [False, False]
+    assert tm.object_error_exceeded(np.zeros(3), np.array([0.3, 0.5, 0.0]), 0.5, 2).all()
+    roots = np.array([[0, 0, 0.9], [0, 0, 0.25]])
+    np.testing.assert_array_equal(tm.root_too_low(roots, 0.3), [False, True])
+
+
+def test_hand_mismatch_needs_more_than_the_limit_consecutive_frames():
+    labels = np.array([[1, 1]])
+    counter = np.zeros(1, int)
+    for frame in range(10):
+        fired, counter = tm.hand_mismatch(labels, np.array([[1.0, 0.0]]), counter, 10)
+        assert not fired[0]
+    fired, counter = tm.hand_mismatch(labels, np.array([[1.0, 0.0]]), counter, 10)
+    assert fired[0] and counter[0] == 11
+    fired, counter = tm.hand_mismatch(labels, np.array([[1.0, 1.0]]), counter, 10)
+    assert not fired[0] and counter[0] == 0  # contact regained resets the count
+
+
+def test_heading_frame_puts_the_agent_at_origin_facing_x():
+    q = axis_angle_to_quat(np.array([0.0, 0.0, np.pi / 2]))  # facing +y
+    pos = np.array([[[1.0, 2.0, 0.9], [1.0, 3.0, 0.9]]])  # a body 1 m in front
+    ctx = ob.ObsContext(pos, np.tile(q, (1, 2, 1)), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)),
+                        np.zeros((1, 2)), np.array([1.0, 2.0, 0.5]), np.array([1.0, 0, 0, 0]),
+                        np.zeros(3), np.zeros(3), np.zeros((1, 2, 3)))
+    np.testing.assert_allclose(ob.body_pos(ctx).reshape(2, 3), [[0, 0, 0.9], [1, 0, 0.9]],
+                               atol=1e-12)
+    rot = ob.body_rot(ctx).reshape(2, 6)
+    np.testing.assert_allclose(rot[0], [1, 0, 0, 0, 1, 0], atol=1e-12)  # identity in its frame
+
+
+def test_ig_encoding_decays_with_distance():
+    v = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]])
+    enc = ob.encode_ig(v)
+    np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])
+    np.testing.assert_allclose(enc[0], 0.0)
