@@ -28,7 +28,7 @@ from sb3_synagent.motion.augment import duplicate_agent
 from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.sim.contacts import agent_contact_forces
+from sb3_synagent.sim.contacts import object_contact_forces
 from sb3_synagent.sim.scene import Scene, SceneConfig
 
 
@@ -252,15 +252,17 @@ class CoopManipulationEnv(ParallelEnv):
     def _ig(self, state: SimState) -> tuple[np.ndarray, np.ndarray]:
         """World vectors ``(N, B, 3)`` from each body to the nearest surface point, and their
         lengths ``(N, B)`` (KD-tree query in the object frame)."""
-        rel = quat_rotate(quat_conj(state.object_quat), state.body_pos - state.object_pos)
+        rot = state.object_mat
+        # einsum, not matmul: BLAS's thread start-up dominates 3x3 products
+        rel = np.einsum("nbi,ij->nbj", state.body_pos - state.object_pos, rot)
         dist, idx = self._tree.query(rel.reshape(-1, 3))
-        nearest = self.scene.object.surface_points[idx].reshape(rel.shape)
-        return quat_rotate(state.object_quat, nearest - rel), dist.reshape(rel.shape[:2])
+        gap = self.scene.object.surface_points[idx].reshape(rel.shape) - rel
+        return np.einsum("nbj,ij->nbi", gap, rot), dist.reshape(rel.shape[:2])
 
     def _observe_state(self, state: SimState):
         """Observation, its context, contact indicators ``(N, B)`` and forces ``(N, B)``."""
         ig, ig_dist = self._ig(state)
-        forces, _ = agent_contact_forces(self.scene)
+        forces = object_contact_forces(self.scene)
         touch = forces > self.config.contact_force
         if self.config.contact_mode == "force_or_near":
             touch |= ig_dist < CONTACT_NEAR
@@ -289,25 +291,23 @@ class CoopManipulationEnv(ParallelEnv):
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
             return f, [{"reward/trajectory": float(f[i]), "dev/object_dist": dist}
                        for i in range(n)]
-        dev = {
-            "body_pos": rw.body_position_deviation(state.body_pos, ref.body_pos[t], ref.ig[t],
-                                                   c.reward.near_object),
-            "body_rot": np.mean(rw.quat_angle(state.body_quat, ref.body_quat[t]) ** 2, axis=1),
-            "body_vel": rw.mean_sq(state.body_linvel, ref.body_linvel[t]),
-            "body_angvel": rw.mean_sq(state.body_angvel, ref.body_angvel[t]),
-            "object_pos": np.full(n, np.sum((state.object_pos - ref.object_pos[t]) ** 2)),
-            "object_rot": np.full(n, rw.quat_angle(state.object_quat, ref.object_quat[t]) ** 2),
-            "object_vel": np.full(n, np.sum((state.object_linvel - ref.object_linvel[t]) ** 2)),
-            "object_angvel": np.full(n, np.sum((state.object_angvel - ref.object_angvel[t])
-                                               ** 2)),
-            "ig": rw.mean_sq(ctx.ig, ref.ig[t]),
-        }
+        sim = {"body_pos": state.body_pos, "body_linvel": state.body_linvel,
+               "body_angvel": state.body_angvel, "ig": ctx.ig, "body_quat": state.body_quat,
+               "object_pos": state.object_pos, "object_linvel": state.object_linvel,
+               "object_angvel": state.object_angvel, "object_quat": state.object_quat}
+        want = {"body_pos": ref.body_pos[t], "body_linvel": ref.body_linvel[t],
+                "body_angvel": ref.body_angvel[t], "ig": ref.ig[t],
+                "body_quat": ref.body_quat[t], "object_pos": ref.object_pos[t],
+                "object_linvel": ref.object_linvel[t], "object_angvel": ref.object_angvel[t],
+                "object_quat": ref.object_quat[t]}
+        dev = rw.imitation_deviations(sim, want, c.reward.near_object)
         factors = {"imitation": rw.imitation_factor(dev, c.reward),
                    "contact": rw.contact_factor(ref.contact[t], contact, c.reward.contact),
                    "energy": rw.energy_factor(state.joint_vel, forces, c.reward)}
         total = factors["imitation"] * factors["contact"] * factors["energy"]
-        infos = [{**{f"reward/{k}": float(v[i]) for k, v in factors.items()},
-                  **{f"dev/{k}": float(v[i]) for k, v in dev.items()}} for i in range(n)]
+        names = [f"reward/{k}" for k in factors] + [f"dev/{k}" for k in dev]
+        columns = [v.tolist() for v in (*factors.values(), *dev.values())]
+        infos = [dict(zip(names, row)) for row in zip(*columns)]
         return total, infos
 
     def _terminated(self, state: SimState, contact: np.ndarray) -> str | None:

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_synagent.common.rotations import quat_rotate
+from sb3_synagent.common.rotations import cross
 from sb3_synagent.sim.scene import Scene
 
 
@@ -23,6 +23,7 @@ class SimState:
     object_quat: np.ndarray  # (4,)
     object_linvel: np.ndarray  # (3,)
     object_angvel: np.ndarray  # (3,)
+    object_mat: np.ndarray  # (3, 3) rotation matrix of the object
 
 
 class StateReader:
@@ -43,8 +44,9 @@ class StateReader:
         cvel = d.cvel[ids]
         ang = cvel[..., :3]
         # cvel's linear part is the velocity of the point at the tree's subtree centre of mass
-        lin = cvel[..., 3:] + np.cross(ang, pos - d.subtree_com[self.root_of])
+        lin = cvel[..., 3:] + cross(ang, pos - d.subtree_com[self.root_of])
         oq = d.qpos[self.scene.object_qpos]
         ov = d.qvel[self.scene.object_qvel]
+        mat = d.xmat[self.scene.object_body].reshape(3, 3).copy()
         return SimState(pos, d.xquat[ids], lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
-                        oq[3:].copy(), ov[:3].copy(), quat_rotate(oq[3:], ov[3:]))
+                        oq[3:].copy(), ov[:3].copy(), mat @ ov[3:], mat)

@@ -7,6 +7,7 @@ floor and the object, and let humanoids touch each other only when ``agent_colli
 
 from __future__ import annotations
 
+import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
@@ -155,6 +156,8 @@ class Scene:
         self.is_object_geom = np.zeros(m.ngeom, bool)
         self.is_object_geom[self.object_geoms] = True
         self.floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+        #: wall-clock seconds spent inside mj_step (profiling: physics vs everything else)
+        self.physics_seconds = 0.0
 
     @property
     def n_agents(self) -> int:
@@ -193,8 +196,10 @@ class Scene:
         """Advance ``n_substeps`` physics steps; False if the simulation became unstable."""
         m, d = self.model, self.data
         before = sum(d.warning[w].number for w in _INSTABILITY)
+        start = time.perf_counter()
         for _ in range(n_substeps):
             mujoco.mj_step(m, d)
+        self.physics_seconds += time.perf_counter() - start
         # positions and velocities of bodies for the new state (collisions stay one substep old)
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)

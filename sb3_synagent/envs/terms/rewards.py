@@ -13,7 +13,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sb3_synagent.common.rotations import quat_conj, quat_mul
 
 
 @dataclass(frozen=True)
@@ -42,9 +41,14 @@ class RewardWeights:
 
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Rotation angle between unit quaternions (``(..., 4)``), radians."""
-    d = quat_mul(a, quat_conj(b))
-    return 2 * np.arctan2(np.linalg.norm(d[..., 1:], axis=-1), np.abs(d[..., 0]))
+    """Rotation angle between unit quaternions (``(..., 4)``), radians.
+
+    From the chord between ``a`` and the nearer of ``+-b`` (``4 asin(|a -+ b| / 2)``): exact to
+    rounding near zero, where ``2 acos |a . b|`` loses half its digits.
+    """
+    sign = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    chord = np.sqrt(np.sum((a - sign * b) ** 2, axis=-1))
+    return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
 def body_position_deviation(pos: np.ndarray, ref: np.ndarray, ref_ig: np.ndarray,
@@ -62,6 +66,42 @@ def body_position_deviation(pos: np.ndarray, ref: np.ndarray, ref_ig: np.ndarray
 def mean_sq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(N,)`` mean over bodies of ``|a - b|^2`` for ``(N, B, 3)`` arrays."""
     return np.mean(np.sum((a - b) ** 2, axis=-1), axis=1)
+
+
+DEVIATIONS = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos", "object_rot",
+              "object_vel", "object_angvel", "ig")
+
+
+def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
+                         near_object: float) -> dict[str, np.ndarray]:
+    """Every deviation ``D_k`` (each ``(N,)``) in one batch.
+
+    :param sim: ``body_pos``, ``body_linvel``, ``body_angvel``, ``ig`` ``(N, B, 3)``,
+        ``body_quat`` ``(N, B, 4)``, ``object_pos``, ``object_linvel``, ``object_angvel``
+        ``(3,)``, ``object_quat`` ``(4,)``
+    :param ref: the same keys for the reference step
+    """
+    n, b = sim["body_pos"].shape[:2]
+    diff = np.empty((4, n, b, 3))
+    for i, k in enumerate(("body_pos", "body_linvel", "body_angvel", "ig")):
+        np.subtract(sim[k], ref[k], out=diff[i])
+    sq = np.einsum("knbi,knbi->knb", diff, diff)  # (4, N, B)
+    near = np.exp(-near_object * np.sqrt(np.einsum("nbi,nbi->nb", ref["ig"], ref["ig"])))
+    w = 0.5 / b + 0.5 * near / near.sum(axis=1, keepdims=True)
+    quats = np.empty((2, n, b + 1, 4))
+    quats[0, :, :b], quats[0, :, b] = sim["body_quat"], sim["object_quat"]
+    quats[1, :, :b], quats[1, :, b] = ref["body_quat"], ref["object_quat"]
+    ang2 = quat_angle(quats[0], quats[1]) ** 2  # (N, B + 1)
+    odiff = np.empty((3, 3))
+    for i, k in enumerate(("object_pos", "object_linvel", "object_angvel")):
+        np.subtract(sim[k], ref[k], out=odiff[i])
+    osq = np.einsum("ki,ki->k", odiff, odiff)
+    means = sq[1:].sum(axis=-1) / b
+    return {"body_pos": np.einsum("nb,nb->n", w, sq[0]), "body_rot": ang2[:, :b].sum(1) / b,
+            "body_vel": means[0], "body_angvel": means[1],
+            "object_pos": np.full(n, osq[0]), "object_rot": ang2[:, b],
+            "object_vel": np.full(n, osq[1]), "object_angvel": np.full(n, osq[2]),
+            "ig": means[2]}
 
 
 def imitation_factor(dev: dict[str, np.ndarray], weights: RewardWeights) -> np.ndarray:
