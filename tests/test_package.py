@@ -39,8 +39,16 @@ def test_data_layers_import_no_rl_code(layer):
         assert not bad, f"{path.relative_to(ROOT)} imports RL code: {bad}"
 
 
+@pytest.mark.parametrize("layer", ["sim", "envs"])
+def test_simulation_layers_know_nothing_of_sb3(layer):
+    for path in (ROOT / "sb3_synagent" / layer).rglob("*.py"):
+        bad = {n for n in _imports(path) if n.split(".")[0] in ("stable_baselines3", "sb3_contrib",
+                                                                 "rl_zoo3")}
+        assert not bad, f"{path.relative_to(ROOT)} imports SB3: {bad}"
+
+
 def test_lower_layers_never_import_upper_ones():
-    order = ["common", "body", "objects", "motion"]
+    order = ["common", "body", "objects", "motion", "sim", "envs"]
     for i, layer in enumerate(order):
         above = {f"sb3_synagent.{u}" for u in order[i + 1:]} | {"sb3_synagent.cli"}
         for path in (ROOT / "sb3_synagent" / layer).rglob("*.py"):

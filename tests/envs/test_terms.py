@@ -17,16 +17,35 @@ def test_imitation_factor_is_exp_of_weighted_deviations():
     np.testing.assert_allclose(f, [np.exp(-20 * 0.01), np.exp(-2 * 0.5)])
 
 
-def test_body_position_deviation_weights_bodies_near_the_object():
-    pos = np.zeros((1, 2, 3))
-    ref = np.zeros((1, 2, 3))
-    ref[0, 0, 0] = 0.1  # body 0 is 10 cm off
-    near = np.array([[[0.0, 0, 0], [1.0, 0, 0]]])  # body 0 touches the object, body 1 is 1 m away
-    w0 = 0.25 + 0.5 * 1 / (1 + np.exp(-5))
-    assert rw.body_position_deviation(pos, ref, near, 5.0)[0] == pytest.approx(w0 * 0.01)
-    far = near[:, ::-1]
+def _state(n=1, b=2):
+    z = np.zeros((n, b, 3))
+    q = np.zeros((n, b, 4))
+    q[..., 0] = 1
+    return {"body_pos": z.copy(), "body_linvel": z.copy(), "body_angvel": z.copy(),
+            "ig": z.copy(), "body_quat": q, "object_pos": np.zeros(3),
+            "object_linvel": np.zeros(3), "object_angvel": np.zeros(3),
+            "object_quat": np.array([1.0, 0, 0, 0])}
+
+
+def test_deviations_hand_worked():
+    sim, ref = _state(), _state()
+    ref["body_pos"][0, 0, 0] = 0.1  # body 0 is 10 cm off ...
+    ref["ig"][0, 1, 0] = 1.0  # ... and touches the object; body 1 is 1 m from it
+    sim["body_quat"][0, 1] = axis_angle_to_quat(np.array([0.0, 0.0, 0.3]))
+    sim["body_linvel"][0, 1] = [0.0, 2.0, 0.0]
+    sim["object_pos"] = np.array([0.0, 0.0, 0.2])
+    sim["object_quat"] = axis_angle_to_quat(np.array([0.5, 0.0, 0.0]))
+    d = rw.imitation_deviations(sim, ref, 5.0)
+    w0 = 0.25 + 0.5 * 1 / (1 + np.exp(-5))  # the body at the object weighs most
+    assert d["body_pos"][0] == pytest.approx(w0 * 0.01)
+    assert d["body_rot"][0] == pytest.approx(0.3**2 / 2)
+    assert d["body_vel"][0] == pytest.approx(4.0 / 2)
+    assert d["body_angvel"][0] == 0.0 and d["ig"][0] == pytest.approx(0.5)
+    assert d["object_pos"][0] == pytest.approx(0.04)
+    assert d["object_rot"][0] == pytest.approx(0.25)
+    ref["ig"][0, 1, 0], ref["ig"][0, 0, 0] = 0.0, 1.0  # now body 0 is the far one
     w0_far = 0.25 + 0.5 * np.exp(-5) / (1 + np.exp(-5))
-    assert rw.body_position_deviation(pos, ref, far, 5.0)[0] == pytest.approx(w0_far * 0.01)
+    assert rw.imitation_deviations(sim, ref, 5.0)["body_pos"][0] == pytest.approx(w0_far * 0.01)
 
 
 def test_contact_factor_counts_only_labelled_bodies():

@@ -109,7 +109,7 @@ def _localize(ctx: ObsContext) -> dict[str, np.ndarray]:
     if with_ref:
         quats += [ctx.next_body_quat, ctx.next_object_quat[None, None].repeat(n, 0)]
     mats = quat_to_matrix(np.concatenate(quats, axis=1), unit=True)  # (N, K, 3, 3)
-    cols = np.swapaxes(mats[:, : b + 1, :, :2], -1, -2).reshape(n, 2 * (b + 1), 3)
+    cols = six_d(mats[:, : b + 1]).reshape(n, 2 * (b + 1), 3)  # columns turn like vectors
     objv = np.empty((n, 5 if with_ref else 3, 3))
     objv[:, 0], objv[:, 1], objv[:, 2] = ctx.object_pos - o, ctx.object_linvel, ctx.object_angvel
     vec = [("body_pos", ctx.body_pos - o[:, None]), ("body_vel", ctx.body_linvel),
@@ -135,15 +135,14 @@ def _localize(ctx: ObsContext) -> dict[str, np.ndarray]:
         out["ref_object_pos"], out["dev_object"] = obj[:, 3:4], obj[:, 4:5]
         # rotation from each simulated body (and the object) to its next reference: R' R^T
         rel = np.einsum("nkij,nklj->nkil", mats[:, b + 1:], mats[:, : b + 1])
-        six = np.swapaxes(rel[..., :, :2], -1, -2).reshape(n, b + 1, 6)
+        six = six_d(rel)
         out["ref_body_rot"], out["ref_object_rot"] = six[:, :b], six[:, b:]
     return out
 
 
-def rot6d(quat: np.ndarray) -> np.ndarray:
-    """Continuous 6-D rotation code: the first two matrix columns, ``(..., 6)``."""
-    m = quat_to_matrix(quat)
-    return np.swapaxes(m[..., :, :2], -1, -2).reshape(*m.shape[:-2], 6)
+def six_d(mats: np.ndarray) -> np.ndarray:
+    """Continuous 6-D rotation code of matrices ``(..., 3, 3)``: their first two columns."""
+    return np.swapaxes(mats[..., :, :2], -1, -2).reshape(*mats.shape[:-2], 6)
 
 
 def encode_ig(v: np.ndarray) -> np.ndarray:

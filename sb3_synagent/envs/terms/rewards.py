@@ -51,23 +51,6 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
-def body_position_deviation(pos: np.ndarray, ref: np.ndarray, ref_ig: np.ndarray,
-                            near_object: float) -> np.ndarray:
-    """``(N,)`` weighted mean squared body position error; weights ``0.5 / B + 0.5 *
-    softmax(-near_object * |ig_ref|)`` so the bodies near the object count most.
-
-    :param pos: ``(N, B, 3)``; ``ref``: ``(N, B, 3)``; ``ref_ig``: ``(N, B, 3)``
-    """
-    near = np.exp(-near_object * np.linalg.norm(ref_ig, axis=-1))
-    w = 0.5 / pos.shape[1] + 0.5 * near / near.sum(axis=1, keepdims=True)
-    return np.sum(w * np.sum((pos - ref) ** 2, axis=-1), axis=1)
-
-
-def mean_sq(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``(N,)`` mean over bodies of ``|a - b|^2`` for ``(N, B, 3)`` arrays."""
-    return np.mean(np.sum((a - b) ** 2, axis=-1), axis=1)
-
-
 DEVIATIONS = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos", "object_rot",
               "object_vel", "object_angvel", "ig")
 
@@ -75,6 +58,9 @@ DEVIATIONS = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos", "
 def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
                          near_object: float) -> dict[str, np.ndarray]:
     """Every deviation ``D_k`` (each ``(N,)``) in one batch.
+
+    Squared errors, averaged over bodies; body positions are weighted ``0.5 / B + 0.5 *
+    softmax(-near_object * |ig_ref|)`` so the bodies nearest the object count most.
 
     :param sim: ``body_pos``, ``body_linvel``, ``body_angvel``, ``ig`` ``(N, B, 3)``,
         ``body_quat`` ``(N, B, 4)``, ``object_pos``, ``object_linvel``, ``object_angvel``
