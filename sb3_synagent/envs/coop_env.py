@@ -280,7 +280,8 @@ class CoopManipulationEnv(ParallelEnv):
             state.object_pos, state.object_quat, state.object_linvel, state.object_angvel, ig,
             ref.body_pos[t], ref.object_pos[t], ref.ig[t], ref.body_pos[nxt],
             ref.body_quat[nxt], ref.object_pos[nxt], ref.object_quat[nxt], ref.ig[nxt],
-            ref.object_pos[horizon])
+            ref.object_pos[horizon], state.body_mat, state.object_mat, ref.body_mat[nxt],
+            ref.object_mat[nxt])
         return obs_terms.compose(ctx, self.obs_names), ctx
 
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):

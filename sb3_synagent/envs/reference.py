@@ -22,6 +22,7 @@ from sb3_synagent.common.rotations import (
     quat_mul,
     quat_normalize,
     quat_rotate,
+    quat_to_matrix,
 )
 from sb3_synagent.motion.clip import AgentMotion, Clip
 
@@ -39,6 +40,8 @@ class Reference:
     :param contact: ``(T, N, B)`` labels in {-1, 0, 1}
     :param object_pos: ``(T, 3)``; ``object_quat``: ``(T, 4)``; velocities ``(T, 3)`` world
     :param ig: ``(T, N, B, 3)`` world vectors from each body to the nearest surface point
+    :param body_mat: ``(T, N, B, 3, 3)``, ``object_mat``: ``(T, 3, 3)`` rotation matrices of the
+        quaternions (computed once per clip, not per step)
     """
 
     clip_name: str
@@ -55,6 +58,14 @@ class Reference:
     object_linvel: np.ndarray
     object_angvel: np.ndarray
     ig: np.ndarray
+    body_mat: np.ndarray | None = None
+    object_mat: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.body_mat is None:
+            self.body_mat = quat_to_matrix(self.body_quat, unit=True)
+        if self.object_mat is None:
+            self.object_mat = quat_to_matrix(self.object_quat, unit=True)
 
     @property
     def n_steps(self) -> int:

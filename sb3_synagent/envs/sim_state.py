@@ -24,6 +24,7 @@ class SimState:
     object_linvel: np.ndarray  # (3,)
     object_angvel: np.ndarray  # (3,)
     object_mat: np.ndarray  # (3, 3) rotation matrix of the object
+    body_mat: np.ndarray  # (N, B, 3, 3) rotation matrices of the bodies
 
 
 class StateReader:
@@ -49,4 +50,5 @@ class StateReader:
         ov = d.qvel[self.scene.object_qvel]
         mat = d.xmat[self.scene.object_body].reshape(3, 3).copy()
         return SimState(pos, d.xquat[ids], lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
-                        oq[3:].copy(), ov[:3].copy(), mat @ ov[3:], mat)
+                        oq[3:].copy(), ov[:3].copy(), mat @ ov[3:], mat,
+                        d.xmat[ids].reshape(*ids.shape, 3, 3))

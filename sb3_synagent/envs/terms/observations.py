@@ -30,6 +30,9 @@ class ObsContext:
     :param ig: ``(N, B, 3)`` vectors body -> nearest object surface point
     :param ref_*: the same for the reference at the current step; ``next_*`` one step ahead
     :param traj: ``(T, 3)`` the next T target object positions (trajectory task)
+    :param body_mat: ``(N, B, 3, 3)``, ``object_mat``: ``(3, 3)`` (and ``next_*_mat``): the
+        rotation matrices of the quaternions when the caller has them already (MuJoCo's
+        ``xmat``, a precomputed reference); computed from the quaternions otherwise
     """
 
     body_pos: np.ndarray
@@ -51,6 +54,10 @@ class ObsContext:
     next_object_quat: np.ndarray | None = None
     next_ig: np.ndarray | None = None
     traj: np.ndarray | None = None
+    body_mat: np.ndarray | None = None
+    object_mat: np.ndarray | None = None
+    next_body_mat: np.ndarray | None = None
+    next_object_mat: np.ndarray | None = None
     _frame: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
     _local: dict[str, np.ndarray] | None = None
 
@@ -105,10 +112,12 @@ def _localize(ctx: ObsContext) -> dict[str, np.ndarray]:
     n, b = ctx.body_pos.shape[:2]
     with_ref = ctx.next_body_pos is not None
     # rotations: world matrices of the bodies and the object (and their next reference)
-    quats = [ctx.body_quat, ctx.object_quat[None, None].repeat(n, 0)]
+    mats = np.empty((n, 2 * (b + 1) if with_ref else b + 1, 3, 3))
+    mats[:, :b] = _mat(ctx.body_mat, ctx.body_quat)
+    mats[:, b] = _mat(ctx.object_mat, ctx.object_quat)
     if with_ref:
-        quats += [ctx.next_body_quat, ctx.next_object_quat[None, None].repeat(n, 0)]
-    mats = quat_to_matrix(np.concatenate(quats, axis=1), unit=True)  # (N, K, 3, 3)
+        mats[:, b + 1:-1] = _mat(ctx.next_body_mat, ctx.next_body_quat)
+        mats[:, -1] = _mat(ctx.next_object_mat, ctx.next_object_quat)
     cols = six_d(mats[:, : b + 1]).reshape(n, 2 * (b + 1), 3)  # columns turn like vectors
     objv = np.empty((n, 5 if with_ref else 3, 3))
     objv[:, 0], objv[:, 1], objv[:, 2] = ctx.object_pos - o, ctx.object_linvel, ctx.object_angvel
@@ -138,6 +147,10 @@ def _localize(ctx: ObsContext) -> dict[str, np.ndarray]:
         six = six_d(rel)
         out["ref_body_rot"], out["ref_object_rot"] = six[:, :b], six[:, b:]
     return out
+
+
+def _mat(mat: np.ndarray | None, quat: np.ndarray) -> np.ndarray:
+    return mat if mat is not None else quat_to_matrix(quat, unit=True)
 
 
 def six_d(mats: np.ndarray) -> np.ndarray:
