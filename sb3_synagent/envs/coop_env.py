@@ -22,6 +22,7 @@ from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.reference import Reference, build_reference
 from sb3_synagent.envs.sim_state import SimState, StateReader
 from sb3_synagent.envs.terms import observations as obs_terms
+from sb3_synagent.envs.terms import kernels
 from sb3_synagent.envs.terms import rewards as rw
 from sb3_synagent.envs.terms import terminations as tm
 from sb3_synagent.motion.augment import duplicate_agent
@@ -252,12 +253,12 @@ class CoopManipulationEnv(ParallelEnv):
     def _ig(self, state: SimState) -> tuple[np.ndarray, np.ndarray]:
         """World vectors ``(N, B, 3)`` from each body to the nearest surface point, and their
         lengths ``(N, B)`` (KD-tree query in the object frame)."""
-        rot = state.object_mat
-        # einsum, not matmul: BLAS's thread start-up dominates 3x3 products
-        rel = np.einsum("nbi,ij->nbj", state.body_pos - state.object_pos, rot)
-        dist, idx = self._tree.query(rel.reshape(-1, 3))
-        gap = self.scene.object.surface_points[idx].reshape(rel.shape) - rel
-        return np.einsum("nbj,ij->nbi", gap, rot), dist.reshape(rel.shape[:2])
+        rel = kernels.into_object_frame(state.body_pos, state.object_pos, state.object_mat)
+        dist, idx = self._tree.query(rel)
+        n, b = state.body_pos.shape[:2]
+        gaps = kernels.gaps_to_world(self.scene.object.surface_points, idx, rel,
+                                     state.object_mat, n, b)
+        return gaps, dist.reshape(n, b)
 
     def _observe_state(self, state: SimState):
         """Observation, its context, contact indicators ``(N, B)`` and forces ``(N, B)``."""

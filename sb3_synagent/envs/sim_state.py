@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sb3_synagent.common.rotations import cross
+from sb3_synagent.envs.terms.kernels import gather_bodies
 from sb3_synagent.sim.scene import Scene
 
 
@@ -40,15 +40,10 @@ class StateReader:
 
     def read(self) -> SimState:
         d = self.scene.data
-        ids = self.body_ids
-        pos = d.xpos[ids]
-        cvel = d.cvel[ids]
-        ang = cvel[..., :3]
-        # cvel's linear part is the velocity of the point at the tree's subtree centre of mass
-        lin = cvel[..., 3:] + cross(ang, pos - d.subtree_com[self.root_of])
+        pos, quat, mat, lin, ang = gather_bodies(self.body_ids, self.root_of, d.xpos, d.xquat,
+                                                 d.xmat, d.cvel, d.subtree_com)
         oq = d.qpos[self.scene.object_qpos]
         ov = d.qvel[self.scene.object_qvel]
-        mat = d.xmat[self.scene.object_body].reshape(3, 3).copy()
-        return SimState(pos, d.xquat[ids], lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
-                        oq[3:].copy(), ov[:3].copy(), mat @ ov[3:], mat,
-                        d.xmat[ids].reshape(*ids.shape, 3, 3))
+        omat = d.xmat[self.scene.object_body].reshape(3, 3).copy()
+        return SimState(pos, quat, lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
+                        oq[3:].copy(), ov[:3].copy(), omat @ ov[3:], omat, mat)

@@ -13,6 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_synagent.envs.terms import kernels
+
 
 
 @dataclass(frozen=True)
@@ -67,27 +69,18 @@ def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
         ``(3,)``, ``object_quat`` ``(4,)``
     :param ref: the same keys for the reference step
     """
-    n, b = sim["body_pos"].shape[:2]
-    diff = np.empty((4, n, b, 3))
-    for i, k in enumerate(("body_pos", "body_linvel", "body_angvel", "ig")):
-        np.subtract(sim[k], ref[k], out=diff[i])
-    sq = np.einsum("knbi,knbi->knb", diff, diff)  # (4, N, B)
-    near = np.exp(-near_object * np.sqrt(np.einsum("nbi,nbi->nb", ref["ig"], ref["ig"])))
-    w = 0.5 / b + 0.5 * near / near.sum(axis=1, keepdims=True)
-    quats = np.empty((2, n, b + 1, 4))
-    quats[0, :, :b], quats[0, :, b] = sim["body_quat"], sim["object_quat"]
-    quats[1, :, :b], quats[1, :, b] = ref["body_quat"], ref["object_quat"]
-    ang2 = quat_angle(quats[0], quats[1]) ** 2  # (N, B + 1)
-    odiff = np.empty((3, 3))
-    for i, k in enumerate(("object_pos", "object_linvel", "object_angvel")):
-        np.subtract(sim[k], ref[k], out=odiff[i])
-    osq = np.einsum("ki,ki->k", odiff, odiff)
-    means = sq[1:].sum(axis=-1) / b
-    return {"body_pos": np.einsum("nb,nb->n", w, sq[0]), "body_rot": ang2[:, :b].sum(1) / b,
-            "body_vel": means[0], "body_angvel": means[1],
-            "object_pos": np.full(n, osq[0]), "object_rot": ang2[:, b],
-            "object_vel": np.full(n, osq[1]), "object_angvel": np.full(n, osq[2]),
-            "ig": means[2]}
+    n = sim["body_pos"].shape[0]
+    body = kernels.body_deviations(
+        sim["body_pos"], ref["body_pos"], sim["body_quat"], ref["body_quat"], sim["body_linvel"],
+        ref["body_linvel"], sim["body_angvel"], ref["body_angvel"], sim["ig"], ref["ig"],
+        near_object)
+    obj = kernels.object_deviations(
+        sim["object_pos"], ref["object_pos"], sim["object_quat"], ref["object_quat"],
+        sim["object_linvel"], ref["object_linvel"], sim["object_angvel"], ref["object_angvel"])
+    return {"body_pos": body[:, 0], "body_rot": body[:, 1], "body_vel": body[:, 2],
+            "body_angvel": body[:, 3], "object_pos": np.full(n, obj[0]),
+            "object_rot": np.full(n, obj[1]), "object_vel": np.full(n, obj[2]),
+            "object_angvel": np.full(n, obj[3]), "ig": body[:, 4]}
 
 
 def imitation_factor(dev: dict[str, np.ndarray], weights: RewardWeights) -> np.ndarray:
@@ -102,17 +95,15 @@ def contact_factor(labels: np.ndarray, contact: np.ndarray, weight: float) -> np
 
     :param labels: ``(N, B)`` reference labels; ``contact``: ``(N, B)`` 0/1 simulated
     """
-    care = labels != 0
-    miss = np.abs((labels == 1).astype(float) - contact) * care
-    return np.exp(-weight * miss.sum(axis=1) / np.maximum(care.sum(axis=1), 1))
+    return np.exp(-weight * kernels.contact_mismatch(labels, contact))
 
 
 def energy_factor(joint_vel: np.ndarray, forces: np.ndarray, weights: RewardWeights
                   ) -> np.ndarray:
     """``exp(-lambda_v mean|qdot| - lambda_f max f)``; ``joint_vel`` ``(N, J)``, ``forces``
     ``(N, B)`` newtons."""
-    return np.exp(-weights.joint_vel * np.abs(joint_vel).mean(axis=1)
-                  - weights.force * forces.max(axis=1))
+    mean, peak = kernels.effort(joint_vel, forces)
+    return np.exp(-weights.joint_vel * mean - weights.force * peak)
 
 
 def trajectory_factor(object_pos: np.ndarray, target: np.ndarray, weight: float, n: int

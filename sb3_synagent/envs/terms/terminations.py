@@ -10,6 +10,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sb3_synagent.envs.terms.kernels import mean_distance
+
 
 @dataclass(frozen=True)
 class TerminationThresholds:
@@ -29,7 +31,7 @@ class TerminationThresholds:
 
 def body_error_exceeded(pos: np.ndarray, ref: np.ndarray, limit: float) -> np.ndarray:
     """Mean body position error above ``limit``; ``pos``/``ref`` ``(N, B, 3)``."""
-    return np.linalg.norm(pos - ref, axis=-1).mean(axis=1) > limit
+    return mean_distance(pos, ref) > limit
 
 
 def object_error_exceeded(obj: np.ndarray, ref: np.ndarray, limit: float, n: int) -> np.ndarray:

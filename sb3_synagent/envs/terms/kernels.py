@@ -1,0 +1,370 @@
+"""Compiled (numba) loops behind the observation and reward terms.
+
+The terms run every control step on arrays of a few hundred numbers, where numpy spends more
+time dispatching its calls than computing: one of these loops replaces ten to thirty numpy
+calls. Each is a pure function of arrays; ``cache=True`` keeps the compiled code on disk.
+Shapes: ``N`` agents, ``K`` vectors or bodies.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def heading(root_pos, root_quat):
+    """Ground-plane origin ``(N, 3)`` and heading cosine, sine ``(N,)`` of each root."""
+    n = root_pos.shape[0]
+    origin = np.zeros((n, 3))
+    c = np.empty(n)
+    s = np.empty(n)
+    for i in range(n):
+        w, x, y, z = root_quat[i, 0], root_quat[i, 1], root_quat[i, 2], root_quat[i, 3]
+        fx = 1.0 - 2.0 * (y * y + z * z)
+        fy = 2.0 * (x * y + w * z)
+        norm = max(np.sqrt(fx * fx + fy * fy), 1e-9)
+        c[i], s[i] = fx / norm, fy / norm
+        origin[i, 0], origin[i, 1] = root_pos[i, 0], root_pos[i, 1]
+    return origin, c, s
+
+
+@njit(cache=True)
+def local_vectors(a, sub, c, s):
+    """``(N, 3K)``: ``a[n, k] - sub[n]`` turned by minus agent n's heading."""
+    n, k = a.shape[0], a.shape[1]
+    out = np.empty((n, 3 * k))
+    for i in range(n):
+        for j in range(k):
+            x, y = a[i, j, 0] - sub[i, 0], a[i, j, 1] - sub[i, 1]
+            out[i, 3 * j] = c[i] * x + s[i] * y
+            out[i, 3 * j + 1] = c[i] * y - s[i] * x
+            out[i, 3 * j + 2] = a[i, j, 2] - sub[i, 2]
+    return out
+
+
+@njit(cache=True)
+def local_free(a, c, s):
+    """``(N, 3K)``: free vectors (velocities) turned by minus each heading."""
+    n, k = a.shape[0], a.shape[1]
+    out = np.empty((n, 3 * k))
+    for i in range(n):
+        for j in range(k):
+            x, y = a[i, j, 0], a[i, j, 1]
+            out[i, 3 * j] = c[i] * x + s[i] * y
+            out[i, 3 * j + 1] = c[i] * y - s[i] * x
+            out[i, 3 * j + 2] = a[i, j, 2]
+    return out
+
+
+@njit(cache=True)
+def local_diff(a, b, c, s):
+    """``(N, 3K)``: ``a - b`` (both ``(N, K, 3)``) turned by minus each heading."""
+    n, k = a.shape[0], a.shape[1]
+    out = np.empty((n, 3 * k))
+    for i in range(n):
+        for j in range(k):
+            x, y = a[i, j, 0] - b[i, j, 0], a[i, j, 1] - b[i, j, 1]
+            out[i, 3 * j] = c[i] * x + s[i] * y
+            out[i, 3 * j + 1] = c[i] * y - s[i] * x
+            out[i, 3 * j + 2] = a[i, j, 2] - b[i, j, 2]
+    return out
+
+
+@njit(cache=True)
+def local_ig(a, c, s, decay):
+    """``(N, 3K)``: interaction-graph vectors turned by minus each heading and encoded as
+    ``v / |v| * exp(-decay |v|)``."""
+    n, k = a.shape[0], a.shape[1]
+    out = np.empty((n, 3 * k))
+    for i in range(n):
+        for j in range(k):
+            x, y, z = a[i, j, 0], a[i, j, 1], a[i, j, 2]
+            length = np.sqrt(x * x + y * y + z * z)
+            g = np.exp(-decay * length) / max(length, 1e-9)
+            out[i, 3 * j] = (c[i] * x + s[i] * y) * g
+            out[i, 3 * j + 1] = (c[i] * y - s[i] * x) * g
+            out[i, 3 * j + 2] = z * g
+    return out
+
+
+@njit(cache=True)
+def local_rot6d(mats, c, s):
+    """``(N, 6K)``: the first two columns of each rotation ``(N, K, 3, 3)``, turned by minus
+    each heading (columns turn like vectors)."""
+    n, k = mats.shape[0], mats.shape[1]
+    out = np.empty((n, 6 * k))
+    for i in range(n):
+        for j in range(k):
+            for col in range(2):
+                x, y = mats[i, j, 0, col], mats[i, j, 1, col]
+                o = 6 * j + 3 * col
+                out[i, o] = c[i] * x + s[i] * y
+                out[i, o + 1] = c[i] * y - s[i] * x
+                out[i, o + 2] = mats[i, j, 2, col]
+    return out
+
+
+@njit(cache=True)
+def relative_rot6d(target, current, c, s):
+    """``(N, 6K)``: the rotation from each current orientation to its target, ``Y^T T C^T Y``
+    with ``Y`` the agent's heading (so the code does not change when the scene turns), first
+    two columns."""
+    n, k = target.shape[0], target.shape[1]
+    out = np.empty((n, 6 * k))
+    m = np.empty((3, 3))
+    for i in range(n):
+        for j in range(k):
+            for r in range(3):
+                for q in range(3):
+                    acc = 0.0
+                    for t in range(3):
+                        acc += target[i, j, r, t] * current[i, j, q, t]
+                    m[r, q] = acc
+            for col in range(2):
+                # column col of Y^T M Y: Y^T applied to (M Y)[:, col]
+                yc0 = c[i] if col == 0 else -s[i]
+                yc1 = s[i] if col == 0 else c[i]
+                vx = m[0, 0] * yc0 + m[0, 1] * yc1
+                vy = m[1, 0] * yc0 + m[1, 1] * yc1
+                vz = m[2, 0] * yc0 + m[2, 1] * yc1
+                o = 6 * j + 3 * col
+                out[i, o] = c[i] * vx + s[i] * vy
+                out[i, o + 1] = c[i] * vy - s[i] * vx
+                out[i, o + 2] = vz
+    return out
+
+
+@njit(cache=True)
+def body_linear_velocity(cvel, xpos, com):
+    """``(N, B, 3)`` velocity of each body origin from MuJoCo's ``cvel`` (angular, then linear
+    at the tree's subtree centre of mass ``com``)."""
+    n, b = xpos.shape[0], xpos.shape[1]
+    out = np.empty((n, b, 3))
+    for i in range(n):
+        for j in range(b):
+            rx, ry, rz = (xpos[i, j, 0] - com[i, j, 0], xpos[i, j, 1] - com[i, j, 1],
+                          xpos[i, j, 2] - com[i, j, 2])
+            wx, wy, wz = cvel[i, j, 0], cvel[i, j, 1], cvel[i, j, 2]
+            out[i, j, 0] = cvel[i, j, 3] + wy * rz - wz * ry
+            out[i, j, 1] = cvel[i, j, 4] + wz * rx - wx * rz
+            out[i, j, 2] = cvel[i, j, 5] + wx * ry - wy * rx
+    return out
+
+
+@njit(cache=True)
+def _quat_angle(a, b):
+    dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+    sign = -1.0 if dot < 0 else 1.0
+    chord = 0.0
+    for t in range(4):
+        d = a[t] - sign * b[t]
+        chord += d * d
+    return 4.0 * np.arcsin(min(0.5 * np.sqrt(chord), 1.0))
+
+
+@njit(cache=True)
+def body_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, near_object):
+    """``(N, 5)``: weighted squared position error, mean squared rotation angle, linear and
+    angular velocity and interaction-graph errors, over the ``B`` bodies of each agent.
+
+    Body positions weigh ``0.5 / B + 0.5 * softmax(-near_object * |ig_ref|)``: the bodies
+    nearest the object count most."""
+    n, b = pos.shape[0], pos.shape[1]
+    out = np.zeros((n, 5))
+    near = np.empty(b)
+    for i in range(n):
+        total = 0.0
+        for j in range(b):
+            d = np.sqrt(rig[i, j, 0] ** 2 + rig[i, j, 1] ** 2 + rig[i, j, 2] ** 2)
+            near[j] = np.exp(-near_object * d)
+            total += near[j]
+        for j in range(b):
+            w = 0.5 / b + 0.5 * near[j] / total
+            e = v = a = g = 0.0
+            for t in range(3):
+                e += (pos[i, j, t] - rpos[i, j, t]) ** 2
+                v += (lin[i, j, t] - rlin[i, j, t]) ** 2
+                a += (ang[i, j, t] - rang[i, j, t]) ** 2
+                g += (ig[i, j, t] - rig[i, j, t]) ** 2
+            out[i, 0] += w * e
+            out[i, 1] += _quat_angle(quat[i, j], rquat[i, j]) ** 2 / b
+            out[i, 2] += v / b
+            out[i, 3] += a / b
+            out[i, 4] += g / b
+    return out
+
+
+@njit(cache=True)
+def object_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang):
+    """``(4,)``: squared object position, rotation angle, linear and angular velocity errors."""
+    out = np.zeros(4)
+    for t in range(3):
+        out[0] += (pos[t] - rpos[t]) ** 2
+        out[2] += (lin[t] - rlin[t]) ** 2
+        out[3] += (ang[t] - rang[t]) ** 2
+    out[1] = _quat_angle(quat, rquat) ** 2
+    return out
+
+
+@njit(cache=True)
+def gather_bodies(ids, root_of, xpos, xquat, xmat, cvel, subtree_com):
+    """Per-agent body arrays out of MuJoCo's: positions ``(N, B, 3)``, quaternions
+    ``(N, B, 4)``, rotation matrices ``(N, B, 3, 3)``, linear and angular velocities of the body
+    origins ``(N, B, 3)`` (``cvel``'s linear part is taken at the tree's subtree centre of mass
+    and moved to the origin)."""
+    n, b = ids.shape
+    pos = np.empty((n, b, 3))
+    quat = np.empty((n, b, 4))
+    mat = np.empty((n, b, 3, 3))
+    lin = np.empty((n, b, 3))
+    ang = np.empty((n, b, 3))
+    for i in range(n):
+        for j in range(b):
+            k = ids[i, j]
+            r = root_of[i, j]
+            for t in range(3):
+                pos[i, j, t] = xpos[k, t]
+                ang[i, j, t] = cvel[k, t]
+            for t in range(4):
+                quat[i, j, t] = xquat[k, t]
+            for t in range(9):
+                mat[i, j, t // 3, t % 3] = xmat[k, t]
+            rx = xpos[k, 0] - subtree_com[r, 0]
+            ry = xpos[k, 1] - subtree_com[r, 1]
+            rz = xpos[k, 2] - subtree_com[r, 2]
+            wx, wy, wz = cvel[k, 0], cvel[k, 1], cvel[k, 2]
+            lin[i, j, 0] = cvel[k, 3] + wy * rz - wz * ry
+            lin[i, j, 1] = cvel[k, 4] + wz * rx - wx * rz
+            lin[i, j, 2] = cvel[k, 5] + wx * ry - wy * rx
+    return pos, quat, mat, lin, ang
+
+
+@njit(cache=True)
+def into_object_frame(pos, opos, omat):
+    """``(N * B, 3)``: world points ``(N, B, 3)`` in the object's frame."""
+    n, b = pos.shape[0], pos.shape[1]
+    out = np.empty((n * b, 3))
+    for i in range(n):
+        for j in range(b):
+            dx, dy, dz = pos[i, j, 0] - opos[0], pos[i, j, 1] - opos[1], pos[i, j, 2] - opos[2]
+            for t in range(3):
+                out[i * b + j, t] = dx * omat[0, t] + dy * omat[1, t] + dz * omat[2, t]
+    return out
+
+
+@njit(cache=True)
+def gaps_to_world(points, idx, rel, omat, n, b):
+    """``(N, B, 3)`` world vectors from each query ``rel`` (object frame) to its nearest
+    surface point ``points[idx]``."""
+    out = np.empty((n, b, 3))
+    for i in range(n):
+        for j in range(b):
+            q = i * b + j
+            gx = points[idx[q], 0] - rel[q, 0]
+            gy = points[idx[q], 1] - rel[q, 1]
+            gz = points[idx[q], 2] - rel[q, 2]
+            for t in range(3):
+                out[i, j, t] = omat[t, 0] * gx + omat[t, 1] * gy + omat[t, 2] * gz
+    return out
+
+
+@njit(cache=True)
+def _turn(out, i, o, x, y, z, c, s):
+    out[i, o] = c * x + s * y
+    out[i, o + 1] = c * y - s * x
+    out[i, o + 2] = z
+
+
+@njit(cache=True)
+def object_block(pos, mat, lin, ang, origin, c, s):
+    """``(N, 15)``: the object's position, first two rotation columns, linear and angular
+    velocity in each agent's heading frame (``pos``, ``lin``, ``ang``: ``(3,)``, ``mat``:
+    ``(3, 3)``)."""
+    n = c.shape[0]
+    out = np.empty((n, 15))
+    for i in range(n):
+        _turn(out, i, 0, pos[0] - origin[i, 0], pos[1] - origin[i, 1], pos[2] - origin[i, 2],
+              c[i], s[i])
+        _turn(out, i, 3, mat[0, 0], mat[1, 0], mat[2, 0], c[i], s[i])
+        _turn(out, i, 6, mat[0, 1], mat[1, 1], mat[2, 1], c[i], s[i])
+        _turn(out, i, 9, lin[0], lin[1], lin[2], c[i], s[i])
+        _turn(out, i, 12, ang[0], ang[1], ang[2], c[i], s[i])
+    return out
+
+
+@njit(cache=True)
+def free_vector(v, c, s):
+    """``(N, 3)``: one world vector ``(3,)`` in each agent's heading frame."""
+    n = c.shape[0]
+    out = np.empty((n, 3))
+    for i in range(n):
+        _turn(out, i, 0, v[0], v[1], v[2], c[i], s[i])
+    return out
+
+
+@njit(cache=True)
+def ref_object_block(next_pos, next_mat, mat, origin, c, s):
+    """``(N, 9)``: the next reference object position and the rotation to it from the current
+    one (``Y^T R' R^T Y``, first two columns), in each agent's heading frame."""
+    n = c.shape[0]
+    out = np.empty((n, 9))
+    m = np.empty((3, 3))
+    for r in range(3):
+        for q in range(3):
+            m[r, q] = (next_mat[r, 0] * mat[q, 0] + next_mat[r, 1] * mat[q, 1]
+                       + next_mat[r, 2] * mat[q, 2])
+    for i in range(n):
+        _turn(out, i, 0, next_pos[0] - origin[i, 0], next_pos[1] - origin[i, 1],
+              next_pos[2] - origin[i, 2], c[i], s[i])
+        for col in range(2):
+            yc0 = c[i] if col == 0 else -s[i]
+            yc1 = s[i] if col == 0 else c[i]
+            _turn(out, i, 3 + 3 * col, m[0, 0] * yc0 + m[0, 1] * yc1,
+                  m[1, 0] * yc0 + m[1, 1] * yc1, m[2, 0] * yc0 + m[2, 1] * yc1, c[i], s[i])
+    return out
+
+
+@njit(cache=True)
+def contact_mismatch(labels, contact):
+    """``(N,)`` mean of ``|[label == +1] - contact|`` over the bodies labelled +1 or -1."""
+    n, b = labels.shape
+    out = np.zeros(n)
+    for i in range(n):
+        care = 0
+        miss = 0.0
+        for j in range(b):
+            if labels[i, j] != 0:
+                care += 1
+                want = 1.0 if labels[i, j] == 1 else 0.0
+                miss += abs(want - contact[i, j])
+        out[i] = miss / max(care, 1)
+    return out
+
+
+@njit(cache=True)
+def effort(joint_vel, forces):
+    """``(N,)`` mean absolute hinge velocity and ``(N,)`` largest contact force."""
+    n = joint_vel.shape[0]
+    mean = np.zeros(n)
+    peak = np.zeros(n)
+    for i in range(n):
+        for j in range(joint_vel.shape[1]):
+            mean[i] += abs(joint_vel[i, j])
+        mean[i] /= joint_vel.shape[1]
+        peak[i] = forces[i].max()
+    return mean, peak
+
+
+@njit(cache=True)
+def mean_distance(a, b):
+    """``(N,)`` mean over bodies of ``|a - b|`` for ``(N, B, 3)`` arrays."""
+    n, m = a.shape[0], a.shape[1]
+    out = np.zeros(n)
+    for i in range(n):
+        for j in range(m):
+            out[i] += np.sqrt((a[i, j, 0] - b[i, j, 0]) ** 2 + (a[i, j, 1] - b[i, j, 1]) ** 2
+                              + (a[i, j, 2] - b[i, j, 2]) ** 2)
+        out[i] /= m
+    return out
+
