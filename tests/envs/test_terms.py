@@ -113,7 +113,11 @@ def test_heading_frame_puts_the_agent_at_origin_facing_x():
 
 
 def test_ig_encoding_decays_with_distance():
-    v = np.array([[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]])
-    enc = ob.encode_ig(v)
-    np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])
+    n = np.array([1.0, 0, 0, 0])
+    ig = np.array([[[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]]])
+    ctx = ob.ObsContext(np.zeros((1, 2, 3)), np.tile(n, (1, 2, 1)), np.zeros((1, 2, 3)),
+                        np.zeros((1, 2, 3)), np.zeros((1, 2)), np.zeros(3), n, np.zeros(3),
+                        np.zeros(3), ig)
+    enc = ob.interaction_graph(ctx).reshape(2, 3)
+    np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])  # v/|v| exp(-5 |v|)
     np.testing.assert_allclose(enc[0], 0.0)

@@ -13,6 +13,14 @@ from numba import njit
 
 
 @njit(cache=True)
+def _turn(out, i, o, x, y, z, c, s):
+    """Write ``(x, y, z)`` turned by minus the heading ``(c, s)`` into ``out[i, o:o + 3]``."""
+    out[i, o] = c * x + s * y
+    out[i, o + 1] = c * y - s * x
+    out[i, o + 2] = z
+
+
+@njit(cache=True)
 def heading(root_pos, root_quat):
     """Ground-plane origin ``(N, 3)`` and heading cosine, sine ``(N,)`` of each root."""
     n = root_pos.shape[0]
@@ -36,10 +44,8 @@ def local_vectors(a, sub, c, s):
     out = np.empty((n, 3 * k))
     for i in range(n):
         for j in range(k):
-            x, y = a[i, j, 0] - sub[i, 0], a[i, j, 1] - sub[i, 1]
-            out[i, 3 * j] = c[i] * x + s[i] * y
-            out[i, 3 * j + 1] = c[i] * y - s[i] * x
-            out[i, 3 * j + 2] = a[i, j, 2] - sub[i, 2]
+            _turn(out, i, 3 * j, a[i, j, 0] - sub[i, 0], a[i, j, 1] - sub[i, 1],
+                  a[i, j, 2] - sub[i, 2], c[i], s[i])
     return out
 
 
@@ -50,10 +56,7 @@ def local_free(a, c, s):
     out = np.empty((n, 3 * k))
     for i in range(n):
         for j in range(k):
-            x, y = a[i, j, 0], a[i, j, 1]
-            out[i, 3 * j] = c[i] * x + s[i] * y
-            out[i, 3 * j + 1] = c[i] * y - s[i] * x
-            out[i, 3 * j + 2] = a[i, j, 2]
+            _turn(out, i, 3 * j, a[i, j, 0], a[i, j, 1], a[i, j, 2], c[i], s[i])
     return out
 
 
@@ -64,10 +67,8 @@ def local_diff(a, b, c, s):
     out = np.empty((n, 3 * k))
     for i in range(n):
         for j in range(k):
-            x, y = a[i, j, 0] - b[i, j, 0], a[i, j, 1] - b[i, j, 1]
-            out[i, 3 * j] = c[i] * x + s[i] * y
-            out[i, 3 * j + 1] = c[i] * y - s[i] * x
-            out[i, 3 * j + 2] = a[i, j, 2] - b[i, j, 2]
+            _turn(out, i, 3 * j, a[i, j, 0] - b[i, j, 0], a[i, j, 1] - b[i, j, 1],
+                  a[i, j, 2] - b[i, j, 2], c[i], s[i])
     return out
 
 
@@ -267,13 +268,6 @@ def gaps_to_world(points, idx, rel, omat, n, b):
             for t in range(3):
                 out[i, j, t] = omat[t, 0] * gx + omat[t, 1] * gy + omat[t, 2] * gz
     return out
-
-
-@njit(cache=True)
-def _turn(out, i, o, x, y, z, c, s):
-    out[i, o] = c * x + s * y
-    out[i, o + 1] = c * y - s * x
-    out[i, o + 2] = z
 
 
 @njit(cache=True)

@@ -173,12 +173,6 @@ def trajectory(ctx: ObsContext) -> np.ndarray:
     return k.local_vectors(np.broadcast_to(ctx.traj, (len(c),) + ctx.traj.shape), o, c, s)
 
 
-def encode_ig(v: np.ndarray) -> np.ndarray:
-    """Interaction-graph vectors as direction times ``exp(-5 |v|)``: near contacts dominate."""
-    n = np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
-    return v / np.maximum(n, 1e-9) * np.exp(-IG_DECAY * n)
-
-
 ObsTerm = Callable[[ObsContext], np.ndarray]
 OBSERVATION_TERMS: dict[str, ObsTerm] = {
     "body_pos": body_pos, "body_rot": body_rot, "body_vel": body_vel,

@@ -53,10 +53,6 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
-DEVIATIONS = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos", "object_rot",
-              "object_vel", "object_angvel", "ig")
-
-
 def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
                          near_object: float) -> dict[str, np.ndarray]:
     """Every deviation ``D_k`` (each ``(N,)``) in one batch.
