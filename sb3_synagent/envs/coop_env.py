@@ -21,8 +21,8 @@ from sb3_synagent.common.rotations import quat_conj, quat_rotate
 from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.reference import Reference, build_reference
 from sb3_synagent.envs.sim_state import SimState, StateReader
-from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import kernels
+from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import rewards as rw
 from sb3_synagent.envs.terms import terminations as tm
 from sb3_synagent.motion.augment import duplicate_agent
@@ -52,11 +52,12 @@ class CoopManipulationEnv(ParallelEnv):
         self.clip_names = self._select_clips()
         self.possible_agents = [f"agent_{i}" for i in range(c.n_agents)]
         self.agents: list[str] = []
-        self._scenes: dict[str, Scene] = {}
-        self._readers: dict[str, StateReader] = {}
+        # one scene per (object, agent shapes); clips and references by clip name
+        self._scenes: dict[tuple, Scene] = {}
+        self._readers: dict[tuple, StateReader] = {}
         self._refs: dict[str, Reference] = {}
         self._clips: dict[str, Clip] = {}
-        self._trees: dict[str, cKDTree] = {}
+        self._trees: dict[tuple, cKDTree] = {}
         self._renderer = None
         self._rng = np.random.default_rng()
         self.obs_names = c.obs_terms or (obs_terms.IMITATION_OBS if c.task == "imitation"
