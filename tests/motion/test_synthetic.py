@@ -122,3 +122,13 @@ def test_centre_of_mass_over_the_feet_whenever_both_stand():
         assert hull.find_simplex(d.subtree_com[1][:2]) >= 0, f"COM off the feet at frame {t}"
         checked += 1
     assert checked > 20
+
+
+def test_dataset_records_how_it_was_made(synth_dataset):
+    from sb3_synagent import __version__
+    from sb3_synagent.motion import Dataset
+
+    made = Dataset.load(synth_dataset.root).created_by
+    assert made["version"] == __version__ and made["seed"] == 3
+    assert "git_revision" in made and made["command"] and made["created"]
+    assert made["subjects"].keys() == {"subj_tall", "subj_stocky"}

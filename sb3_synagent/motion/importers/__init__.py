@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_synagent.common.provenance import provenance
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.motion.importers.base import ImportReport, PickleNotAllowedError, import_many
 from sb3_synagent.motion.importers.core4d import read_core4d_sequence
@@ -111,7 +112,8 @@ def import_intermimic(src: str | Path, out: str | Path, objects_dir: str | Path 
     src = Path(src)
     objects_dir = Path(objects_dir) if objects_dir else None
     known = _object_names(objects_dir)
-    ds = Dataset.create(out, created_by={"importer": "intermimic", "source": str(src)})
+    ds = Dataset.create(out, created_by=provenance(importer="intermimic", source=str(src),
+                                                   fps=fps, strict=strict))
     report = import_many(_sources(src, "*.pt"), lambda p: [read_intermimic(p, known, fps)],
                          strict, progress)
     return _finish(ds, report, objects_dir)
@@ -124,7 +126,8 @@ def import_omomo_raw(src: str | Path, out: str | Path, objects_dir: str | Path |
     src = Path(src)
     objects_dir = Path(objects_dir) if objects_dir else None
     known = _object_names(objects_dir)
-    ds = Dataset.create(out, created_by={"importer": "omomo_raw", "source": str(src)})
+    ds = Dataset.create(out, created_by=provenance(importer="omomo_raw", source=str(src),
+                                                   strict=strict))
 
     def points(name: str, scale: float) -> np.ndarray:
         _copy_object(ds, objects_dir, name, scale)
@@ -150,8 +153,9 @@ def import_core4d(src: str | Path, out: str | Path, fps: float, up_axis: str,
     """CORE4D sequence folder(s) (a folder of them, or one) into a new dataset."""
     src = Path(src)
     objects_dir = Path(objects_dir) if objects_dir else None
-    ds = Dataset.create(out, created_by={"importer": "core4d", "source": str(src),
-                                         "fps": fps, "up_axis": up_axis})
+    ds = Dataset.create(out, created_by=provenance(importer="core4d", source=str(src), fps=fps,
+                                                   up_axis=up_axis, object=object_name,
+                                                   strict=strict))
     if not _copy_object(ds, objects_dir, object_name):
         raise KeyError(f"unknown object '{object_name}': give --objects with its mesh or "
                        "use a catalogue name")

@@ -16,6 +16,7 @@ import numpy as np
 from sb3_synagent import __version__
 from sb3_synagent.body.kinematics import Skeleton, angles_from_world
 from sb3_synagent.body.skeleton import BODY_NAMES
+from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.rotations import matrix_to_quat
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
@@ -113,9 +114,10 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
         jobs.append((f"pair_{a}_{b}_{{obj}}_{k:03d}", [shapes[a], shapes[b]], "pair",
                      [(str(o), int(sd)) for o, sd in zip(order, seeds)]))
     ds = Dataset.create(out, name=Path(out).name, description="synthetic carry clips",
-                        created_by={"generator": "sb3_synagent.motion.synthetic",
-                                    "version": __version__, "seed": seed,
-                                    "subjects": {s: list(v) for s, v in shapes.items()}})
+                        created_by=provenance(
+                            generator="sb3_synagent.motion.synthetic", seed=seed,
+                            subjects={s: list(v) for s, v in shapes.items()},
+                            solo_per_subject=solo_per_subject, pairs=pairs, fps=fps))
     used: set[tuple[str, ...]] = set()
     items = jobs
     if progress:
