@@ -24,13 +24,17 @@ from sb3_synagent.envs.sim_state import SimState, StateReader
 from sb3_synagent.envs.terms import kernels
 from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import rewards as rw
-from sb3_synagent.envs.terms import terminations as tm
 from sb3_synagent.motion.augment import duplicate_agent
 from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.sim.contacts import object_contact_forces
 from sb3_synagent.sim.scene import Scene, SceneConfig
+
+
+_RULES = (None, "root_height", "object_error", "body_error", "hand_contact")
+_INFO_KEYS = ("reward/imitation", "reward/contact", "reward/energy",
+              *(f"dev/{k}" for k in rw.DEVIATION_NAMES))
 
 
 class CoopManipulationEnv(ParallelEnv):
@@ -60,6 +64,7 @@ class CoopManipulationEnv(ParallelEnv):
         self._trees: dict[tuple, cKDTree] = {}
         self._renderer = None
         self._rng = np.random.default_rng()
+        self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
         self.obs_names = c.obs_terms or (obs_terms.IMITATION_OBS if c.task == "imitation"
                                          else obs_terms.TRAJECTORY_OBS)
         self._load(self.clip_names[0])
@@ -110,12 +115,12 @@ class CoopManipulationEnv(ParallelEnv):
         act = np.stack([np.asarray(actions[a], np.float64) for a in self.possible_agents])
         act = np.clip(act, -1.0, 1.0)
         nxt = min(self.t + 1, ref.n_steps - 1)
-        for i, slot in enumerate(self.scene.agents):
-            if c.action_mode == "residual":
-                target = ref.joint_angles[nxt, i] + c.residual_scale * act[i]
-            else:
-                target = slot.ctrl_low + (act[i] + 1.0) * 0.5 * (slot.ctrl_high - slot.ctrl_low)
-            self.scene.data.ctrl[slot.ctrl] = target
+        sc = self.scene
+        if c.action_mode == "residual":
+            target = ref.joint_angles[nxt] + c.residual_scale * act
+        else:
+            target = sc.ctrl_low + (act + 1.0) * 0.5 * (sc.ctrl_high - sc.ctrl_low)
+        sc.data.ctrl[sc.ctrl_index] = target.reshape(-1)
         stable = self.scene.step(c.substeps)
         self.t, self.steps = nxt, self.steps + 1
         if not stable:
@@ -294,44 +299,29 @@ class CoopManipulationEnv(ParallelEnv):
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
             return f, [{"reward/trajectory": float(f[i]), "dev/object_dist": dist}
                        for i in range(n)]
-        sim = {"body_pos": state.body_pos, "body_linvel": state.body_linvel,
-               "body_angvel": state.body_angvel, "ig": ctx.ig, "body_quat": state.body_quat,
-               "object_pos": state.object_pos, "object_linvel": state.object_linvel,
-               "object_angvel": state.object_angvel, "object_quat": state.object_quat}
-        want = {"body_pos": ref.body_pos[t], "body_linvel": ref.body_linvel[t],
-                "body_angvel": ref.body_angvel[t], "ig": ref.ig[t],
-                "body_quat": ref.body_quat[t], "object_pos": ref.object_pos[t],
-                "object_linvel": ref.object_linvel[t], "object_angvel": ref.object_angvel[t],
-                "object_quat": ref.object_quat[t]}
-        dev = rw.imitation_deviations(sim, want, c.reward.near_object)
-        factors = {"imitation": rw.imitation_factor(dev, c.reward),
-                   "contact": rw.contact_factor(ref.contact[t], contact, c.reward.contact),
-                   "energy": rw.energy_factor(state.joint_vel, forces, c.reward)}
-        total = factors["imitation"] * factors["contact"] * factors["energy"]
-        names = [f"reward/{k}" for k in factors] + [f"dev/{k}" for k in dev]
-        columns = [v.tolist() for v in (*factors.values(), *dev.values())]
-        infos = [dict(zip(names, row)) for row in zip(*columns)]
+        w = c.reward
+        table = kernels.imitation_reward(
+            state.body_pos, ref.body_pos[t], state.body_quat, ref.body_quat[t],
+            state.body_linvel, ref.body_linvel[t], state.body_angvel, ref.body_angvel[t],
+            ctx.ig, ref.ig[t], state.object_pos, ref.object_pos[t], state.object_quat,
+            ref.object_quat[t], state.object_linvel, ref.object_linvel[t], state.object_angvel,
+            ref.object_angvel[t], ref.contact[t], contact, state.joint_vel, forces,
+            self._lambdas, w.near_object, w.contact, w.joint_vel, w.force)
+        total = table[:, 0] * table[:, 1] * table[:, 2]
+        infos = [dict(zip(_INFO_KEYS, row)) for row in table.tolist()]
         return total, infos
 
     def _terminated(self, state: SimState, contact: np.ndarray) -> str | None:
+        """The first termination rule that fires (see :mod:`~sb3_synagent.envs.terms.
+        terminations` for each rule on its own), or None."""
         c, ref, t = self.config, self.ref, self.t
         th = c.termination
-        n = c.n_agents
-        rules = {
-            "root_height": tm.root_too_low(state.body_pos[:, 0], th.root_height),
-            "object_error": tm.object_error_exceeded(state.object_pos, ref.object_pos[t],
-                                                     th.object_error, n),
-        }
-        if c.task == "imitation":
-            rules["body_error"] = tm.body_error_exceeded(state.body_pos, ref.body_pos[t],
-                                                         th.body_error)
-            rules["hand_contact"], self._mismatch = tm.hand_mismatch(
-                ref.contact[t][:, self._hands], contact[:, self._hands], self._mismatch,
-                th.hand_mismatch_frames)
-        for name, fired in rules.items():
-            if fired.any():
-                return name
-        return None
+        code = kernels.first_termination(
+            state.body_pos[:, 0, 2], th.root_height, state.object_pos, ref.object_pos[t],
+            th.object_error, state.body_pos, ref.body_pos[t], th.body_error,
+            ref.contact[t][:, self._hands], contact[:, self._hands], self._mismatch,
+            th.hand_mismatch_frames, c.task == "imitation")
+        return _RULES[code]
 
     def _finish(self, obs, rewards, reason: str, success: bool, truncated: bool = False,
                 factors=None, extra=None):

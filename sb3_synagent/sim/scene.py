@@ -153,6 +153,11 @@ class Scene:
         for i, a in enumerate(self.agents):
             for g, k in a.geom_body.items():
                 self.geom_agent[g], self.geom_agent_body[g] = i, k
+        #: actuator indices of every agent, agent after agent (one write for all targets)
+        self.ctrl_index = np.concatenate([np.arange(a.ctrl.start, a.ctrl.stop)
+                                          for a in self.agents])
+        self.ctrl_low = np.stack([a.ctrl_low for a in self.agents])
+        self.ctrl_high = np.stack([a.ctrl_high for a in self.agents])
         self.is_object_geom = np.zeros(m.ngeom, bool)
         self.is_object_geom[self.object_geoms] = True
         self.floor_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "floor")
@@ -204,5 +209,5 @@ class Scene:
         mujoco.mj_kinematics(m, d)
         mujoco.mj_comPos(m, d)
         mujoco.mj_comVel(m, d)
-        after = sum(d.warning[w].number for w in _INSTABILITY)
-        return after == before and bool(np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all())
+        # MuJoCo's own checks flag NaN, Inf and huge values of qpos, qvel and qacc
+        return sum(d.warning[w].number for w in _INSTABILITY) == before

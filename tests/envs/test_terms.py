@@ -121,3 +121,69 @@ def test_ig_encoding_decays_with_distance():
     enc = ob.interaction_graph(ctx).reshape(2, 3)
     np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])  # v/|v| exp(-5 |v|)
     np.testing.assert_allclose(enc[0], 0.0)
+
+
+def _random_state(rng, n=2, b=5):
+    q = rng.normal(size=(n, b, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    oq = rng.normal(size=4)
+    return {"body_pos": rng.normal(size=(n, b, 3)), "body_linvel": rng.normal(size=(n, b, 3)),
+            "body_angvel": rng.normal(size=(n, b, 3)), "ig": rng.normal(size=(n, b, 3)) * 0.3,
+            "body_quat": q, "object_pos": rng.normal(size=3),
+            "object_linvel": rng.normal(size=3), "object_angvel": rng.normal(size=3),
+            "object_quat": oq / np.linalg.norm(oq)}
+
+
+def test_compiled_reward_equals_the_product_of_its_factors():
+    from sb3_synagent.envs.terms import kernels
+
+    rng = np.random.default_rng(0)
+    sim, ref = _random_state(rng), _random_state(rng)
+    labels = rng.integers(-1, 2, size=(2, 5)).astype(np.int8)
+    contact = rng.integers(0, 2, size=(2, 5)).astype(float)
+    qdot, forces = rng.normal(size=(2, 12)), rng.uniform(0, 300, size=(2, 5))
+    lam = np.array([W.deviation[k] for k in rw.DEVIATION_NAMES])
+    keys = ("body_pos", "body_quat", "body_linvel", "body_angvel", "ig")
+    okeys = ("object_pos", "object_quat", "object_linvel", "object_angvel")
+    args = [a for k in keys for a in (sim[k], ref[k])] + [a for k in okeys
+                                                           for a in (sim[k], ref[k])]
+    # the kernel's order: (sim, ref) pairs of the body arrays, then of the object's
+    table = kernels.imitation_reward(*args, labels, contact, qdot, forces, lam, W.near_object,
+                                     W.contact, W.joint_vel, W.force)
+    dev = rw.imitation_deviations(sim, ref, W.near_object)
+    np.testing.assert_allclose(table[:, 0], rw.imitation_factor(dev, W))
+    np.testing.assert_allclose(table[:, 1], rw.contact_factor(labels, contact, W.contact))
+    np.testing.assert_allclose(table[:, 2], rw.energy_factor(qdot, forces, W))
+    np.testing.assert_allclose(table[:, 3:], np.stack([dev[k] for k in rw.DEVIATION_NAMES], 1))
+
+
+@pytest.mark.parametrize("case", ["none", "root", "object", "body", "hand"])
+def test_compiled_termination_agrees_with_each_rule(case):
+    from sb3_synagent.envs.terms import kernels
+
+    th = tm.TerminationThresholds()
+    ref = np.zeros((2, 3, 3))
+    pos = ref.copy()
+    pos[:, 0, 2] = 0.9
+    ref[:, 0, 2] = 0.9
+    obj, robj = np.zeros(3), np.zeros(3)
+    labels = np.ones((2, 2), np.int8)
+    touch = np.ones((2, 2))
+    counter = np.zeros(2, np.int64)
+    if case == "root":
+        pos[1, 0, 2] = ref[1, 0, 2] = 0.2
+    elif case == "object":
+        obj[0] = 0.6
+    elif case == "body":
+        pos[0] += 0.7
+    elif case == "hand":
+        touch[1, 0] = 0.0
+        counter[1] = th.hand_mismatch_frames
+    code = kernels.first_termination(pos[:, 0, 2], th.root_height, obj, robj, th.object_error,
+                                     pos, ref, th.body_error, labels, touch, counter,
+                                     th.hand_mismatch_frames, True)
+    want = {"none": 0, "root": 1, "object": 2, "body": 3, "hand": 4}[case]
+    assert code == want
+    assert tm.root_too_low(pos[:, 0], th.root_height).any() == (case == "root")
+    assert tm.object_error_exceeded(obj, robj, th.object_error, 2).any() == (case == "object")
+    assert tm.body_error_exceeded(pos, ref, th.body_error).any() == (case == "body")

@@ -362,3 +362,65 @@ def mean_distance(a, b):
         out[i] /= m
     return out
 
+
+
+@njit(cache=True)
+def imitation_reward(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, opos, ropos, oquat,
+                     roquat, olin, rolin, oang, roang, labels, contact, joint_vel, forces,
+                     lam, near_object, w_contact, w_joint_vel, w_force):
+    """All of the imitation reward in one pass: ``(N, 12)`` rows of ``[imitation, contact,
+    energy, D_body_pos, D_body_rot, D_body_vel, D_body_angvel, D_object_pos, D_object_rot,
+    D_object_vel, D_object_angvel, D_ig]`` (``lam``: the nine deviation weights in that order).
+    The reward is the product of the first three columns."""
+    body = body_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, near_object)
+    obj = object_deviations(opos, ropos, oquat, roquat, olin, rolin, oang, roang)
+    miss = contact_mismatch(labels, contact)
+    mean_v, peak_f = effort(joint_vel, forces)
+    n = pos.shape[0]
+    out = np.empty((n, 12))
+    for i in range(n):
+        dev = (body[i, 0], body[i, 1], body[i, 2], body[i, 3], obj[0], obj[1], obj[2], obj[3],
+               body[i, 4])
+        total = 0.0
+        for k in range(9):
+            out[i, 3 + k] = dev[k]
+            total += lam[k] * dev[k]
+        out[i, 0] = np.exp(-total)
+        out[i, 1] = np.exp(-w_contact * miss[i])
+        out[i, 2] = np.exp(-w_joint_vel * mean_v[i] - w_force * peak_f[i])
+    return out
+
+
+@njit(cache=True)
+def first_termination(root_z, root_min, opos, ropos, object_limit, pos, rpos, body_limit,
+                      hand_labels, hand_contact, counter, hand_limit, imitation):
+    """The first rule that fires: 0 none, 1 root height, 2 object error, 3 body error, 4 hand
+    contact (imitation task only for 3 and 4). Updates the hand-mismatch ``counter`` in place."""
+    n = root_z.shape[0]
+    code = 0
+    for i in range(n):
+        if root_z[i] < root_min:
+            code = 1
+            break
+    if code == 0:
+        d = np.sqrt((opos[0] - ropos[0]) ** 2 + (opos[1] - ropos[1]) ** 2
+                    + (opos[2] - ropos[2]) ** 2)
+        if d > object_limit:
+            code = 2
+    if not imitation:
+        return code
+    if code == 0:
+        err = mean_distance(pos, rpos)
+        for i in range(n):
+            if err[i] > body_limit:
+                code = 3
+                break
+    for i in range(n):  # the counter runs every step, whatever fired
+        missing = False
+        for j in range(hand_labels.shape[1]):
+            if hand_labels[i, j] == 1 and hand_contact[i, j] < 0.5:
+                missing = True
+        counter[i] = counter[i] + 1 if missing else 0
+        if code == 0 and counter[i] > hand_limit:
+            code = 4
+    return code

@@ -53,6 +53,11 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
+#: The deviations, in the order the compiled reward reports them.
+DEVIATION_NAMES = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos",
+                   "object_rot", "object_vel", "object_angvel", "ig")
+
+
 def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
                          near_object: float) -> dict[str, np.ndarray]:
     """Every deviation ``D_k`` (each ``(N,)``) in one batch.
