@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
-from scipy.spatial import cKDTree
 
 from sb3_synagent.body.skeleton import HAND_BODIES
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
@@ -28,6 +27,7 @@ from sb3_synagent.motion.augment import duplicate_agent
 from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
 from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.objects.nearest import SurfaceIndex
 from sb3_synagent.sim.contacts import object_contact_forces
 from sb3_synagent.sim.scene import Scene, SceneConfig
 
@@ -61,7 +61,7 @@ class CoopManipulationEnv(ParallelEnv):
         self._readers: dict[tuple, StateReader] = {}
         self._refs: dict[str, Reference] = {}
         self._clips: dict[str, Clip] = {}
-        self._trees: dict[tuple, cKDTree] = {}
+        self._surfaces: dict[tuple, SurfaceIndex] = {}
         self._renderer = None
         self._rng = np.random.default_rng()
         self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
@@ -215,7 +215,7 @@ class CoopManipulationEnv(ParallelEnv):
                           self.dataset.object_asset(obj))
             self._scenes[key] = scene
             self._readers[key] = StateReader(scene)
-            self._trees[key] = cKDTree(scene.object.surface_points)
+            self._surfaces[key] = SurfaceIndex(scene.object.surface_points)
         if name not in self._refs:
             skels = [a.skeleton for a in self._scenes[key].agents]
             self._refs[name] = build_reference(clip, skels,
@@ -225,7 +225,7 @@ class CoopManipulationEnv(ParallelEnv):
             self._renderer.close()
             self._renderer = None
         self.scene, self.reader, self.ref = self._scenes[key], self._readers[key], self._refs[name]
-        self._tree = self._trees[key]
+        self._surface = self._surfaces[key]
         self._n_bodies = len(self.scene.agents[0].body_ids)
         names = self.scene.agents[0].skeleton.names
         self._hands = np.array([names.index(h) for h in HAND_BODIES])
@@ -258,13 +258,8 @@ class CoopManipulationEnv(ParallelEnv):
     # -- terms ---------------------------------------------------------------------------
     def _ig(self, state: SimState) -> tuple[np.ndarray, np.ndarray]:
         """World vectors ``(N, B, 3)`` from each body to the nearest surface point, and their
-        lengths ``(N, B)`` (KD-tree query in the object frame)."""
-        rel = kernels.into_object_frame(state.body_pos, state.object_pos, state.object_mat)
-        dist, idx = self._tree.query(rel)
-        n, b = state.body_pos.shape[:2]
-        gaps = kernels.gaps_to_world(self.scene.object.surface_points, idx, rel,
-                                     state.object_mat, n, b)
-        return gaps, dist.reshape(n, b)
+        lengths ``(N, B)``."""
+        return self._surface.gaps(state.body_pos, state.object_pos, state.object_mat)
 
     def _observe_state(self, state: SimState):
         """Observation, its context, contact indicators ``(N, B)`` and forces ``(N, B)``."""

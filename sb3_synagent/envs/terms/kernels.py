@@ -242,35 +242,6 @@ def gather_bodies(ids, root_of, xpos, xquat, xmat, cvel, subtree_com):
 
 
 @njit(cache=True)
-def into_object_frame(pos, opos, omat):
-    """``(N * B, 3)``: world points ``(N, B, 3)`` in the object's frame."""
-    n, b = pos.shape[0], pos.shape[1]
-    out = np.empty((n * b, 3))
-    for i in range(n):
-        for j in range(b):
-            dx, dy, dz = pos[i, j, 0] - opos[0], pos[i, j, 1] - opos[1], pos[i, j, 2] - opos[2]
-            for t in range(3):
-                out[i * b + j, t] = dx * omat[0, t] + dy * omat[1, t] + dz * omat[2, t]
-    return out
-
-
-@njit(cache=True)
-def gaps_to_world(points, idx, rel, omat, n, b):
-    """``(N, B, 3)`` world vectors from each query ``rel`` (object frame) to its nearest
-    surface point ``points[idx]``."""
-    out = np.empty((n, b, 3))
-    for i in range(n):
-        for j in range(b):
-            q = i * b + j
-            gx = points[idx[q], 0] - rel[q, 0]
-            gy = points[idx[q], 1] - rel[q, 1]
-            gz = points[idx[q], 2] - rel[q, 2]
-            for t in range(3):
-                out[i, j, t] = omat[t, 0] * gx + omat[t, 1] * gy + omat[t, 2] * gz
-    return out
-
-
-@njit(cache=True)
 def object_block(pos, mat, lin, ang, origin, c, s):
     """``(N, 15)``: the object's position, first two rotation columns, linear and angular
     velocity in each agent's heading frame (``pos``, ``lin``, ``ang``: ``(3,)``, ``mat``:
