@@ -62,6 +62,10 @@ class Reference:
     object_mat: np.ndarray | None = None
 
     def __post_init__(self):
+        # contiguous per-step slices: the compiled terms read them without copies
+        for name, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                setattr(self, name, np.ascontiguousarray(value))
         if self.body_mat is None:
             self.body_mat = quat_to_matrix(self.body_quat, unit=True)
         if self.object_mat is None:

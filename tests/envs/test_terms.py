@@ -106,9 +106,9 @@ def test_heading_frame_puts_the_agent_at_origin_facing_x():
     ctx = ob.ObsContext(pos, np.tile(q, (1, 2, 1)), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)),
                         np.zeros((1, 2)), np.array([1.0, 2.0, 0.5]), np.array([1.0, 0, 0, 0]),
                         np.zeros(3), np.zeros(3), np.zeros((1, 2, 3)))
-    np.testing.assert_allclose(ob.body_pos(ctx).reshape(2, 3), [[0, 0, 0.9], [1, 0, 0.9]],
+    np.testing.assert_allclose(ob.compose(ctx, ("body_pos",), np.float64).reshape(2, 3), [[0, 0, 0.9], [1, 0, 0.9]],
                                atol=1e-12)
-    rot = ob.body_rot(ctx).reshape(2, 6)
+    rot = ob.compose(ctx, ("body_rot",), np.float64).reshape(2, 6)
     np.testing.assert_allclose(rot[0], [1, 0, 0, 0, 1, 0], atol=1e-12)  # identity in its frame
 
 
@@ -118,7 +118,7 @@ def test_ig_encoding_decays_with_distance():
     ctx = ob.ObsContext(np.zeros((1, 2, 3)), np.tile(n, (1, 2, 1)), np.zeros((1, 2, 3)),
                         np.zeros((1, 2, 3)), np.zeros((1, 2)), np.zeros(3), n, np.zeros(3),
                         np.zeros(3), ig)
-    enc = ob.interaction_graph(ctx).reshape(2, 3)
+    enc = ob.compose(ctx, ("ig",), np.float64).reshape(2, 3)
     np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])  # v/|v| exp(-5 |v|)
     np.testing.assert_allclose(enc[0], 0.0)
 

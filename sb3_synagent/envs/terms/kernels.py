@@ -1,4 +1,4 @@
-"""Compiled (numba) loops behind the observation and reward terms.
+"""Compiled (numba) loops behind the reward and termination terms, and the state read.
 
 The terms run every control step on arrays of a few hundred numbers, where numpy spends more
 time dispatching its calls than computing: one of these loops replaces ten to thirty numpy
@@ -10,147 +10,6 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-
-@njit(cache=True)
-def _turn(out, i, o, x, y, z, c, s):
-    """Write ``(x, y, z)`` turned by minus the heading ``(c, s)`` into ``out[i, o:o + 3]``."""
-    out[i, o] = c * x + s * y
-    out[i, o + 1] = c * y - s * x
-    out[i, o + 2] = z
-
-
-@njit(cache=True)
-def heading(root_pos, root_quat):
-    """Ground-plane origin ``(N, 3)`` and heading cosine, sine ``(N,)`` of each root."""
-    n = root_pos.shape[0]
-    origin = np.zeros((n, 3))
-    c = np.empty(n)
-    s = np.empty(n)
-    for i in range(n):
-        w, x, y, z = root_quat[i, 0], root_quat[i, 1], root_quat[i, 2], root_quat[i, 3]
-        fx = 1.0 - 2.0 * (y * y + z * z)
-        fy = 2.0 * (x * y + w * z)
-        norm = max(np.sqrt(fx * fx + fy * fy), 1e-9)
-        c[i], s[i] = fx / norm, fy / norm
-        origin[i, 0], origin[i, 1] = root_pos[i, 0], root_pos[i, 1]
-    return origin, c, s
-
-
-@njit(cache=True)
-def local_vectors(a, sub, c, s):
-    """``(N, 3K)``: ``a[n, k] - sub[n]`` turned by minus agent n's heading."""
-    n, k = a.shape[0], a.shape[1]
-    out = np.empty((n, 3 * k))
-    for i in range(n):
-        for j in range(k):
-            _turn(out, i, 3 * j, a[i, j, 0] - sub[i, 0], a[i, j, 1] - sub[i, 1],
-                  a[i, j, 2] - sub[i, 2], c[i], s[i])
-    return out
-
-
-@njit(cache=True)
-def local_free(a, c, s):
-    """``(N, 3K)``: free vectors (velocities) turned by minus each heading."""
-    n, k = a.shape[0], a.shape[1]
-    out = np.empty((n, 3 * k))
-    for i in range(n):
-        for j in range(k):
-            _turn(out, i, 3 * j, a[i, j, 0], a[i, j, 1], a[i, j, 2], c[i], s[i])
-    return out
-
-
-@njit(cache=True)
-def local_diff(a, b, c, s):
-    """``(N, 3K)``: ``a - b`` (both ``(N, K, 3)``) turned by minus each heading."""
-    n, k = a.shape[0], a.shape[1]
-    out = np.empty((n, 3 * k))
-    for i in range(n):
-        for j in range(k):
-            _turn(out, i, 3 * j, a[i, j, 0] - b[i, j, 0], a[i, j, 1] - b[i, j, 1],
-                  a[i, j, 2] - b[i, j, 2], c[i], s[i])
-    return out
-
-
-@njit(cache=True)
-def local_ig(a, c, s, decay):
-    """``(N, 3K)``: interaction-graph vectors turned by minus each heading and encoded as
-    ``v / |v| * exp(-decay |v|)``."""
-    n, k = a.shape[0], a.shape[1]
-    out = np.empty((n, 3 * k))
-    for i in range(n):
-        for j in range(k):
-            x, y, z = a[i, j, 0], a[i, j, 1], a[i, j, 2]
-            length = np.sqrt(x * x + y * y + z * z)
-            g = np.exp(-decay * length) / max(length, 1e-9)
-            out[i, 3 * j] = (c[i] * x + s[i] * y) * g
-            out[i, 3 * j + 1] = (c[i] * y - s[i] * x) * g
-            out[i, 3 * j + 2] = z * g
-    return out
-
-
-@njit(cache=True)
-def local_rot6d(mats, c, s):
-    """``(N, 6K)``: the first two columns of each rotation ``(N, K, 3, 3)``, turned by minus
-    each heading (columns turn like vectors)."""
-    n, k = mats.shape[0], mats.shape[1]
-    out = np.empty((n, 6 * k))
-    for i in range(n):
-        for j in range(k):
-            for col in range(2):
-                x, y = mats[i, j, 0, col], mats[i, j, 1, col]
-                o = 6 * j + 3 * col
-                out[i, o] = c[i] * x + s[i] * y
-                out[i, o + 1] = c[i] * y - s[i] * x
-                out[i, o + 2] = mats[i, j, 2, col]
-    return out
-
-
-@njit(cache=True)
-def relative_rot6d(target, current, c, s):
-    """``(N, 6K)``: the rotation from each current orientation to its target, ``Y^T T C^T Y``
-    with ``Y`` the agent's heading (so the code does not change when the scene turns), first
-    two columns."""
-    n, k = target.shape[0], target.shape[1]
-    out = np.empty((n, 6 * k))
-    m = np.empty((3, 3))
-    for i in range(n):
-        for j in range(k):
-            for r in range(3):
-                for q in range(3):
-                    acc = 0.0
-                    for t in range(3):
-                        acc += target[i, j, r, t] * current[i, j, q, t]
-                    m[r, q] = acc
-            for col in range(2):
-                # column col of Y^T M Y: Y^T applied to (M Y)[:, col]
-                yc0 = c[i] if col == 0 else -s[i]
-                yc1 = s[i] if col == 0 else c[i]
-                vx = m[0, 0] * yc0 + m[0, 1] * yc1
-                vy = m[1, 0] * yc0 + m[1, 1] * yc1
-                vz = m[2, 0] * yc0 + m[2, 1] * yc1
-                o = 6 * j + 3 * col
-                out[i, o] = c[i] * vx + s[i] * vy
-                out[i, o + 1] = c[i] * vy - s[i] * vx
-                out[i, o + 2] = vz
-    return out
-
-
-@njit(cache=True)
-def body_linear_velocity(cvel, xpos, com):
-    """``(N, B, 3)`` velocity of each body origin from MuJoCo's ``cvel`` (angular, then linear
-    at the tree's subtree centre of mass ``com``)."""
-    n, b = xpos.shape[0], xpos.shape[1]
-    out = np.empty((n, b, 3))
-    for i in range(n):
-        for j in range(b):
-            rx, ry, rz = (xpos[i, j, 0] - com[i, j, 0], xpos[i, j, 1] - com[i, j, 1],
-                          xpos[i, j, 2] - com[i, j, 2])
-            wx, wy, wz = cvel[i, j, 0], cvel[i, j, 1], cvel[i, j, 2]
-            out[i, j, 0] = cvel[i, j, 3] + wy * rz - wz * ry
-            out[i, j, 1] = cvel[i, j, 4] + wz * rx - wx * rz
-            out[i, j, 2] = cvel[i, j, 5] + wx * ry - wy * rx
-    return out
 
 
 @njit(cache=True)
@@ -242,55 +101,6 @@ def gather_bodies(ids, root_of, xpos, xquat, xmat, cvel, subtree_com):
 
 
 @njit(cache=True)
-def object_block(pos, mat, lin, ang, origin, c, s):
-    """``(N, 15)``: the object's position, first two rotation columns, linear and angular
-    velocity in each agent's heading frame (``pos``, ``lin``, ``ang``: ``(3,)``, ``mat``:
-    ``(3, 3)``)."""
-    n = c.shape[0]
-    out = np.empty((n, 15))
-    for i in range(n):
-        _turn(out, i, 0, pos[0] - origin[i, 0], pos[1] - origin[i, 1], pos[2] - origin[i, 2],
-              c[i], s[i])
-        _turn(out, i, 3, mat[0, 0], mat[1, 0], mat[2, 0], c[i], s[i])
-        _turn(out, i, 6, mat[0, 1], mat[1, 1], mat[2, 1], c[i], s[i])
-        _turn(out, i, 9, lin[0], lin[1], lin[2], c[i], s[i])
-        _turn(out, i, 12, ang[0], ang[1], ang[2], c[i], s[i])
-    return out
-
-
-@njit(cache=True)
-def free_vector(v, c, s):
-    """``(N, 3)``: one world vector ``(3,)`` in each agent's heading frame."""
-    n = c.shape[0]
-    out = np.empty((n, 3))
-    for i in range(n):
-        _turn(out, i, 0, v[0], v[1], v[2], c[i], s[i])
-    return out
-
-
-@njit(cache=True)
-def ref_object_block(next_pos, next_mat, mat, origin, c, s):
-    """``(N, 9)``: the next reference object position and the rotation to it from the current
-    one (``Y^T R' R^T Y``, first two columns), in each agent's heading frame."""
-    n = c.shape[0]
-    out = np.empty((n, 9))
-    m = np.empty((3, 3))
-    for r in range(3):
-        for q in range(3):
-            m[r, q] = (next_mat[r, 0] * mat[q, 0] + next_mat[r, 1] * mat[q, 1]
-                       + next_mat[r, 2] * mat[q, 2])
-    for i in range(n):
-        _turn(out, i, 0, next_pos[0] - origin[i, 0], next_pos[1] - origin[i, 1],
-              next_pos[2] - origin[i, 2], c[i], s[i])
-        for col in range(2):
-            yc0 = c[i] if col == 0 else -s[i]
-            yc1 = s[i] if col == 0 else c[i]
-            _turn(out, i, 3 + 3 * col, m[0, 0] * yc0 + m[0, 1] * yc1,
-                  m[1, 0] * yc0 + m[1, 1] * yc1, m[2, 0] * yc0 + m[2, 1] * yc1, c[i], s[i])
-    return out
-
-
-@njit(cache=True)
 def contact_mismatch(labels, contact):
     """``(N,)`` mean of ``|[label == +1] - contact|`` over the bodies labelled +1 or -1."""
     n, b = labels.shape
@@ -332,7 +142,6 @@ def mean_distance(a, b):
                               + (a[i, j, 2] - b[i, j, 2]) ** 2)
         out[i] /= m
     return out
-
 
 
 @njit(cache=True)

@@ -2,19 +2,21 @@
 
 Every term maps an :class:`ObsContext` (the simulated state and the reference, ``N`` agents,
 ``B`` bodies) to an ``(N, D)`` block, in each agent's heading frame (origin at its root on the
-ground plane, x along its facing direction, z up). ``OBSERVATION_TERMS`` lists them; the
-environment concatenates the blocks named in its config, in that order.
+ground plane, x along its facing direction, z up). ``OBSERVATION_TERMS`` lists them with their
+widths; :func:`compose` gives the blocks named in a config side by side, in that order. Each
+term is a compiled writer in :mod:`~sb3_synagent.envs.terms.obs_kernels`, and one compiled pass
+runs all of a config's terms.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
 from sb3_synagent.common.rotations import quat_to_matrix
-from sb3_synagent.envs.terms import kernels as k
+from sb3_synagent.envs.terms import obs_kernels as k
 
 IG_DECAY = 5.0
 
@@ -34,8 +36,6 @@ class ObsContext:
     :param body_mat: ``(N, B, 3, 3)``, ``object_mat``: ``(3, 3)`` (and ``next_*_mat``): the
         rotation matrices of the quaternions when the caller has them already (MuJoCo's
         ``xmat``, a precomputed reference); computed from the quaternions otherwise
-
-    The terms run compiled loops (:mod:`~sb3_synagent.envs.terms.kernels`).
     """
 
     body_pos: np.ndarray
@@ -61,14 +61,7 @@ class ObsContext:
     object_mat: np.ndarray | None = None
     next_body_mat: np.ndarray | None = None
     next_object_mat: np.ndarray | None = None
-    _frame: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
     _mats: dict[str, np.ndarray] | None = None
-
-    def frame(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(origin (N, 3), cos (N,), sin (N,))`` of each agent's heading, computed once."""
-        if self._frame is None:
-            self._frame = k.heading(self.body_pos[:, 0], self.body_quat[:, 0])
-        return self._frame
 
     def mat(self, name: str) -> np.ndarray:
         """Rotation matrices of ``body`` / ``object`` / ``next_body`` / ``next_object``: the
@@ -82,104 +75,51 @@ class ObsContext:
         return self._mats[name]
 
 
-def body_pos(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` body positions relative to the agent's root on the ground."""
-    o, c, s = ctx.frame()
-    return k.local_vectors(ctx.body_pos, o, c, s)
+@dataclass(frozen=True)
+class ObsTerm:
+    """One observation term: its writer's code, its width ``(per body, per trajectory point,
+    fixed)`` and the context fields it needs beyond the simulated state."""
+
+    code: int
+    doc: str
+    per_body: int = 0
+    per_point: int = 0
+    fixed: int = 0
+    needs: tuple[str, ...] = ()
+
+    def width(self, n_bodies: int, n_points: int) -> int:
+        return self.per_body * n_bodies + self.per_point * n_points + self.fixed
 
 
-def body_rot(ctx: ObsContext) -> np.ndarray:
-    """``(N, 6B)`` body orientations (first two matrix columns)."""
-    _, c, s = ctx.frame()
-    return k.local_rot6d(ctx.mat("body"), c, s)
-
-
-def body_vel(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` body linear velocities."""
-    _, c, s = ctx.frame()
-    return k.local_free(ctx.body_linvel, c, s)
-
-
-def body_angvel(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` body angular velocities."""
-    _, c, s = ctx.frame()
-    return k.local_free(ctx.body_angvel, c, s)
-
-
-def contact(ctx: ObsContext) -> np.ndarray:
-    """``(N, B)`` 0/1 contact with the object."""
-    return ctx.contact.astype(np.float64)
-
-
-def object_state(ctx: ObsContext) -> np.ndarray:
-    """``(N, 15)`` object position, orientation (6), linear and angular velocity."""
-    o, c, s = ctx.frame()
-    return k.object_block(ctx.object_pos, ctx.mat("object"), ctx.object_linvel,
-                          ctx.object_angvel, o, c, s)
-
-
-def interaction_graph(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` encoded vectors from each body to the nearest object surface point."""
-    _, c, s = ctx.frame()
-    return k.local_ig(ctx.ig, c, s, IG_DECAY)
-
-
-def ref_body_pos(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` next reference body positions relative to the current simulated root."""
-    o, c, s = ctx.frame()
-    return k.local_vectors(ctx.next_body_pos, o, c, s)
-
-
-def ref_body_rot(ctx: ObsContext) -> np.ndarray:
-    """``(N, 6B)`` rotation from each simulated body to its next reference orientation."""
-    _, c, s = ctx.frame()
-    return k.relative_rot6d(ctx.mat("next_body"), ctx.mat("body"), c, s)
-
-
-def ref_object(ctx: ObsContext) -> np.ndarray:
-    """``(N, 9)`` next reference object position, and the rotation to it from the current."""
-    o, c, s = ctx.frame()
-    return k.ref_object_block(ctx.next_object_pos, ctx.mat("next_object"), ctx.mat("object"),
-                              o, c, s)
-
-
-def ref_ig(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` the reference interaction graph one step ahead, encoded."""
-    _, c, s = ctx.frame()
-    return k.local_ig(ctx.next_ig, c, s, IG_DECAY)
-
-
-def dev_body_pos(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` simulated minus reference body positions (current step)."""
-    _, c, s = ctx.frame()
-    return k.local_diff(ctx.body_pos, ctx.ref_body_pos, c, s)
-
-
-def dev_object(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3)`` simulated minus reference object position."""
-    _, c, s = ctx.frame()
-    return k.free_vector(ctx.object_pos - ctx.ref_object_pos, c, s)
-
-
-def dev_ig(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3B)`` simulated minus reference interaction graph."""
-    _, c, s = ctx.frame()
-    return k.local_diff(ctx.ig, ctx.ref_ig, c, s)
-
-
-def trajectory(ctx: ObsContext) -> np.ndarray:
-    """``(N, 3T)`` the next T target object positions relative to each agent."""
-    o, c, s = ctx.frame()
-    return k.local_vectors(np.broadcast_to(ctx.traj, (len(c),) + ctx.traj.shape), o, c, s)
-
-
-ObsTerm = Callable[[ObsContext], np.ndarray]
 OBSERVATION_TERMS: dict[str, ObsTerm] = {
-    "body_pos": body_pos, "body_rot": body_rot, "body_vel": body_vel,
-    "body_angvel": body_angvel, "contact": contact, "object": object_state,
-    "ig": interaction_graph, "ref_body_pos": ref_body_pos, "ref_body_rot": ref_body_rot,
-    "ref_object": ref_object, "ref_ig": ref_ig, "dev_body_pos": dev_body_pos,
-    "dev_object": dev_object, "dev_ig": dev_ig, "trajectory": trajectory,
+    "body_pos": ObsTerm(k.BODY_POS, "body positions relative to the agent's root on the "
+                        "ground", per_body=3),
+    "body_rot": ObsTerm(k.BODY_ROT, "body orientations (first two matrix columns)",
+                        per_body=6),
+    "body_vel": ObsTerm(k.BODY_VEL, "body linear velocities", per_body=3),
+    "body_angvel": ObsTerm(k.BODY_ANGVEL, "body angular velocities", per_body=3),
+    "contact": ObsTerm(k.CONTACT, "0/1 contact with the object", per_body=1),
+    "object": ObsTerm(k.OBJECT, "object position, orientation (6), linear and angular "
+                      "velocity", fixed=15),
+    "ig": ObsTerm(k.IG, "encoded vectors from each body to the nearest object surface point",
+                  per_body=3),
+    "ref_body_pos": ObsTerm(k.REF_BODY_POS, "next reference body positions relative to the "
+                            "current simulated root", per_body=3, needs=("next_body_pos",)),
+    "ref_body_rot": ObsTerm(k.REF_BODY_ROT, "rotation from each simulated body to its next "
+                            "reference orientation", per_body=6, needs=("next_body_quat",)),
+    "ref_object": ObsTerm(k.REF_OBJECT, "next reference object position, and the rotation to "
+                          "it from the current", fixed=9,
+                          needs=("next_object_pos", "next_object_quat")),
+    "ref_ig": ObsTerm(k.REF_IG, "the reference interaction graph one step ahead, encoded",
+                      per_body=3, needs=("next_ig",)),
+    "dev_body_pos": ObsTerm(k.DEV_BODY_POS, "simulated minus reference body positions "
+                            "(current step)", per_body=3, needs=("ref_body_pos",)),
+    "dev_object": ObsTerm(k.DEV_OBJECT, "simulated minus reference object position", fixed=3,
+                          needs=("ref_object_pos",)),
+    "dev_ig": ObsTerm(k.DEV_IG, "simulated minus reference interaction graph", per_body=3,
+                      needs=("ref_ig",)),
+    "trajectory": ObsTerm(k.TRAJECTORY, "the next T target object positions relative to each "
+                          "agent", per_point=3, needs=("traj",)),
 }
 AGENT_TERMS = ("body_pos", "body_rot", "body_vel", "body_angvel", "contact")
 OBJECT_TERMS = ("object", "ig")
@@ -188,7 +128,53 @@ IMITATION_OBS = AGENT_TERMS + OBJECT_TERMS + (
     "dev_ig")
 TRAJECTORY_OBS = AGENT_TERMS + OBJECT_TERMS + ("trajectory",)
 
+_MATRICES = ("body", "object", "next_body", "next_object")
+# the context arrays of the compiled pass after the simulated state, their ndim, and the
+# terms that read them (an empty stand-in goes where no named term does)
+_OPTIONAL = (("body", 4, (k.BODY_ROT, k.REF_BODY_ROT)), ("object", 2, (k.OBJECT, k.REF_OBJECT)),
+             ("ref_body_pos", 3, (k.DEV_BODY_POS,)), ("ref_object_pos", 1, (k.DEV_OBJECT,)),
+             ("ref_ig", 3, (k.DEV_IG,)), ("next_body_pos", 3, (k.REF_BODY_POS,)),
+             ("next_body", 4, (k.REF_BODY_ROT,)), ("next_object_pos", 1, (k.REF_OBJECT,)),
+             ("next_object", 2, (k.REF_OBJECT,)), ("next_ig", 3, (k.REF_IG,)),
+             ("traj", 2, (k.TRAJECTORY,)))
+_EMPTY = {1: np.zeros(0), 2: np.zeros((0, 3)), 3: np.zeros((0, 0, 3)),
+          4: np.zeros((0, 0, 3, 3))}
 
-def compose(ctx: ObsContext, names: tuple[str, ...]) -> np.ndarray:
-    """``(N, D)`` float32 concatenation of the named terms."""
-    return np.concatenate([OBSERVATION_TERMS[n](ctx) for n in names], axis=1).astype(np.float32)
+
+@functools.lru_cache(maxsize=64)
+def _plan(names: tuple[str, ...]) -> tuple[list[ObsTerm], np.ndarray, tuple[bool, ...]]:
+    """The terms of ``names``, their codes and which optional arrays they read."""
+    unknown = [n for n in names if n not in OBSERVATION_TERMS]
+    if unknown:
+        raise KeyError(f"unknown observation term '{unknown[0]}'; known: "
+                       f"{', '.join(OBSERVATION_TERMS)}")
+    terms = [OBSERVATION_TERMS[n] for n in names]
+    codes = {t.code for t in terms}
+    used = tuple(bool(codes & set(readers)) for _, _, readers in _OPTIONAL)
+    return terms, np.array([t.code for t in terms], np.int64), used
+
+
+def _present(ctx: ObsContext, name: str) -> bool:
+    if name in ("next_body_quat", "next_object_quat"):
+        name = name[:-5] + "_mat" if getattr(ctx, name) is None else name
+    return getattr(ctx, name) is not None
+
+
+def compose(ctx: ObsContext, names: tuple[str, ...], dtype=np.float32) -> np.ndarray:
+    """``(N, D)`` concatenation of the named terms, in one compiled pass."""
+    terms, codes, used = _plan(tuple(names))
+    missing = sorted({f for t in terms for f in t.needs if not _present(ctx, f)})
+    if missing:
+        raise ValueError(f"observation terms {list(names)} need '{missing[0]}' in the context "
+                         "(the reference of the imitation task, or the trajectory)")
+    n, b = ctx.body_pos.shape[:2]
+    n_points = 0 if ctx.traj is None else len(ctx.traj)
+    widths = np.array([t.width(b, n_points) for t in terms], np.int64)
+    out = np.empty((n, int(widths.sum())), dtype)
+    optional = [(ctx.mat(name) if name in _MATRICES else getattr(ctx, name)) if use
+                else _EMPTY[ndim] for (name, ndim, _), use in zip(_OPTIONAL, used)]
+    body_mat, object_mat, *rest = optional
+    k.compose(codes, widths, out, ctx.body_pos, ctx.body_quat, body_mat, ctx.body_linvel,
+              ctx.body_angvel, ctx.contact, ctx.object_pos, object_mat, ctx.object_linvel,
+              ctx.object_angvel, ctx.ig, *rest, IG_DECAY)
+    return out
