@@ -1,0 +1,142 @@
+"""Retarget one clip onto our humanoid: build the Interact Mesh on the source, solve, check.
+
+The mesh's vertices per frame: each person's joints, ``object_points`` of the object's surface
+(farthest-point sampled, posed by the clip) and floor anchors under each source foot joint
+(so the mesh also holds the feet's relation to the ground). All people are solved jointly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sb3_synagent.body.kinematics import Skeleton, world_quats
+from sb3_synagent.body.shape import check_shape
+from sb3_synagent.body.skeleton import FOOT_BODIES, HandsMode, body_names
+from sb3_synagent.common.rotations import quat_to_matrix
+from sb3_synagent.motion.clip import AgentMotion, Clip
+from sb3_synagent.retarget.direct import source_angles
+from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
+from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
+
+
+@dataclass
+class RetargetConfig:
+    """:param hands: ``none`` solves the 22 body joints (the clip keeps only those), ``full``
+        all 52
+    :param object_points: object surface points in the mesh
+    :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
+        still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
+    :param floor_anchors: floor points under the source's feet join the mesh
+    """
+
+    hands: HandsMode = "full"
+    mesh_form: MeshForm = "edges"
+    mesh_weights: Weights = "uniform"
+    object_points: int = 64
+    foot_still_speed: float = 0.3
+    floor_anchors: bool = True
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+
+@dataclass
+class RetargetResult:
+    clip: Clip
+    bad_frames: list[int]
+    seconds: float
+    source_shapes: list[np.ndarray] | None = None
+
+    @property
+    def fps(self) -> float:
+        return self.clip.n_frames / max(self.seconds, 1e-9)
+
+
+def _leg_length(pos: np.ndarray, names: tuple[str, ...]) -> float:
+    """Mean hip-knee-ankle length over both legs and all frames of ``pos`` ``(T, B, 3)``."""
+    total = 0.0
+    for side in "LR":
+        hip, knee, ankle = (names.index(f"{side}_{b}") for b in ("Hip", "Knee", "Ankle"))
+        total += np.linalg.norm(pos[:, hip] - pos[:, knee], axis=-1).mean()
+        total += np.linalg.norm(pos[:, knee] - pos[:, ankle], axis=-1).mean()
+    return total / 2
+
+
+def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
+                  config: RetargetConfig, names: tuple[str, ...],
+                  anchors_from: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """``(T, V, 3)`` vertices (joints ``(T, N, B, 3)`` first, then fixed ones) and the fixed
+    ones alone. Floor anchors sit under the feet of ``anchors_from`` (default: ``joints``)."""
+    t, n, b = joints.shape[:3]
+    pick = farthest_points(surface_points, config.object_points)
+    rot = quat_to_matrix(clip.object_quat)
+    obj = np.einsum("tij,kj->tki", rot, surface_points[pick]) + clip.object_pos[:, None]
+    fixed = [obj]
+    if config.floor_anchors:
+        feet = [names.index(f) for f in FOOT_BODIES if f in names]
+        src = joints if anchors_from is None else anchors_from
+        anchors = src[:, :, feet].reshape(t, -1, 3).copy()
+        anchors[..., 2] = 0.0
+        fixed.append(anchors)
+    fixed_arr = np.concatenate(fixed, 1)
+    return np.concatenate([joints.reshape(t, n * b, 3), fixed_arr], 1), fixed_arr
+
+
+def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarray],
+                  config: RetargetConfig) -> tuple[Problem, np.ndarray]:
+    """The solver's problem for ``clip`` onto bodies of ``shapes``, and the source joints."""
+    names = body_names(config.hands)
+    src = np.stack([a.body_pos[:, [a.body_index(n) for n in names]] for a in clip.agents], 1)
+    verts, fixed = mesh_vertices(src, clip, surface_points, config, names)
+    n_joints = src.shape[1] * src.shape[2]
+    movable = np.zeros(verts.shape[1], bool)
+    movable[:n_joints] = True
+    mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights)
+    feet = np.array([names.index(f) for f in FOOT_BODIES])
+    step = np.zeros(src.shape[:2] + (len(feet),))
+    step[1:] = np.linalg.norm(np.diff(src[:, :, feet, :2], axis=0), axis=-1)
+    still = step < config.foot_still_speed / clip.fps
+    still[0] = False
+    root_pos = src[:, :, 0].copy()
+    for i, (agent, beta) in enumerate(zip(clip.agents, shapes)):
+        target_leg = _leg_length(Skeleton.from_shape(beta, config.hands).tpose_positions()[None],
+                                 names)
+        root_pos[:, i, 2] += target_leg - _leg_length(src[:, i], names)
+    root_rot = np.stack([quat_to_matrix(a.root_quat) for a in clip.agents], 1)
+    angles = np.stack([source_angles(a, names) for a in clip.agents], 1)
+    problem = Problem(names, mesh, verts, fixed, root_pos, root_rot, angles, feet, still,
+                      np.stack(shapes), clip.fps)
+    return problem, src
+
+
+def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = None,
+                  config: RetargetConfig | None = None, progress=None) -> RetargetResult:
+    """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None).
+
+    Frames where the solver failed (not finite, or ended worse than it started) are listed
+    in ``bad_frames``; the caller decides (the CLI never writes such a clip silently)."""
+    config = config or RetargetConfig()
+    shapes = [check_shape(s) for s in (shapes or [None] * clip.n_agents)]
+    if len(shapes) != clip.n_agents:
+        raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} "
+                         "shapes")
+    start = time.perf_counter()
+    problem, _ = build_problem(clip, surface_points, shapes, config)
+    sol = solve(problem, config.solver, progress)
+    agents = []
+    for i, (src, beta) in enumerate(zip(clip.agents, shapes)):
+        skel = Skeleton.from_shape(beta, config.hands)
+        pos, rot = skel.forward_angles(sol.root_pos[:, i], world_quats(sol.root_rot[:, i]),
+                                       sol.angles[:, i])
+        labels = src.contact[:, [src.body_index(n) for n in skel.names]]
+        agents.append(AgentMotion(skel.names, pos, world_quats(rot), labels, sol.angles[:, i],
+                                  "synagent", beta.copy()))
+    bad = np.flatnonzero(~sol.converged).tolist()
+    meta = {**clip.meta, "retarget": {"method": "interact_mesh", "mesh": config.mesh_form,
+                                      "weights": config.mesh_weights,
+                                      "hands": config.hands, "window": config.solver.window,
+                                      "source_skeleton": clip.agents[0].skeleton}}
+    out = clip.with_agents(agents, meta=meta)
+    return RetargetResult(out, bad, time.perf_counter() - start)
+
