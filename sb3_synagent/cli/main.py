@@ -1,4 +1,4 @@
-"""The ``synagent`` command: one sub-command module per area (``data`` now)."""
+"""The ``synagent`` command: one sub-command module per area."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, play
+from sb3_synagent.cli import data, play, retarget
 
 
 class UserError(Exception):
@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     data.register(sub)
     play.register(sub)
+    retarget.register(sub)
     return parser
 
 

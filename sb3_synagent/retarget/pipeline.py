@@ -19,6 +19,7 @@ from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
 from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
+from sb3_synagent.retarget.smoothing import SmoothConfig, smooth_motion
 from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
 
 
@@ -111,7 +112,8 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
 
 
 def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = None,
-                  config: RetargetConfig | None = None, progress=None) -> RetargetResult:
+                  config: RetargetConfig | None = None, progress=None,
+                  smooth: SmoothConfig | None = None) -> RetargetResult:
     """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None).
 
     Frames where the solver failed (not finite, or ended worse than it started) are listed
@@ -124,6 +126,11 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
     start = time.perf_counter()
     problem, _ = build_problem(clip, surface_points, shapes, config)
     sol = solve(problem, config.solver, progress)
+    if smooth is not None:
+        root, quat, angles = smooth_motion(sol.root_pos, world_quats(sol.root_rot), sol.angles,
+                                           clip.fps, smooth)
+        sol.root_pos, sol.root_rot = np.ascontiguousarray(root), quat_to_matrix(quat)
+        sol.angles = np.ascontiguousarray(angles)
     agents = []
     for i, (src, beta) in enumerate(zip(clip.agents, shapes)):
         skel = Skeleton.from_shape(beta, config.hands)
@@ -136,7 +143,8 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
     meta = {**clip.meta, "retarget": {"method": "interact_mesh", "mesh": config.mesh_form,
                                       "weights": config.mesh_weights,
                                       "hands": config.hands, "window": config.solver.window,
-                                      "source_skeleton": clip.agents[0].skeleton}}
+                                      "source_skeleton": clip.agents[0].skeleton,
+                                      "smooth": None if smooth is None else smooth.__dict__}}
     out = clip.with_agents(agents, meta=meta)
     return RetargetResult(out, bad, time.perf_counter() - start)
 

@@ -12,6 +12,8 @@ zero-phase Butterworth low-pass on the unwrapped hinge angles.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from scipy.linalg import solveh_banded
 from scipy.signal import butter, filtfilt
@@ -58,3 +60,44 @@ def lowpass_angles(angles: np.ndarray, cutoff_hz: float, fps: float, order: int 
     if pad < 1:
         return angles.copy()
     return filtfilt(b, a, np.unwrap(angles, axis=0), axis=0, padlen=pad)
+
+
+@dataclass
+class SmoothConfig:
+    """:param root_cutoff_hz: Sobolev cutoff of the root translation
+    :param angle_cutoff_hz: low-pass cutoff of the hinge angles (without SmoothNet weights)
+    :param smoothnet: trained SmoothNet weights for the rotations, or None
+    """
+
+    root_cutoff_hz: float = 3.0
+    angle_cutoff_hz: float = 6.0
+    smoothnet: str | None = None
+
+
+def lowpass_quats(quat: np.ndarray, cutoff_hz: float, fps: float) -> np.ndarray:
+    """Zero-phase low-pass of unit quaternions ``(T, ..., 4)`` (signs made continuous first,
+    renormalised after: fine for the small angles between neighbouring frames)."""
+    q = np.array(quat, dtype=np.float64)
+    for t in range(1, len(q)):
+        flip = (q[t] * q[t - 1]).sum(-1, keepdims=True) < 0
+        q[t] = np.where(flip, -q[t], q[t])
+    b, a = butter(2, cutoff_hz / (fps / 2))
+    pad = min(3 * max(len(a), len(b)), len(q) - 1)
+    if pad < 1:
+        return q
+    out = filtfilt(b, a, q, axis=0, padlen=pad)
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def smooth_motion(root_pos: np.ndarray, root_quat: np.ndarray, angles: np.ndarray, fps: float,
+                  config: SmoothConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Smoothed root positions ``(T, ...)``, root rotations and hinge angles. The root's
+    rotation is filtered with the hinge angles: joints often compensate a jittering root, and
+    filtering one without the other moves the limbs."""
+    root = sobolev_smooth(root_pos, sobolev_alpha(config.root_cutoff_hz, fps))
+    quat = lowpass_quats(root_quat, config.angle_cutoff_hz, fps)
+    if config.smoothnet:
+        from sb3_synagent.retarget.smoothnet import SmoothNet
+
+        return root, quat, SmoothNet.load(config.smoothnet).smooth(angles)
+    return root, quat, lowpass_angles(angles, config.angle_cutoff_hz, fps)

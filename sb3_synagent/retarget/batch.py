@@ -1,0 +1,140 @@
+"""Retarget a whole dataset, clip by clip (in worker processes), with the quality report.
+
+Each clip is retargeted, optionally smoothed, and scored next to direct transfer. A clip with
+bad frames (solver not finite, or ending worse than it started) is reported and not written;
+``strict`` makes it fatal. The new dataset holds the good clips and their objects.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sb3_synagent.body.kinematics import Skeleton
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.provenance import provenance
+from sb3_synagent.motion.clip import Clip
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.retarget import report as rp
+from sb3_synagent.retarget.direct import direct_clip
+from sb3_synagent.retarget.pipeline import RetargetConfig, build_problem, mesh_vertices, \
+    retarget_clip
+from sb3_synagent.retarget.smoothing import SmoothConfig
+
+
+@dataclass
+class BatchReport:
+    written: list[str] = field(default_factory=list)
+    failures: list[tuple[str, str]] = field(default_factory=list)
+    rows: list[rp.RetargetQuality] = field(default_factory=list)
+
+    def summary(self) -> dict:
+        return rp.summarize(self.rows)
+
+
+def _quality(clip: Clip, candidate: Clip, ds: Dataset, config: RetargetConfig, shapes,
+             method: str, fps: float | None) -> rp.RetargetQuality:
+    asset = ds.object_asset(clip.object_name)
+    problem, src = build_problem(clip, asset.surface_points, shapes, config)
+    joints = np.stack([a.body_pos for a in candidate.agents], 1)
+    verts, _ = mesh_vertices(joints, clip, asset.surface_points, config, problem.names,
+                             anchors_from=src)
+    return rp.evaluate(candidate, clip, asset, problem.mesh, problem.source, verts, method, fps)
+
+
+def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
+                 smooth: SmoothConfig | None):
+    """Worker job: ``(clip or None, quality rows, failure reason or None)``."""
+    import torch
+
+    torch.set_num_threads(1)
+    ds = Dataset.load(src_root)
+    try:
+        clip = ds.clip(name)
+        asset = ds.object_asset(clip.object_name)
+        shapes = [shape] * clip.n_agents
+        result = retarget_clip(clip, asset.surface_points, shapes, config, smooth=smooth)
+        out = result.clip
+        skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
+        rows = [_quality(clip, direct_clip(clip, skels), ds, config, shapes, "direct", None),
+                _quality(clip, out, ds, config, shapes, "retargeted", result.fps)]
+    except (ValueError, KeyError) as exc:
+        return None, [], f"{exc}"
+    if result.bad_frames:
+        frames = result.bad_frames
+        return None, rows, (f"solver failed on {len(frames)} frame(s) (first {frames[:5]}): "
+                            "not written")
+    return out, rows, None
+
+
+def _copy_objects(src: Dataset, dst: Dataset, names: set[str]) -> None:
+    for name in sorted(names):
+        spec = src.objects[name]
+        folder = src.root / "objects" / name
+        if folder.is_dir():
+            shutil.copytree(folder, dst.root / "objects" / name, dirs_exist_ok=True)
+        dst.add_object(name, dict(spec))
+
+
+def retarget_dataset(src: str | Path, out: str | Path, shape=None,
+                     config: RetargetConfig | None = None, smooth: SmoothConfig | None = None,
+                     workers: int = 1, pair: bool = False, strict: bool = False,
+                     clips: list[str] | None = None, progress: bool = True) -> BatchReport:
+    """Retarget the clips of dataset ``src`` onto our humanoid with ``shape`` into ``out``.
+
+    The people of a clip are always solved together; ``pair`` keeps only the clips with two
+    or more people (the two-person subsets)."""
+    from tqdm import tqdm
+
+    config = config or RetargetConfig()
+    source = Dataset.load(src)
+    names = clips or source.names()
+    if pair:
+        names = [e.name for e in source.clips if e.name in names and e.n_agents >= 2]
+    dst = Dataset.create(out, created_by=provenance(
+        retarget={"source": str(src), "shape": None if shape is None else list(map(float, shape)),
+                  "hands": config.hands, "mesh": config.mesh_form, "pair": pair,
+                  "smooth": None if smooth is None else smooth.__dict__}))
+    report = BatchReport()
+    jobs = [(str(src), n, shape, config, smooth) for n in names]
+    bar = tqdm(total=len(jobs), desc="retarget", unit="clip", file=sys.stderr,
+               disable=not progress)
+    pool = None
+    if workers > 1:
+        pool = multiprocessing.get_context("spawn").Pool(workers)
+        results = pool.imap(_star, jobs)
+    else:
+        results = map(_star, jobs)
+    try:
+        for name, (clip, rows, failure) in zip(names, results):
+            report.rows += rows
+            if failure:
+                report.failures.append((name, failure))
+                bar.write(f"{name}: {failure}")
+                if strict:
+                    raise ValueError(f"{name}: {failure} (--strict)")
+            else:
+                if clip.object_name not in dst.objects:
+                    _copy_objects(source, dst, {clip.object_name})
+                dst.add_clip(clip)
+                report.written.append(name)
+            bar.update(1)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.terminate()
+    dst.save()
+    atomic_write_json(Path(out) / "retarget_report.json", {
+        "summary": report.summary(), "failures": report.failures,
+        "clips": [r.as_dict() for r in report.rows]})
+    atomic_write_text(Path(out) / "retarget_report.txt", rp.format_summary(report.summary()))
+    return report
+
+
+def _star(job):
+    return retarget_one(*job)
