@@ -27,9 +27,8 @@ def register(sub) -> None:
                    help="Interact Mesh energy: tetrahedron edges (paper) or Laplacian coordinates")
     p.add_argument("--weights", choices=("uniform", "inverse_distance"), default="uniform",
                    help="Laplacian neighbour weights")
-    p.add_argument("--window", type=int, default=64,
-                   help="frames solved together (1 = per-frame solve, warm-started)")
-    p.add_argument("--iters", type=int, default=80, help="L-BFGS iterations per window")
+    p.add_argument("--iters", type=int, default=20,
+                   help="Levenberg-Marquardt iterations per frame (at most)")
     p.add_argument("--workers", type=int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
     p.add_argument("--strict", action="store_true", help="stop at the first failed clip")
@@ -66,7 +65,7 @@ def cmd_retarget(args: argparse.Namespace) -> int:
         raise ValueError("--smoothnet needs --smooth")
     shape = parse_agent(args.agent)
     config = RetargetConfig(hands=args.hands, mesh_form=args.mesh, mesh_weights=args.weights,
-                            solver=SolverConfig(window=args.window, iters=args.iters))
+                            solver=SolverConfig(iters=args.iters))
     smooth = SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) \
         if args.smooth else None
     report = retarget_dataset(args.src, args.out, shape, config, smooth, args.workers,

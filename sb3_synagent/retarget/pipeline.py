@@ -31,6 +31,9 @@ class RetargetConfig:
     :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
         still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
     :param floor_anchors: floor points under the source's feet join the mesh
+    :param scale_body: rows within one person compare with the source scaled by the size ratio
+        of the two bodies (see :mod:`~sb3_synagent.retarget.mesh`); False: the paper's plain
+        energy
     """
 
     hands: HandsMode = "full"
@@ -39,6 +42,7 @@ class RetargetConfig:
     object_points: int = 64
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
+    scale_body: bool = True
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -62,6 +66,18 @@ def _leg_length(pos: np.ndarray, names: tuple[str, ...]) -> float:
         total += np.linalg.norm(pos[:, hip] - pos[:, knee], axis=-1).mean()
         total += np.linalg.norm(pos[:, knee] - pos[:, ankle], axis=-1).mean()
     return total / 2
+
+
+def size_ratio(source_pos: np.ndarray, target: Skeleton, names: tuple[str, ...]) -> float:
+    """Target-to-source ratio of the summed bone lengths of the body (fingers left out)."""
+    from sb3_synagent.body.skeleton import FINGER_BODIES, parent_indices
+
+    parents = parent_indices(names)
+    bones = [i for i in range(1, len(names)) if names[i] not in FINGER_BODIES]
+    src = sum(np.linalg.norm(source_pos[:, i] - source_pos[:, parents[i]], axis=-1).mean()
+              for i in bones)
+    tgt = sum(np.linalg.norm(target.offsets[i]) for i in bones)
+    return float(tgt / max(src, 1e-9))
 
 
 def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
@@ -89,11 +105,19 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
     """The solver's problem for ``clip`` onto bodies of ``shapes``, and the source joints."""
     names = body_names(config.hands)
     src = np.stack([a.body_pos[:, [a.body_index(n) for n in names]] for a in clip.agents], 1)
+    if not np.isfinite(src).all():
+        frame = int(np.argwhere(~np.isfinite(src))[0][0])
+        raise ValueError(f"clip '{clip.name}': field 'body_pos' is not finite (first at frame "
+                         f"{frame}); nothing to retarget there")
     verts, fixed = mesh_vertices(src, clip, surface_points, config, names)
     n_joints = src.shape[1] * src.shape[2]
     movable = np.zeros(verts.shape[1], bool)
     movable[:n_joints] = True
-    mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights)
+    owner = np.full(verts.shape[1], -1)
+    owner[:n_joints] = np.repeat(np.arange(src.shape[1]), src.shape[2])
+    scales = np.array([size_ratio(src[:, i], Skeleton.from_shape(b, config.hands), names)
+                       for i, b in enumerate(shapes)]) if config.scale_body else None
+    mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights, owner, scales)
     feet = np.array([names.index(f) for f in FOOT_BODIES])
     step = np.zeros(src.shape[:2] + (len(feet),))
     step[1:] = np.linalg.norm(np.diff(src[:, :, feet, :2], axis=0), axis=-1)
@@ -142,7 +166,7 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
     bad = np.flatnonzero(~sol.converged).tolist()
     meta = {**clip.meta, "retarget": {"method": "interact_mesh", "mesh": config.mesh_form,
                                       "weights": config.mesh_weights,
-                                      "hands": config.hands, "window": config.solver.window,
+                                      "hands": config.hands,
                                       "source_skeleton": clip.agents[0].skeleton,
                                       "smooth": None if smooth is None else smooth.__dict__}}
     out = clip.with_agents(agents, meta=meta)

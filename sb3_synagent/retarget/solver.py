@@ -1,13 +1,11 @@
-"""The Interact Mesh retargeting solve: every person of a clip at once, window by window.
+"""The Interact Mesh retargeting solve: per frame, every person of the clip at once.
 
-Per frame the objective is the paper's: mesh (Laplacian) consistency + temporal smoothness +
-joint position limits + joint speed limits + foot-skate, plus a floor term (the mesh holds the
-floor only through anchors under the feet, so nothing else stops a joint going below it).
-Variables per person and frame: root position, a root rotation correction (rotation vector)
-and the hinge angles in the simulator's convention. Frames are solved ``window`` at a time by
-L-BFGS, each window warm-started from the source carrying the previous window's last
-correction, its first frame tied to the previous window's last; ``window=1`` is the paper's
-per-frame solve warm-started from the previous frame.
+Per frame the objective is the paper's, as a sum of squared residuals: mesh (Laplacian)
+consistency + temporal smoothness + joint position limits + joint speed limits + foot skate,
+plus a floor term (the mesh holds the floor only through anchors under the feet, so nothing
+else stops a joint going below it). Each frame is solved by Levenberg-Marquardt with analytic
+derivatives (:mod:`~sb3_synagent.retarget.jacobian`), warm-started from the previous frame:
+the start is the source's pose plus the previous frame's correction.
 """
 
 from __future__ import annotations
@@ -15,35 +13,35 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import torch
 
+from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import joint_range_deg
-from sb3_synagent.retarget import energy as en
-from sb3_synagent.retarget.bridge import DTYPE, BridgeBody, axis_angle, euler_xyz
+from sb3_synagent.common.rotations import axis_angle_to_matrix
+from sb3_synagent.retarget.jacobian import FrameKinematics
 from sb3_synagent.retarget.mesh import InteractMesh
 
 
 @dataclass
 class SolverWeights:
-    """Weights of the objective's terms (mesh energy in m^2, angles in rad)."""
+    """Weights of the objective's terms (squared residuals: mesh in m, angles in rad)."""
 
     mesh: float = 1.0
     smooth: float = 0.02
     limits: float = 100.0
     speed: float = 10.0
-    skate: float = 20.0
+    skate: float = 50.0
     ground: float = 100.0
 
 
 @dataclass
 class SolverConfig:
-    """:param window: frames solved together (1 = the paper's per-frame solve)
-    :param iters: L-BFGS iterations per window
+    """:param iters: Levenberg-Marquardt iterations per frame (at most)
+    :param tolerance: stop when the cost falls by less than this fraction
     :param joint_speed_limit: rad/s
     """
 
-    window: int = 64
-    iters: int = 80
+    iters: int = 20
+    tolerance: float = 1e-6
     joint_speed_limit: float = 15.0
     weights: SolverWeights = field(default_factory=SolverWeights)
 
@@ -81,106 +79,151 @@ class Solution:
     root_rot: np.ndarray  # (T, N, 3, 3)
     angles: np.ndarray  # (T, N, B-1, 3)
     body_pos: np.ndarray  # (T, N, B, 3)
-    frame_energy: np.ndarray  # (T,) final objective per window, spread over its frames
+    frame_cost: np.ndarray  # (T,) final objective
     converged: np.ndarray  # (T,) bool
 
 
+class _FrameMesh:
+    """The mesh rows of one frame as a dense matrix on that frame's vertices."""
+
+    def __init__(self, mesh: InteractMesh, source: np.ndarray, t: int, n_joints: int):
+        lo, hi = np.searchsorted(mesh.row_frame, [t, t + 1])
+        clo, chi = np.searchsorted(mesh.frame, [t, t + 1])
+        mat = np.zeros((hi - lo, mesh.n_vertices))
+        np.add.at(mat, (mesh.row[clo:chi] - lo, mesh.vertex[clo:chi]), mesh.coef[clo:chi])
+        mat *= np.sqrt(mesh.row_weight[lo:hi])[:, None]
+        self.joints = mat[:, :n_joints]
+        # the fixed vertices' part is constant: fold it into the target
+        scale = mesh.row_scale[lo:hi, None]
+        self.target = scale * (mat @ source[t]) - mat[:, n_joints:] @ source[t, n_joints:]
+
+
 def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -> Solution:
-    """Retarget every frame of ``problem``; ``progress(n)`` is told of each window's frames."""
+    """Retarget every frame of ``problem``; ``progress(n)`` is told of each solved frame."""
     config = config or SolverConfig()
-    p = problem
+    p, w = problem, config.weights
     t_total, n_people = p.init_root_pos.shape[:2]
-    body = BridgeBody(p.names)
-    betas = [torch.tensor(b, dtype=DTYPE) for b in p.beta]
-    ranges = np.deg2rad(np.stack([joint_range_deg(n) for n in p.names[1:]]))
-    low = torch.tensor(ranges[..., 0], dtype=DTYPE)
-    high = torch.tensor(ranges[..., 1], dtype=DTYPE)
+    hands = "full" if len(p.names) == 52 else "none"
+    kin = [FrameKinematics(Skeleton.from_shape(b, hands)) for b in p.beta]
+    n_bodies, n_vars = kin[0].n_bodies, kin[0].n_vars
+    ranges = np.deg2rad(np.stack([joint_range_deg(n) for n in p.names[1:]])).reshape(-1, 2)
     speed = config.joint_speed_limit / p.fps
-    w = config.weights
-    out_pos = np.empty_like(p.init_root_pos)
-    out_rot = np.empty_like(p.init_root_rot)
-    out_ang = np.empty_like(p.init_angles)
-    out_body = np.empty((t_total, n_people, len(p.names), 3))
-    frame_energy = np.zeros(t_total)
+    root_pos = p.init_root_pos.copy()
+    root_rot = p.init_root_rot.copy()
+    angles = p.init_angles.reshape(t_total, n_people, -1).copy()
+    body_pos = np.empty((t_total, n_people, n_bodies, 3))
+    cost_out = np.zeros(t_total)
     converged = np.ones(t_total, bool)
-    prev = None  # (root_pos, root_rot, angles, feet) of the last solved frame, and its offsets
-    for t0 in range(0, t_total, config.window):
-        t1 = min(t0 + config.window, t_total)
-        op = en.MeshOperator(p.mesh, p.source, t0, t1)
-        rp0 = torch.tensor(p.init_root_pos[t0:t1], dtype=DTYPE)
-        rr0 = torch.tensor(p.init_root_rot[t0:t1], dtype=DTYPE)
-        an0 = torch.tensor(p.init_angles[t0:t1], dtype=DTYPE)
-        # one flat parameter vector: root position, root rotation and hinge corrections
-        sizes = [rp0.numel(), rp0.numel(), an0.numel()]
-        x = torch.zeros(sum(sizes), dtype=DTYPE)
-        if prev is not None:  # warm start: carry the previous frame's correction
-            x[:sizes[0]] = prev["d_pos"].expand_as(rp0).reshape(-1)
-            x[sizes[0]:sizes[0] + sizes[1]] = prev["d_rot"].expand_as(rp0).reshape(-1)
-            x[sizes[0] + sizes[1]:] = prev["d_ang"].expand_as(an0).reshape(-1)
-        x.requires_grad_(True)
+    correction = None  # previous frame's solution minus its source start
+    for t in range(t_total):
+        fm = _FrameMesh(p.mesh, p.source, t, n_people * n_bodies)
+        start = (root_pos[t].copy(), root_rot[t].copy(), angles[t].copy())
+        if correction is not None:
+            root_pos[t] += correction[0]
+            root_rot[t] = np.einsum("nij,njk->nik", correction[1], root_rot[t])
+            angles[t] += correction[2]
+        prev = None if t == 0 else (root_pos[t - 1], root_rot[t - 1], angles[t - 1],
+                                    body_pos[t - 1])
+        still = p.foot_still[t] if t > 0 else np.zeros_like(p.foot_still[0])
 
-        def parts():
-            a, b, _ = torch.split(x, sizes)
-            return a.view_as(rp0), b.view_as(rp0), _.view_as(an0)
-        fixed = torch.tensor(p.fixed[t0:t1], dtype=DTYPE)
-        still = torch.tensor(p.foot_still[t0:t1])
-
-        def pose():
-            d_pos, d_rot, d_ang = parts()
-            root_pos = rp0 + d_pos
-            root_rot = axis_angle(d_rot) @ rr0
-            angles = an0 + d_ang
-            joints = []
+        def residuals(rp, rr, an, need_jac):
+            res, jacs = [], []
+            pos = np.empty((n_people, n_bodies, 3))
+            jx = np.zeros((n_people, n_bodies, 3, n_people * n_vars))
             for i in range(n_people):
-                pos_i, _ = body.forward(root_pos[:, i], root_rot[:, i],
-                                        euler_xyz(angles[:, i]), betas[i])
-                joints.append(pos_i)
-            return root_pos, root_rot, angles, torch.stack(joints, 1)  # (W, N, B, 3)
+                pos[i], axes = kin[i].positions(rp[i], rr[i], an[i].reshape(-1, 3))
+                if need_jac:
+                    jx[i, :, :, i * n_vars:(i + 1) * n_vars] = kin[i].jacobian(pos[i], axes)
+            flat_pos = pos.reshape(-1, 3)
+            res.append(np.sqrt(w.mesh) * (fm.joints @ flat_pos - fm.target).reshape(-1))
+            if need_jac:
+                jflat = jx.reshape(n_people * n_bodies, 3, -1)
+                jacs.append(np.sqrt(w.mesh) * np.einsum("rv,vcx->rcx", fm.joints, jflat)
+                            .reshape(-1, n_people * n_vars))
+            var = np.concatenate([np.concatenate([rp[i], np.zeros(3), an[i]])
+                                  for i in range(n_people)])
+            eye = np.eye(n_people * n_vars)
+            ang_idx = np.concatenate([i * n_vars + 6 + np.arange(an.shape[1])
+                                      for i in range(n_people)])
+            ang = an.reshape(-1)
+            lo, hi = np.tile(ranges[:, 0], n_people), np.tile(ranges[:, 1], n_people)
+            below, above = np.minimum(ang - lo, 0.0), np.maximum(ang - hi, 0.0)
+            res.append(np.sqrt(w.limits) * (below + above))
+            if need_jac:
+                active = (below < 0) | (above > 0)
+                jacs.append(np.sqrt(w.limits) * eye[ang_idx] * active[:, None])
+            if prev is not None:
+                prev_var = np.concatenate([np.concatenate([prev[0][i], np.zeros(3), prev[2][i]])
+                                           for i in range(n_people)])
+                d = var - prev_var
+                for i in range(n_people):  # root rotation change as a rotation vector
+                    d[i * n_vars + 3:i * n_vars + 6] = _rotvec(rr[i] @ prev[1][i].T)
+                res.append(np.sqrt(w.smooth) * d)
+                if need_jac:
+                    jacs.append(np.sqrt(w.smooth) * eye)
+                step = ang - prev[2].reshape(-1)
+                over = np.maximum(np.abs(step) - speed, 0.0) * np.sign(step)
+                res.append(np.sqrt(w.speed) * over)
+                if need_jac:
+                    jacs.append(np.sqrt(w.speed) * eye[ang_idx] * (over != 0)[:, None])
+                feet_now = pos[:, p.foot_index]
+                feet_prev = prev[3][:, p.foot_index]
+                m = still[..., None].astype(float)
+                res.append(np.sqrt(w.skate) * ((feet_now - feet_prev) * m).reshape(-1))
+                if need_jac:
+                    jf = jx[:, p.foot_index] * m[..., None]
+                    jacs.append(np.sqrt(w.skate) * jf.reshape(-1, n_people * n_vars))
+            depth = np.minimum(pos[..., 2], 0.0).reshape(-1)
+            res.append(np.sqrt(w.ground) * depth)
+            if need_jac:
+                jacs.append(np.sqrt(w.ground) * jx[:, :, 2].reshape(-1, n_people * n_vars)
+                            * (depth < 0)[:, None])
+            r = np.concatenate(res)
+            return r, (np.concatenate(jacs) if need_jac else None), pos
 
-        def with_prev(x, key):
-            return x if prev is None else torch.cat([prev[key][None], x])
-
-        def objective():
-            root_pos, root_rot, angles, joints = pose()
-            verts = torch.cat([joints.reshape(t1 - t0, -1, 3), fixed], 1)
-            feet = joints[:, :, p.foot_index]
-            loss = w.mesh * op.energy(verts)
-            loss = loss + w.smooth * (en.smoothness(with_prev(angles, "angles"))
-                                      + en.smoothness(with_prev(root_pos, "root_pos"))
-                                      + en.smoothness(with_prev(root_rot, "root_rot")))
-            loss = loss + w.limits * en.joint_limits(angles, low, high)
-            loss = loss + w.speed * en.joint_speed(with_prev(angles, "angles"), speed)
-            skate_still = still if prev is not None else still[1:]
-            loss = loss + w.skate * en.foot_skate(with_prev(feet, "feet"), skate_still)
-            loss = loss + w.ground * en.ground(joints[..., 2])
-            return loss
-
-        opt = torch.optim.LBFGS([x], max_iter=config.iters, history_size=20,
-                                tolerance_grad=1e-9, tolerance_change=1e-12,
-                                line_search_fn="strong_wolfe")
-
-        def closure():
-            opt.zero_grad()
-            loss = objective()
-            loss.backward()
-            return loss
-        start = float(objective().detach())
-        opt.step(closure)
-        with torch.no_grad():
-            final = float(objective())
-            root_pos, root_rot, angles, joints = pose()
-        ok = np.isfinite(final) and final <= start + 1e-9 and all(
-            bool(torch.isfinite(x).all()) for x in (root_pos, root_rot, angles))
-        out_pos[t0:t1] = root_pos.numpy()
-        out_rot[t0:t1] = root_rot.numpy()
-        out_ang[t0:t1] = angles.numpy()
-        out_body[t0:t1] = joints.numpy()
-        frame_energy[t0:t1] = final / (t1 - t0)
-        converged[t0:t1] = ok
-        d_pos, d_rot, d_ang = (v.detach()[-1] for v in parts())
-        prev = {"root_pos": root_pos[-1], "root_rot": root_rot[-1], "angles": angles[-1],
-                "feet": joints[-1][:, p.foot_index], "d_pos": d_pos, "d_rot": d_rot,
-                "d_ang": d_ang}
+        rp, rr, an = root_pos[t].copy(), root_rot[t].copy(), angles[t].copy()
+        r, jac, pos = residuals(rp, rr, an, True)
+        cost0 = cost = float(r @ r)
+        lam = 1e-3
+        for _ in range(config.iters):
+            jtj = jac.T @ jac
+            g = jac.T @ r
+            step = np.linalg.solve(jtj + lam * (np.diag(np.diag(jtj)) + 1e-9 * np.eye(len(g))),
+                                   -g)
+            nrp, nrr, nan_ = _apply(rp, rr, an, step, n_people, n_vars)
+            nr, _, npos = residuals(nrp, nrr, nan_, False)
+            new = float(nr @ nr)
+            if np.isfinite(new) and new < cost:
+                done = cost - new < config.tolerance * cost
+                rp, rr, an, cost, pos = nrp, nrr, nan_, new, npos
+                lam = max(lam / 3, 1e-9)
+                if done:
+                    break
+                r, jac, _ = residuals(rp, rr, an, True)
+            else:
+                lam *= 4
+                if lam > 1e8:
+                    break
+        root_pos[t], root_rot[t], angles[t], body_pos[t] = rp, rr, an, pos
+        cost_out[t] = cost
+        converged[t] = bool(np.isfinite(cost) and cost <= cost0 and np.isfinite(pos).all())
+        correction = (rp - start[0], np.einsum("nij,nkj->nik", rr, start[1]), an - start[2])
         if progress is not None:
-            progress(t1 - t0)
-    return Solution(out_pos, out_rot, out_ang, out_body, frame_energy, converged)
+            progress(1)
+    return Solution(root_pos, root_rot, angles.reshape(p.init_angles.shape), body_pos,
+                    cost_out, converged)
+
+
+def _apply(rp, rr, an, step, n_people, n_vars):
+    s = step.reshape(n_people, n_vars)
+    rot = np.einsum("nij,njk->nik", axis_angle_to_matrix(s[:, 3:6]), rr)
+    return rp + s[:, :3], rot, an + s[:, 6:]
+
+
+def _rotvec(r: np.ndarray) -> np.ndarray:
+    """Rotation vector of a rotation matrix (small angles are all the smoothness term sees)."""
+    angle = np.arccos(np.clip((np.trace(r) - 1) / 2, -1.0, 1.0))
+    v = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    if angle < 1e-8:
+        return 0.5 * v
+    return v * angle / (2 * np.sin(angle))

@@ -1,10 +1,8 @@
-"""Interact Mesh energies against hand-worked values, and the torch operator against numpy."""
+"""Interact Mesh energies against hand-worked values."""
 
 import numpy as np
 import pytest
-import torch
 
-from sb3_synagent.retarget.energy import MeshOperator
 from sb3_synagent.retarget.mesh import build_mesh, farthest_points
 
 TET = np.array([[[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]]])  # one frame, one tetrahedron
@@ -45,16 +43,6 @@ def test_energy_is_zero_for_the_source_and_for_a_shift_of_everything(form):
     moved = pts.copy()
     moved[:, :20] += 0.1
     assert (mesh.frame_energy(pts, moved, 3) > 0).all()
-
-
-def test_torch_operator_matches_numpy_on_a_window():
-    rng = np.random.default_rng(1)
-    src = rng.normal(size=(6, 25, 3))
-    tgt = src + rng.normal(scale=0.05, size=src.shape)
-    mesh = build_mesh(src, np.arange(25) < 15, "laplacian", "inverse_distance")
-    op = MeshOperator(mesh, src, 2, 5)
-    want = mesh.frame_energy(src, tgt, 6)[2:5].sum()
-    assert float(op.energy(torch.tensor(tgt[2:5]))) == pytest.approx(want)
 
 
 def test_farthest_points_spread_and_are_deterministic():

@@ -1,0 +1,153 @@
+"""Retargeting synthetic clips made on other bodies: the acceptance checks in small, the pair
+solved jointly, the dataset driver, the CLI and the environment reading the result."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sb3_synagent.cli.main import main
+from sb3_synagent.motion.clip import AgentMotion, Clip
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.retarget.batch import retarget_dataset, retarget_one
+from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
+from sb3_synagent.retarget.report import summarize
+
+FRAMES = slice(100, 220)  # approach, grasp and lift: contacts on most frames
+
+
+def _trim(clip: Clip, frames: slice) -> Clip:
+    agents = [AgentMotion(a.body_names, a.body_pos[frames], a.body_quat[frames],
+                          a.contact[frames], None if a.joint_angles is None else
+                          a.joint_angles[frames], a.skeleton, a.shape) for a in clip.agents]
+    return replace(clip, agents=agents, object_pos=clip.object_pos[frames],
+                   object_quat=clip.object_quat[frames])
+
+
+@pytest.fixture(scope="module")
+def short_dataset(synth_dataset, tmp_path_factory):
+    """The synthetic clips (bodies other than the agent's) cut to 120 frames each."""
+    ds = Dataset.create(tmp_path_factory.mktemp("short") / "ds")
+    for clip in synth_dataset.iter_clips():
+        if clip.object_name not in ds.objects:
+            ds.add_object(clip.object_name, synth_dataset.objects[clip.object_name])
+        ds.add_clip(_trim(clip, FRAMES))
+    ds.save()
+    return ds
+
+
+def _by_method(rows):
+    return {r.method: r for r in rows}
+
+
+def test_retargeting_another_body_keeps_its_interaction(short_dataset):
+    cfg = RetargetConfig(hands="none")
+    solo = [e.name for e in short_dataset.clips if e.n_agents == 1]
+    rows = []
+    for name in solo[:2]:
+        clip, r, failure = retarget_one(str(short_dataset.root), name, None, cfg, None)
+        assert failure is None and clip is not None
+        rows += r
+    s = summarize(rows)
+    direct, ours = s["direct"], s["retargeted"]
+    assert ours["contact_error_cm"] <= 0.5 * direct["contact_error_cm"]
+    assert ours["mesh_energy"] <= 0.5 * direct["mesh_energy"]
+    assert ours["ground_penetration_mm_max"] <= direct["ground_penetration_mm_max"] + 1.0
+    assert ours["object_penetration_mm_max"] <= direct["object_penetration_mm_max"] + 1.0
+    assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + 0.5
+
+
+def test_two_people_are_solved_jointly_and_both_keep_their_contacts(short_dataset):
+    pair = next(e.name for e in short_dataset.clips if e.n_agents == 2)
+    clip = short_dataset.clip(pair)
+    assert clip.agents[0].shape is not None and not np.allclose(clip.agents[0].shape, 0)
+    out, rows, failure = retarget_one(str(short_dataset.root), pair, None,
+                                      RetargetConfig(hands="none"), None)
+    assert failure is None and out.n_agents == 2
+    # per person: the contact error falls by at least half against direct transfer
+    from sb3_synagent.retarget.direct import direct_clip
+    from sb3_synagent.body.kinematics import Skeleton
+    from sb3_synagent.motion.contacts import surface_distances
+    pts = short_dataset.object_asset(clip.object_name).surface_points
+    direct = direct_clip(clip, [Skeleton.from_shape(None, "none")] * 2)
+    for i, src in enumerate(clip.agents):
+        hands = [src.body_index(h) for h in ("L_Wrist", "R_Wrist")]
+        on = src.contact[:, hands] == 1
+        assert on.sum() > 50
+        d_src = surface_distances(src.body_pos[:, hands], clip.object_pos, clip.object_quat, pts)
+
+        def err(c):
+            a = c.agents[i]
+            idx = [a.body_index(h) for h in ("L_Wrist", "R_Wrist")]
+            d = surface_distances(a.body_pos[:, idx], clip.object_pos, clip.object_quat, pts)
+            return np.abs(d - d_src)[on].mean()
+        assert err(out) <= 0.5 * err(direct), f"person {i}"
+
+
+def test_the_result_is_on_the_agents_body_and_the_environment_tracks_it(short_dataset,
+                                                                        tmp_path):
+    out = tmp_path / "rt"
+    name = short_dataset.names()[0]
+    report = retarget_dataset(short_dataset.root, out, None, RetargetConfig(hands="none"),
+                              clips=[name], progress=False)
+    assert report.written == [name] and not report.failures
+    clip = Dataset.load(out).clip(name)
+    agent = clip.agents[0]
+    assert agent.skeleton == "synagent" and np.allclose(agent.shape, 0)
+    assert agent.joint_angles.shape == (clip.n_frames, 21, 3)
+    from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "direct transfer" warning: the body matches
+        env = CoopManipulationEnv(EnvConfig(str(out), n_agents=1, hands="none"))
+    env.reset(seed=0, options={"clip": name, "start": 0})
+    _, _, factors, _ = env.replay(10)
+    assert factors[0]["dev/body_pos"] < 1e-8
+
+
+def test_a_bad_clip_file_is_reported_and_skipped(short_dataset, tmp_path):
+    src = tmp_path / "src"
+    ds = Dataset.create(src)
+    names = short_dataset.names()[:2]
+    for n in names:
+        clip = short_dataset.clip(n)
+        ds.add_object(clip.object_name, short_dataset.objects[clip.object_name])
+        ds.add_clip(clip)
+    ds.save()
+    (src / "clips" / f"{names[1]}.npz").write_bytes(b"not a zip")
+    report = retarget_dataset(src, tmp_path / "out", None, RetargetConfig(hands="none"),
+                              progress=False)
+    assert report.written == [names[0]]
+    assert report.failures[0][0] == names[1] and names[1] in report.failures[0][1]
+    with pytest.raises(ValueError, match="--strict"):
+        retarget_dataset(src, tmp_path / "out2", None, RetargetConfig(hands="none"),
+                         strict=True, progress=False, clips=[names[1]])
+
+
+def test_non_finite_source_is_refused_with_its_frame(short_dataset):
+    clip = short_dataset.clip(short_dataset.names()[0])
+    a = clip.agents[0]
+    bad_pos = a.body_pos.copy()
+    bad_pos[30:, 5] = np.nan  # corrupt source frames (they never pass the importers)
+    bad = clip.with_agents([replace(a, body_pos=bad_pos)])
+    pts = short_dataset.object_asset(clip.object_name).surface_points
+    with pytest.raises(ValueError, match="'body_pos' is not finite .first at frame 30"):
+        retarget_clip(bad, pts, None, RetargetConfig(hands="none"))
+
+
+def test_cli_writes_dataset_report_and_figure(short_dataset, tmp_path, capsys):
+    out = tmp_path / "cli"
+    name = short_dataset.names()[0]
+    rc = main(["retarget", str(short_dataset.root), "--out", str(out), "--hands", "none",
+               "--clips", name, "--smooth"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "retargeted" in text and "direct" in text
+    report = json.loads((out / "retarget_report.json").read_text())
+    assert {r["method"] for r in report["clips"]} == {"direct", "retargeted"}
+    assert (out / "retarget_compare.png").stat().st_size > 10_000
+    assert main(["retarget", str(short_dataset.root), "--out", str(tmp_path / "x"),
+                 "--agent", "1,2"]) == 2
