@@ -58,7 +58,8 @@ def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
         clip = ds.clip(name)
         asset = ds.object_asset(clip.object_name)
         shapes = [shape] * clip.n_agents
-        result = retarget_clip(clip, asset.surface_points, shapes, config, smooth=smooth)
+        result = retarget_clip(clip, asset.surface_points, shapes, config, smooth=smooth,
+                               object_planes=rp.part_planes(asset))
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
         rows = [_quality(clip, direct_clip(clip, skels), ds, config, shapes, "direct", None),

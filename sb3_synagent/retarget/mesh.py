@@ -10,10 +10,7 @@ energy forms share one representation, a sparse linear operator ``L`` on the fra
   ``p_j - sum_k w_jk p_k`` over its Delaunay neighbours, ``w`` uniform or inverse-distance.
 
 Rows that touch only fixed vertices (object points, floor anchors: identical in source and
-target) are dropped: they are constant. A row within one person's joints compares the target
-with the source scaled by that person's size ratio (``row_scale``): a body 12 % smaller cannot
-keep its own joints' distances, only their proportions, while every row reaching the object,
-the floor or the other person keeps absolute distances (the interaction).
+target) are dropped: they are constant.
 """
 
 from __future__ import annotations
@@ -36,7 +33,6 @@ class InteractMesh:
     :param coef: ``(E,)`` coefficients
     :param row_frame: ``(R,)`` frame of each row; ``row_weight``: ``(R,)``
     :param n_vertices: ``V``
-    :param row_scale: ``(R,)`` factor on the source side of each row
     """
 
     row: np.ndarray
@@ -46,15 +42,16 @@ class InteractMesh:
     row_frame: np.ndarray
     row_weight: np.ndarray
     n_vertices: int
-    row_scale: np.ndarray | None = None
-
-    def __post_init__(self):
-        if self.row_scale is None:
-            self.row_scale = np.ones(len(self.row_frame))
 
     @property
     def n_rows(self) -> int:
         return len(self.row_frame)
+
+    def touching(self, vertices: np.ndarray) -> np.ndarray:
+        """``(R,)`` bool: rows with a coefficient on any of ``vertices`` (a ``(V,)`` mask)."""
+        out = np.zeros(self.n_rows, bool)
+        np.logical_or.at(out, self.row, vertices[self.vertex])
+        return out
 
     def apply(self, points: np.ndarray) -> np.ndarray:
         """``(R, 3)``: the operator applied to ``points`` ``(T, V, 3)``."""
@@ -65,7 +62,7 @@ class InteractMesh:
 
     def frame_energy(self, source: np.ndarray, target: np.ndarray, n_frames: int) -> np.ndarray:
         """``(T,)`` energy of ``target`` against ``source`` (both ``(T, V, 3)``), per frame."""
-        d = self.apply(target) - self.row_scale[:, None] * self.apply(source)
+        d = self.apply(target) - self.apply(source)
         return np.bincount(self.row_frame, self.row_weight * (d * d).sum(1), n_frames)
 
 
@@ -88,13 +85,10 @@ def _frame_edges(simplices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges",
-               weights: Weights = "uniform", owner: np.ndarray | None = None,
-               scales: np.ndarray | None = None) -> InteractMesh:
+               weights: Weights = "uniform") -> InteractMesh:
     """The Interact Mesh of ``source`` ``(T, V, 3)`` (tetrahedralised frame by frame).
 
     :param movable: ``(V,)`` bool, the vertices the target may move (people's joints)
-    :param owner: ``(V,)`` the person each vertex belongs to (-1: fixed); with ``scales``
-        ``(N,)`` target-to-source size ratios, rows within one person are scaled
     """
     if form not in ("edges", "laplacian"):
         raise ValueError(f"mesh form must be 'edges' or 'laplacian', got {form!r}")
@@ -143,18 +137,9 @@ def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges"
         row_weight.append(np.ones(len(keep_v)))
         n_rows += len(keep_v)
     cat = lambda x, dt: np.concatenate(x).astype(dt) if x else np.zeros(0, dt)  # noqa: E731
-    mesh = InteractMesh(cat(rows, np.int64), cat(frames, np.int64), cat(verts, np.int64),
+    return InteractMesh(cat(rows, np.int64), cat(frames, np.int64), cat(verts, np.int64),
                         cat(coefs, float), cat(row_frame, np.int64), cat(row_weight, float),
                         n_vertices)
-    if owner is not None and scales is not None:
-        who = owner[mesh.vertex]
-        first = np.full(mesh.n_rows, -2)
-        first[mesh.row] = who  # any entry's owner; rows are single-owner if all agree
-        mixed = np.zeros(mesh.n_rows, bool)
-        np.logical_or.at(mixed, mesh.row, who != first[mesh.row])
-        single = ~mixed & (first >= 0)
-        mesh.row_scale[single] = np.asarray(scales)[first[single]]
-    return mesh
 
 
 def farthest_points(points: np.ndarray, k: int) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 
 from sb3_synagent.body.kinematics import Skeleton, world_quats
 from sb3_synagent.body.shape import check_shape
-from sb3_synagent.body.skeleton import FOOT_BODIES, HandsMode, body_names
+from sb3_synagent.body.skeleton import FOOT_BODIES, HAND_BODIES, HandsMode, body_names
 from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
@@ -31,9 +31,8 @@ class RetargetConfig:
     :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
         still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
     :param floor_anchors: floor points under the source's feet join the mesh
-    :param scale_body: rows within one person compare with the source scaled by the size ratio
-        of the two bodies (see :mod:`~sb3_synagent.retarget.mesh`); False: the paper's plain
-        energy
+    :param object_weight: factor on the mesh rows that reach the object (1 = the paper's
+        uniform energy; more holds the hands to the object harder than the body's shape)
     """
 
     hands: HandsMode = "full"
@@ -42,7 +41,7 @@ class RetargetConfig:
     object_points: int = 64
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
-    scale_body: bool = True
+    object_weight: float = 1.0
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -68,18 +67,6 @@ def _leg_length(pos: np.ndarray, names: tuple[str, ...]) -> float:
     return total / 2
 
 
-def size_ratio(source_pos: np.ndarray, target: Skeleton, names: tuple[str, ...]) -> float:
-    """Target-to-source ratio of the summed bone lengths of the body (fingers left out)."""
-    from sb3_synagent.body.skeleton import FINGER_BODIES, parent_indices
-
-    parents = parent_indices(names)
-    bones = [i for i in range(1, len(names)) if names[i] not in FINGER_BODIES]
-    src = sum(np.linalg.norm(source_pos[:, i] - source_pos[:, parents[i]], axis=-1).mean()
-              for i in bones)
-    tgt = sum(np.linalg.norm(target.offsets[i]) for i in bones)
-    return float(tgt / max(src, 1e-9))
-
-
 def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
                   config: RetargetConfig, names: tuple[str, ...],
                   anchors_from: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -101,8 +88,12 @@ def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
 
 
 def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarray],
-                  config: RetargetConfig) -> tuple[Problem, np.ndarray]:
-    """The solver's problem for ``clip`` onto bodies of ``shapes``, and the source joints."""
+                  config: RetargetConfig, object_planes: list[np.ndarray] | None = None
+                  ) -> tuple[Problem, np.ndarray]:
+    """The solver's problem for ``clip`` onto bodies of ``shapes``, and the source joints.
+
+    :param object_planes: the object's convex parts as face planes (see
+        :func:`~sb3_synagent.retarget.report.part_planes`): joints are kept out of them"""
     names = body_names(config.hands)
     src = np.stack([a.body_pos[:, [a.body_index(n) for n in names]] for a in clip.agents], 1)
     if not np.isfinite(src).all():
@@ -113,11 +104,11 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
     n_joints = src.shape[1] * src.shape[2]
     movable = np.zeros(verts.shape[1], bool)
     movable[:n_joints] = True
-    owner = np.full(verts.shape[1], -1)
-    owner[:n_joints] = np.repeat(np.arange(src.shape[1]), src.shape[2])
-    scales = np.array([size_ratio(src[:, i], Skeleton.from_shape(b, config.hands), names)
-                       for i, b in enumerate(shapes)]) if config.scale_body else None
-    mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights, owner, scales)
+    mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights)
+    if config.object_weight != 1.0:
+        on_object = np.zeros(verts.shape[1], bool)
+        on_object[n_joints:n_joints + min(config.object_points, len(surface_points))] = True
+        mesh.row_weight[mesh.touching(on_object)] *= config.object_weight
     feet = np.array([names.index(f) for f in FOOT_BODIES])
     step = np.zeros(src.shape[:2] + (len(feet),))
     step[1:] = np.linalg.norm(np.diff(src[:, :, feet, :2], axis=0), axis=-1)
@@ -130,15 +121,21 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
         root_pos[:, i, 2] += target_leg - _leg_length(src[:, i], names)
     root_rot = np.stack([quat_to_matrix(a.root_quat) for a in clip.agents], 1)
     angles = np.stack([source_angles(a, names) for a in clip.agents], 1)
+    hand_idx = np.array([names.index(h) for h in HAND_BODIES])
+    touching = np.stack([a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1
+                         for a in clip.agents], 1)
     problem = Problem(names, mesh, verts, fixed, root_pos, root_rot, angles, feet, still,
-                      np.stack(shapes), clip.fps)
+                      np.stack(shapes), clip.fps, hand_idx, touching, object_planes,
+                      clip.object_pos, quat_to_matrix(clip.object_quat))
     return problem, src
 
 
 def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = None,
                   config: RetargetConfig | None = None, progress=None,
-                  smooth: SmoothConfig | None = None) -> RetargetResult:
-    """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None).
+                  smooth: SmoothConfig | None = None,
+                  object_planes: list[np.ndarray] | None = None) -> RetargetResult:
+    """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None);
+    ``object_planes``: the object's convex parts, to keep the joints out of it.
 
     Frames where the solver failed (not finite, or ended worse than it started) are listed
     in ``bad_frames``; the caller decides (the CLI never writes such a clip silently)."""
@@ -148,7 +145,7 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
         raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} "
                          "shapes")
     start = time.perf_counter()
-    problem, _ = build_problem(clip, surface_points, shapes, config)
+    problem, _ = build_problem(clip, surface_points, shapes, config, object_planes)
     sol = solve(problem, config.solver, progress)
     if smooth is not None:
         root, quat, angles = smooth_motion(sol.root_pos, world_quats(sol.root_rot), sol.angles,

@@ -8,7 +8,9 @@ Per clip (all people of it):
 - ``object_penetration_mm``: deepest joint inside the object's convex collision parts;
 - ``ground_penetration_mm``: deepest joint below the floor;
 - ``foot_skate_mm``: horizontal foot-joint displacement per stance frame (as ``data check``);
-- ``limit_violation_pct``: hinge angles outside the joint ranges, % of all hinge values.
+- ``limit_violation_pct``: hinge angles more than ``LIMIT_TOLERANCE_DEG`` outside the joint
+  ranges, % of all hinge values (the solver's limits are penalties: a solution may rest a
+  hair outside), and ``limit_excess_deg``: the largest excess.
 """
 
 from __future__ import annotations
@@ -26,6 +28,8 @@ from sb3_synagent.motion.quality import foot_skate
 from sb3_synagent.objects.asset import ObjectAsset
 from sb3_synagent.retarget.mesh import InteractMesh
 
+LIMIT_TOLERANCE_DEG = 1.0
+
 
 @dataclass
 class RetargetQuality:
@@ -40,6 +44,7 @@ class RetargetQuality:
     foot_skate_mm: float
     stance_frames: int
     limit_violation_pct: float
+    limit_excess_deg: float
     fps: float | None = None
 
     def as_dict(self) -> dict:
@@ -81,6 +86,7 @@ def evaluate(candidate: Clip, source: Clip, asset: ObjectAsset, mesh: InteractMe
         err += float(np.abs(d_tgt - d_src)[on].sum())
         n_on += int(on.sum())
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
+    excess_max = 0.0
     for a in candidate.agents:
         rel = quat_rotate(quat_conj(candidate.object_quat)[:, None],
                           a.body_pos - candidate.object_pos[:, None])
@@ -92,13 +98,15 @@ def evaluate(candidate: Clip, source: Clip, asset: ObjectAsset, mesh: InteractMe
         if a.joint_angles is not None:
             rng = np.deg2rad(np.stack([joint_range_deg(b) for b in a.body_names[1:]]))
             ang = a.joint_angles
-            outside += int(((ang < rng[..., 0] - 1e-6) | (ang > rng[..., 1] + 1e-6)).sum())
+            excess = np.rad2deg(np.maximum(rng[..., 0] - ang, 0) + np.maximum(ang - rng[..., 1], 0))
+            outside += int((excess > LIMIT_TOLERANCE_DEG).sum())
             total += ang.size
+            excess_max = max(excess_max, float(excess.max()))
     energy = float(mesh.frame_energy(mesh_source, mesh_target, source.n_frames).mean())
     return RetargetQuality(
         candidate.name, method, candidate.n_frames, energy, 100 * err / max(n_on, 1), n_on,
         1000 * obj_depth, 1000 * ground_depth, 1000 * skate / max(stance, 1), stance,
-        100 * outside / max(total, 1), fps)
+        100 * outside / max(total, 1), excess_max, fps)
 
 
 def summarize(rows: list[RetargetQuality]) -> dict:
@@ -122,6 +130,7 @@ def summarize(rows: list[RetargetQuality]) -> dict:
             "ground_penetration_mm_max": max(r.ground_penetration_mm for r in rs),
             "foot_skate_mm": mean("foot_skate_mm", "stance_frames"),
             "limit_violation_pct": mean("limit_violation_pct"),
+            "limit_excess_deg_max": max(r.limit_excess_deg for r in rs),
             "fps": float(np.mean(fps)) if fps else None,
         }
     return out
@@ -132,7 +141,8 @@ _COLUMNS = (("mesh_energy", "mesh E", "{:.3f}"), ("contact_error_cm", "contact e
             ("object_penetration_mm_mean", "obj pen mm (mean)", "{:.1f}"),
             ("ground_penetration_mm_max", "gnd pen mm", "{:.1f}"),
             ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
-            ("limit_violation_pct", "limits %", "{:.2f}"), ("fps", "frames/s", "{:.1f}"))
+            ("limit_violation_pct", "limits %", "{:.2f}"),
+            ("limit_excess_deg_max", "limit excess deg", "{:.1f}"), ("fps", "frames/s", "{:.1f}"))
 
 
 def format_summary(summary: dict) -> str:

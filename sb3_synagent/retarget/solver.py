@@ -23,7 +23,12 @@ from sb3_synagent.retarget.mesh import InteractMesh
 
 @dataclass
 class SolverWeights:
-    """Weights of the objective's terms (squared residuals: mesh in m, angles in rad)."""
+    """Weights of the objective's terms (squared residuals: mesh in m, angles in rad).
+
+    ``contact`` is ours, not the paper's: a hand the source labels as touching the object is
+    held where the source's hand is relative to the object (the same object, so the same
+    place); the mesh alone trades hand placement against the whole body's shape. So is
+    ``penetration``: the squared depth of joints inside the object's convex parts."""
 
     mesh: float = 1.0
     smooth: float = 0.02
@@ -31,17 +36,22 @@ class SolverWeights:
     speed: float = 10.0
     skate: float = 50.0
     ground: float = 100.0
+    contact: float = 100.0
+    penetration: float = 10000.0
 
 
 @dataclass
 class SolverConfig:
     """:param iters: Levenberg-Marquardt iterations per frame (at most)
     :param tolerance: stop when the cost falls by less than this fraction
+    :param restart_ratio: a frame whose cost ends above this multiple of the previous frame's
+        is solved again from the source's pose, and the better end kept
     :param joint_speed_limit: rad/s
     """
 
     iters: int = 20
     tolerance: float = 1e-6
+    restart_ratio: float = 1.25
     joint_speed_limit: float = 15.0
     weights: SolverWeights = field(default_factory=SolverWeights)
 
@@ -58,6 +68,11 @@ class Problem:
     :param foot_index: indices of the foot joints among the ``B``; ``foot_still``:
         ``(T, N, F)`` bool, source foot still (from the previous frame)
     :param beta: ``(N, 10)`` the target bodies' shapes
+    :param hand_index: indices of the hand joints among the ``B``; ``hand_contact``:
+        ``(T, N, H)`` bool, source hand labelled +1
+    :param object_planes: per convex part of the object, its face planes ``(F, 4)`` (object
+        frame, ``n . x + d <= 0`` inside); ``object_pos`` ``(T, 3)``, ``object_rot``
+        ``(T, 3, 3)``: the object's pose
     """
 
     names: tuple[str, ...]
@@ -71,6 +86,11 @@ class Problem:
     foot_still: np.ndarray
     beta: np.ndarray
     fps: float
+    hand_index: np.ndarray | None = None
+    hand_contact: np.ndarray | None = None
+    object_planes: list[np.ndarray] | None = None
+    object_pos: np.ndarray | None = None
+    object_rot: np.ndarray | None = None
 
 
 @dataclass
@@ -81,6 +101,7 @@ class Solution:
     body_pos: np.ndarray  # (T, N, B, 3)
     frame_cost: np.ndarray  # (T,) final objective
     converged: np.ndarray  # (T,) bool
+    restarts: int = 0  # frames solved again from the source's pose
 
 
 class _FrameMesh:
@@ -93,9 +114,8 @@ class _FrameMesh:
         np.add.at(mat, (mesh.row[clo:chi] - lo, mesh.vertex[clo:chi]), mesh.coef[clo:chi])
         mat *= np.sqrt(mesh.row_weight[lo:hi])[:, None]
         self.joints = mat[:, :n_joints]
-        # the fixed vertices' part is constant: fold it into the target
-        scale = mesh.row_scale[lo:hi, None]
-        self.target = scale * (mat @ source[t]) - mat[:, n_joints:] @ source[t, n_joints:]
+        # fixed vertices are the same in source and target: only the joints' part remains
+        self.target = mat[:, :n_joints] @ source[t, :n_joints]
 
 
 def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -> Solution:
@@ -115,6 +135,7 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
     cost_out = np.zeros(t_total)
     converged = np.ones(t_total, bool)
     correction = None  # previous frame's solution minus its source start
+    restarts = 0
     for t in range(t_total):
         fm = _FrameMesh(p.mesh, p.source, t, n_people * n_bodies)
         start = (root_pos[t].copy(), root_rot[t].copy(), angles[t].copy())
@@ -125,6 +146,11 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
         prev = None if t == 0 else (root_pos[t - 1], root_rot[t - 1], angles[t - 1],
                                     body_pos[t - 1])
         still = p.foot_still[t] if t > 0 else np.zeros_like(p.foot_still[0])
+        hands = None
+        if p.hand_index is not None and w.contact > 0 and p.hand_contact[t].any():
+            hands = p.hand_contact[t]
+            src_hands = p.source[t, :n_people * n_bodies].reshape(n_people, n_bodies, 3)[
+                :, p.hand_index]
 
         def residuals(rp, rr, an, need_jac):
             res, jacs = [], []
@@ -173,6 +199,26 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
                 if need_jac:
                     jf = jx[:, p.foot_index] * m[..., None]
                     jacs.append(np.sqrt(w.skate) * jf.reshape(-1, n_people * n_vars))
+            if hands is not None:
+                m = hands[..., None].astype(float)
+                res.append(np.sqrt(w.contact) * ((pos[:, p.hand_index] - src_hands) * m)
+                           .reshape(-1))
+                if need_jac:
+                    jh = jx[:, p.hand_index] * m[..., None]
+                    jacs.append(np.sqrt(w.contact) * jh.reshape(-1, n_people * n_vars))
+            if p.object_planes is not None and w.penetration > 0:
+                flat = pos.reshape(-1, 3)
+                local = (flat - p.object_pos[t]) @ p.object_rot[t]
+                for eq in p.object_planes:
+                    signed = local @ eq[:, :3].T + eq[:, 3]
+                    face = signed.argmax(1)
+                    inside = np.maximum(-signed[np.arange(len(flat)), face], 0.0)  # depth
+                    res.append(np.sqrt(w.penetration) * inside)
+                    if need_jac:
+                        normal = eq[face, :3] @ p.object_rot[t].T  # world normals (J, 3)
+                        jflat = jx.reshape(len(flat), 3, -1)
+                        jacs.append(-np.sqrt(w.penetration) * (inside > 0)[:, None]
+                                    * np.einsum("jc,jcv->jv", normal, jflat))
             depth = np.minimum(pos[..., 2], 0.0).reshape(-1)
             res.append(np.sqrt(w.ground) * depth)
             if need_jac:
@@ -181,29 +227,41 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
             r = np.concatenate(res)
             return r, (np.concatenate(jacs) if need_jac else None), pos
 
-        rp, rr, an = root_pos[t].copy(), root_rot[t].copy(), angles[t].copy()
-        r, jac, pos = residuals(rp, rr, an, True)
-        cost0 = cost = float(r @ r)
-        lam = 1e-3
-        for _ in range(config.iters):
-            jtj = jac.T @ jac
-            g = jac.T @ r
-            step = np.linalg.solve(jtj + lam * (np.diag(np.diag(jtj)) + 1e-9 * np.eye(len(g))),
-                                   -g)
-            nrp, nrr, nan_ = _apply(rp, rr, an, step, n_people, n_vars)
-            nr, _, npos = residuals(nrp, nrr, nan_, False)
-            new = float(nr @ nr)
-            if np.isfinite(new) and new < cost:
-                done = cost - new < config.tolerance * cost
-                rp, rr, an, cost, pos = nrp, nrr, nan_, new, npos
-                lam = max(lam / 3, 1e-9)
-                if done:
-                    break
-                r, jac, _ = residuals(rp, rr, an, True)
-            else:
-                lam *= 4
-                if lam > 1e8:
-                    break
+        def descend(rp, rr, an):
+            """Levenberg-Marquardt from ``(rp, rr, an)``: the end state, its cost, its joint
+            positions and the starting cost."""
+            r, jac, pos = residuals(rp, rr, an, True)
+            cost0 = cost = float(r @ r)
+            lam = 1e-3
+            for _ in range(config.iters):
+                jtj = jac.T @ jac
+                g = jac.T @ r
+                damp = lam * (np.diag(np.diag(jtj)) + 1e-9 * np.eye(len(g)))
+                step = np.linalg.solve(jtj + damp, -g)
+                nrp, nrr, nan_ = _apply(rp, rr, an, step, n_people, n_vars)
+                nr, _, npos = residuals(nrp, nrr, nan_, False)
+                new = float(nr @ nr)
+                if np.isfinite(new) and new < cost:
+                    done = cost - new < config.tolerance * cost
+                    rp, rr, an, cost, pos = nrp, nrr, nan_, new, npos
+                    lam = max(lam / 3, 1e-9)
+                    if done:
+                        break
+                    r, jac, _ = residuals(rp, rr, an, True)
+                else:
+                    lam *= 4
+                    if lam > 1e8:
+                        break
+            return rp, rr, an, cost, pos, cost0
+
+        rp, rr, an, cost, pos, cost0 = descend(root_pos[t].copy(), root_rot[t].copy(),
+                                               angles[t].copy())
+        if t > 0 and cost > config.restart_ratio * cost_out[t - 1]:
+            # the warm start may have led into a poor basin: try the plain source start too
+            cold = descend(*(x.copy() for x in start))
+            if cold[3] < cost:
+                rp, rr, an, cost, pos, _ = cold
+                restarts += 1
         root_pos[t], root_rot[t], angles[t], body_pos[t] = rp, rr, an, pos
         cost_out[t] = cost
         converged[t] = bool(np.isfinite(cost) and cost <= cost0 and np.isfinite(pos).all())
@@ -211,7 +269,7 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
         if progress is not None:
             progress(1)
     return Solution(root_pos, root_rot, angles.reshape(p.init_angles.shape), body_pos,
-                    cost_out, converged)
+                    cost_out, converged, restarts)
 
 
 def _apply(rp, rr, an, step, n_people, n_vars):

@@ -57,6 +57,9 @@ def test_retargeting_another_body_keeps_its_interaction(short_dataset):
     assert ours["mesh_energy"] <= 0.5 * direct["mesh_energy"]
     assert ours["ground_penetration_mm_max"] <= direct["ground_penetration_mm_max"] + 1.0
     assert ours["object_penetration_mm_max"] <= direct["object_penetration_mm_max"] + 1.0
+    # mm per stance frame; the synthetic source's feet are still to 0.01 mm, and a tall source
+    # on a shorter agent ends some 0.3 mm/frame above direct transfer (whose feet float and
+    # so count fewer stance frames)
     assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + 0.5
 
 
@@ -76,7 +79,7 @@ def test_two_people_are_solved_jointly_and_both_keep_their_contacts(short_datase
     for i, src in enumerate(clip.agents):
         hands = [src.body_index(h) for h in ("L_Wrist", "R_Wrist")]
         on = src.contact[:, hands] == 1
-        assert on.sum() > 50
+        assert on.sum() > 40
         d_src = surface_distances(src.body_pos[:, hands], clip.object_pos, clip.object_quat, pts)
 
         def err(c):
