@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, play, retarget
+from sb3_synagent.cli import data, play, retarget, smoothnet
 
 
 class UserError(Exception):
@@ -24,6 +24,7 @@ def build_parser() -> argparse.ArgumentParser:
     data.register(sub)
     play.register(sub)
     retarget.register(sub)
+    smoothnet.register(sub)
     return parser
 
 

@@ -22,7 +22,7 @@ from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.retarget import report as rp
 from sb3_synagent.retarget.direct import direct_clip
-from sb3_synagent.retarget.pipeline import RetargetConfig, build_problem, mesh_vertices, \
+from sb3_synagent.retarget.pipeline import RetargetConfig, RetargetResult, mesh_vertices, \
     retarget_clip
 from sb3_synagent.retarget.smoothing import SmoothConfig
 
@@ -37,14 +37,13 @@ class BatchReport:
         return rp.summarize(self.rows)
 
 
-def _quality(clip: Clip, candidate: Clip, ds: Dataset, config: RetargetConfig, shapes,
-             method: str, fps: float | None) -> rp.RetargetQuality:
-    asset = ds.object_asset(clip.object_name)
-    problem, src = build_problem(clip, asset.surface_points, shapes, config)
+def _quality(clip: Clip, candidate: Clip, asset, result: RetargetResult, config: RetargetConfig,
+             planes, method: str, fps: float | None) -> rp.RetargetQuality:
     joints = np.stack([a.body_pos for a in candidate.agents], 1)
-    verts, _ = mesh_vertices(joints, clip, asset.surface_points, config, problem.names,
-                             anchors_from=src)
-    return rp.evaluate(candidate, clip, asset, problem.mesh, problem.source, verts, method, fps)
+    verts, _ = mesh_vertices(joints, clip, asset.surface_points, config, result.problem.names,
+                             anchors_from=result.source_joints)
+    return rp.evaluate(candidate, clip, asset, result.problem.mesh, result.problem.source, verts,
+                       method, fps, planes)
 
 
 def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
@@ -58,12 +57,14 @@ def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
         clip = ds.clip(name)
         asset = ds.object_asset(clip.object_name)
         shapes = [shape] * clip.n_agents
+        planes = rp.part_planes(asset)
         result = retarget_clip(clip, asset.surface_points, shapes, config, smooth=smooth,
-                               object_planes=rp.part_planes(asset))
+                               object_planes=planes)
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
-        rows = [_quality(clip, direct_clip(clip, skels), ds, config, shapes, "direct", None),
-                _quality(clip, out, ds, config, shapes, "retargeted", result.fps)]
+        rows = [_quality(clip, direct_clip(clip, skels), asset, result, config, planes, "direct",
+                         None),
+                _quality(clip, out, asset, result, config, planes, "retargeted", result.fps)]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"
     if result.bad_frames:

@@ -47,10 +47,14 @@ class RetargetConfig:
 
 @dataclass
 class RetargetResult:
+    """:param problem: what was solved (its mesh scores any other motion of the clip)
+    :param source_joints: ``(T, N, B, 3)`` the source's joints the mesh was built on"""
+
     clip: Clip
     bad_frames: list[int]
     seconds: float
-    source_shapes: list[np.ndarray] | None = None
+    problem: Problem
+    source_joints: np.ndarray
 
     @property
     def fps(self) -> float:
@@ -145,7 +149,7 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
         raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} "
                          "shapes")
     start = time.perf_counter()
-    problem, _ = build_problem(clip, surface_points, shapes, config, object_planes)
+    problem, src = build_problem(clip, surface_points, shapes, config, object_planes)
     sol = solve(problem, config.solver, progress)
     if smooth is not None:
         root, quat, angles = smooth_motion(sol.root_pos, world_quats(sol.root_rot), sol.angles,
@@ -153,11 +157,11 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
         sol.root_pos, sol.root_rot = np.ascontiguousarray(root), quat_to_matrix(quat)
         sol.angles = np.ascontiguousarray(angles)
     agents = []
-    for i, (src, beta) in enumerate(zip(clip.agents, shapes)):
+    for i, (person, beta) in enumerate(zip(clip.agents, shapes)):
         skel = Skeleton.from_shape(beta, config.hands)
         pos, rot = skel.forward_angles(sol.root_pos[:, i], world_quats(sol.root_rot[:, i]),
                                        sol.angles[:, i])
-        labels = src.contact[:, [src.body_index(n) for n in skel.names]]
+        labels = person.contact[:, [person.body_index(n) for n in skel.names]]
         agents.append(AgentMotion(skel.names, pos, world_quats(rot), labels, sol.angles[:, i],
                                   "synagent", beta.copy()))
     bad = np.flatnonzero(~sol.converged).tolist()
@@ -167,5 +171,5 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
                                       "source_skeleton": clip.agents[0].skeleton,
                                       "smooth": None if smooth is None else smooth.__dict__}}
     out = clip.with_agents(agents, meta=meta)
-    return RetargetResult(out, bad, time.perf_counter() - start)
+    return RetargetResult(out, bad, time.perf_counter() - start, problem, src)
 

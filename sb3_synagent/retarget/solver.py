@@ -209,16 +209,19 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
             if p.object_planes is not None and w.penetration > 0:
                 flat = pos.reshape(-1, 3)
                 local = (flat - p.object_pos[t]) @ p.object_rot[t]
+                jflat = jx.reshape(len(flat), 3, -1)
                 for eq in p.object_planes:
                     signed = local @ eq[:, :3].T + eq[:, 3]
                     face = signed.argmax(1)
-                    inside = np.maximum(-signed[np.arange(len(flat)), face], 0.0)  # depth
-                    res.append(np.sqrt(w.penetration) * inside)
+                    depth = np.maximum(-signed[np.arange(len(flat)), face], 0.0)
+                    inside = np.flatnonzero(depth > 0)
+                    if inside.size == 0:
+                        continue
+                    res.append(np.sqrt(w.penetration) * depth[inside])
                     if need_jac:
-                        normal = eq[face, :3] @ p.object_rot[t].T  # world normals (J, 3)
-                        jflat = jx.reshape(len(flat), 3, -1)
-                        jacs.append(-np.sqrt(w.penetration) * (inside > 0)[:, None]
-                                    * np.einsum("jc,jcv->jv", normal, jflat))
+                        normal = eq[face[inside], :3] @ p.object_rot[t].T  # world normals
+                        jacs.append(-np.sqrt(w.penetration)
+                                    * np.einsum("jc,jcv->jv", normal, jflat[inside]))
             depth = np.minimum(pos[..., 2], 0.0).reshape(-1)
             res.append(np.sqrt(w.ground) * depth)
             if need_jac:

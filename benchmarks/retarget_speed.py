@@ -1,0 +1,61 @@
+"""Frames per second of Interact Mesh retargeting, this machine, one process, one thread.
+
+One person + object and two people + object, hands off (22 bodies) and on (52), on synthetic
+clips made on bodies other than the agent's (the 'tall' and 'stocky' subjects), retargeted onto
+the template agent. Times the whole clip: mesh building, solve, output FK.
+
+    python benchmarks/retarget_speed.py [--frames 150] [--dataset DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+
+import torch
+
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.motion.synthetic import synthesize
+from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
+from sb3_synagent.retarget.report import part_planes
+
+
+def trimmed(clip, frames: int):
+    from dataclasses import replace
+
+    from sb3_synagent.motion.clip import AgentMotion
+
+    s = slice(0, min(frames, clip.n_frames))
+    agents = [AgentMotion(a.body_names, a.body_pos[s], a.body_quat[s], a.contact[s],
+                          a.joint_angles[s], a.skeleton, a.shape) for a in clip.agents]
+    return replace(clip, agents=agents, object_pos=clip.object_pos[s],
+                   object_quat=clip.object_quat[s])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--frames", type=int, default=150, help="frames per clip timed")
+    parser.add_argument("--dataset", default=None, help="default: a fresh synthetic one")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    root = args.dataset or f"{tempfile.mkdtemp()}/bench"
+    if args.dataset is None:
+        synthesize(root, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=1,
+                   pairs=1)
+    ds = Dataset.load(root)
+    print(f"{'scene':<28} {'hands':<5} {'frames':>6} {'seconds':>8} {'frames/s':>9}")
+    for people in (1, 2):
+        clip = next(c for c in ds.iter_clips() if c.n_agents == people)
+        clip = trimmed(clip, args.frames)
+        asset = ds.object_asset(clip.object_name)
+        planes = part_planes(asset)
+        for hands in ("none", "full"):
+            res = retarget_clip(clip, asset.surface_points, None, RetargetConfig(hands=hands),
+                                object_planes=planes)
+            label = f"{people} person{'s' if people > 1 else ''} + {clip.object_name}"
+            print(f"{label:<28} {hands:<5} {clip.n_frames:>6} {res.seconds:>8.2f} "
+                  f"{res.fps:>9.1f}")
+
+
+if __name__ == "__main__":
+    main()
