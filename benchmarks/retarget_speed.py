@@ -20,18 +20,6 @@ from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
 from sb3_synagent.retarget.report import part_planes
 
 
-def trimmed(clip, frames: int):
-    from dataclasses import replace
-
-    from sb3_synagent.motion.clip import AgentMotion
-
-    s = slice(0, min(frames, clip.n_frames))
-    agents = [AgentMotion(a.body_names, a.body_pos[s], a.body_quat[s], a.contact[s],
-                          a.joint_angles[s], a.skeleton, a.shape) for a in clip.agents]
-    return replace(clip, agents=agents, object_pos=clip.object_pos[s],
-                   object_quat=clip.object_quat[s])
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--frames", type=int, default=150, help="frames per clip timed")
@@ -46,7 +34,7 @@ def main() -> None:
     print(f"{'scene':<28} {'hands':<5} {'frames':>6} {'seconds':>8} {'frames/s':>9}")
     for people in (1, 2):
         clip = next(c for c in ds.iter_clips() if c.n_agents == people)
-        clip = trimmed(clip, args.frames)
+        clip = clip.frames(0, args.frames)
         asset = ds.object_asset(clip.object_name)
         planes = part_planes(asset)
         for hands in ("none", "full"):

@@ -32,7 +32,7 @@ def _imports(path: Path) -> set[str]:
     return names
 
 
-@pytest.mark.parametrize("layer", ["body", "objects", "motion", "common"])
+@pytest.mark.parametrize("layer", ["body", "objects", "motion", "retarget", "common"])
 def test_data_layers_import_no_rl_code(layer):
     for path in (ROOT / "sb3_synagent" / layer).rglob("*.py"):
         bad = {n for n in _imports(path) if n.split(".")[0] in RL_MODULES}
@@ -48,7 +48,7 @@ def test_simulation_layers_know_nothing_of_sb3(layer):
 
 
 def test_lower_layers_never_import_upper_ones():
-    order = ["common", "body", "objects", "motion", "sim", "envs"]
+    order = ["common", "body", "objects", "motion", "retarget", "sim", "envs"]
     for i, layer in enumerate(order):
         above = {f"sb3_synagent.{u}" for u in order[i + 1:]} | {"sb3_synagent.cli"}
         for path in (ROOT / "sb3_synagent" / layer).rglob("*.py"):

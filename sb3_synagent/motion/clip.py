@@ -108,6 +108,15 @@ class Clip:
     def with_agents(self, agents: list[AgentMotion], **changes: Any) -> Clip:
         return replace(self, agents=agents, **changes)
 
+    def frames(self, start: int, stop: int | None = None) -> Clip:
+        """The frames ``[start, stop)`` of this clip (same name)."""
+        s = slice(start, stop)
+        agents = [replace(a, body_pos=a.body_pos[s], body_quat=a.body_quat[s],
+                          contact=a.contact[s], joint_angles=None if a.joint_angles is None
+                          else a.joint_angles[s]) for a in self.agents]
+        return replace(self, agents=agents, object_pos=self.object_pos[s],
+                       object_quat=self.object_quat[s])
+
     # -- storage -------------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
         """Write the clip as ``.npz`` (atomic; no pickled objects)."""

@@ -37,8 +37,11 @@ class BatchReport:
         return rp.summarize(self.rows)
 
 
-def _quality(clip: Clip, candidate: Clip, asset, result: RetargetResult, config: RetargetConfig,
-             planes, method: str, fps: float | None) -> rp.RetargetQuality:
+def score_motion(clip: Clip, candidate: Clip, asset, result: RetargetResult,
+                 config: RetargetConfig, planes, method: str, fps: float | None = None
+                 ) -> rp.RetargetQuality:
+    """The quality row of ``candidate`` (a motion of ``clip`` on our humanoid), scored with the
+    Interact Mesh ``result`` was solved on."""
     joints = np.stack([a.body_pos for a in candidate.agents], 1)
     verts, _ = mesh_vertices(joints, clip, asset.surface_points, config, result.problem.names,
                              anchors_from=result.source_joints)
@@ -62,9 +65,9 @@ def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
                                object_planes=planes)
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
-        rows = [_quality(clip, direct_clip(clip, skels), asset, result, config, planes, "direct",
+        rows = [score_motion(clip, direct_clip(clip, skels), asset, result, config, planes, "direct",
                          None),
-                _quality(clip, out, asset, result, config, planes, "retargeted", result.fps)]
+                score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps)]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"
     if result.bad_frames:

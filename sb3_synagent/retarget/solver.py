@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import joint_range_deg
@@ -119,8 +120,15 @@ class _FrameMesh:
 
 
 def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -> Solution:
-    """Retarget every frame of ``problem``; ``progress(n)`` is told of each solved frame."""
-    config = config or SolverConfig()
+    """Retarget every frame of ``problem``; ``progress(n)`` is told of each solved frame.
+
+    BLAS runs on one thread here: on matrices of a few hundred columns a multi-threaded
+    OpenBLAS was 10-200 times slower on this 2-core machine (parallelism belongs to clips)."""
+    with threadpool_limits(1, user_api="blas"):
+        return _solve(problem, config or SolverConfig(), progress)
+
+
+def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
     p, w = problem, config.weights
     t_total, n_people = p.init_root_pos.shape[:2]
     hands = "full" if len(p.names) == 52 else "none"
@@ -164,7 +172,7 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
             res.append(np.sqrt(w.mesh) * (fm.joints @ flat_pos - fm.target).reshape(-1))
             if need_jac:
                 jflat = jx.reshape(n_people * n_bodies, 3, -1)
-                jacs.append(np.sqrt(w.mesh) * np.einsum("rv,vcx->rcx", fm.joints, jflat)
+                jacs.append(np.sqrt(w.mesh) * (fm.joints @ jflat.reshape(len(jflat), -1))
                             .reshape(-1, n_people * n_vars))
             var = np.concatenate([np.concatenate([rp[i], np.zeros(3), an[i]])
                                   for i in range(n_people)])

@@ -10,21 +10,12 @@ import numpy as np
 import pytest
 
 from sb3_synagent.cli.main import main
-from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.retarget.batch import retarget_dataset, retarget_one
 from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
 from sb3_synagent.retarget.report import summarize
 
-FRAMES = slice(100, 220)  # approach, grasp and lift: contacts on most frames
-
-
-def _trim(clip: Clip, frames: slice) -> Clip:
-    agents = [AgentMotion(a.body_names, a.body_pos[frames], a.body_quat[frames],
-                          a.contact[frames], None if a.joint_angles is None else
-                          a.joint_angles[frames], a.skeleton, a.shape) for a in clip.agents]
-    return replace(clip, agents=agents, object_pos=clip.object_pos[frames],
-                   object_quat=clip.object_quat[frames])
+FRAMES = (100, 220)  # approach, grasp and lift: contacts on most frames
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +25,7 @@ def short_dataset(synth_dataset, tmp_path_factory):
     for clip in synth_dataset.iter_clips():
         if clip.object_name not in ds.objects:
             ds.add_object(clip.object_name, synth_dataset.objects[clip.object_name])
-        ds.add_clip(_trim(clip, FRAMES))
+        ds.add_clip(clip.frames(*FRAMES))
     ds.save()
     return ds
 
