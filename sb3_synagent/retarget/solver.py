@@ -36,7 +36,7 @@ class SolverWeights:
     limits: float = 100.0
     speed: float = 10.0
     skate: float = 50.0
-    ground: float = 100.0
+    ground: float = 10000.0
     contact: float = 100.0
     penetration: float = 10000.0
 
