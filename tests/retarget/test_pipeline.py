@@ -145,3 +145,30 @@ def test_cli_writes_dataset_report_and_figure(short_dataset, tmp_path, capsys):
     assert (out / "retarget_compare.png").stat().st_size > 10_000
     assert main(["retarget", str(short_dataset.root), "--out", str(tmp_path / "x"),
                  "--agent", "1,2"]) == 2
+
+
+def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
+    """The acceptance checks in small, on real capture (skipped without ../shared)."""
+    ds = Dataset.create(tmp_path / "real_short")
+    for clip in real_dataset.iter_clips():
+        if clip.object_name not in ds.objects:
+            import shutil
+
+            shutil.copytree(real_dataset.root / "objects" / clip.object_name,
+                            ds.root / "objects" / clip.object_name)
+            ds.add_object(clip.object_name, real_dataset.objects[clip.object_name])
+        ds.add_clip(clip.frames(0, 90))
+    ds.save()
+    rows = []
+    for name in ds.names():
+        out, r, failure = retarget_one(str(ds.root), name, None, RetargetConfig(hands="none"),
+                                       None)
+        assert failure is None
+        rows += r
+    s = summarize(rows)
+    direct, ours = s["direct"], s["retargeted"]
+    assert ours["contact_error_cm"] <= 0.5 * direct["contact_error_cm"]
+    assert ours["mesh_energy"] <= 0.5 * direct["mesh_energy"]
+    assert ours["ground_penetration_mm_max"] <= direct["ground_penetration_mm_max"] + 1.0
+    assert ours["object_penetration_mm_max"] <= direct["object_penetration_mm_max"] + 1.0
+    assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + 0.1
