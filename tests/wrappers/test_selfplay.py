@@ -1,0 +1,117 @@
+"""The self-play VecEnv: slots, spaces, scene-level resets, seeding, routing, VecNormalize."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+from stable_baselines3.common.vec_env import VecNormalize
+
+from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
+
+
+def _make(root, max_steps=None):
+    return CoopManipulationEnv(EnvConfig(str(root), n_agents=2, hands="none", duplicate=True,
+                                         action_mode="residual", max_episode_steps=max_steps))
+
+
+@pytest.fixture()
+def vec(agent_dataset):
+    fn = functools.partial(_make, agent_dataset.root)
+    env = SelfPlayVecEnv([fn, fn])
+    yield env
+    env.close()
+
+
+def _inside(space, obs, n):
+    return all(space.contains({k: v[i] for k, v in obs.items()}) for i in range(n))
+
+
+def test_slots_spaces_and_ids(vec):
+    assert vec.num_envs == 4
+    vec.seed(0)
+    obs = vec.reset()
+    assert obs["obs"].dtype == np.float32 and obs["obs"].shape == (4,) + \
+        vec.observation_space["obs"].shape
+    assert _inside(vec.observation_space, obs, 4)
+    ids = obs["obs"][:, -2:]
+    np.testing.assert_array_equal(ids, [[1, 0], [0, 1], [1, 0], [0, 1]])
+    # the state is the scene's: both slots of a scene see the same, their own obs side by side
+    np.testing.assert_array_equal(obs["state"][0], obs["state"][1])
+    np.testing.assert_allclose(obs["state"][0], obs["obs"][:2, :-2].reshape(-1))
+    actions = np.stack([vec.action_space.sample() * 0.0 for _ in range(4)])
+    obs, rew, done, infos = vec.step(actions)
+    assert rew.shape == (4,) and rew.dtype == np.float32 and done.shape == (4,)
+    assert _inside(vec.observation_space, obs, 4) and len(infos) == 4
+
+
+def test_a_scene_ends_as_a_whole_with_terminal_observations(agent_dataset):
+    fn = functools.partial(_make, agent_dataset.root, 3)
+    vec = SelfPlayVecEnv([fn], threads=0)
+    vec.seed(1)
+    vec.reset()
+    total = np.zeros(2)
+    for step in range(3):
+        obs, rew, done, infos = vec.step(np.zeros((2,) + vec.action_space.shape, np.float32))
+        total += rew
+    assert done.all()
+    for info in infos:
+        assert info["TimeLimit.truncated"] is True
+        assert vec.observation_space.contains(info["terminal_observation"])
+        assert info["episode"]["l"] == 3
+    assert [i["episode"]["r"] for i in infos] == pytest.approx(total.tolist(), rel=1e-5)
+    # the returned observation is the reset scene's, not the terminal one
+    assert not np.allclose(obs["obs"][0], infos[0]["terminal_observation"]["obs"])
+    vec.close()
+
+
+def test_seeded_runs_repeat_and_threads_change_nothing(agent_dataset):
+    fn = functools.partial(_make, agent_dataset.root)
+    runs = []
+    for threads in (0, 2):
+        vec = SelfPlayVecEnv([fn, fn], threads=threads)
+        vec.seed(7)
+        out = [vec.reset()["obs"]]
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            a = rng.uniform(-1, 1, (4,) + vec.action_space.shape).astype(np.float32)
+            out.append(vec.step(a)[0]["obs"])
+        runs.append(np.stack(out))
+        vec.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+def test_attributes_and_methods_route_to_scenes(vec):
+    assert vec.get_attr("clip_names", indices=[0, 3]) == [vec.scenes[0].clip_names,
+                                                         vec.scenes[1].clip_names]
+    vec.set_attr("marker", 5, indices=[2])
+    assert getattr(vec.scenes[1], "marker") == 5 and not hasattr(vec.scenes[0], "marker")
+    spaces = vec.env_method("action_space", "agent_0", indices=[1, 2])
+    assert spaces[0] is vec.scenes[0].action_space("agent_0")
+
+
+def test_works_under_vecnormalize_with_obs_keys(vec):
+    norm = VecNormalize(vec, norm_obs_keys=["obs"])
+    obs = norm.reset()
+    assert obs["obs"].shape == (4,) + vec.observation_space["obs"].shape
+    obs, _, _, _ = norm.step(np.zeros((4,) + vec.action_space.shape, np.float32))
+    assert np.isfinite(obs["obs"]).all() and np.abs(obs["obs"]).max() <= 10.0
+
+
+def test_reset_options_and_vecmonitor(agent_dataset):
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    fn = functools.partial(_make, agent_dataset.root, 2)
+    vec = SelfPlayVecEnv([fn, fn])
+    name = vec.scenes[0].clip_names[-1]
+    vec.set_options({"clip": name, "start": 4})
+    vec.reset()
+    assert all(i["clip"] == name and i["frame"] == 4 for i in vec.reset_infos)
+    mon = VecMonitor(vec)
+    mon.reset()
+    for _ in range(2):
+        _, _, done, infos = mon.step(np.zeros((4,) + vec.action_space.shape, np.float32))
+    assert done.all() and all(i["episode"]["l"] == 2 for i in infos)
+    mon.close()

@@ -1,0 +1,165 @@
+"""The self-play ``VecEnv``: K PettingZoo scenes of N agents as K*N slots of one SB3 policy.
+
+Slot ``k * N + i`` is agent ``i`` of scene ``k``; every slot is acted by the same policy
+(parameter sharing). Each slot observes a Dict: ``"obs"``, its own observation followed by a
+one-hot agent id, and ``"state"``, its scene's global state (for a centralised critic). A scene
+ends as a whole: when its episode ends every one of its slots is done, gets its
+``terminal_observation`` (and ``TimeLimit.truncated`` when cut by a time limit) and an
+``episode`` record (``r``, ``l``, ``t``) that SB3's logger reads, and the scene resets.
+
+The scenes step on a small thread pool: MuJoCo releases the GIL inside ``mj_step``, so two cores
+step two scenes' physics at once (``threads=0`` steps them in a loop).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+
+class SelfPlayVecEnv(VecEnv):
+    """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
+        agents, spaces and a ``state()``
+    :param threads: threads stepping the scenes (default: one per scene, at most 2)"""
+
+    def __init__(self, env_fns: Sequence[Callable[[], ParallelEnv]], threads: int | None = None):
+        self.scenes = [fn() for fn in env_fns]
+        if not self.scenes:
+            raise ValueError("SelfPlayVecEnv needs at least one scene")
+        first = self.scenes[0]
+        self.agents = list(first.possible_agents)
+        self.n_agents = len(self.agents)
+        own = first.observation_space(self.agents[0])
+        state = first.state_space
+        for k, env in enumerate(self.scenes[1:], 1):
+            if (list(env.possible_agents) != self.agents
+                    or env.observation_space(self.agents[0]).shape != own.shape):
+                raise ValueError(f"scene {k} differs from scene 0 in its agents or observation "
+                                 "space; every scene must offer the same slots")
+        low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(self.n_agents)])
+        high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(self.n_agents)])
+        obs_space = spaces.Dict({
+            "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+            "state": spaces.Box(-np.inf, np.inf, state.shape, np.float32)})
+        super().__init__(len(self.scenes) * self.n_agents, obs_space,
+                         first.action_space(self.agents[0]))
+        self._eye = np.eye(self.n_agents, dtype=np.float32)
+        n = len(self.scenes) if threads is None else threads
+        n = min(n, 2) if threads is None else n
+        self._pool = ThreadPoolExecutor(n) if n > 1 else None
+        self._actions: np.ndarray | None = None
+        self._returns = np.zeros(self.num_envs)
+        self._lengths = np.zeros(self.num_envs, int)
+        self._starts = np.zeros(len(self.scenes))
+
+    # -- observations ----------------------------------------------------------------------
+    def _scene_obs(self, k: int, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        env = self.scenes[k]
+        own = np.stack([np.asarray(obs[a], np.float32) for a in self.agents])
+        state = np.asarray(env.state(), np.float32)
+        return {"obs": np.concatenate([own, self._eye], 1),
+                "state": np.broadcast_to(state, (self.n_agents,) + state.shape)}
+
+    def _stack(self, per_scene: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+        return {key: np.concatenate([o[key] for o in per_scene]) for key in ("obs", "state")}
+
+    def _map(self, fn, items):
+        return list(self._pool.map(fn, items)) if self._pool else [fn(x) for x in items]
+
+    # -- VecEnv API ------------------------------------------------------------------------
+    def _reset_scene(self, k: int, seed: int | None, options: dict | None):
+        obs, infos = self.scenes[k].reset(seed=seed, options=options or None)
+        self._starts[k] = time.perf_counter()
+        s = slice(k * self.n_agents, (k + 1) * self.n_agents)
+        self._returns[s] = 0.0
+        self._lengths[s] = 0
+        for i, a in enumerate(self.agents):
+            self.reset_infos[k * self.n_agents + i] = dict(infos.get(a, {}))
+        return self._scene_obs(k, obs)
+
+    def reset(self):
+        jobs = [(k, self._seeds[k * self.n_agents], self._options[k * self.n_agents])
+                for k in range(len(self.scenes))]
+        per_scene = self._map(lambda j: self._reset_scene(*j), jobs)
+        self._reset_seeds()
+        self._reset_options()
+        return self._stack(per_scene)
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def _step_scene(self, k: int):
+        env = self.scenes[k]
+        acts = self._actions[k * self.n_agents:(k + 1) * self.n_agents]
+        obs, rew, term, trunc, infos = env.step({a: acts[i] for i, a in enumerate(self.agents)})
+        rewards = np.array([float(rew.get(a, 0.0)) for a in self.agents])
+        terminated = any(bool(term.get(a, False)) for a in self.agents)
+        truncated = any(bool(trunc.get(a, False)) for a in self.agents) and not terminated
+        done = terminated or truncated or not env.agents
+        out = self._scene_obs(k, obs)
+        slot_infos = [dict(infos.get(a, {})) for a in self.agents]
+        return out, rewards, done, truncated, slot_infos
+
+    def step_wait(self):
+        results = self._map(self._step_scene, range(len(self.scenes)))
+        per_scene, rewards, dones, infos = [], [], [], []
+        for k, (obs, rew, done, truncated, slot_infos) in enumerate(results):
+            s = slice(k * self.n_agents, (k + 1) * self.n_agents)
+            self._returns[s] += rew
+            self._lengths[s] += 1
+            if done:
+                for i, info in enumerate(slot_infos):
+                    slot = k * self.n_agents + i
+                    info["terminal_observation"] = {key: obs[key][i].copy() for key in obs}
+                    info["TimeLimit.truncated"] = truncated
+                    info["episode"] = {"r": float(self._returns[slot]),
+                                       "l": int(self._lengths[slot]),
+                                       "t": round(time.perf_counter() - self._starts[k], 6)}
+                obs = self._reset_scene(k, self._seeds[k * self.n_agents],
+                                        self._options[k * self.n_agents])
+            per_scene.append(obs)
+            rewards.append(rew)
+            dones += [done] * self.n_agents
+            infos += slot_infos
+        return (self._stack(per_scene), np.concatenate(rewards).astype(np.float32),
+                np.array(dones), infos)
+
+    def close(self) -> None:
+        for env in self.scenes:
+            env.close()
+        if self._pool is not None:
+            self._pool.shutdown()
+
+    def _scene_indices(self, indices: VecEnvIndices) -> list[int]:
+        return [i // self.n_agents for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(self.scenes[k], attr_name) for k in self._scene_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for k in sorted(set(self._scene_indices(indices))):
+            setattr(self.scenes[k], attr_name, value)
+
+    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
+                   **method_kwargs) -> list[Any]:
+        """Calls the method once per scene; every slot of the scene gets the scene's result."""
+        done: dict[int, Any] = {}
+        out = []
+        for k in self._scene_indices(indices):
+            if k not in done:
+                done[k] = getattr(self.scenes[k], method_name)(*method_args, **method_kwargs)
+            out.append(done[k])
+        return out
+
+    def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [self.scenes[k].render() for k in range(len(self.scenes))]
