@@ -1,0 +1,78 @@
+"""The hook-based on-policy loop against hand-worked returns, and MAPPO on the self-play env."""
+
+from __future__ import annotations
+
+import functools
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+from sb3_synagent.algos import MAPPO
+
+
+class LastStepReward(gym.Env):
+    """Three steps, zero observation, reward 1 on the last step only."""
+
+    observation_space = gym.spaces.Box(-1, 1, (2,), np.float32)
+    action_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+
+    def reset(self, seed=None, options=None):
+        super().reset(seed=seed)
+        self.t = 0
+        return np.zeros(2, np.float32), {}
+
+    def step(self, action):
+        self.t += 1
+        return np.zeros(2, np.float32), float(self.t == 3), self.t == 3, False, {}
+
+
+def test_value_loss_matches_hand_worked_gae_on_a_constant_value(tmp_path):
+    gamma, lam, b = 0.9, 0.8, 0.5
+    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=3, batch_size=3,
+                  n_epochs=1, gamma=gamma, gae_lambda=lam, learning_rate=0.0, seed=0,
+                  device="cpu")
+    with th.no_grad():  # a critic that says 0.5 everywhere
+        model.policy.value_net.weight.zero_()
+        model.policy.value_net.bias.fill_(b)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(6)  # two rollouts: SB3 writes an update's figures with the next rollout's
+    # by hand: deltas (-0.05, -0.05, 0.5); A2 = 0.5, A1 = -0.05 + 0.72 * 0.5, A0 = -0.05 + 0.72 A1
+    a2 = 0.5
+    a1 = -0.05 + gamma * lam * a2
+    a0 = -0.05 + gamma * lam * a1
+    np.testing.assert_allclose(model.rollout_buffer.advantages[:, 0], [a0, a1, a2], atol=1e-6)
+    np.testing.assert_allclose(model.rollout_buffer.returns[:, 0], np.array([a0, a1, a2]) + b,
+                               atol=1e-6)
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
+    value_loss = float(rows[-1]["train/value_loss"])
+    assert value_loss == pytest.approx(0.5 * np.mean(np.square([a0, a1, a2])), rel=1e-5)
+    # at the first epoch the ratio is 1: the clipped surrogate is minus the mean normalised
+    # advantage, zero
+    assert abs(float(rows[-1]["train/policy_loss"])) < 1e-6
+
+
+def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset, tmp_path):
+    from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+    from sb3_synagent.wrappers import SelfPlayVecEnv
+
+    fn = functools.partial(CoopManipulationEnv, EnvConfig(str(agent_dataset.root), n_agents=2,
+                                                          hands="none", duplicate=True,
+                                                          action_mode="residual"))
+    vec = SelfPlayVecEnv([fn, fn])
+    model = MAPPO("CentralValuePolicy", vec, n_steps=8, batch_size=16, n_epochs=2, seed=0,
+                  device="cpu", policy_kwargs={"critic_obs": "global",
+                                               "net_arch": {"pi": [32], "vf": [32]}})
+    before = [p.detach().clone() for p in model.policy.parameters()]
+    model.learn(64)
+    after = list(model.policy.parameters())
+    assert any(not th.equal(a, b) for a, b in zip(before, after))
+    model.save(tmp_path / "mappo.zip")
+    again = MAPPO.load(tmp_path / "mappo.zip", env=vec, device="cpu")
+    assert again.policy.critic_obs == "global" and again.clip_range(1.0) == 0.2
+    vec.close()
