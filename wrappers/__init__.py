@@ -6,6 +6,7 @@ This folder sits at the top level of the repository, as the design card asks, an
 top-level ``wrappers`` package.
 """
 
+from sb3_synagent.wrappers.factory import make_selfplay_env
 from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 
-__all__ = ["SelfPlayVecEnv"]
+__all__ = ["SelfPlayVecEnv", "make_selfplay_env"]
