@@ -7,8 +7,10 @@ ends as a whole: when its episode ends every one of its slots is done, gets its
 ``terminal_observation`` (and ``TimeLimit.truncated`` when cut by a time limit) and an
 ``episode`` record (``r``, ``l``, ``t``) that SB3's logger reads, and the scene resets.
 
-The scenes step on a small thread pool: MuJoCo releases the GIL inside ``mj_step``, so two cores
-step two scenes' physics at once (``threads=0`` steps them in a loop).
+``threads=n`` steps the scenes on a thread pool (MuJoCo releases the GIL inside ``mj_step``).
+Measured here (``benchmarks/selfplay_throughput.py``, 2 cores) it is not faster: 0.9x the loop
+with 2 or 4 scenes without fingers, 1.0x with: too much of a step is Python holding the GIL. So
+the default is the loop; batching the scenes' physics in one C call is the next step.
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 class SelfPlayVecEnv(VecEnv):
     """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
         agents, spaces and a ``state()``
-    :param threads: threads stepping the scenes (default: one per scene, at most 2)"""
+    :param threads: threads stepping the scenes (0 or 1: a loop, the default)"""
 
-    def __init__(self, env_fns: Sequence[Callable[[], ParallelEnv]], threads: int | None = None):
+    def __init__(self, env_fns: Sequence[Callable[[], ParallelEnv]], threads: int = 0):
         self.scenes = [fn() for fn in env_fns]
         if not self.scenes:
             raise ValueError("SelfPlayVecEnv needs at least one scene")
@@ -51,9 +53,7 @@ class SelfPlayVecEnv(VecEnv):
         super().__init__(len(self.scenes) * self.n_agents, obs_space,
                          first.action_space(self.agents[0]))
         self._eye = np.eye(self.n_agents, dtype=np.float32)
-        n = len(self.scenes) if threads is None else threads
-        n = min(n, 2) if threads is None else n
-        self._pool = ThreadPoolExecutor(n) if n > 1 else None
+        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
         self._lengths = np.zeros(self.num_envs, int)
