@@ -37,9 +37,19 @@ def _by_method(rows):
 def test_retargeting_another_body_keeps_its_interaction(short_dataset):
     cfg = RetargetConfig(hands="none")
     solo = [e.name for e in short_dataset.clips if e.n_agents == 1]
+    # foot skate in mm per stance frame; the synthetic source's feet are still to 0.01 mm, and
+    # a tall source on a shorter agent ends some 0.3 mm/frame above direct transfer (whose
+    # feet float and so count fewer stance frames)
+    _check_against_direct(str(short_dataset.root), solo[:2], cfg, skate_tolerance=0.5)
+
+
+def _check_against_direct(root: str, names: list[str], cfg: RetargetConfig,
+                          skate_tolerance: float) -> None:
+    """The acceptance checks: contact error and mesh energy at least halved against direct
+    transfer, penetrations and foot skate not higher."""
     rows = []
-    for name in solo[:2]:
-        clip, r, failure = retarget_one(str(short_dataset.root), name, None, cfg, None)
+    for name in names:
+        clip, r, failure = retarget_one(root, name, None, cfg, None)
         assert failure is None and clip is not None
         rows += r
     s = summarize(rows)
@@ -48,10 +58,7 @@ def test_retargeting_another_body_keeps_its_interaction(short_dataset):
     assert ours["mesh_energy"] <= 0.5 * direct["mesh_energy"]
     assert ours["ground_penetration_mm_max"] <= direct["ground_penetration_mm_max"] + 1.0
     assert ours["object_penetration_mm_max"] <= direct["object_penetration_mm_max"] + 1.0
-    # mm per stance frame; the synthetic source's feet are still to 0.01 mm, and a tall source
-    # on a shorter agent ends some 0.3 mm/frame above direct transfer (whose feet float and
-    # so count fewer stance frames)
-    assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + 0.5
+    assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + skate_tolerance
 
 
 def test_two_people_are_solved_jointly_and_both_keep_their_contacts(short_dataset):
@@ -159,16 +166,5 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
             ds.add_object(clip.object_name, real_dataset.objects[clip.object_name])
         ds.add_clip(clip.frames(0, 90))
     ds.save()
-    rows = []
-    for name in ds.names():
-        out, r, failure = retarget_one(str(ds.root), name, None, RetargetConfig(hands="none"),
-                                       None)
-        assert failure is None
-        rows += r
-    s = summarize(rows)
-    direct, ours = s["direct"], s["retargeted"]
-    assert ours["contact_error_cm"] <= 0.5 * direct["contact_error_cm"]
-    assert ours["mesh_energy"] <= 0.5 * direct["mesh_energy"]
-    assert ours["ground_penetration_mm_max"] <= direct["ground_penetration_mm_max"] + 1.0
-    assert ours["object_penetration_mm_max"] <= direct["object_penetration_mm_max"] + 1.0
-    assert ours["foot_skate_mm"] <= direct["foot_skate_mm"] + 0.1
+    _check_against_direct(str(ds.root), ds.names(), RetargetConfig(hands="none"),
+                          skate_tolerance=0.0)
