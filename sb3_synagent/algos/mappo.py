@@ -2,17 +2,54 @@
 
 Hyperparameters keep PPO's names (zoo YAML carries over); the centralised critic comes from the
 policy (:class:`~sb3_synagent.policies.CentralValuePolicy`, alias ``"CentralValuePolicy"``).
+``normalize_value=True`` is MAPPO's value normalisation: the critic's head learns returns
+standardised by their running mean and variance, and its output is turned back into returns
+wherever SB3 reads values (rollouts, bootstrapping), so advantages stay in reward units.
 """
 
 from __future__ import annotations
 
 import torch as th
 from stable_baselines3.common.buffers import RolloutBufferSamples
+from torch import nn
 from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
 from stable_baselines3.common.utils import FloatSchedule
 
 from sb3_synagent.algos.base import HookedOnPolicy
 from sb3_synagent.policies import CentralValuePolicy
+
+
+class DenormalizedValue(nn.Module):
+    """A value head whose output ``v`` is read as ``v * std + mean`` of the returns."""
+
+    def __init__(self, head: nn.Module):
+        super().__init__()
+        self.head = head
+        self.register_buffer("mean", th.zeros(()))
+        self.register_buffer("var", th.ones(()))
+        self.register_buffer("count", th.tensor(1e-4))
+
+    @property
+    def std(self) -> th.Tensor:
+        return th.sqrt(self.var + 1e-8)
+
+    def forward(self, x: th.Tensor) -> th.Tensor:
+        return self.head(x) * self.std + self.mean
+
+    def normalize(self, returns: th.Tensor) -> th.Tensor:
+        return (returns - self.mean) / self.std
+
+    @th.no_grad()
+    def update(self, returns: th.Tensor) -> None:
+        """Fold a batch of returns into the running mean and variance (parallel algorithm)."""
+        n = th.tensor(float(returns.numel()))
+        mean, var = returns.mean(), returns.var(unbiased=False)
+        delta = mean - self.mean
+        total = self.count + n
+        m2 = self.var * self.count + var * n + delta ** 2 * self.count * n / total
+        self.mean.copy_(self.mean + delta * n / total)
+        self.var.copy_(m2 / total)
+        self.count.copy_(total)
 
 
 class MAPPO(HookedOnPolicy):
@@ -22,18 +59,26 @@ class MAPPO(HookedOnPolicy):
     policy_aliases = {"MlpPolicy": ActorCriticPolicy, "MultiInputPolicy": MultiInputActorCriticPolicy,
                       "CentralValuePolicy": CentralValuePolicy}
 
-    def __init__(self, policy, env, clip_range=0.2, clip_range_vf=None, **kwargs):
+    def __init__(self, policy, env, clip_range=0.2, clip_range_vf=None,
+                 normalize_value: bool = False, **kwargs):
         self.clip_range = clip_range
         self.clip_range_vf = clip_range_vf
+        self.normalize_value = normalize_value
         super().__init__(policy, env, **kwargs)
 
     def _setup_model(self) -> None:
         super()._setup_model()
+        if self.normalize_value:
+            self.policy.value_net = DenormalizedValue(self.policy.value_net).to(self.device)
+            # the optimiser already holds the head's parameters (the wrapper adds buffers only)
         self.clip_range = FloatSchedule(self.clip_range)
         if self.clip_range_vf is not None:
             self.clip_range_vf = FloatSchedule(self.clip_range_vf)
 
     def begin_update(self) -> None:
+        if self.normalize_value:
+            self.policy.value_net.update(th.as_tensor(self.rollout_buffer.returns,
+                                                      device=self.device).flatten())
         self._clip = self.clip_range(self._current_progress_remaining)
         self._clip_vf = (None if self.clip_range_vf is None
                          else self.clip_range_vf(self._current_progress_remaining))
@@ -49,7 +94,10 @@ class MAPPO(HookedOnPolicy):
 
     def value_loss(self, batch: RolloutBufferSamples, values: th.Tensor,
                    logs: dict[str, list]) -> th.Tensor:
+        old, returns = batch.old_values, batch.returns
+        if self.normalize_value:  # the loss on the standardised scale the head learns
+            norm = self.policy.value_net.normalize
+            values, old, returns = norm(values), norm(old), norm(returns)
         if self._clip_vf is not None:
-            values = batch.old_values + th.clamp(values - batch.old_values, -self._clip_vf,
-                                                 self._clip_vf)
-        return th.nn.functional.mse_loss(batch.returns, values)
+            values = old + th.clamp(values - old, -self._clip_vf, self._clip_vf)
+        return th.nn.functional.mse_loss(returns, values)

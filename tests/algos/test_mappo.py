@@ -76,3 +76,49 @@ def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset
     again = MAPPO.load(tmp_path / "mappo.zip", env=vec, device="cpu")
     assert again.policy.critic_obs == "global" and again.clip_range(1.0) == 0.2
     vec.close()
+
+
+def test_value_normalisation_learns_standardised_returns(tmp_path):
+    gamma, lam, b = 0.9, 0.8, 0.25
+    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=3, batch_size=3,
+                  n_epochs=1, gamma=gamma, gae_lambda=lam, learning_rate=0.0, seed=0,
+                  device="cpu", normalize_value=True)
+    head = model.policy.value_net.head
+    with th.no_grad():
+        head.weight.zero_()
+        head.bias.fill_(b)  # the head says 0.25: through fresh statistics, a value of 0.25
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(6)
+    # first rollout, values 0.25: deltas (-0.025, -0.025, 0.75), returns A + 0.25 by hand
+    a2 = 0.75
+    a1 = -0.025 + gamma * lam * a2
+    a0 = -0.025 + gamma * lam * a1
+    returns = np.array([a0, a1, a2]) + b
+    prior = 1e-4  # the statistics start from mean 0, variance 1, weight 1e-4
+    mean = returns.sum() / (3 + prior)
+    var = (prior * 1.0 + 3 * returns.var() + (returns.mean() ** 2) * prior * 3 / (3 + prior)) \
+        / (3 + prior)
+    std = np.sqrt(var + 1e-8)
+    # the first update reads values b * std + mean, i.e. b on the standardised scale
+    want = 0.5 * np.mean((b - (returns - mean) / std) ** 2)
+    import csv
+
+    rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
+    assert float(rows[-1]["train/value_loss"]) == pytest.approx(want, rel=1e-4)
+    # and SB3 reads values in return units: head output times std plus mean
+    stats = model.policy.value_net
+    with th.no_grad():
+        assert float(model.policy.predict_values(th.zeros((1, 2)))) == pytest.approx(
+            b * float(stats.std) + float(stats.mean), rel=1e-5)
+
+
+def test_normalised_model_saves_and_loads(tmp_path):
+    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=6, batch_size=6, seed=0,
+                  device="cpu", normalize_value=True)
+    model.learn(12)
+    model.save(tmp_path / "m.zip")
+    again = MAPPO.load(tmp_path / "m.zip", device="cpu")
+    obs = th.zeros((1, 2))
+    with th.no_grad():
+        assert th.allclose(model.policy.predict_values(obs), again.policy.predict_values(obs))
+    assert float(again.policy.value_net.count) == pytest.approx(12.0, abs=1e-3)
