@@ -65,9 +65,10 @@ def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
                                object_planes=planes)
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
-        rows = [score_motion(clip, direct_clip(clip, skels), asset, result, config, planes, "direct",
-                         None),
-                score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps)]
+        direct = direct_clip(clip, skels)
+        rows = [score_motion(clip, direct, asset, result, config, planes, "direct"),
+                score_motion(clip, out, asset, result, config, planes, "retargeted",
+                             result.fps)]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"
     if result.bad_frames:
@@ -133,7 +134,7 @@ def retarget_dataset(src: str | Path, out: str | Path, shape=None,
         bar.close()
         if pool is not None:
             pool.terminate()
-    dst.save()
+        dst.save()  # what was written stays listed, even when --strict stops early
     atomic_write_json(Path(out) / "retarget_report.json", {
         "summary": report.summary(), "failures": report.failures,
         "clips": [r.as_dict() for r in report.rows]})
