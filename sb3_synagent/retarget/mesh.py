@@ -47,12 +47,6 @@ class InteractMesh:
     def n_rows(self) -> int:
         return len(self.row_frame)
 
-    def touching(self, vertices: np.ndarray) -> np.ndarray:
-        """``(R,)`` bool: rows with a coefficient on any of ``vertices`` (a ``(V,)`` mask)."""
-        out = np.zeros(self.n_rows, bool)
-        np.logical_or.at(out, self.row, vertices[self.vertex])
-        return out
-
     def apply(self, points: np.ndarray) -> np.ndarray:
         """``(R, 3)``: the operator applied to ``points`` ``(T, V, 3)``."""
         flat = points.reshape(-1, 3)[self.frame * self.n_vertices + self.vertex]

@@ -31,8 +31,6 @@ class RetargetConfig:
     :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
         still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
     :param floor_anchors: floor points under the source's feet join the mesh
-    :param object_weight: factor on the mesh rows that reach the object (1 = the paper's
-        uniform energy; more holds the hands to the object harder than the body's shape)
     """
 
     hands: HandsMode = "full"
@@ -41,7 +39,6 @@ class RetargetConfig:
     object_points: int = 64
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
-    object_weight: float = 1.0
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -109,10 +106,6 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
     movable = np.zeros(verts.shape[1], bool)
     movable[:n_joints] = True
     mesh = build_mesh(verts, movable, config.mesh_form, config.mesh_weights)
-    if config.object_weight != 1.0:
-        on_object = np.zeros(verts.shape[1], bool)
-        on_object[n_joints:n_joints + min(config.object_points, len(surface_points))] = True
-        mesh.row_weight[mesh.touching(on_object)] *= config.object_weight
     feet = np.array([names.index(f) for f in FOOT_BODIES])
     step = np.zeros(src.shape[:2] + (len(feet),))
     step[1:] = np.linalg.norm(np.diff(src[:, :, feet, :2], axis=0), axis=-1)
