@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, play, retarget, smoothnet
+from sb3_synagent.cli import data, play, retarget, smoothnet, train
 
 
 class UserError(Exception):
@@ -25,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     play.register(sub)
     retarget.register(sub)
     smoothnet.register(sub)
+    train.register(sub)
     return parser
 
 

@@ -1,0 +1,1 @@
+"""Training runs: zoo-style hyperparameter files, run folders, the training driver."""

@@ -1,0 +1,125 @@
+"""One training run: environment from its id, algorithm from the zoo file, a run folder.
+
+The run folder (``<log_folder>/<algo>/<env>_<n>``) holds ``config.json`` (the entry used, as
+written, and the resolved settings), ``provenance.json`` (seed, command, package version, git
+revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` and ``final.zip``.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+from typing import Any
+
+import yaml
+from stable_baselines3 import PPO
+from stable_baselines3.common.callbacks import BaseCallback, CallbackList
+from stable_baselines3.common.logger import configure
+from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+
+from sb3_synagent.algos import MAPPO
+from sb3_synagent.callbacks.checkpoint import ResumableCheckpoint, resume
+from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.provenance import provenance
+from sb3_synagent.envs import SCENES
+from sb3_synagent.envs.registry import GYM_IDS
+from sb3_synagent.training.zoo import load_hyperparams
+from sb3_synagent.wrappers import make_selfplay_env
+
+ALGOS = {"ppo": PPO, "mappo": MAPPO}
+
+
+class TqdmProgress(BaseCallback):
+    """A progress bar over the run's environment steps."""
+
+    def __init__(self, total: int):
+        super().__init__()
+        self.total = total
+        self.bar = None
+
+    def _on_training_start(self) -> None:
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step",
+                        desc="train", file=sys.stderr)
+
+    def _on_step(self) -> bool:
+        self.bar.update(self.model.num_timesteps - self.bar.n)
+        return True
+
+    def _on_training_end(self) -> None:
+        self.bar.close()
+
+
+def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any):
+    """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
+    copies of the Gymnasium env."""
+    if env_id not in SCENES:
+        raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
+    if env_id in GYM_IDS:
+        import gymnasium as gym
+
+        vec = DummyVecEnv([functools.partial(gym.make, env_id, **env_kwargs)] * n_envs)
+        vec.seed(seed)
+        vec = VecMonitor(vec)
+        keys = None
+    else:
+        vec = make_selfplay_env(env_id, n_envs, env_kwargs, seed)
+        keys = ["obs"]
+    if normalize:
+        kwargs = dict(normalize) if isinstance(normalize, dict) else {}
+        vec = VecNormalize(vec, norm_obs_keys=keys, **kwargs)
+    return vec
+
+
+def _new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
+    base = log_folder / algo
+    stem = env_id.replace("/", "_")
+    n = 1 + max([int(p.name.rsplit("_", 1)[1]) for p in base.glob(f"{stem}_*")
+                 if p.name.rsplit("_", 1)[1].isdigit()] or [0])
+    run = base / f"{stem}_{n}"
+    run.mkdir(parents=True)
+    return run
+
+
+def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = None,
+          seed: int = 0, log_folder: str | Path = "logs", resume_run: str | Path | None = None,
+          save_freq: int | None = None, progress: bool = True) -> Path:
+    """Train (or, with ``resume_run``, continue) and return the run folder."""
+    if algo not in ALGOS:
+        raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
+    cls = ALGOS[algo]
+    hp = load_hyperparams(conf, env_id, cls)
+    raw = yaml.safe_load(Path(conf).read_text())[hp.pop("_entry")]
+    n_envs = int(hp.pop("n_envs", 1))
+    total = int(n_timesteps or hp.pop("n_timesteps", 0))
+    hp.pop("n_timesteps", None)
+    if total < 1:
+        raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
+    env_kwargs = dict(hp.pop("env_kwargs", {}) or {})
+    normalize = hp.pop("normalize", False)
+    normalize = hp.pop("normalize_kwargs", None) or normalize
+    policy = hp.pop("policy", "MlpPolicy")
+    env = make_env(env_id, n_envs, env_kwargs, seed, normalize)
+    if resume_run is not None:
+        run_dir = Path(resume_run)
+        model = resume(cls, run_dir, env, device="cpu")
+    else:
+        run_dir = _new_run_dir(Path(log_folder), algo, env_id)
+        atomic_write_json(run_dir / "config.json", {
+            "algo": algo, "env_id": env_id, "conf": str(conf), "entry": raw,
+            "n_envs": n_envs, "n_timesteps": total, "env_kwargs": env_kwargs, "seed": seed})
+        atomic_write_json(run_dir / "provenance.json", provenance(seed=seed))
+        model = cls(policy, env, seed=seed, device="cpu", **hp)
+    model.set_logger(configure(str(run_dir), ["csv"]))
+    every = save_freq or max(total // 10, 1)
+    callbacks = [ResumableCheckpoint(run_dir, every)]
+    if progress:
+        callbacks.append(TqdmProgress(total))
+    remaining = max(total - model.num_timesteps, 0)
+    model.learn(remaining, callback=CallbackList(callbacks),
+                reset_num_timesteps=resume_run is None)
+    model.save(run_dir / "final.zip")
+    env.close()
+    return run_dir

@@ -1,0 +1,81 @@
+"""``synagent train``: zoo files read safely, run folders, resume after a stop."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+
+from sb3_synagent.algos import MAPPO
+from sb3_synagent.cli.main import main
+from sb3_synagent.training.zoo import load_hyperparams
+
+
+def _conf(tmp_path, dataset, extra=""):
+    path = tmp_path / "tiny.yml"
+    path.write_text(f"""
+SynAgent/DuoImitation-v0:
+  n_envs: 1
+  n_timesteps: 64
+  policy: CentralValuePolicy
+  policy_kwargs:
+    critic_obs: global
+    net_arch: {{pi: [32], vf: [32]}}
+  env_kwargs:
+    dataset: {dataset}
+    hands: none
+    action_mode: residual
+  normalize: true
+  n_steps: 16
+  batch_size: 16
+  n_epochs: 1
+  learning_rate: lin_3e-4
+{extra}""")
+    return path
+
+
+def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
+    conf = _conf(tmp_path, agent_dataset.root)
+    logs = tmp_path / "logs"
+    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
+                 str(conf), "-f", str(logs), "--seed", "3", "--save-freq", "32"]) == 0
+    run = logs / "mappo" / "SynAgent_DuoImitation-v0_1"
+    assert str(run) in capsys.readouterr().out
+    config = json.loads((run / "config.json").read_text())
+    assert config["entry"]["learning_rate"] == "lin_3e-4" and config["seed"] == 3
+    prov = json.loads((run / "provenance.json").read_text())
+    assert prov["seed"] == 3 and prov["version"] and "command" in prov
+    for name in ("final.zip", "checkpoints/last.zip", "checkpoints/vecnormalize.npz",
+                 "progress.csv"):
+        assert (run / name).exists(), name
+    state = json.loads((run / "checkpoints" / "state.json").read_text())
+    assert state["num_timesteps"] == 64
+    # continue the same run to 128 steps: history kept, steps continue
+    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
+                 str(conf), "-n", "128", "--resume", str(run), "--save-freq", "32"]) == 0
+    assert json.loads((run / "checkpoints" / "state.json").read_text())["num_timesteps"] == 128
+    first = list(csv.DictReader(open(run / "progress.0.csv")))
+    second = list(csv.DictReader(open(run / "progress.csv")))
+    assert first and second
+    assert int(second[-1]["time/total_timesteps"]) > int(first[-1]["time/total_timesteps"])
+
+
+@pytest.mark.parametrize("extra, message", [
+    ("  gamma_typo: 0.9", "field 'SynAgent/DuoImitation-v0.gamma_typo': unknown hyperparameter"),
+    ("  callback: my.module.Callback", "not supported"),
+])
+def test_bad_hyperparameters_are_named_with_their_file(agent_dataset, tmp_path, extra, message):
+    conf = _conf(tmp_path, agent_dataset.root, extra)
+    with pytest.raises(ValueError, match=message) as err:
+        load_hyperparams(conf, "SynAgent/DuoImitation-v0", MAPPO)
+    assert "tiny.yml" in str(err.value)
+
+
+def test_python_strings_are_never_evaluated(tmp_path):
+    conf = tmp_path / "z.yml"
+    conf.write_text('default:\n  policy_kwargs: "dict(net_arch=[64])"\n')
+    with pytest.raises(ValueError, match="not a Python string"):
+        load_hyperparams(conf, "SynAgent/DuoImitation-v0", MAPPO)
+    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
+                 str(conf), "-f", str(tmp_path)]) == 2
