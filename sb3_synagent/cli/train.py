@@ -20,11 +20,36 @@ def register(sub) -> None:
                    help="checkpoint every this many steps (default: a tenth of the run)")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
                    help="continue the run in RUN_DIR from its last checkpoint")
+    o = p.add_argument_group("hyperparameter search (Optuna)")
+    o.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize",
+                   action="store_true", help="run an Optuna sweep instead of one training")
+    o.add_argument("--n-trials", type=int, default=10)
+    o.add_argument("--n-jobs", type=int, default=1, help="trials run in parallel (threads)")
+    o.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
+    o.add_argument("--pruner", choices=("median", "halving", "none"), default="median")
+    o.add_argument("--storage", default=None,
+                   help="study storage URL (default: sqlite file in the log folder); an RDB URL "
+                        "shares one study between machines")
+    o.add_argument("--study-name", default=None)
     p.set_defaults(func=cmd_train)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from sb3_synagent.training.run import train
+
+    if args.optimize:
+        from sb3_synagent.training.optimize import optimize
+
+        if args.n is None:
+            raise ValueError("-optimize needs -n: the steps each trial trains for")
+        study = optimize(args.algo, args.env, args.conf, args.n_trials, args.n, args.log_folder,
+                         args.n_jobs, args.sampler, args.pruner, args.storage, args.study_name,
+                         args.seed)
+        done = [t for t in study.trials if t.state == t.state.COMPLETE]
+        print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")
+        if done:
+            print(f"best value {study.best_value:.5f} with {study.best_params}")
+        return 0
 
     run = train(args.algo, args.env, args.conf, args.n, args.seed, args.log_folder,
                 args.resume, args.save_freq)

@@ -79,3 +79,18 @@ def test_python_strings_are_never_evaluated(tmp_path):
         load_hyperparams(conf, "SynAgent/DuoImitation-v0", MAPPO)
     assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
                  str(conf), "-f", str(tmp_path)]) == 2
+
+
+def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys):
+    import optuna
+
+    conf = _conf(tmp_path, agent_dataset.root)
+    storage = f"sqlite:///{tmp_path / 'study.db'}"
+    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
+                 str(conf), "-optimize", "--n-trials", "2", "-n", "64", "--sampler", "random",
+                 "--pruner", "median", "--storage", storage, "--study-name", "tiny",
+                 "-f", str(tmp_path)]) == 0
+    assert "2 trial(s)" in capsys.readouterr().out
+    study = optuna.load_study(study_name="tiny", storage=storage)
+    assert len(study.trials) == 2
+    assert all("learning_rate" in t.params for t in study.trials)

@@ -1,0 +1,106 @@
+"""Optuna sweeps over the zoo file's hyperparameters (``synagent train -optimize``).
+
+Each trial trains from the file's entry with sampled hyperparameters and reports, after every
+rollout, the mean reward per step of the episodes finished so far (the environment's own
+rewards, before any normalisation; the rollout's mean reward until an episode ends); the pruner
+stops poor trials early.
+The study lives in an embedded SQLite file in the log folder unless ``storage`` names another
+(any SQLAlchemy URL: several machines then share one study).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import optuna
+from stable_baselines3.common.callbacks import BaseCallback
+
+from sb3_synagent.training.run import ALGOS, make_env
+from sb3_synagent.training.zoo import load_hyperparams
+
+
+def sample_mappo(trial: optuna.Trial) -> dict[str, Any]:
+    """PPO/MAPPO hyperparameters, CPU-sized (minibatches and rollouts small)."""
+    n_steps = trial.suggest_categorical("n_steps", [16, 32, 64, 128])
+    return {
+        "learning_rate": trial.suggest_float("learning_rate", 1e-5, 1e-3, log=True),
+        "n_steps": n_steps,
+        "batch_size": trial.suggest_categorical("batch_size", [16, 32, 64]),
+        "n_epochs": trial.suggest_int("n_epochs", 1, 10),
+        "gamma": trial.suggest_categorical("gamma", [0.95, 0.98, 0.99]),
+        "gae_lambda": trial.suggest_categorical("gae_lambda", [0.9, 0.95, 0.98]),
+        "clip_range": trial.suggest_categorical("clip_range", [0.1, 0.2, 0.3]),
+        "ent_coef": trial.suggest_float("ent_coef", 1e-8, 1e-2, log=True),
+    }
+
+
+SAMPLERS = {"tpe": optuna.samplers.TPESampler, "random": optuna.samplers.RandomSampler}
+PRUNERS = {"median": lambda: optuna.pruners.MedianPruner(n_startup_trials=1),
+           "halving": optuna.pruners.SuccessiveHalvingPruner,
+           "none": optuna.pruners.NopPruner}
+
+
+class _Report(BaseCallback):
+    """Reports each rollout's mean reward to the trial; raises ``TrialPruned`` when told."""
+
+    def __init__(self, trial: optuna.Trial):
+        super().__init__()
+        self.trial = trial
+        self.step = 0
+        self.last = float("nan")
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        episodes = list(self.model.ep_info_buffer)
+        if episodes:
+            self.last = float(np.mean([e["r"] / max(e["l"], 1) for e in episodes]))
+        else:
+            self.last = float(np.mean(self.model.rollout_buffer.rewards))
+        self.step += 1
+        self.trial.report(self.last, self.step)
+        if self.trial.should_prune():
+            raise optuna.TrialPruned()
+
+
+def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timesteps: int,
+             log_folder: str | Path = "logs", n_jobs: int = 1, sampler: str = "tpe",
+             pruner: str = "median", storage: str | None = None,
+             study_name: str | None = None, seed: int = 0) -> optuna.Study:
+    """Run ``n_trials`` trials (added to the study if it exists) and return the study."""
+    if sampler not in SAMPLERS:
+        raise KeyError(f"unknown sampler '{sampler}'; known: {', '.join(SAMPLERS)}")
+    if pruner not in PRUNERS:
+        raise KeyError(f"unknown pruner '{pruner}'; known: {', '.join(PRUNERS)}")
+    cls = ALGOS[algo]
+    base = load_hyperparams(conf, env_id, cls)
+    base.pop("_entry")
+    log_folder = Path(log_folder)
+    log_folder.mkdir(parents=True, exist_ok=True)
+    storage = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
+    study = optuna.create_study(study_name=study_name or f"{algo}_{env_id.replace('/', '_')}",
+                                storage=storage, load_if_exists=True, direction="maximize",
+                                sampler=SAMPLERS[sampler](seed=seed), pruner=PRUNERS[pruner]())
+
+    def objective(trial: optuna.Trial) -> float:
+        hp = {**base, **sample_mappo(trial)}
+        n_envs = int(hp.pop("n_envs", 1))
+        hp.pop("n_timesteps", None)
+        env_kwargs = dict(hp.pop("env_kwargs", {}) or {})
+        normalize = hp.pop("normalize_kwargs", None) or hp.pop("normalize", False)
+        hp.pop("normalize", None)
+        policy = hp.pop("policy", "MlpPolicy")
+        env = make_env(env_id, n_envs, env_kwargs, seed + trial.number, normalize)
+        try:
+            model = cls(policy, env, seed=seed + trial.number, device="cpu", **hp)
+            report = _Report(trial)
+            model.learn(n_timesteps, callback=report)
+            return report.last
+        finally:
+            env.close()
+
+    study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs)
+    return study
