@@ -17,7 +17,7 @@ import numpy as np
 import optuna
 from stable_baselines3.common.callbacks import BaseCallback
 
-from sb3_synagent.training.run import ALGOS, make_env
+from sb3_synagent.training.run import ALGOS, make_env, split_settings
 from sb3_synagent.training.zoo import load_hyperparams
 
 
@@ -76,8 +76,7 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
     if pruner not in PRUNERS:
         raise KeyError(f"unknown pruner '{pruner}'; known: {', '.join(PRUNERS)}")
     cls = ALGOS[algo]
-    base = load_hyperparams(conf, env_id, cls)
-    base.pop("_entry")
+    run, base = split_settings(load_hyperparams(conf, env_id, cls))
     log_folder = Path(log_folder)
     log_folder.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
@@ -87,15 +86,10 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}
-        n_envs = int(hp.pop("n_envs", 1))
-        hp.pop("n_timesteps", None)
-        env_kwargs = dict(hp.pop("env_kwargs", {}) or {})
-        normalize = hp.pop("normalize_kwargs", None) or hp.pop("normalize", False)
-        hp.pop("normalize", None)
-        policy = hp.pop("policy", "MlpPolicy")
-        env = make_env(env_id, n_envs, env_kwargs, seed + trial.number, normalize)
+        env = make_env(env_id, run["n_envs"], run["env_kwargs"], seed + trial.number,
+                       run["normalize"])
         try:
-            model = cls(policy, env, seed=seed + trial.number, device="cpu", **hp)
+            model = cls(run["policy"], env, seed=seed + trial.number, device="cpu", **hp)
             report = _Report(trial)
             model.learn(n_timesteps, callback=report)
             return report.last

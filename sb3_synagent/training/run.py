@@ -73,6 +73,19 @@ def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: A
     return vec
 
 
+def split_settings(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """``(run settings, algorithm arguments)`` of a zoo entry: the run's ``n_envs``,
+    ``n_timesteps``, ``env_kwargs``, ``normalize`` (its kwargs, or a bool) and ``policy``."""
+    hp = dict(hp)
+    hp.pop("_entry", None)
+    run = {"n_envs": int(hp.pop("n_envs", 1)), "n_timesteps": int(hp.pop("n_timesteps", 0)),
+           "env_kwargs": dict(hp.pop("env_kwargs", {}) or {}),
+           "policy": hp.pop("policy", "MlpPolicy")}
+    normalize = hp.pop("normalize", False)
+    run["normalize"] = hp.pop("normalize_kwargs", None) or normalize
+    return run, hp
+
+
 def _new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
     base = log_folder / algo
     stem = env_id.replace("/", "_")
@@ -91,17 +104,13 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
     cls = ALGOS[algo]
     hp = load_hyperparams(conf, env_id, cls)
-    raw = yaml.safe_load(Path(conf).read_text())[hp.pop("_entry")]
-    n_envs = int(hp.pop("n_envs", 1))
-    total = int(n_timesteps or hp.pop("n_timesteps", 0))
-    hp.pop("n_timesteps", None)
+    raw = yaml.safe_load(Path(conf).read_text())[hp["_entry"]]
+    run, hp = split_settings(hp)
+    n_envs, env_kwargs, policy = run["n_envs"], run["env_kwargs"], run["policy"]
+    total = int(n_timesteps or run["n_timesteps"])
     if total < 1:
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
-    env_kwargs = dict(hp.pop("env_kwargs", {}) or {})
-    normalize = hp.pop("normalize", False)
-    normalize = hp.pop("normalize_kwargs", None) or normalize
-    policy = hp.pop("policy", "MlpPolicy")
-    env = make_env(env_id, n_envs, env_kwargs, seed, normalize)
+    env = make_env(env_id, n_envs, env_kwargs, seed, run["normalize"])
     if resume_run is not None:
         run_dir = Path(resume_run)
         model = resume(cls, run_dir, env, device="cpu")
