@@ -16,8 +16,6 @@ from scipy.spatial import cKDTree
 
 from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.common.rotations import (
-    euler_xyz_to_matrix,
-    matrix_to_quat,
     quat_conj,
     quat_mul,
     quat_normalize,
@@ -25,6 +23,7 @@ from sb3_synagent.common.rotations import (
     quat_to_matrix,
 )
 from sb3_synagent.motion.clip import AgentMotion, Clip
+from sb3_synagent.retarget.direct import direct_transfer
 
 log = logging.getLogger(__name__)
 
@@ -132,9 +131,8 @@ def agent_reference(agent: AgentMotion, skel: Skeleton, transfer: str, clip_name
     warnings.warn(f"clip '{clip_name}': copying joint rotations of a '{agent.skeleton}' body "
                   "onto the agent (transfer='direct'); hand contacts will be off, retargeting "
                   "keeps them", stacklevel=3)
-    pos, rot = skel.forward(agent.body_pos[:, 0], agent.body_quat[:, 0],
-                            euler_xyz_to_matrix(angles))
-    return pos, matrix_to_quat(rot), angles, labels
+    moved = direct_transfer(agent, skel)
+    return moved.body_pos, moved.body_quat, moved.joint_angles, moved.contact
 
 
 def build_reference(clip: Clip, skeletons: list[Skeleton], surface_points: np.ndarray,

@@ -45,11 +45,9 @@ def axis_angle(v: torch.Tensor) -> torch.Tensor:
     """``(..., 3, 3)`` rotations of rotation vectors ``(..., 3)`` (smooth at zero)."""
     theta2 = (v * v).sum(-1, keepdim=True)[..., None]
     theta = torch.sqrt(theta2 + 1e-24)
-    k = torch.zeros(v.shape[:-1] + (3, 3), dtype=v.dtype, device=v.device)
-    k = k + torch.stack([torch.zeros_like(v[..., 0]), -v[..., 2], v[..., 1],
-                         v[..., 2], torch.zeros_like(v[..., 0]), -v[..., 0],
-                         -v[..., 1], v[..., 0], torch.zeros_like(v[..., 0])],
-                        -1).reshape(v.shape[:-1] + (3, 3))
+    zero = torch.zeros_like(v[..., 0])
+    k = torch.stack([zero, -v[..., 2], v[..., 1], v[..., 2], zero, -v[..., 0],
+                     -v[..., 1], v[..., 0], zero], -1).reshape(v.shape[:-1] + (3, 3))
     small = theta2 < 1e-8
     a = torch.where(small, 1 - theta2 / 6, torch.sin(theta) / theta)
     b = torch.where(small, 0.5 - theta2 / 24, (1 - torch.cos(theta)) / (theta2 + 1e-24))

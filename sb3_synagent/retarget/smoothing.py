@@ -49,17 +49,21 @@ def sobolev_smooth(x: np.ndarray, alpha: float) -> np.ndarray:
     return solveh_banded(ab, flat).reshape(x.shape)
 
 
-def lowpass_angles(angles: np.ndarray, cutoff_hz: float, fps: float, order: int = 2
-                   ) -> np.ndarray:
-    """Zero-phase Butterworth low-pass of hinge angles ``(T, ...)`` (unwrapped first)."""
+def _zero_phase(x: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> np.ndarray:
+    """Zero-phase Butterworth low-pass of ``x`` ``(T, ...)`` along axis 0."""
     if not 0 < cutoff_hz < fps / 2:
         raise ValueError(f"cutoff must be in (0, {fps / 2}) Hz for {fps} fps, got {cutoff_hz}")
     b, a = butter(order, cutoff_hz / (fps / 2))
-    t = angles.shape[0]
-    pad = min(3 * max(len(a), len(b)), t - 1)
+    pad = min(3 * max(len(a), len(b)), x.shape[0] - 1)
     if pad < 1:
-        return angles.copy()
-    return filtfilt(b, a, np.unwrap(angles, axis=0), axis=0, padlen=pad)
+        return x.copy()
+    return filtfilt(b, a, x, axis=0, padlen=pad)
+
+
+def lowpass_angles(angles: np.ndarray, cutoff_hz: float, fps: float, order: int = 2
+                   ) -> np.ndarray:
+    """Zero-phase Butterworth low-pass of hinge angles ``(T, ...)`` (unwrapped first)."""
+    return _zero_phase(np.unwrap(angles, axis=0), cutoff_hz, fps, order)
 
 
 @dataclass
@@ -81,11 +85,7 @@ def lowpass_quats(quat: np.ndarray, cutoff_hz: float, fps: float) -> np.ndarray:
     for t in range(1, len(q)):
         flip = (q[t] * q[t - 1]).sum(-1, keepdims=True) < 0
         q[t] = np.where(flip, -q[t], q[t])
-    b, a = butter(2, cutoff_hz / (fps / 2))
-    pad = min(3 * max(len(a), len(b)), len(q) - 1)
-    if pad < 1:
-        return q
-    out = filtfilt(b, a, q, axis=0, padlen=pad)
+    out = _zero_phase(q, cutoff_hz, fps)
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 

@@ -131,10 +131,16 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
 def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
     p, w = problem, config.weights
     t_total, n_people = p.init_root_pos.shape[:2]
-    hands = "full" if len(p.names) == 52 else "none"
-    kin = [FrameKinematics(Skeleton.from_shape(b, hands)) for b in p.beta]
+    variant = "full" if len(p.names) == 52 else "none"
+    kin = [FrameKinematics(Skeleton.from_shape(b, variant)) for b in p.beta]
     n_bodies, n_vars = kin[0].n_bodies, kin[0].n_vars
     ranges = np.deg2rad(np.stack([joint_range_deg(n) for n in p.names[1:]])).reshape(-1, 2)
+    # the same for every frame and iteration: identity rows of the variables, the hinge
+    # variables' indices and their ranges over all people
+    eye = np.eye(n_people * n_vars)
+    ang_idx = np.concatenate([i * n_vars + 6 + np.arange(n_vars - 6) for i in range(n_people)])
+    eye_ang = eye[ang_idx]
+    lo, hi = np.tile(ranges[:, 0], n_people), np.tile(ranges[:, 1], n_people)
     speed = config.joint_speed_limit / p.fps
     root_pos = p.init_root_pos.copy()
     root_rot = p.init_root_rot.copy()
@@ -154,9 +160,9 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
         prev = None if t == 0 else (root_pos[t - 1], root_rot[t - 1], angles[t - 1],
                                     body_pos[t - 1])
         still = p.foot_still[t] if t > 0 else np.zeros_like(p.foot_still[0])
-        hands = None
+        touch = None
         if p.hand_index is not None and w.contact > 0 and p.hand_contact[t].any():
-            hands = p.hand_contact[t]
+            touch = p.hand_contact[t]
             src_hands = p.source[t, :n_people * n_bodies].reshape(n_people, n_bodies, 3)[
                 :, p.hand_index]
 
@@ -176,16 +182,12 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                             .reshape(-1, n_people * n_vars))
             var = np.concatenate([np.concatenate([rp[i], np.zeros(3), an[i]])
                                   for i in range(n_people)])
-            eye = np.eye(n_people * n_vars)
-            ang_idx = np.concatenate([i * n_vars + 6 + np.arange(an.shape[1])
-                                      for i in range(n_people)])
             ang = an.reshape(-1)
-            lo, hi = np.tile(ranges[:, 0], n_people), np.tile(ranges[:, 1], n_people)
             below, above = np.minimum(ang - lo, 0.0), np.maximum(ang - hi, 0.0)
             res.append(np.sqrt(w.limits) * (below + above))
             if need_jac:
                 active = (below < 0) | (above > 0)
-                jacs.append(np.sqrt(w.limits) * eye[ang_idx] * active[:, None])
+                jacs.append(np.sqrt(w.limits) * eye_ang * active[:, None])
             if prev is not None:
                 prev_var = np.concatenate([np.concatenate([prev[0][i], np.zeros(3), prev[2][i]])
                                            for i in range(n_people)])
@@ -199,7 +201,7 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                 over = np.maximum(np.abs(step) - speed, 0.0) * np.sign(step)
                 res.append(np.sqrt(w.speed) * over)
                 if need_jac:
-                    jacs.append(np.sqrt(w.speed) * eye[ang_idx] * (over != 0)[:, None])
+                    jacs.append(np.sqrt(w.speed) * eye_ang * (over != 0)[:, None])
                 feet_now = pos[:, p.foot_index]
                 feet_prev = prev[3][:, p.foot_index]
                 m = still[..., None].astype(float)
@@ -207,8 +209,8 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                 if need_jac:
                     jf = jx[:, p.foot_index] * m[..., None]
                     jacs.append(np.sqrt(w.skate) * jf.reshape(-1, n_people * n_vars))
-            if hands is not None:
-                m = hands[..., None].astype(float)
+            if touch is not None:
+                m = touch[..., None].astype(float)
                 res.append(np.sqrt(w.contact) * ((pos[:, p.hand_index] - src_hands) * m)
                            .reshape(-1))
                 if need_jac:
@@ -247,7 +249,7 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
             for _ in range(config.iters):
                 jtj = jac.T @ jac
                 g = jac.T @ r
-                damp = lam * (np.diag(np.diag(jtj)) + 1e-9 * np.eye(len(g)))
+                damp = lam * (np.diag(np.diag(jtj)) + 1e-9 * eye)
                 step = np.linalg.solve(jtj + damp, -g)
                 nrp, nrr, nan_ = _apply(rp, rr, an, step, n_people, n_vars)
                 nr, _, npos = residuals(nrp, nrr, nan_, False)

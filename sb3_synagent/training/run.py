@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import configure
@@ -78,6 +77,7 @@ def split_settings(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
     ``n_timesteps``, ``env_kwargs``, ``normalize`` (its kwargs, or a bool) and ``policy``."""
     hp = dict(hp)
     hp.pop("_entry", None)
+    hp.pop("_raw", None)
     run = {"n_envs": int(hp.pop("n_envs", 1)), "n_timesteps": int(hp.pop("n_timesteps", 0)),
            "env_kwargs": dict(hp.pop("env_kwargs", {}) or {}),
            "policy": hp.pop("policy", "MlpPolicy")}
@@ -104,7 +104,7 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
     cls = ALGOS[algo]
     hp = load_hyperparams(conf, env_id, cls)
-    raw = yaml.safe_load(Path(conf).read_text())[hp["_entry"]]
+    raw = hp["_raw"]
     run, hp = split_settings(hp)
     n_envs, env_kwargs, policy = run["n_envs"], run["env_kwargs"], run["policy"]
     total = int(n_timesteps or run["n_timesteps"])

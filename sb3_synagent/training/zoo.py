@@ -58,6 +58,7 @@ def load_hyperparams(path: str | Path, env_id: str, algo: type) -> dict[str, Any
         raise KeyError(f"{path}: no entry '{env_id}' and no 'default' (entries: "
                        f"{', '.join(map(str, data))})")
     hp = dict(data[key] or {})
+    raw = dict(hp)
     allowed = RUN_KEYS | algorithm_arguments(algo)
     for name, value in hp.items():
         where = f"{path}: field '{key}.{name}'"
@@ -73,5 +74,5 @@ def load_hyperparams(path: str | Path, env_id: str, algo: type) -> dict[str, Any
     for name in ("learning_rate", "clip_range"):
         if name in hp:
             hp[name] = _schedule(hp[name], f"{path}: field '{key}.{name}'")
-    hp["_entry"] = key
+    hp["_entry"], hp["_raw"] = key, raw  # the entry's name and its values as written
     return hp
