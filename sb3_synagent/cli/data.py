@@ -1,4 +1,4 @@
-"""``synagent data synth | import | info | check``."""
+"""``synagent data synth | excerpt | import | info | check``."""
 
 from __future__ import annotations
 
@@ -24,11 +24,26 @@ def register(sub) -> None:
     s.add_argument("--agent-shape", type=float, nargs=10, default=None, metavar="B",
                    help="shape vector of the 'agent' subject (default: the template)")
     s.add_argument("--solo-per-subject", type=int, default=3)
+    s.add_argument("--objects", nargs="+", default=None,
+                   help="objects of the solo clips (default: every solo carry object)")
     s.add_argument("--pairs", type=int, default=4)
     s.add_argument("--fps", type=float, default=30.0)
     s.add_argument("--overwrite", action="store_true",
                    help="replace an existing dataset in --out (only a folder with a manifest)")
     s.set_defaults(func=cmd_synth)
+
+    e = dsub.add_parser("excerpt", help="cut every clip to a few seconds around its lift")
+    e.add_argument("dataset", type=Path)
+    e.add_argument("--out", required=True, type=Path, help="new dataset folder")
+    e.add_argument("--seconds", type=float, default=4.0, help="length of each excerpt")
+    e.add_argument("--lead", type=float, default=1.0,
+                   help="seconds kept before the object leaves the ground")
+    e.add_argument("--rise", type=float, default=0.02,
+                   help="metres above its first height at which the object counts as lifted")
+    e.add_argument("--subsets", nargs="+", default=None, help="only these subsets")
+    e.add_argument("--max-agents", type=int, default=None,
+                   help="only clips of at most this many people")
+    e.set_defaults(func=cmd_excerpt)
 
     i = dsub.add_parser("import", help="import real motion data into a native dataset")
     i.add_argument("source", choices=("intermimic", "omomo", "core4d"))
@@ -69,8 +84,20 @@ def cmd_synth(args: argparse.Namespace) -> int:
         shutil.rmtree(args.out)
     ds = synthesize(args.out, seed=args.seed, subjects=args.subjects,
                     solo_per_subject=args.solo_per_subject, pairs=args.pairs,
-                    agent_shape=args.agent_shape, fps=args.fps, progress=True)
+                    agent_shape=args.agent_shape, fps=args.fps, progress=True,
+                    solo_objects=args.objects)
     print(f"wrote {len(ds)} clips to {args.out}")
+    return 0
+
+
+def cmd_excerpt(args: argparse.Namespace) -> int:
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+
+    ds, skipped = excerpt_dataset(args.dataset, args.out, args.seconds, args.lead, args.rise,
+                                  args.subsets, args.max_agents)
+    for line in skipped:
+        print(f"skipped {line}", file=sys.stderr)
+    print(f"wrote {len(ds)} excerpts of {args.seconds:g} s to {args.out}")
     return 0
 
 

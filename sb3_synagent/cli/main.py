@@ -8,7 +8,7 @@ import sys
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, play, retarget, smoothnet, train
+from sb3_synagent.cli import data, evaluate, play, retarget, smoothnet, stage1, train
 
 
 class UserError(Exception):
@@ -26,6 +26,8 @@ def build_parser() -> argparse.ArgumentParser:
     retarget.register(sub)
     smoothnet.register(sub)
     train.register(sub)
+    stage1.register(sub)
+    evaluate.register(sub)
     return parser
 
 

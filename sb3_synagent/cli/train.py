@@ -15,6 +15,9 @@ def register(sub) -> None:
     p.add_argument("-n", "--n-timesteps", dest="n", type=int, default=None,
                    help="total environment steps (overrides the file's n_timesteps)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
+                   help="environment options over the file's env_kwargs (values read as "
+                        "YAML), e.g. dataset:runs/demo/data action_mode:residual")
     p.add_argument("-f", "--log-folder", dest="log_folder", type=Path, default=Path("logs"))
     p.add_argument("--save-freq", type=int, default=None,
                    help="checkpoint every this many steps (default: a tenth of the run)")
@@ -35,6 +38,7 @@ def register(sub) -> None:
 
 
 def cmd_train(args: argparse.Namespace) -> int:
+    from sb3_synagent.cli.options import parse_env_kwargs
     from sb3_synagent.training.run import train
 
     if args.optimize:
@@ -44,7 +48,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise ValueError("-optimize needs -n: the steps each trial trains for")
         study = optimize(args.algo, args.env, args.conf, args.n_trials, args.n, args.log_folder,
                          args.n_jobs, args.sampler, args.pruner, args.storage, args.study_name,
-                         args.seed)
+                         args.seed, parse_env_kwargs(args.env_kwargs))
         done = [t for t in study.trials if t.state == t.state.COMPLETE]
         print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")
         if done:
@@ -52,6 +56,6 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
 
     run = train(args.algo, args.env, args.conf, args.n, args.seed, args.log_folder,
-                args.resume, args.save_freq)
+                args.resume, args.save_freq, env_overrides=parse_env_kwargs(args.env_kwargs))
     print(f"run folder: {run}")
     return 0

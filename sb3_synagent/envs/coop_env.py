@@ -156,6 +156,33 @@ class CoopManipulationEnv(ParallelEnv):
         self.set_reference_state(self.t)
         return self.evaluate()
 
+    def set_clips(self, names: list[str]) -> None:
+        """Sample later episodes from ``names`` only (a subset of the configured clips; used
+        by train-to-filter to drop clips between training rounds)."""
+        unknown = sorted(set(names) - set(self._select_clips()))
+        if unknown or not names:
+            raise ValueError(f"set_clips: '{unknown[0]}' is not one of this scene's clips"
+                             if unknown else "set_clips needs at least one clip")
+        self.clip_names = list(names)
+
+    def reference_action(self) -> np.ndarray:
+        """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
+        PD tracking of the reference): zeros in residual mode, the angles mapped into ``[-1,
+        1]`` by each hinge's range in absolute mode (clipped where the reference leaves it)."""
+        ref, sc = self.ref, self.scene
+        angles = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
+        if self.config.action_mode == "residual":
+            return np.zeros(angles.shape, np.float32)
+        act = 2.0 * (angles - sc.ctrl_low) / (sc.ctrl_high - sc.ctrl_low) - 1.0
+        return np.clip(act, -1.0, 1.0).astype(np.float32)
+
+    def tracking_errors(self) -> tuple[np.ndarray, float]:
+        """Mean body-position error per agent ``(N,)`` and the object-position error, metres,
+        of the simulated state against the reference at the current step."""
+        state, ref, t = self.reader.read(), self.ref, self.t
+        body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
+        return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
+
     def state(self) -> np.ndarray:
         """Global state: every agent's observation, concatenated (for a centralised critic)."""
         return self._last_obs.reshape(-1).astype(np.float32)

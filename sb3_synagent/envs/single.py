@@ -33,6 +33,9 @@ class SingleAgentEnv(gym.Env):
         return (obs["agent_0"], rew["agent_0"], term["agent_0"], trunc["agent_0"],
                 infos["agent_0"])
 
+    def set_clips(self, names: list[str]) -> None:
+        self.scene.set_clips(names)
+
     def render(self):
         return self.scene.render()
 

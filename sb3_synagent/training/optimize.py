@@ -69,7 +69,8 @@ class _Report(BaseCallback):
 def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timesteps: int,
              log_folder: str | Path = "logs", n_jobs: int = 1, sampler: str = "tpe",
              pruner: str = "median", storage: str | None = None,
-             study_name: str | None = None, seed: int = 0) -> optuna.Study:
+             study_name: str | None = None, seed: int = 0,
+             env_overrides: dict | None = None) -> optuna.Study:
     """Run ``n_trials`` trials (added to the study if it exists) and return the study."""
     if sampler not in SAMPLERS:
         raise KeyError(f"unknown sampler '{sampler}'; known: {', '.join(SAMPLERS)}")
@@ -86,7 +87,8 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}
-        env = make_env(env_id, run["n_envs"], run["env_kwargs"], seed + trial.number,
+        env = make_env(env_id, run["n_envs"], {**run["env_kwargs"], **(env_overrides or {})},
+                       seed + trial.number,
                        run["normalize"])
         try:
             model = cls(run["policy"], env, seed=seed + trial.number, device="cpu", **hp)

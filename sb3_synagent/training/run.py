@@ -8,7 +8,9 @@ revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` and ``fin
 from __future__ import annotations
 
 import functools
+import json
 import sys
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +21,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormali
 
 from sb3_synagent.algos import MAPPO
 from sb3_synagent.callbacks.checkpoint import ResumableCheckpoint, resume
+from sb3_synagent.callbacks.evaluation import ImitationEval
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import SCENES
@@ -98,15 +101,28 @@ def _new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
 
 def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = None,
           seed: int = 0, log_folder: str | Path = "logs", resume_run: str | Path | None = None,
-          save_freq: int | None = None, progress: bool = True) -> Path:
-    """Train (or, with ``resume_run``, continue) and return the run folder."""
+          save_freq: int | None = None, progress: bool = True,
+          env_overrides: dict[str, Any] | None = None, run_dir: str | Path | None = None,
+          eval_freq: int | None = None, init: Callable[[Any], None] | None = None,
+          callbacks: Sequence[BaseCallback] = ()) -> Path:
+    """Train (or, with ``resume_run``, continue) and return the run folder.
+
+    :param env_overrides: environment options over the file's ``env_kwargs`` (a resumed run
+        keeps the ones it was started with)
+    :param run_dir: the run folder (default: a new numbered one under ``log_folder``)
+    :param eval_freq: evaluate every clip from frame 0 this often (``evaluations.csv``)
+    :param init: called with the new model before training (e.g. to load weights)
+    """
     if algo not in ALGOS:
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
     cls = ALGOS[algo]
     hp = load_hyperparams(conf, env_id, cls)
     raw = hp["_raw"]
     run, hp = split_settings(hp)
-    n_envs, env_kwargs, policy = run["n_envs"], run["env_kwargs"], run["policy"]
+    n_envs, policy = run["n_envs"], run["policy"]
+    env_kwargs = {**run["env_kwargs"], **(env_overrides or {})}
+    if resume_run is not None:
+        env_kwargs = json.loads((Path(resume_run) / "config.json").read_text())["env_kwargs"]
     total = int(n_timesteps or run["n_timesteps"])
     if total < 1:
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
@@ -115,20 +131,28 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         run_dir = Path(resume_run)
         model = resume(cls, run_dir, env, device="cpu")
     else:
-        run_dir = _new_run_dir(Path(log_folder), algo, env_id)
+        run_dir = _new_run_dir(Path(log_folder), algo, env_id) if run_dir is None else Path(
+            run_dir)
+        if (run_dir / "config.json").exists():
+            raise FileExistsError(f"{run_dir} already holds a run; continue it with --resume "
+                                  "or choose another folder")
+        run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_json(run_dir / "config.json", {
             "algo": algo, "env_id": env_id, "conf": str(conf), "entry": raw,
             "n_envs": n_envs, "n_timesteps": total, "env_kwargs": env_kwargs, "seed": seed})
         atomic_write_json(run_dir / "provenance.json", provenance(seed=seed))
         model = cls(policy, env, seed=seed, device="cpu", **hp)
+        if init is not None:
+            init(model)
     model.set_logger(configure(str(run_dir), ["csv"]))
     every = save_freq or max(total // 10, 1)
-    callbacks = [ResumableCheckpoint(run_dir, every)]
+    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), *callbacks]
+    if eval_freq:
+        chain.append(ImitationEval(env_id, env_kwargs, eval_freq, run_dir))
     if progress:
-        callbacks.append(TqdmProgress(total))
+        chain.append(TqdmProgress(total))
     remaining = max(total - model.num_timesteps, 0)
-    model.learn(remaining, callback=CallbackList(callbacks),
-                reset_num_timesteps=resume_run is None)
+    model.learn(remaining, callback=CallbackList(chain), reset_num_timesteps=resume_run is None)
     model.save(run_dir / "final.zip")
     env.close()
     return run_dir

@@ -81,13 +81,15 @@ def make_clip(name: str, object_name: str, shapes: Sequence[Sequence[float]], se
 
 def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = None,
                solo_per_subject: int = 3, pairs: int = 4, agent_shape: Sequence[float] | None
-               = None, fps: float = DEFAULT_FPS, progress: bool = False) -> Dataset:
+               = None, fps: float = DEFAULT_FPS, progress: bool = False,
+               solo_objects: Sequence[str] | None = None) -> Dataset:
     """Write a synthetic dataset to ``out``.
 
     :param subjects: names from :data:`SUBJECT_SHAPES` and/or ``"agent"`` (the simulated
         agent's own shape, ``agent_shape``, default the template); all five subjects if None
     :param solo_per_subject: solo clips per subject (each with a different object)
     :param pairs: two-person clips (subjects paired in turn)
+    :param solo_objects: objects of the solo clips (default :data:`SOLO_OBJECTS`)
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -98,11 +100,16 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
             shapes[s] = SUBJECT_SHAPES[s]
         else:
             raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
+    solo_pool = tuple(solo_objects) if solo_objects else SOLO_OBJECTS
+    unknown = sorted(set(solo_pool) - set(SOLO_OBJECTS))
+    if unknown:
+        raise KeyError(f"'{unknown[0]}' is not a solo carry object; known: "
+                       f"{', '.join(SOLO_OBJECTS)}")
     rng = np.random.default_rng(seed)
     # per job: candidate (object, seed) pairs, tried in turn until one can be played
     jobs: list[tuple[str, list, str, list[tuple[str, int]]]] = []
     for s in subjects:
-        order = rng.permutation(SOLO_OBJECTS)
+        order = rng.permutation(solo_pool)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
@@ -117,7 +124,8 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
                         created_by=provenance(
                             generator="sb3_synagent.motion.synthetic", seed=seed,
                             subjects={s: list(v) for s, v in shapes.items()},
-                            solo_per_subject=solo_per_subject, pairs=pairs, fps=fps))
+                            solo_per_subject=solo_per_subject, pairs=pairs, fps=fps,
+                            solo_objects=list(solo_pool)))
     used: set[tuple[str, ...]] = set()
     items = jobs
     if progress:

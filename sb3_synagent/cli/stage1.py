@@ -1,0 +1,40 @@
+"""``synagent stage1``: solo imitation -> duplicated agents -> MAPPO, with the tables."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub) -> None:
+    p = sub.add_parser("stage1", help="Stage I: solo PPO, then two agents sharing its actor "
+                                      "trained with MAPPO, then the imitation table")
+    p.add_argument("--dataset", required=True, type=Path, help="native dataset folder")
+    p.add_argument("--config", required=True, type=Path,
+                   help="zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')")
+    p.add_argument("--out", required=True, type=Path,
+                   help="output folder (an existing one is resumed)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
+                   help="environment options over the file's (values read as YAML), e.g. "
+                        "action_mode:absolute transfer:direct")
+    p.set_defaults(func=cmd_stage1)
+
+
+def cmd_stage1(args: argparse.Namespace) -> int:
+    from sb3_synagent.cli.options import parse_env_kwargs
+    from sb3_synagent.eval.imitation import format_table
+    from sb3_synagent.pipeline.stage1 import run_stage1
+
+    out = run_stage1(args.dataset, args.config, args.out, args.seed,
+                     parse_env_kwargs(args.env_kwargs))
+    import json
+
+    tables = json.loads((out / "imitation.json").read_text())["tables"]
+    for rows in tables.values():
+        for r in rows:
+            for k in ("e_h_cm", "e_o_cm"):
+                r[k] = float("inf") if r[k] is None else r[k]
+    print(format_table(tables))
+    print(f"Stage I results in {out} (imitation.csv/json/md, curves.png, stage1.json)")
+    return 0

@@ -1,0 +1,89 @@
+"""What acts in an evaluation: a trained policy, the open-loop PD baseline, or a solo policy
+applied to each agent on its own (the InterMimic-style baseline).
+
+An actor maps a scene and its per-agent observations ``{agent: (D,)}`` to actions ``{agent:
+(A,)}``. Policies see observations the way they were trained: normalised with the run's saved
+``VecNormalize`` statistics and, for self-play policies, as the Dict ``{"obs": own + one-hot,
+"state": scene state}``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from gymnasium import spaces
+from stable_baselines3.common.policies import BasePolicy
+
+from sb3_synagent.envs.coop_env import CoopManipulationEnv
+
+
+class ReferencePD:
+    """Open-loop PD tracking: every PD target is the next reference joint angle."""
+
+    name = "reference PD"
+
+    def __call__(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+        act = env.reference_action()
+        return {a: act[i] for i, a in enumerate(env.possible_agents)}
+
+
+@dataclass
+class ObsNormalizer:
+    """``VecNormalize``'s observation transform with saved statistics (one key)."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    clip: float = 10.0
+    epsilon: float = 1e-8
+
+    @classmethod
+    def load(cls, path: str | Path, key: str = "", clip: float = 10.0) -> ObsNormalizer:
+        """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box)."""
+        with np.load(path, allow_pickle=False) as z:
+            field = f"obs_mean__{key}"
+            if field not in z:
+                raise KeyError(f"{path}: field '{field}' missing (statistics saved for "
+                               f"{sorted(k for k in z if k.startswith('obs_mean'))})")
+            return cls(z[field].copy(), z[f"obs_var__{key}"].copy(), clip)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.clip((x - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip,
+                       self.clip).astype(np.float32)
+
+
+class PolicyActor:
+    """A trained SB3 policy acting every agent of the scene (deterministic actions).
+
+    A policy with a Dict observation space (trained on the self-play VecEnv) gets each agent's
+    ``{"obs": own + one-hot id, "state": scene state}``; a Box policy (trained alone) gets the
+    agent's own observation, so a solo policy applied to a two-agent scene is the
+    InterMimic-style baseline: each agent acted on its own, never trained jointly.
+    """
+
+    def __init__(self, policy: BasePolicy, normalizer: ObsNormalizer | None = None,
+                 name: str = "policy"):
+        self.policy = policy.eval()
+        self.normalizer = normalizer
+        self.name = name
+        self.dict_obs = isinstance(policy.observation_space, spaces.Dict)
+
+    def observations(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]):
+        own = np.stack([obs[a] for a in env.possible_agents]).astype(np.float32)
+        if not self.dict_obs:
+            return own if self.normalizer is None else self.normalizer(own)
+        n = len(env.possible_agents)
+        full = np.concatenate([own, np.eye(n, dtype=np.float32)], axis=1)
+        if self.normalizer is not None:
+            full = self.normalizer(full)
+        state = np.broadcast_to(env.state(), (n, env.state().shape[0])).astype(np.float32)
+        return {"obs": full, "state": state}
+
+    def __call__(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+        with torch.no_grad():
+            act, _ = self.policy.predict(self.observations(env, obs), deterministic=True)
+        return {a: act[i] for i, a in enumerate(env.possible_agents)}

@@ -1,0 +1,1 @@
+"""Stage drivers: each stage's runs in order, resumable, with its evaluation tables."""

@@ -1,0 +1,227 @@
+"""Stage I: solo imitation -> duplicated agents -> two agents sharing the solo actor (MAPPO).
+
+Per group of single-person clips (each subset, or all together):
+
+1. ``solo/``: PPO on ``SynAgent/SoloImitation-v0`` (the file's entry for that id);
+   optionally train-to-filter rounds drop the clips it cannot learn (``filter.json``).
+2. ``duo/``: MAPPO on ``SynAgent/DuoImitation-v0`` (the clips duplicated into two agents,
+   agent-agent collisions off), its actor and critic started from the solo policy's weights
+   (:func:`~sb3_synagent.policies.transfer.transfer_weights`) and its observation statistics
+   from the solo run's, so both agents start as the solo policy and train jointly.
+3. ``imitation.*``: the paper's imitation table on the duplicated scene for the MAPPO policy,
+   the InterMimic-style baseline (the solo policy acting each agent on its own) and open-loop
+   PD tracking.
+
+The configuration is one zoo file with an entry per scene id and a ``stage1:`` section
+(:class:`Stage1Settings`). A killed stage resumes: finished runs are kept, a started one
+continues from its checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from sb3_synagent.callbacks.checkpoint import CHECKPOINT
+from sb3_synagent.callbacks.filtering import TrainToFilter
+from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.provenance import provenance
+from sb3_synagent.envs import make_scene
+from sb3_synagent.eval.actors import ReferencePD
+from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.policies.transfer import transfer_weights
+from sb3_synagent.training.run import train
+from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
+
+SOLO, DUO = "SynAgent/SoloImitation-v0", "SynAgent/DuoImitation-v0"
+METHODS = ("SynAgent MAPPO", "InterMimic-style", "reference PD")
+
+
+@dataclass(frozen=True)
+class Stage1Settings:
+    """The ``stage1:`` section of a Stage I file.
+
+    :param per_subset: one solo policy and one duo policy per subset (the paper), or one for
+        all clips together
+    :param subsets: only these subsets (default: every subset with one-person clips)
+    :param clips: only these clips
+    :param eval_freq: environment steps between evaluations from frame 0 (``evaluations.csv``)
+    :param filter_rounds: train-to-filter rounds after the solo run (0 = off)
+    :param filter_round_steps: solo training steps per filtering round
+    :param filter_tolerance: the filter stops when the mean episode length moves less (steps)
+    """
+
+    per_subset: bool = True
+    subsets: tuple[str, ...] | None = None
+    clips: tuple[str, ...] | None = None
+    eval_freq: int = 50_000
+    filter_rounds: int = 0
+    filter_round_steps: int = 50_000
+    filter_tolerance: float = 2.0
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Stage1Settings:
+        path = Path(path)
+        data = yaml.safe_load(path.read_text()) or {}
+        raw = data.get("stage1") or {}
+        if not isinstance(raw, dict):
+            raise ValueError(f"{path}: field 'stage1' must be a mapping")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(raw) - known)
+        if unknown:
+            raise ValueError(f"{path}: field 'stage1.{unknown[0]}' is unknown (known: "
+                             f"{', '.join(sorted(known))})")
+        for key in (SOLO, DUO):
+            if key not in data and "default" not in data:
+                raise KeyError(f"{path}: no entry '{key}': Stage I trains both scenes")
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+        return cls(**values)
+
+
+def clip_groups(dataset: str | Path, settings: Stage1Settings) -> dict[str, list[str]]:
+    """Group name -> the one-person clips Stage I trains on."""
+    ds = Dataset.load(dataset)
+    entries = [e for e in ds.clips if e.n_agents == 1
+               and (settings.subsets is None or e.subset in settings.subsets)
+               and (settings.clips is None or e.name in settings.clips)]
+    if not entries:
+        raise ValueError(f"{dataset}: no one-person clips to train Stage I on (subsets "
+                         f"{settings.subsets or 'all'}, clips {settings.clips or 'all'})")
+    if not settings.per_subset:
+        return {"all": [e.name for e in entries]}
+    groups: dict[str, list[str]] = {}
+    for e in entries:
+        groups.setdefault(e.subset, []).append(e.name)
+    return groups
+
+
+def start_from_solo(solo_dir: Path):
+    """``init`` for the duo run: the solo policy's weights and observation statistics."""
+
+    def init(model) -> None:
+        info = RunInfo.read(solo_dir)
+        transfer_weights(read_weights(info.model_path()), model.policy)
+        stats = info.normalizer_path()
+        norm = model.get_env()
+        if stats is None or not hasattr(norm, "obs_rms"):
+            return
+        with np.load(stats, allow_pickle=False) as z:
+            rms = norm.obs_rms["obs"]
+            d = z["obs_mean__"].shape[0]
+            rms.mean[:d], rms.var[:d] = z["obs_mean__"], z["obs_var__"]
+            rms.mean[d:], rms.var[d:] = 0.0, 1.0
+            rms.count = float(z["obs_count__"])
+            norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
+            norm.ret_rms.count = float(z["ret_count"])
+
+    return init
+
+
+def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
+    if (run_dir / "final.zip").exists():
+        return run_dir
+    if (run_dir / CHECKPOINT).exists():
+        return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
+    if run_dir.exists() and any(run_dir.iterdir()):
+        import shutil
+
+        shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
+    return train(run_dir=run_dir, **kwargs)
+
+
+def _filter(solo_dir: Path, conf: Path, clips: list[str], env: dict, settings: Stage1Settings,
+            seed: int, progress: bool) -> list[str]:
+    """Train-to-filter rounds on the solo policy; the kept clips (``filter.json``)."""
+    report = solo_dir.parent / "filter.json"
+    if report.exists():
+        return json.loads(report.read_text())["kept"]
+    fdir = solo_dir.parent / "solo_filter"
+    callback = TrainToFilter(SOLO, env, settings.filter_round_steps, clips,
+                             settings.filter_tolerance, settings.filter_rounds)
+    steps = settings.filter_round_steps * settings.filter_rounds + 1
+    if fdir.exists():
+        import shutil
+
+        shutil.rmtree(fdir)
+    train("ppo", SOLO, conf, steps, seed, env_overrides=env, run_dir=fdir,
+          init=_continue_from(solo_dir), callbacks=[callback], progress=progress)
+    kept = callback.pool
+    atomic_write_json(report, {"rounds": callback.rounds, "kept": kept,
+                               "settled": callback.settled,
+                               "tolerance": settings.filter_tolerance})
+    return kept
+
+
+def _continue_from(run_dir: Path):
+    """``init`` copying a run of the same scene: weights and observation statistics."""
+
+    def init(model) -> None:
+        from sb3_synagent.callbacks.checkpoint import _load_stats, _vecnormalize
+
+        model.policy.load_state_dict(read_weights(RunInfo.read(run_dir).model_path()))
+        norm, stats = _vecnormalize(model.get_env()), RunInfo.read(run_dir).normalizer_path()
+        if norm is not None and stats is not None:
+            _load_stats(norm, stats)
+
+    return init
+
+
+def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dict, dict]:
+    """Imitation tables of the MAPPO policy, the InterMimic-style baseline (the solo policy
+    on each agent) and PD tracking on the duo run's scene, every clip from frame 0 to its end;
+    returns (tables, episodes)."""
+    env = make_scene(DUO, **{**eval_kwargs(RunInfo.read(duo_dir).env_kwargs), "clips": clips})
+    actors = {METHODS[0]: actor_from_run(duo_dir, env),
+              METHODS[1]: actor_from_run(solo_dir, env),
+              METHODS[2]: ReferencePD()}
+    episodes = {m: evaluate(env, a, clips) for m, a in actors.items()}
+    env.close()
+    return {m: imitation_table(e) for m, e in episodes.items()}, episodes
+
+
+def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int = 0,
+               env_overrides: dict[str, Any] | None = None, progress: bool = True) -> Path:
+    """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
+    ``curves.png``, a folder per group)."""
+    from sb3_synagent.pipeline.plots import plot_curves
+
+    conf, out = Path(conf), Path(out)
+    settings = Stage1Settings.from_file(conf)
+    groups = clip_groups(dataset, settings)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed,
+               "settings": asdict(settings), "env_overrides": env_overrides or {},
+               "groups": {}, **provenance(seed=seed)}
+    all_episodes: dict[str, list] = {m: [] for m in METHODS}
+    for group, clips in groups.items():
+        gdir = out / group
+        env = {**(env_overrides or {}), "dataset": str(dataset), "clips": clips}
+        common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
+                      progress=progress)
+        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO, **common)
+        kept = clips
+        if settings.filter_rounds > 0:
+            kept = _filter(solo, conf, clips, env, settings, seed, progress)
+            solo = gdir / "solo_filter"
+            env = {**env, "clips": kept}
+            common["env_overrides"] = env
+        _train_or_resume(gdir / "duo", algo="mappo", env_id=DUO, init=start_from_solo(solo),
+                         **common)
+        tables, episodes = evaluate_group(gdir / "duo", solo, kept)
+        write_tables(tables, episodes, gdir / "imitation")
+        for m in METHODS:
+            all_episodes[m].extend(episodes[m])
+        summary["groups"][group] = {"clips": clips, "kept": kept, "solo": str(solo),
+                                    "duo": str(gdir / "duo")}
+    tables = {m: imitation_table(e) for m, e in all_episodes.items()}
+    write_tables(tables, all_episodes, out / "imitation")
+    plot_curves({f"{g} {k}": out / g / k / "evaluations.csv" for g in groups
+                 for k in ("solo", "duo")}, out / "curves.png")
+    atomic_write_json(out / "stage1.json", summary)
+    return out

@@ -1,0 +1,95 @@
+"""Stage I end to end on a few steps: runs, weight hand-over, tables, curves, resume, filter."""
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from sb3_synagent.envs import make_scene
+from sb3_synagent.pipeline.stage1 import DUO, METHODS, SOLO, run_stage1, start_from_solo
+from sb3_synagent.training.run import ALGOS, make_env
+from sb3_synagent.training.runs import actor_from_run
+
+NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
+ENTRY = {"n_timesteps": 512, "n_steps": 128, "batch_size": 128, "n_epochs": 1,
+         "normalize": True, "env_kwargs": {"action_mode": "residual",
+                                           "max_episode_steps": 40}}
+
+
+def _conf(tmp_path, **stage):
+    conf = {"stage1": {"per_subset": False, "eval_freq": 256, **stage},
+            SOLO: {**ENTRY, "n_envs": 2, "policy": "MlpPolicy", "policy_kwargs": NET},
+            DUO: {**ENTRY, "n_envs": 1, "policy": "CentralValuePolicy",
+                  "policy_kwargs": {**NET, "critic_obs": "global"}}}
+    path = tmp_path / "stage1_test.yml"
+    path.write_text(yaml.safe_dump(conf))
+    return path
+
+
+@pytest.fixture(scope="module")
+def stage1_run(agent_dataset, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("stage1")
+    out = run_stage1(agent_dataset.root, _conf(tmp), tmp / "out", seed=0, progress=False)
+    return agent_dataset, out
+
+
+def test_stage1_writes_runs_tables_and_curves(stage1_run):
+    ds, out = stage1_run
+    solo_clips = sorted(e.name for e in ds.clips if e.n_agents == 1)
+    summary = json.loads((out / "stage1.json").read_text())
+    assert sorted(summary["groups"]["all"]["clips"]) == solo_clips
+    assert "git_revision" in summary and summary["seed"] == 0
+    for run in ("solo", "duo"):
+        assert (out / "all" / run / "final.zip").exists()
+        rows = (out / "all" / run / "evaluations.csv").read_text().splitlines()
+        assert rows[0].startswith("timesteps,actor") and ",reference_pd," in rows[1]
+        assert len(rows) >= 3  # the baseline, then at least two evaluations
+    tables = json.loads((out / "imitation.json").read_text())["tables"]
+    assert list(tables) == list(METHODS)
+    for rows in tables.values():
+        assert rows[-1]["group"] == "all" and rows[-1]["episodes"] == len(solo_clips)
+    assert (out / "curves.png").stat().st_size > 10_000
+
+
+def test_a_finished_stage_is_not_trained_again(stage1_run, agent_dataset):
+    _, out = stage1_run
+    before = {p: p.stat().st_mtime_ns for p in out.glob("all/*/final.zip")}
+    conf = out.parent / "stage1_test.yml"
+    run_stage1(agent_dataset.root, conf, out, seed=0, progress=False)
+    assert {p: p.stat().st_mtime_ns for p in out.glob("all/*/final.zip")} == before
+
+
+def test_duo_policy_starts_as_the_solo_policy(stage1_run):
+    ds, out = stage1_run
+    solo_dir = out / "all" / "solo"
+    kwargs = json.loads((out / "all" / "duo" / "config.json").read_text())["env_kwargs"]
+    vec = make_env(DUO, 1, kwargs, seed=0, normalize=True)
+    model = ALGOS["mappo"]("CentralValuePolicy", vec, seed=0, device="cpu", n_steps=8,
+                           batch_size=8, policy_kwargs={**NET, "critic_obs": "global"})
+    start_from_solo(solo_dir)(model)
+    scene = make_scene(DUO, **{**kwargs, "random_start": False})
+    obs, _ = scene.reset(seed=0)
+    solo_act = actor_from_run(solo_dir, scene)(scene, obs)
+    own = np.stack([obs[a] for a in scene.possible_agents])
+    full = vec.normalize_obs({"obs": np.concatenate([own, np.eye(2, dtype=np.float32)], 1),
+                              "state": np.stack([scene.state()] * 2)})
+    duo_act, _ = model.policy.predict(full, deterministic=True)
+    np.testing.assert_allclose(duo_act, np.stack([solo_act[a] for a in scene.possible_agents]),
+                               atol=1e-5)
+
+
+def test_train_to_filter_reports_its_rounds(agent_dataset, tmp_path):
+    conf = _conf(tmp_path, filter_rounds=2, filter_round_steps=256, filter_tolerance=0.0)
+    out = run_stage1(agent_dataset.root, conf, tmp_path / "out", seed=1, progress=False)
+    report = json.loads((out / "all" / "filter.json").read_text())
+    first = report["rounds"][0]
+    mean = np.mean(list(first["lengths"].values()))
+    assert first["mean_length"] == pytest.approx(mean)
+    for clip, length in first["lengths"].items():
+        assert (clip in first["dropped"]) == (length < mean)
+        if clip in first["dropped"]:
+            assert "< mean" in first["dropped"][clip]
+    assert set(report["kept"]) <= set(first["lengths"])
+    kwargs = json.loads((out / "all" / "duo" / "config.json").read_text())["env_kwargs"]
+    assert kwargs["clips"] == report["kept"]
