@@ -37,6 +37,16 @@ demo: install
 	$(BIN)/synagent data info runs/demo/data
 	$(BIN)/synagent data check runs/demo/data
 	$(BIN)/synagent play --dataset runs/demo/data --pick pair --every 2 --out runs/demo/pair_carry.mp4
+	@# Stage I in small: carry excerpts on the agent's own body, a short solo + duo run
+	rm -rf runs/demo/tiny_full runs/demo/tiny_carry runs/demo/stage1
+	$(BIN)/synagent data synth --out runs/demo/tiny_full --subjects agent \
+	    --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0
+	$(BIN)/synagent data excerpt runs/demo/tiny_full --out runs/demo/tiny_carry --seconds 3 --lead -1.5
+	OMP_NUM_THREADS=1 $(BIN)/synagent stage1 --dataset runs/demo/tiny_carry \
+	    --config zoo_configs/stage1_tiny.yml --out runs/demo/stage1 --steps 60000 20000
+	$(BIN)/synagent eval imitation --model runs/demo/stage1/all/duo \
+	    --intermimic runs/demo/stage1/all/solo --video agent_suitcase_002 \
+	    --out runs/demo/stage1/eval/imitation
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

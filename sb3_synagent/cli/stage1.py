@@ -18,6 +18,9 @@ def register(sub) -> None:
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
                    help="environment options over the file's (values read as YAML), e.g. "
                         "action_mode:absolute transfer:direct")
+    p.add_argument("--steps", type=int, nargs=2, default=None, metavar=("SOLO", "DUO"),
+                   help="environment steps of the solo and duo runs (default: the file's "
+                        "n_timesteps)")
     p.set_defaults(func=cmd_stage1)
 
 
@@ -27,7 +30,7 @@ def cmd_stage1(args: argparse.Namespace) -> int:
     from sb3_synagent.pipeline.stage1 import run_stage1
 
     out = run_stage1(args.dataset, args.config, args.out, args.seed,
-                     parse_env_kwargs(args.env_kwargs))
+                     parse_env_kwargs(args.env_kwargs), steps=args.steps)
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

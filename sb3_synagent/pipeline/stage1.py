@@ -186,16 +186,20 @@ def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dic
 
 
 def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int = 0,
-               env_overrides: dict[str, Any] | None = None, progress: bool = True) -> Path:
+               env_overrides: dict[str, Any] | None = None, progress: bool = True,
+               steps: tuple[int, int] | None = None) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
-    ``curves.png``, a folder per group)."""
+    ``curves.png``, a folder per group).
+
+    :param steps: (solo, duo) environment steps instead of the file's ``n_timesteps``
+    """
     from sb3_synagent.pipeline.plots import plot_curves
 
     conf, out = Path(conf), Path(out)
     settings = Stage1Settings.from_file(conf)
     groups = clip_groups(dataset, settings)
     out.mkdir(parents=True, exist_ok=True)
-    summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed,
+    summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed, "steps": steps,
                "settings": asdict(settings), "env_overrides": env_overrides or {},
                "groups": {}, **provenance(seed=seed)}
     all_episodes: dict[str, list] = {m: [] for m in METHODS}
@@ -204,7 +208,8 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
         env = {**(env_overrides or {}), "dataset": str(dataset), "clips": clips}
         common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
                       progress=progress)
-        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO, **common)
+        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
+                                n_timesteps=steps[0] if steps else None, **common)
         kept = clips
         if settings.filter_rounds > 0:
             kept = _filter(solo, conf, clips, env, settings, seed, progress)
@@ -212,7 +217,7 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
             env = {**env, "clips": kept}
             common["env_overrides"] = env
         _train_or_resume(gdir / "duo", algo="mappo", env_id=DUO, init=start_from_solo(solo),
-                         **common)
+                         n_timesteps=steps[1] if steps else None, **common)
         tables, episodes = evaluate_group(gdir / "duo", solo, kept)
         write_tables(tables, episodes, gdir / "imitation")
         for m in METHODS:

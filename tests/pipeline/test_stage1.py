@@ -93,3 +93,27 @@ def test_train_to_filter_reports_its_rounds(agent_dataset, tmp_path):
     assert set(report["kept"]) <= set(first["lengths"])
     kwargs = json.loads((out / "all" / "duo" / "config.json").read_text())["env_kwargs"]
     assert kwargs["clips"] == report["kept"]
+
+
+def test_eval_imitation_command_writes_tables_and_a_video(stage1_run, tmp_path, capsys):
+    from sb3_synagent.cli.main import main
+
+    ds, out = stage1_run
+    clip = next(e.name for e in ds.clips if e.n_agents == 1)
+    prefix = tmp_path / "ev" / "imitation"
+    assert main(["eval", "imitation", "--model", str(out / "all" / "duo" / "final.zip"),
+                 "--intermimic", str(out / "all" / "solo"), "--video", clip,
+                 "--out", str(prefix)]) == 0
+    printed = capsys.readouterr().out
+    assert "| policy | all |" in printed and "| InterMimic-style | all |" in printed
+    assert "| reference PD | all |" in printed
+    rows = (prefix.parent / "imitation.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 2  # header, then (subset, all) for each of three methods
+    assert (prefix.parent / f"imitation_{clip}.mp4").stat().st_size > 1000
+
+
+def test_eval_imitation_names_a_bad_run_folder(tmp_path, capsys):
+    from sb3_synagent.cli.main import main
+
+    assert main(["eval", "imitation", "--model", str(tmp_path)]) != 0
+    assert "config.json" in capsys.readouterr().err

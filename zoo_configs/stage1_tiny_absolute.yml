@@ -1,0 +1,53 @@
+# Stage I tiny with absolute PD targets (the paper's form: actions in [-1, 1] map to each
+# hinge's range). The same as stage1_tiny.yml but for the action mode and the exploration
+# noise and learning rate that suit it (a unit of action is a whole joint range here, a quarter
+# radian there). Same data recipe and command (--config zoo_configs/stage1_tiny_absolute.yml).
+
+stage1:
+  per_subset: false
+  eval_freq: 100000
+
+SynAgent/SoloImitation-v0:
+  n_envs: 8
+  n_timesteps: 1200000
+  policy: MlpPolicy
+  env_kwargs:
+    hands: none
+    action_mode: absolute
+    random_start: true
+    start_at_zero_prob: 0.5
+  normalize: true
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    log_std_init: -2.5
+    net_arch: {pi: [256, 256], vf: [256, 256]}
+
+SynAgent/DuoImitation-v0:
+  n_envs: 4
+  n_timesteps: 400000
+  policy: CentralValuePolicy
+  env_kwargs:
+    hands: none
+    action_mode: absolute
+    random_start: true
+    start_at_zero_prob: 0.5
+  normalize: true
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    critic_obs: local
+    log_std_init: -2.5
+    net_arch: {pi: [256, 256], vf: [256, 256]}
