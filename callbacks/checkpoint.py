@@ -24,7 +24,7 @@ from sb3_synagent.common.io import atomic_save_npz, atomic_write_json
 CHECKPOINT = "checkpoints/last.zip"
 
 
-def _vecnormalize(env) -> VecNormalize | None:
+def find_vecnormalize(env) -> VecNormalize | None:
     while env is not None:
         if isinstance(env, VecNormalize):
             return env
@@ -42,7 +42,7 @@ def _stats_arrays(norm: VecNormalize) -> dict[str, np.ndarray]:
     return out
 
 
-def _load_stats(norm: VecNormalize, path: Path) -> None:
+def load_stats(norm: VecNormalize, path: Path) -> None:
     with np.load(path, allow_pickle=False) as z:
         norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
         norm.ret_rms.count = float(z["ret_count"])
@@ -63,32 +63,36 @@ def save_checkpoint(model: BaseAlgorithm, run_dir: str | Path) -> Path:
     tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.zip")
     model.save(tmp)
     os.replace(tmp, path)
-    norm = _vecnormalize(model.get_env())
+    norm = find_vecnormalize(model.get_env())
     if norm is not None:
         atomic_save_npz(run_dir / "checkpoints" / "vecnormalize.npz", **_stats_arrays(norm))
     atomic_write_json(run_dir / "checkpoints" / "state.json",
                       {"num_timesteps": int(model.num_timesteps),
+                       "n_updates": int(getattr(model, "_n_updates", 0)),
                        "normalized": norm is not None})
     return path
 
 
-def resume(algo: type[BaseAlgorithm], run_dir: str | Path, env: VecEnv,
-           device: str = "auto") -> BaseAlgorithm:
-    """The model of ``run_dir``'s last checkpoint on ``env`` (normalisation statistics
-    restored into ``env``'s ``VecNormalize``), its step count continuing."""
+def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
+    """Continue ``run_dir``'s run in ``model``, a new model built with the run's settings on
+    its environment: weights and optimiser state from the last checkpoint (tensors only, read
+    with ``weights_only=True``: nothing is unpickled), the step count, and the normalisation
+    statistics into the environment's ``VecNormalize``."""
     run_dir = Path(run_dir)
     path = run_dir / CHECKPOINT
     if not path.exists():
         raise FileNotFoundError(f"{path}: no checkpoint to resume from (the run saved none "
                                 "yet; start it without --resume)")
     state = json.loads((run_dir / "checkpoints" / "state.json").read_text())
-    norm = _vecnormalize(env)
+    norm = find_vecnormalize(model.get_env())
     if state.get("normalized") and norm is None:
         raise ValueError(f"{run_dir}: the run was trained under VecNormalize; wrap the "
                          "environment the same way to resume it")
     if norm is not None and state.get("normalized"):
-        _load_stats(norm, run_dir / "checkpoints" / "vecnormalize.npz")
-    model = algo.load(path, env=env, device=device)
+        load_stats(norm, run_dir / "checkpoints" / "vecnormalize.npz")
+    model.set_parameters(str(path), exact_match=True, device=model.device)
+    model.num_timesteps = int(state["num_timesteps"])
+    model._n_updates = int(state.get("n_updates", 0))
     progress = run_dir / "progress.csv"
     if progress.exists():
         n = sum(1 for _ in run_dir.glob("progress.*.csv"))

@@ -14,6 +14,7 @@ from typing import Any
 
 from stable_baselines3.common.callbacks import BaseCallback
 
+from sb3_synagent.callbacks.checkpoint import find_vecnormalize
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor, ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, summarize
@@ -21,20 +22,10 @@ from sb3_synagent.eval.imitation import eval_kwargs, evaluate, summarize
 FIELDS = ("timesteps", "actor", "succ_rate", "ep_len", "reward", "e_h_cm", "e_o_cm")
 
 
-def _vecnormalize(env):
-    from stable_baselines3.common.vec_env import VecNormalize
-
-    while env is not None:
-        if isinstance(env, VecNormalize):
-            return env
-        env = getattr(env, "venv", None)
-    return None
-
-
 def live_actor(model) -> PolicyActor:
     """The model's policy as it is now, with its training ``VecNormalize``'s current
     observation statistics (frozen copies)."""
-    norm = _vecnormalize(model.get_env())
+    norm = find_vecnormalize(model.get_env())
     normalizer = None
     if norm is not None and norm.norm_obs:
         rms = norm.obs_rms["obs"] if isinstance(norm.obs_rms, dict) else norm.obs_rms

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from sb3_synagent.callbacks.checkpoint import CHECKPOINT
+from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.provenance import provenance
@@ -162,12 +162,10 @@ def _continue_from(run_dir: Path):
     """``init`` copying a run of the same scene: weights and observation statistics."""
 
     def init(model) -> None:
-        from sb3_synagent.callbacks.checkpoint import _load_stats, _vecnormalize
-
         model.policy.load_state_dict(read_weights(RunInfo.read(run_dir).model_path()))
-        norm, stats = _vecnormalize(model.get_env()), RunInfo.read(run_dir).normalizer_path()
+        norm, stats = find_vecnormalize(model.get_env()), RunInfo.read(run_dir).normalizer_path()
         if norm is not None and stats is not None:
-            _load_stats(norm, stats)
+            load_stats(norm, stats)
 
     return init
 

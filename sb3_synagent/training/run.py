@@ -129,7 +129,7 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
     env = make_env(env_id, n_envs, env_kwargs, seed, run["normalize"])
     if resume_run is not None:
         run_dir = Path(resume_run)
-        model = resume(cls, run_dir, env, device="cpu")
+        model = resume(cls(policy, env, seed=seed, device="cpu", **hp), run_dir)
     else:
         run_dir = _new_run_dir(Path(log_folder), algo, env_id) if run_dir is None else Path(
             run_dir)

@@ -38,7 +38,8 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
         model.learn(96, callback=CallbackList([ResumableCheckpoint(tmp_path, every=24),
                                                Kill(at=60)]))
     env = _env()
-    again = resume(MAPPO, tmp_path, env, device="cpu")
+    fresh = MAPPO("MlpPolicy", env, n_steps=6, batch_size=12, n_epochs=1, seed=1, device="cpu")
+    again = resume(fresh, tmp_path)
     assert again.num_timesteps == 48  # the last checkpoint before the kill at 60
     assert (tmp_path / "progress.0.csv").exists()  # the first part's history is kept
     # the statistics are those saved at step 48 (2 envs: 48 / 2 observations per env + reset)
@@ -46,6 +47,13 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
         assert env.obs_rms.count == pytest.approx(float(z["obs_count__"]))
         np.testing.assert_array_equal(env.ret_rms.var, z["ret_var"])
     assert env.obs_rms.count > 20
+    # the weights are the checkpoint's (not the fresh model's own initialisation)
+    import torch
+    from sb3_synagent.training.runs import read_weights
+
+    saved = read_weights(tmp_path / "checkpoints" / "last.zip")
+    for name, value in again.policy.state_dict().items():
+        torch.testing.assert_close(value, saved[name])
     again.set_logger(configure(str(tmp_path), ["csv"]))
     again.learn(96 - again.num_timesteps, reset_num_timesteps=False,
                 callback=ResumableCheckpoint(tmp_path, every=24))
@@ -55,4 +63,4 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
 
 def test_resume_without_a_checkpoint_says_so(tmp_path):
     with pytest.raises(FileNotFoundError, match="no checkpoint to resume from"):
-        resume(MAPPO, tmp_path, _env())
+        resume(MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, device="cpu"), tmp_path)
