@@ -41,8 +41,8 @@ demo: install
 	rm -rf runs/demo/tiny_full runs/demo/tiny_carry runs/demo/stage1
 	$(BIN)/synagent data synth --out runs/demo/tiny_full --subjects agent \
 	    --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0
-	$(BIN)/synagent data excerpt runs/demo/tiny_full --out runs/demo/tiny_carry --seconds 3 --lead -1.5
-	OMP_NUM_THREADS=1 $(BIN)/synagent stage1 --dataset runs/demo/tiny_carry \
+	$(BIN)/synagent data excerpt runs/demo/tiny_full --out runs/demo/tiny_carry --seconds 2 --lead -1.5
+	$(BIN)/synagent stage1 --dataset runs/demo/tiny_carry --torch-threads 1 \
 	    --config zoo_configs/stage1_tiny.yml --out runs/demo/stage1 --steps 60000 20000
 	$(BIN)/synagent eval imitation --model runs/demo/stage1/all/duo \
 	    --intermimic runs/demo/stage1/all/solo --video agent_suitcase_002 \

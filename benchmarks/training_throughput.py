@@ -18,6 +18,7 @@ import tempfile
 import time
 import warnings
 
+import torch
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 
 from sb3_synagent.algos import MAPPO
@@ -77,7 +78,11 @@ def make_vec(kind: str, root: str, k: int):
     return vec
 
 
-def run(kind: str, root: str, k: int, updates: int, timer: Timer | None = None) -> float:
+def run(kind: str, root: str, k: int, updates: int, timer: Timer | None = None,
+        torch_threads: int | None = None) -> float:
+    default_threads = torch.get_num_threads()
+    if torch_threads:
+        torch.set_num_threads(torch_threads)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         vec = make_vec(kind, root, k)
@@ -97,6 +102,7 @@ def run(kind: str, root: str, k: int, updates: int, timer: Timer | None = None) 
         timer.total["wall"] = wall
         timer.undo()
     vec.close()
+    torch.set_num_threads(default_threads)
     return steps / wall
 
 
@@ -112,11 +118,14 @@ def main() -> None:
     print(f"{'stepping':<20} {'agent-steps/s':>14}")
     timer = Timer()
     base = None
+    print(f"(torch uses {torch.get_num_threads()} threads unless said)")
     for kind in ("selfplay loop", "selfplay 2 threads", "DummyVecEnv", "SubprocVecEnv"):
         rate = run(kind, root, args.scenes, args.updates, timer if kind == "selfplay loop"
                    else None)
         base = base or rate
         print(f"{kind:<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
+    rate = run("selfplay loop", root, args.scenes, args.updates, torch_threads=1)
+    print(f"{'loop, torch 1 thread':<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
     t = timer.total
     parts = {"physics (mj_step)": t["physics"],
              "observation + reward": t["observation + reward"],

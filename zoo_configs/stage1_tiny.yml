@@ -3,7 +3,7 @@
 # "Stage I"). Made for the carry excerpts the README's recipe makes:
 #   synagent data synth --out data/tiny_full --subjects agent \
 #       --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0
-#   synagent data excerpt data/tiny_full --out data/tiny_carry --seconds 3 --lead -1.5
+#   synagent data excerpt data/tiny_full --out data/tiny_carry --seconds 2 --lead -1.5
 #   synagent stage1 --dataset data/tiny_carry --config zoo_configs/stage1_tiny.yml --out runs/s1
 # Both entries also work with `synagent train -conf zoo_configs/stage1_tiny.yml`.
 

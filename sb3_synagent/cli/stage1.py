@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads
+
 
 def register(sub) -> None:
     p = sub.add_parser("stage1", help="Stage I: solo PPO, then two agents sharing its actor "
@@ -18,9 +20,12 @@ def register(sub) -> None:
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
                    help="environment options over the file's (values read as YAML), e.g. "
                         "action_mode:absolute transfer:direct")
+    p.add_argument("--clips", nargs="+", default=None,
+                   help="train only these clips (default: the file's stage1.clips, else all)")
     p.add_argument("--steps", type=int, nargs=2, default=None, metavar=("SOLO", "DUO"),
                    help="environment steps of the solo and duo runs (default: the file's "
                         "n_timesteps)")
+    add_torch_threads(p)
     p.set_defaults(func=cmd_stage1)
 
 
@@ -29,8 +34,9 @@ def cmd_stage1(args: argparse.Namespace) -> int:
     from sb3_synagent.eval.imitation import format_table
     from sb3_synagent.pipeline.stage1 import run_stage1
 
+    apply_torch_threads(args)
     out = run_stage1(args.dataset, args.config, args.out, args.seed,
-                     parse_env_kwargs(args.env_kwargs), steps=args.steps)
+                     parse_env_kwargs(args.env_kwargs), steps=args.steps, clips=args.clips)
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads
+
 
 def register(sub) -> None:
     p = sub.add_parser("train", help="train a policy from a zoo-style hyperparameter file")
@@ -23,6 +25,7 @@ def register(sub) -> None:
                    help="checkpoint every this many steps (default: a tenth of the run)")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
                    help="continue the run in RUN_DIR from its last checkpoint")
+    add_torch_threads(p)
     o = p.add_argument_group("hyperparameter search (Optuna)")
     o.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize",
                    action="store_true", help="run an Optuna sweep instead of one training")
@@ -41,6 +44,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     from sb3_synagent.cli.options import parse_env_kwargs
     from sb3_synagent.training.run import train
 
+    apply_torch_threads(args)
     if args.optimize:
         from sb3_synagent.training.optimize import optimize
 

@@ -20,7 +20,8 @@ continues from its checkpoint.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, fields
+import shutil
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +30,7 @@ import yaml
 
 from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
-from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
@@ -107,9 +108,8 @@ def start_from_solo(solo_dir: Path):
     def init(model) -> None:
         info = RunInfo.read(solo_dir)
         transfer_weights(read_weights(info.model_path()), model.policy)
-        stats = info.normalizer_path()
-        norm = model.get_env()
-        if stats is None or not hasattr(norm, "obs_rms"):
+        stats, norm = info.normalizer_path(), find_vecnormalize(model.get_env())
+        if stats is None or norm is None:
             return
         with np.load(stats, allow_pickle=False) as z:
             rms = norm.obs_rms["obs"]
@@ -129,15 +129,16 @@ def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
     if (run_dir / CHECKPOINT).exists():
         return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
     if run_dir.exists() and any(run_dir.iterdir()):
-        import shutil
-
         shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
     return train(run_dir=run_dir, **kwargs)
 
 
-def _filter(solo_dir: Path, conf: Path, clips: list[str], env: dict, settings: Stage1Settings,
-            seed: int, progress: bool) -> list[str]:
-    """Train-to-filter rounds on the solo policy; the kept clips (``filter.json``)."""
+def train_to_filter(solo_dir: Path, conf: Path, clips: list[str], env: dict,
+                    settings: Stage1Settings, seed: int, progress: bool) -> list[str]:
+    """The train-to-filter driver: continue the solo run in ``solo_filter/`` with the
+    :class:`~sb3_synagent.callbacks.filtering.TrainToFilter` callback and write its report
+    (``filter.json``, ``filter.md``: each round's episode lengths, mean, and the clips dropped
+    and why); returns the kept clips."""
     report = solo_dir.parent / "filter.json"
     if report.exists():
         return json.loads(report.read_text())["kept"]
@@ -146,8 +147,6 @@ def _filter(solo_dir: Path, conf: Path, clips: list[str], env: dict, settings: S
                              settings.filter_tolerance, settings.filter_rounds)
     steps = settings.filter_round_steps * settings.filter_rounds + 1
     if fdir.exists():
-        import shutil
-
         shutil.rmtree(fdir)
     train("ppo", SOLO, conf, steps, seed, env_overrides=env, run_dir=fdir,
           init=_continue_from(solo_dir), callbacks=[callback], progress=progress)
@@ -155,7 +154,20 @@ def _filter(solo_dir: Path, conf: Path, clips: list[str], env: dict, settings: S
     atomic_write_json(report, {"rounds": callback.rounds, "kept": kept,
                                "settled": callback.settled,
                                "tolerance": settings.filter_tolerance})
+    atomic_write_text(report.with_suffix(".md"), filter_report(callback.rounds, kept))
     return kept
+
+
+def filter_report(rounds: list[dict], kept: list[str]) -> str:
+    """Markdown: per round, the mean episode length and each dropped clip with its reason."""
+    lines = ["# Train-to-filter", ""]
+    for r in rounds:
+        lines.append(f"## Round {r['round']} (after {r['timesteps']:,} steps): mean episode "
+                     f"length {r['mean_length']:.1f}" + (" - settled" if r["settled"] else ""))
+        lines += [f"- dropped {c}: {why}" for c, why in r["dropped"].items()] or ["- none dropped"]
+        lines.append("")
+    lines.append(f"Kept ({len(kept)}): {', '.join(kept)}")
+    return "\n".join(lines) + "\n"
 
 
 def _continue_from(run_dir: Path):
@@ -185,32 +197,35 @@ def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dic
 
 def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int = 0,
                env_overrides: dict[str, Any] | None = None, progress: bool = True,
-               steps: tuple[int, int] | None = None) -> Path:
+               steps: tuple[int, int] | None = None, clips: list[str] | None = None) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
     ``curves.png``, a folder per group).
 
     :param steps: (solo, duo) environment steps instead of the file's ``n_timesteps``
+    :param clips: train only these clips (instead of the file's ``stage1.clips``)
     """
     from sb3_synagent.pipeline.plots import plot_curves
 
     conf, out = Path(conf), Path(out)
     settings = Stage1Settings.from_file(conf)
+    if clips:
+        settings = replace(settings, clips=tuple(clips))
     groups = clip_groups(dataset, settings)
     out.mkdir(parents=True, exist_ok=True)
     summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed, "steps": steps,
                "settings": asdict(settings), "env_overrides": env_overrides or {},
                "groups": {}, **provenance(seed=seed)}
     all_episodes: dict[str, list] = {m: [] for m in METHODS}
-    for group, clips in groups.items():
+    for group, names in groups.items():
         gdir = out / group
-        env = {**(env_overrides or {}), "dataset": str(dataset), "clips": clips}
+        env = {**(env_overrides or {}), "dataset": str(dataset), "clips": names}
         common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
                       progress=progress)
         solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
                                 n_timesteps=steps[0] if steps else None, **common)
-        kept = clips
+        kept = names
         if settings.filter_rounds > 0:
-            kept = _filter(solo, conf, clips, env, settings, seed, progress)
+            kept = train_to_filter(solo, conf, names, env, settings, seed, progress)
             solo = gdir / "solo_filter"
             env = {**env, "clips": kept}
             common["env_overrides"] = env
@@ -220,7 +235,7 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
         write_tables(tables, episodes, gdir / "imitation")
         for m in METHODS:
             all_episodes[m].extend(episodes[m])
-        summary["groups"][group] = {"clips": clips, "kept": kept, "solo": str(solo),
+        summary["groups"][group] = {"clips": names, "kept": kept, "solo": str(solo),
                                     "duo": str(gdir / "duo")}
     tables = {m: imitation_table(e) for m, e in all_episodes.items()}
     write_tables(tables, all_episodes, out / "imitation")

@@ -93,6 +93,8 @@ def test_train_to_filter_reports_its_rounds(agent_dataset, tmp_path):
     assert set(report["kept"]) <= set(first["lengths"])
     kwargs = json.loads((out / "all" / "duo" / "config.json").read_text())["env_kwargs"]
     assert kwargs["clips"] == report["kept"]
+    md = (out / "all" / "filter.md").read_text()
+    assert "## Round 1" in md and f"Kept ({len(report['kept'])})" in md
 
 
 def test_eval_imitation_command_writes_tables_and_a_video(stage1_run, tmp_path, capsys):
