@@ -131,10 +131,13 @@ def build_humanoid(config: HumanoidConfig) -> HumanoidParts:
 
 
 def physics_options(timestep: float = 1.0 / 120.0) -> ET.Element:
-    """The ``<option>`` every scene uses: implicit damping, elliptic cones for grasping."""
+    """The ``<option>`` every scene uses: implicit damping; elliptic friction cones with
+    ``impratio`` 10, as MuJoCo's documentation advises for grasping (with the default soft
+    pyramidal cones a squeezed object slid slowly out of the hands: a policy trained to carry
+    lost the object after 45-52 of 60 steps where it carried it to the end with these)."""
     return ET.Element("option", {
-        "timestep": _fmt(timestep), "integrator": "implicitfast", "cone": "pyramidal",
-        "iterations": "50", "ls_iterations": "20",
+        "timestep": _fmt(timestep), "integrator": "implicitfast", "cone": "elliptic",
+        "impratio": "10", "iterations": "50", "ls_iterations": "20",
     })
 
 
