@@ -17,9 +17,19 @@ def read_evaluations(path: str | Path) -> tuple[list[dict], dict | None]:
     return [r for r in rows if r["actor"] == "policy"], baseline
 
 
-def plot_curves(runs: dict[str, str | Path], out: str | Path) -> Path | None:
+def last_timesteps(path: str | Path) -> int:
+    """The step count of an ``evaluations.csv``'s last row (0 when there is none)."""
+    if not Path(path).exists():
+        return 0
+    rows, _ = read_evaluations(path)
+    return int(rows[-1]["timesteps"]) if rows else 0
+
+
+def plot_curves(runs: dict[str, str | Path], out: str | Path,
+                offsets: dict[str, int] | None = None) -> Path | None:
     """One panel per metric, a line per run, the PD-tracking bar dashed; runs without an
-    ``evaluations.csv`` are left out (None when no run has one)."""
+    ``evaluations.csv`` are left out (None when no run has one). ``offsets`` shifts a run's
+    steps (a stage that continues another starts where that one ended)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -33,11 +43,12 @@ def plot_curves(runs: dict[str, str | Path], out: str | Path) -> Path | None:
         for i, (name, path) in enumerate(present.items()):
             rows, base = read_evaluations(path)
             colour = f"C{i}"
-            ax.plot([int(r["timesteps"]) for r in rows], [float(r[key]) for r in rows],
+            shift = (offsets or {}).get(name, 0)
+            ax.plot([shift + int(r["timesteps"]) for r in rows], [float(r[key]) for r in rows],
                     color=colour, marker=".", label=name)
             if base is not None:
                 ax.axhline(float(base[key]), color=colour, ls="--", lw=0.8)
-        ax.set_xlabel("environment steps")
+        ax.set_xlabel("environment steps (agent steps for two agents)")
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, title="dashed: open-loop PD", title_fontsize=7)

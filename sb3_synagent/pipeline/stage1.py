@@ -204,7 +204,7 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
     :param steps: (solo, duo) environment steps instead of the file's ``n_timesteps``
     :param clips: train only these clips (instead of the file's ``stage1.clips``)
     """
-    from sb3_synagent.pipeline.plots import plot_curves
+    from sb3_synagent.pipeline.plots import last_timesteps, plot_curves
 
     conf, out = Path(conf), Path(out)
     settings = Stage1Settings.from_file(conf)
@@ -239,7 +239,9 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
                                     "duo": str(gdir / "duo")}
     tables = {m: imitation_table(e) for m, e in all_episodes.items()}
     write_tables(tables, all_episodes, out / "imitation")
-    plot_curves({f"{g} {k}": out / g / k / "evaluations.csv" for g in groups
-                 for k in ("solo", "duo")}, out / "curves.png")
+    curves = {f"{g} {k}": out / g / k / "evaluations.csv" for g in groups
+              for k in ("solo", "duo")}
+    plot_curves(curves, out / "curves.png", {
+        f"{g} duo": last_timesteps(out / g / "solo" / "evaluations.csv") for g in groups})
     atomic_write_json(out / "stage1.json", summary)
     return out
