@@ -2,7 +2,8 @@
 
 The run folder (``<log_folder>/<algo>/<env>_<n>``) holds ``config.json`` (the entry used, as
 written, and the resolved settings), ``provenance.json`` (seed, command, package version, git
-revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` and ``final.zip``.
+revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` (and TensorBoard event
+files when ``tensorboard`` is installed) and ``final.zip``.
 """
 
 from __future__ import annotations
@@ -52,6 +53,14 @@ class TqdmProgress(BaseCallback):
 
     def _on_training_end(self) -> None:
         self.bar.close()
+
+
+def log_formats() -> list[str]:
+    """SB3 logger outputs of a run: CSV always, TensorBoard event files when the
+    ``tensorboard`` package is installed (``pip install sb3-synagent[tensorboard]``)."""
+    import importlib.util
+
+    return ["csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
 
 
 def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any):
@@ -144,7 +153,7 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         model = cls(policy, env, seed=seed, device="cpu", **hp)
         if init is not None:
             init(model)
-    model.set_logger(configure(str(run_dir), ["csv"]))
+    model.set_logger(configure(str(run_dir), log_formats()))
     every = save_freq or max(total // 10, 1)
     chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), *callbacks]
     if eval_freq:
