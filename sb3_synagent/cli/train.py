@@ -21,6 +21,10 @@ def register(sub) -> None:
                    help="environment options over the file's env_kwargs (values read as "
                         "YAML), e.g. dataset:runs/demo/data action_mode:residual")
     p.add_argument("-f", "--log-folder", dest="log_folder", type=Path, default=Path("logs"))
+    p.add_argument("-P", "--progress", dest="progress", action="store_true", default=True,
+                   help="progress bar (rl-zoo's flag; the bar is on by default)")
+    p.add_argument("--no-progress", dest="progress", action="store_false",
+                   help="no progress bar (logs only)")
     p.add_argument("--save-freq", type=int, default=None,
                    help="checkpoint every this many steps (default: a tenth of the run)")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
@@ -60,6 +64,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         return 0
 
     run = train(args.algo, args.env, args.conf, args.n, args.seed, args.log_folder,
-                args.resume, args.save_freq, env_overrides=parse_env_kwargs(args.env_kwargs))
+                args.resume, args.save_freq, progress=args.progress,
+                env_overrides=parse_env_kwargs(args.env_kwargs))
     print(f"run folder: {run}")
     return 0
