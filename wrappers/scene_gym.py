@@ -65,6 +65,12 @@ class SceneGymEnv(gym.Env):
     def env_method_scene(self, name: str, *args: Any, **kwargs: Any) -> Any:
         return getattr(self.scene, name)(*args, **kwargs)
 
+    def scene_attr(self, name: str) -> Any:
+        return getattr(self.scene, name)
+
+    def set_scene_attr(self, name: str, value: Any) -> None:
+        setattr(self.scene, name, value)
+
     def close(self) -> None:
         self.scene.close()
 
@@ -80,6 +86,7 @@ class SlotsVecEnv(VecEnvWrapper):
         act = venv.action_space
         super().__init__(venv, obs, spaces.Box(act.low[0], act.high[0], dtype=np.float32))
         self.num_envs = venv.num_envs * self.n_agents
+        self.reset_infos = [{} for _ in range(self.num_envs)]
         self._returns = np.zeros(self.num_envs)
         self._lengths = np.zeros(self.num_envs, int)
         self._starts = np.full(venv.num_envs, time.perf_counter())
@@ -121,9 +128,21 @@ class SlotsVecEnv(VecEnvWrapper):
                 self._starts[k] = time.perf_counter()
         return self._flat(obs), rewards, np.repeat(dones, n), infos
 
+    def _per_slot(self, indices, fetch) -> list:
+        """``fetch(scene indices)`` once per scene, its results spread over the slots."""
+        slots = list(self._get_indices(indices))
+        scenes = sorted({i // self.n_agents for i in slots})
+        by_scene = dict(zip(scenes, fetch(scenes)))
+        return [by_scene[i // self.n_agents] for i in slots]
+
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
+        return self._per_slot(indices, lambda scenes: self.venv.env_method(
+            "env_method_scene", method_name, *method_args, indices=scenes, **method_kwargs))
+
+    def get_attr(self, attr_name: str, indices=None) -> list:
+        return self._per_slot(indices, lambda scenes: self.venv.env_method(
+            "scene_attr", attr_name, indices=scenes))
+
+    def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         scenes = sorted({i // self.n_agents for i in self._get_indices(indices)})
-        out = self.venv.env_method("env_method_scene", method_name, *method_args,
-                                   indices=scenes, **method_kwargs)
-        by_scene = dict(zip(scenes, out))
-        return [by_scene[i // self.n_agents] for i in self._get_indices(indices)]
+        self.venv.env_method("set_scene_attr", attr_name, value, indices=scenes)

@@ -46,5 +46,8 @@ def test_dummy_vecenv_of_scenes_matches_selfplay(agent_dataset):
                                            y["terminal_observation"]["obs"], atol=1e-6)
     assert ended >= 2
     assert theirs.env_method("set_clips", [agent_dataset.names()[0]]) == [None, None]
+    assert theirs.get_attr("clip_names") == [[agent_dataset.names()[0]]] * 2
+    theirs.set_attr("clip_names", agent_dataset.names()[:2], indices=[1])
+    assert theirs.get_attr("clip_names", indices=[0]) == [agent_dataset.names()[:2]]
     ours.close()
     theirs.close()
