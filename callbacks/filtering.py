@@ -1,10 +1,10 @@
 """Train-to-filter: drop the clips a policy cannot learn to track, between training rounds.
 
-Every ``round_steps`` environment steps the current policy tracks each clip of the pool from
-frame 0; clips whose episode length is below the pool's mean are dropped and the training
+When training starts (the policy as trained so far) and then every ``round_steps``
+environment steps, the current policy tracks each clip of the pool from frame 0; clips whose episode length is below the pool's mean are dropped and the training
 scenes sample only the kept ones (``env_method("set_clips", kept)``). Training stops when the
 pool's mean episode length changes by less than ``tolerance`` steps from one round to the next,
-or after ``max_rounds`` rounds. ``rounds`` records every round: lengths, mean, what was dropped
+or after ``max_rounds`` rounds (the first included). ``rounds`` records every round: lengths, mean, what was dropped
 and why.
 """
 
@@ -42,6 +42,7 @@ class TrainToFilter(BaseCallback):
         self.settled = False
         self._env = None
         self._last = 0
+        self._go_on = True
 
     def _init_callback(self) -> None:
         self._env = make_scene(self.env_id, **self.env_kwargs)
@@ -75,11 +76,15 @@ class TrainToFilter(BaseCallback):
             self.training_env.env_method("set_clips", self.pool)
         return not self.settled and len(self.rounds) < self.max_rounds
 
+    def _on_training_start(self) -> None:
+        if not self.rounds:
+            self._go_on = self.filter_round()
+
     def _on_step(self) -> bool:
-        if self.model.num_timesteps - self._last >= self.round_steps:
+        if self._go_on and self.model.num_timesteps - self._last >= self.round_steps:
             self._last = self.model.num_timesteps
-            return self.filter_round()
-        return True
+            self._go_on = self.filter_round()
+        return self._go_on
 
     def _on_training_end(self) -> None:
         self._env.close()

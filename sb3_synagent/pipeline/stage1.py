@@ -53,8 +53,10 @@ class Stage1Settings:
     :param subsets: only these subsets (default: every subset with one-person clips)
     :param clips: only these clips
     :param eval_freq: environment steps between evaluations from frame 0 (``evaluations.csv``)
-    :param filter_rounds: train-to-filter rounds after the solo run (0 = off)
-    :param filter_round_steps: solo training steps per filtering round
+    :param filter_rounds: train-to-filter rounds after the solo run (0 = off): the first on
+        the solo policy as trained, each later one after ``filter_round_steps`` more steps
+        on the kept clips
+    :param filter_round_steps: solo training steps between filtering rounds
     :param filter_tolerance: the filter stops when the mean episode length moves less (steps)
     """
 
@@ -145,7 +147,7 @@ def train_to_filter(solo_dir: Path, conf: Path, clips: list[str], env: dict,
     fdir = solo_dir.parent / "solo_filter"
     callback = TrainToFilter(SOLO, env, settings.filter_round_steps, clips,
                              settings.filter_tolerance, settings.filter_rounds)
-    steps = settings.filter_round_steps * settings.filter_rounds + 1
+    steps = settings.filter_round_steps * (settings.filter_rounds - 1) + 1
     if fdir.exists():
         shutil.rmtree(fdir)
     train("ppo", SOLO, conf, steps, seed, env_overrides=env, run_dir=fdir,
