@@ -13,7 +13,6 @@ object-position errors over its steps. Per group of episodes (a subset, or all):
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 from collections.abc import Callable, Iterable
@@ -135,8 +134,3 @@ def write_tables(tables: dict[str, list[dict]], episodes: dict[str, list[Episode
         "note": "e_h_cm / e_o_cm null = inf (nothing succeeded)"})
     atomic_write_text(out.with_suffix(".md"), format_table(tables) + "\n")
 
-
-def read_csv_table(path: str | Path) -> list[dict]:
-    """Rows of a table written by :func:`write_tables` (for plots and comparisons)."""
-    with open(path, newline="") as f:
-        return list(csv.DictReader(f))
