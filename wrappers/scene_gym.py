@@ -22,6 +22,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper
 
+from sb3_synagent.wrappers.selfplay import slot_observations, slot_space
+
 
 class SceneGymEnv(gym.Env):
     """:param make: builds the ``ParallelEnv`` scene (in the worker process, for Subproc)"""
@@ -30,22 +32,17 @@ class SceneGymEnv(gym.Env):
         self.scene = make()
         self.agents = list(self.scene.possible_agents)
         n = len(self.agents)
-        own = self.scene.observation_space(self.agents[0])
+        slot = slot_space(self.scene)
         act = self.scene.action_space(self.agents[0])
-        state = self.scene.state_space.shape[0]
         self.observation_space = spaces.Dict({
-            "obs": spaces.Box(-np.inf, np.inf, (n, own.shape[0] + n), np.float32),
-            "state": spaces.Box(-np.inf, np.inf, (n, state), np.float32)})
+            k: spaces.Box(-np.inf, np.inf, (n,) + slot[k].shape, np.float32) for k in slot})
         self.action_space = spaces.Box(np.broadcast_to(act.low, (n,) + act.shape),
                                        np.broadcast_to(act.high, (n,) + act.shape),
                                        dtype=np.float32)
-        self._eye = np.eye(n, dtype=np.float32)
 
     def _obs(self, obs: dict) -> dict[str, np.ndarray]:
-        own = np.stack([np.asarray(obs[a], np.float32) for a in self.agents])
-        state = np.asarray(self.scene.state(), np.float32)
-        return {"obs": np.concatenate([own, self._eye], 1),
-                "state": np.repeat(state[None], len(self.agents), 0)}
+        return {k: np.ascontiguousarray(v) for k, v in slot_observations(self.scene,
+                                                                         obs).items()}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)

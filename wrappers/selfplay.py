@@ -26,6 +26,29 @@ from pettingzoo import ParallelEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 
+def slot_space(scene: ParallelEnv) -> spaces.Dict:
+    """What one slot of ``scene`` observes: ``"obs"`` (own observation + one-hot agent id)
+    and ``"state"`` (the scene's global state)."""
+    agents = list(scene.possible_agents)
+    own, n = scene.observation_space(agents[0]), len(agents)
+    low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(n)])
+    high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(n)])
+    return spaces.Dict({
+        "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+        "state": spaces.Box(-np.inf, np.inf, scene.state_space.shape, np.float32)})
+
+
+def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Every slot's observation of ``scene`` stacked: ``"obs"`` ``(N, D + N)``, ``"state"``
+    ``(N, S)`` (a broadcast view: one state for all slots)."""
+    agents = scene.possible_agents
+    own = np.stack([np.asarray(obs[a], np.float32) for a in agents])
+    state = np.asarray(scene.state(), np.float32)
+    n = len(agents)
+    return {"obs": np.concatenate([own, np.eye(n, dtype=np.float32)], 1),
+            "state": np.broadcast_to(state, (n,) + state.shape)}
+
+
 class SelfPlayVecEnv(VecEnv):
     """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
         agents, spaces and a ``state()``
@@ -39,20 +62,13 @@ class SelfPlayVecEnv(VecEnv):
         self.agents = list(first.possible_agents)
         self.n_agents = len(self.agents)
         own = first.observation_space(self.agents[0])
-        state = first.state_space
         for k, env in enumerate(self.scenes[1:], 1):
             if (list(env.possible_agents) != self.agents
                     or env.observation_space(self.agents[0]).shape != own.shape):
                 raise ValueError(f"scene {k} differs from scene 0 in its agents or observation "
                                  "space; every scene must offer the same slots")
-        low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(self.n_agents)])
-        high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(self.n_agents)])
-        obs_space = spaces.Dict({
-            "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
-            "state": spaces.Box(-np.inf, np.inf, state.shape, np.float32)})
-        super().__init__(len(self.scenes) * self.n_agents, obs_space,
+        super().__init__(len(self.scenes) * self.n_agents, slot_space(first),
                          first.action_space(self.agents[0]))
-        self._eye = np.eye(self.n_agents, dtype=np.float32)
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
@@ -61,11 +77,7 @@ class SelfPlayVecEnv(VecEnv):
 
     # -- observations ----------------------------------------------------------------------
     def _scene_obs(self, k: int, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        env = self.scenes[k]
-        own = np.stack([np.asarray(obs[a], np.float32) for a in self.agents])
-        state = np.asarray(env.state(), np.float32)
-        return {"obs": np.concatenate([own, self._eye], 1),
-                "state": np.broadcast_to(state, (self.n_agents,) + state.shape)}
+        return slot_observations(self.scenes[k], obs)
 
     def _stack(self, per_scene: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
         return {key: np.concatenate([o[key] for o in per_scene]) for key in ("obs", "state")}

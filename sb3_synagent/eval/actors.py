@@ -18,6 +18,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
+from sb3_synagent.wrappers.selfplay import slot_observations
 
 
 class ReferencePD:
@@ -72,15 +73,13 @@ class PolicyActor:
         self.dict_obs = isinstance(policy.observation_space, spaces.Dict)
 
     def observations(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]):
-        own = np.stack([obs[a] for a in env.possible_agents]).astype(np.float32)
         if not self.dict_obs:
+            own = np.stack([obs[a] for a in env.possible_agents]).astype(np.float32)
             return own if self.normalizer is None else self.normalizer(own)
-        n = len(env.possible_agents)
-        full = np.concatenate([own, np.eye(n, dtype=np.float32)], axis=1)
+        slots = {k: np.ascontiguousarray(v) for k, v in slot_observations(env, obs).items()}
         if self.normalizer is not None:
-            full = self.normalizer(full)
-        state = np.broadcast_to(env.state(), (n, env.state().shape[0])).astype(np.float32)
-        return {"obs": full, "state": state}
+            slots["obs"] = self.normalizer(slots["obs"])
+        return slots
 
     def __call__(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
                  ) -> dict[str, np.ndarray]:

@@ -176,8 +176,9 @@ def _continue_from(run_dir: Path):
     """``init`` copying a run of the same scene: weights and observation statistics."""
 
     def init(model) -> None:
-        model.policy.load_state_dict(read_weights(RunInfo.read(run_dir).model_path()))
-        norm, stats = find_vecnormalize(model.get_env()), RunInfo.read(run_dir).normalizer_path()
+        info = RunInfo.read(run_dir)
+        model.policy.load_state_dict(read_weights(info.model_path()))
+        norm, stats = find_vecnormalize(model.get_env()), info.normalizer_path()
         if norm is not None and stats is not None:
             load_stats(norm, stats)
 

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
@@ -97,21 +96,15 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     one-agent run (applied to each agent on its own when the scene has more)."""
     from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor
     from sb3_synagent.envs.registry import GYM_IDS
+    from sb3_synagent.wrappers.selfplay import slot_space
 
     info = RunInfo.read(run)
     agent = env.possible_agents[0]
-    own, act = env.observation_space(agent), env.action_space(agent)
+    act = env.action_space(agent)
     if info.env_id in GYM_IDS:
-        obs_space, key = own, ""
+        obs_space, key = env.observation_space(agent), ""
     else:
-        n = len(env.possible_agents)
-        low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(n)])
-        high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(n)])
-        obs_space = spaces.Dict({
-            "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32),
-                              dtype=np.float32),
-            "state": spaces.Box(-np.inf, np.inf, env.state_space.shape, np.float32)})
-        key = "obs"
+        obs_space, key = slot_space(env), "obs"
     policy = build_policy(info, obs_space, act)
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
