@@ -1,6 +1,7 @@
-"""``sb3_synagent.callbacks``: SB3 callbacks. Now: ``ResumableCheckpoint`` and ``resume``
-(``checkpoint.py``); the DAgger schedule, reward switch, train-to-filter, evaluation and Optuna
-pruning arrive with the training issues.
+"""``sb3_synagent.callbacks``: SB3 callbacks. ``ResumableCheckpoint`` and ``resume``
+(``checkpoint.py``); ``ImitationEval`` and Optuna's ``TrialEval`` (``evaluation.py``);
+``TrainToFilter`` (``filtering.py``). The DAgger schedule and reward switch arrive with the
+later stages.
 
 Installed as ``sb3_synagent.callbacks`` through ``package_dir`` in ``setup.cfg``.
 """

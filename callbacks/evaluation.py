@@ -90,3 +90,32 @@ class ImitationEval(BaseCallback):
         if not self.history or self.history[-1]["timesteps"] != self.model.num_timesteps:
             self.evaluate_now()
         self._env.close()
+        self._env = None
+
+
+class TrialEval(ImitationEval):
+    """An Optuna trial's evaluations (rl-zoo's ``TrialEvalCallback``, for imitation): every
+    ``eval_freq`` steps the mean episode return from frame 0 over the clips is reported to
+    ``trial`` at the current step; ``optuna.TrialPruned`` is raised when its pruner says so.
+    ``last`` is the latest evaluation's return (the trial's value)."""
+
+    def __init__(self, trial, env_id: str, env_kwargs: dict[str, Any], eval_freq: int,
+                 clips: list[str] | None = None):
+        super().__init__(env_id, env_kwargs, eval_freq, clips=clips)
+        self.trial = trial
+        self.last = float("nan")
+
+    def evaluate_now(self) -> dict:
+        import optuna
+
+        row = super().evaluate_now()
+        self.last = float(row["reward"])
+        self.trial.report(self.last, row["timesteps"])
+        if self.trial.should_prune():
+            raise optuna.TrialPruned(f"pruned at {row['timesteps']} steps "
+                                     f"(evaluation return {self.last:.3f})")
+        return row
+
+    def close(self) -> None:
+        if self._env is not None:
+            self._env.close()

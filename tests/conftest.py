@@ -25,8 +25,10 @@ def need_shared(path: Path) -> Path:
 
 @pytest.fixture(autouse=True, scope="session")
 def _isolated_cache(tmp_path_factory):
-    """Derived-object caches go to a temporary folder, never the user's home."""
+    """Derived-object caches go to a temporary folder, never the user's home; so do the
+    default logs of SB3 models made without a run folder (SB3 writes them to $SB3_LOGDIR)."""
     os.environ["SB3_SYNAGENT_CACHE"] = str(tmp_path_factory.mktemp("cache"))
+    os.environ["SB3_LOGDIR"] = str(tmp_path_factory.mktemp("sb3_logs"))
     yield
 
 

@@ -35,6 +35,9 @@ def register(sub) -> None:
                    action="store_true", help="run an Optuna sweep instead of one training")
     o.add_argument("--n-trials", type=int, default=10)
     o.add_argument("--n-jobs", type=int, default=1, help="trials run in parallel (threads)")
+    o.add_argument("--n-evaluations", type=int, default=4,
+                   help="evaluations per trial (every clip from frame 0), reported to the "
+                        "pruner")
     o.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
     o.add_argument("--pruner", choices=("median", "halving", "none"), default="median")
     o.add_argument("--storage", default=None,
@@ -56,7 +59,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             raise ValueError("-optimize needs -n: the steps each trial trains for")
         study = optimize(args.algo, args.env, args.conf, args.n_trials, args.n, args.log_folder,
                          args.n_jobs, args.sampler, args.pruner, args.storage, args.study_name,
-                         args.seed, parse_env_kwargs(args.env_kwargs))
+                         args.seed, parse_env_kwargs(args.env_kwargs), args.n_evaluations)
         done = [t for t in study.trials if t.state == t.state.COMPLETE]
         print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")
         if done:

@@ -1,9 +1,10 @@
 """Optuna sweeps over the zoo file's hyperparameters (``synagent train -optimize``).
 
-Each trial trains from the file's entry with sampled hyperparameters and reports, after every
-rollout, the mean reward per step of the episodes finished so far (the environment's own
-rewards, before any normalisation; the rollout's mean reward until an episode ends); the pruner
-stops poor trials early.
+Each trial trains from the file's entry with sampled hyperparameters; an evaluation callback
+(:class:`~sb3_synagent.callbacks.evaluation.TrialEval`) tracks every clip from frame 0
+``n_evaluations`` times during the trial and reports the mean episode return (the
+environment's own rewards, deterministic actions) to Optuna, whose pruner stops poor trials
+early. The trial's value is its last evaluation's return.
 The study lives in an embedded SQLite file in the log folder unless ``storage`` names another
 (any SQLAlchemy URL: several machines then share one study).
 """
@@ -13,10 +14,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import optuna
-from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 
+from sb3_synagent.callbacks.evaluation import TrialEval
 from sb3_synagent.training.run import ALGOS, make_env, split_settings
 from sb3_synagent.training.zoo import load_hyperparams
 
@@ -42,36 +43,18 @@ PRUNERS = {"median": lambda: optuna.pruners.MedianPruner(n_startup_trials=1),
            "none": optuna.pruners.NopPruner}
 
 
-class _Report(BaseCallback):
-    """Reports each rollout's mean reward to the trial; raises ``TrialPruned`` when told."""
-
-    def __init__(self, trial: optuna.Trial):
-        super().__init__()
-        self.trial = trial
-        self.step = 0
-        self.last = float("nan")
-
-    def _on_step(self) -> bool:
-        return True
-
-    def _on_rollout_end(self) -> None:
-        episodes = list(self.model.ep_info_buffer)
-        if episodes:
-            self.last = float(np.mean([e["r"] / max(e["l"], 1) for e in episodes]))
-        else:
-            self.last = float(np.mean(self.model.rollout_buffer.rewards))
-        self.step += 1
-        self.trial.report(self.last, self.step)
-        if self.trial.should_prune():
-            raise optuna.TrialPruned()
-
-
 def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timesteps: int,
              log_folder: str | Path = "logs", n_jobs: int = 1, sampler: str = "tpe",
              pruner: str = "median", storage: str | None = None,
              study_name: str | None = None, seed: int = 0,
-             env_overrides: dict | None = None) -> optuna.Study:
-    """Run ``n_trials`` trials (added to the study if it exists) and return the study."""
+             env_overrides: dict | None = None, n_evaluations: int = 4) -> optuna.Study:
+    """Run ``n_trials`` trials (added to the study if it exists) and return the study.
+
+    :param n_evaluations: evaluations per trial (every ``n_timesteps // n_evaluations`` steps),
+        the points where the pruner may stop it"""
+    if n_evaluations < 1 or n_timesteps // n_evaluations < 1:
+        raise ValueError(f"n_evaluations must be between 1 and the trial's {n_timesteps} "
+                         f"steps, got {n_evaluations}")
     if sampler not in SAMPLERS:
         raise KeyError(f"unknown sampler '{sampler}'; known: {', '.join(SAMPLERS)}")
     if pruner not in PRUNERS:
@@ -87,15 +70,16 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}
-        env = make_env(env_id, run["n_envs"], {**run["env_kwargs"], **(env_overrides or {})},
-                       seed + trial.number,
-                       run["normalize"])
+        env_kwargs = {**run["env_kwargs"], **(env_overrides or {})}
+        env = make_env(env_id, run["n_envs"], env_kwargs, seed + trial.number, run["normalize"])
+        evaluation = TrialEval(trial, env_id, env_kwargs, n_timesteps // n_evaluations)
         try:
             model = cls(run["policy"], env, seed=seed + trial.number, device="cpu", **hp)
-            report = _Report(trial)
-            model.learn(n_timesteps, callback=report)
-            return report.last
+            model.set_logger(Logger(None, []))  # no files; Optuna's storage keeps the results
+            model.learn(n_timesteps, callback=evaluation)
+            return evaluation.last
         finally:
+            evaluation.close()
             env.close()
 
     study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs)

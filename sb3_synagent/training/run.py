@@ -3,7 +3,7 @@
 The run folder (``<log_folder>/<algo>/<env>_<n>``) holds ``config.json`` (the entry used, as
 written, and the resolved settings), ``provenance.json`` (seed, command, package version, git
 revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` (and TensorBoard event
-files when ``tensorboard`` is installed) and ``final.zip``.
+files) and ``final.zip``.
 """
 
 from __future__ import annotations
@@ -56,11 +56,8 @@ class TqdmProgress(BaseCallback):
 
 
 def log_formats() -> list[str]:
-    """SB3 logger outputs of a run: CSV always, TensorBoard event files when the
-    ``tensorboard`` package is installed (``pip install sb3-synagent[tensorboard]``)."""
-    import importlib.util
-
-    return ["csv"] + (["tensorboard"] if importlib.util.find_spec("tensorboard") else [])
+    """SB3 logger outputs of a run: ``progress.csv`` and TensorBoard event files."""
+    return ["csv", "tensorboard"]
 
 
 def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any):

@@ -51,6 +51,16 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
         assert (run / name).exists(), name
     state = json.loads((run / "checkpoints" / "state.json").read_text())
     assert state["num_timesteps"] == 64
+    # TensorBoard event files with the same scalars as progress.csv
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = sorted(run.glob("events.out.tfevents.*"))
+    assert events, "no TensorBoard event file in the run folder"
+    acc = EventAccumulator(str(events[0]))
+    acc.Reload()
+    steps = [e.step for e in acc.Scalars("time/fps")]
+    rows = list(csv.DictReader(open(run / "progress.csv")))
+    assert steps == [int(r["time/total_timesteps"]) for r in rows]
     # continue the same run to 128 steps: history kept, steps continue
     assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
                  str(conf), "-n", "128", "--resume", str(run), "--save-freq", "32"]) == 0
@@ -89,8 +99,14 @@ def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys)
     assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
                  str(conf), "-optimize", "--n-trials", "2", "-n", "64", "--sampler", "random",
                  "--pruner", "median", "--storage", storage, "--study-name", "tiny",
-                 "-f", str(tmp_path)]) == 0
+                 "--n-evaluations", "2", "-f", str(tmp_path)]) == 0
     assert "2 trial(s)" in capsys.readouterr().out
     study = optuna.load_study(study_name="tiny", storage=storage)
     assert len(study.trials) == 2
     assert all("learning_rate" in t.params for t in study.trials)
+    # the first trial (never pruned: the median pruner waits for one) reported both
+    # evaluations, and its value is the last one
+    first = study.trials[0]
+    assert first.state == optuna.trial.TrialState.COMPLETE
+    assert sorted(first.intermediate_values) == [32, 64]
+    assert first.value == first.intermediate_values[64]
