@@ -5,11 +5,12 @@
 
 stage1:
   per_subset: false
-  eval_freq: 100000
+  eval_freq: 50000
+  warm_start_samples: 20000
 
 SynAgent/SoloImitation-v0:
   n_envs: 8
-  n_timesteps: 1200000
+  n_timesteps: 700000
   policy: MlpPolicy
   env_kwargs:
     hands: none
@@ -20,18 +21,18 @@ SynAgent/SoloImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 1.0e-4
+  learning_rate: 2.0e-5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
-    log_std_init: -2.5
+    log_std_init: -3.5
     net_arch: {pi: [256, 256], vf: [256, 256]}
 
 SynAgent/DuoImitation-v0:
   n_envs: 4
-  n_timesteps: 400000
+  n_timesteps: 300000
   policy: CentralValuePolicy
   env_kwargs:
     hands: none
@@ -42,12 +43,12 @@ SynAgent/DuoImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 1.0e-4
+  learning_rate: 1.0e-5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
     critic_obs: local
-    log_std_init: -2.5
+    log_std_init: -3.5
     net_arch: {pi: [256, 256], vf: [256, 256]}

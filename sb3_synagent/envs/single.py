@@ -36,6 +36,11 @@ class SingleAgentEnv(gym.Env):
     def set_clips(self, names: list[str]) -> None:
         self.scene.set_clips(names)
 
+    def reference_action(self):
+        """The action of open-loop PD tracking of the reference at this step (see
+        :meth:`CoopManipulationEnv.reference_action`)."""
+        return self.scene.reference_action()[0]
+
     def render(self):
         return self.scene.render()
 

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 import yaml
 
+from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
@@ -58,6 +59,10 @@ class Stage1Settings:
         on the kept clips
     :param filter_round_steps: solo training steps between filtering rounds
     :param filter_tolerance: the filter stops when the mean episode length moves less (steps)
+    :param warm_start_samples: before the solo run's PPO, clone open-loop PD tracking of the
+        reference from this many of its (state, action) pairs (0 = off); for absolute PD
+        targets this starts the policy where a residual one starts, at the reference
+    :param warm_start_epochs: passes over those samples
     """
 
     per_subset: bool = True
@@ -67,6 +72,8 @@ class Stage1Settings:
     filter_rounds: int = 0
     filter_round_steps: int = 50_000
     filter_tolerance: float = 2.0
+    warm_start_samples: int = 0
+    warm_start_epochs: int = 20
 
     @classmethod
     def from_file(cls, path: str | Path) -> Stage1Settings:
@@ -121,6 +128,26 @@ def start_from_solo(solo_dir: Path):
             rms.count = float(z["obs_count__"])
             norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
             norm.ret_rms.count = float(z["ret_count"])
+
+    return init
+
+
+def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 0):
+    """``init`` for the solo run: its actor cloned from open-loop PD tracking of the reference
+    (:mod:`~sb3_synagent.algos.cloning`) on the run's own environments, their observation
+    statistics started from those samples; ``warm_start.json`` records the losses."""
+
+    def init(model) -> None:
+        norm = find_vecnormalize(model.get_env())
+        raw = model.get_env() if norm is None else norm.venv
+        obs, actions = reference_samples(raw, samples)
+        if norm is not None and norm.norm_obs:
+            norm.obs_rms.update(obs)
+            obs = norm.normalize_obs(obs)
+        losses = fit_actor(model.policy, obs, actions, epochs, seed=seed)
+        atomic_write_json(run_dir / "warm_start.json", {
+            "samples": samples, "epochs": epochs, "loss_first_epoch": losses[0],
+            "loss_last_epoch": losses[-1]})
 
     return init
 
@@ -224,7 +251,11 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
         env = {**(env_overrides or {}), "dataset": str(dataset), "clips": names}
         common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
                       progress=progress)
-        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
+        warm = None
+        if settings.warm_start_samples > 0:
+            warm = start_at_reference_pd(settings.warm_start_samples, settings.warm_start_epochs,
+                                         gdir / "solo", seed)
+        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO, init=warm,
                                 n_timesteps=steps[0] if steps else None, **common)
         kept = names
         if settings.filter_rounds > 0:
