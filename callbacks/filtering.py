@@ -1,11 +1,12 @@
 """Train-to-filter: drop the clips a policy cannot learn to track, between training rounds.
 
 When training starts (the policy as trained so far) and then every ``round_steps``
-environment steps, the current policy tracks each clip of the pool from frame 0; clips whose episode length is below the pool's mean are dropped and the training
-scenes sample only the kept ones (``env_method("set_clips", kept)``). Training stops when the
-pool's mean episode length changes by less than ``tolerance`` steps from one round to the next,
-or after ``max_rounds`` rounds (the first included). ``rounds`` records every round: lengths, mean, what was dropped
-and why.
+environment steps, the current policy tracks each clip of the pool from frame 0; clips whose
+episode length is below the pool's mean are dropped and the training scenes sample only the
+kept ones (``env_method("set_clips", kept)``). Training stops when the pool's mean episode
+length changes by less than ``tolerance`` steps from one round to the next, or after
+``max_rounds`` rounds (the first included). ``rounds`` records every round: lengths, mean,
+what was dropped and why.
 """
 
 from __future__ import annotations

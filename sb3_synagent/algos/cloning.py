@@ -38,8 +38,8 @@ def fit_actor(policy: ActorCriticPolicy, obs: np.ndarray, actions: np.ndarray, e
     are. Returns each epoch's mean loss."""
     if len(obs) != len(actions):
         raise ValueError(f"{len(obs)} observations but {len(actions)} actions")
-    params = [p for name, p in policy.named_parameters()
-              if not name.startswith(("value_net", "mlp_extractor.value_net")) and name != "log_std"]
+    critic = ("value_net", "mlp_extractor.value_net", "log_std")
+    params = [p for name, p in policy.named_parameters() if not name.startswith(critic)]
     optimiser = th.optim.Adam(params, lr=learning_rate)
     x = th.as_tensor(obs, dtype=th.float32, device=policy.device)
     y = th.as_tensor(actions, dtype=th.float32, device=policy.device)

@@ -56,7 +56,8 @@ class MAPPO(HookedOnPolicy):
     """:param clip_range: PPO's ratio clip (float or schedule); ``clip_range_vf``: optional
     clip of the value change."""
 
-    policy_aliases = {"MlpPolicy": ActorCriticPolicy, "MultiInputPolicy": MultiInputActorCriticPolicy,
+    policy_aliases = {"MlpPolicy": ActorCriticPolicy,
+                      "MultiInputPolicy": MultiInputActorCriticPolicy,
                       "CentralValuePolicy": CentralValuePolicy}
 
     def __init__(self, policy, env, clip_range=0.2, clip_range_vf=None,

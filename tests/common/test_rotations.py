@@ -41,6 +41,6 @@ def test_euler_xyz_is_intrinsic_hinge_order_and_inverts():
 
 def test_axis_angle_matrix_matches_quaternion():
     aa = np.array([0.4, -0.2, 0.7])
-    np.testing.assert_allclose(r.axis_angle_to_matrix(aa), r.quat_to_matrix(r.axis_angle_to_quat(aa)),
-                               atol=1e-12)
+    np.testing.assert_allclose(r.axis_angle_to_matrix(aa),
+                               r.quat_to_matrix(r.axis_angle_to_quat(aa)), atol=1e-12)
     np.testing.assert_allclose(r.axis_angle_to_matrix(np.zeros(3)), np.eye(3))

@@ -46,8 +46,9 @@ def _numpy_terms(ctx):
     Yt = np.transpose(Y, (0, 2, 1))
     loc = lambda v: np.einsum("nij,n...j->n...i", Yt, v)  # noqa: E731
     pts = lambda p: loc(p - o[:, None])  # noqa: E731 - (N, K, 3)
-    enc = lambda g: g * (np.exp(-ob.IG_DECAY * np.linalg.norm(g, axis=-1, keepdims=True))  # noqa: E731,E501
-                         / np.linalg.norm(g, axis=-1, keepdims=True))
+    def enc(g):
+        norm = np.linalg.norm(g, axis=-1, keepdims=True)
+        return g * np.exp(-ob.IG_DECAY * norm) / norm
     cols = lambda m: np.swapaxes(m[..., :2], -1, -2).reshape(N, -1)  # noqa: E731
     M, Mn = quat_to_matrix(ctx.body_quat), quat_to_matrix(ctx.next_body_quat)
     Om, On = quat_to_matrix(ctx.object_quat), quat_to_matrix(ctx.next_object_quat)

@@ -106,8 +106,8 @@ def test_heading_frame_puts_the_agent_at_origin_facing_x():
     ctx = ob.ObsContext(pos, np.tile(q, (1, 2, 1)), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)),
                         np.zeros((1, 2)), np.array([1.0, 2.0, 0.5]), np.array([1.0, 0, 0, 0]),
                         np.zeros(3), np.zeros(3), np.zeros((1, 2, 3)))
-    np.testing.assert_allclose(ob.compose(ctx, ("body_pos",), np.float64).reshape(2, 3), [[0, 0, 0.9], [1, 0, 0.9]],
-                               atol=1e-12)
+    np.testing.assert_allclose(ob.compose(ctx, ("body_pos",), np.float64).reshape(2, 3),
+                               [[0, 0, 0.9], [1, 0, 0.9]], atol=1e-12)
     rot = ob.compose(ctx, ("body_rot",), np.float64).reshape(2, 6)
     np.testing.assert_allclose(rot[0], [1, 0, 0, 0, 1, 0], atol=1e-12)  # identity in its frame
 

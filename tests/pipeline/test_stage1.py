@@ -119,3 +119,25 @@ def test_eval_imitation_names_a_bad_run_folder(tmp_path, capsys):
 
     assert main(["eval", "imitation", "--model", str(tmp_path)]) != 0
     assert "config.json" in capsys.readouterr().err
+
+
+def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_dataset, tmp_path):
+    from sb3_synagent.pipeline.stage1 import start_at_reference_pd
+
+    kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": "absolute"}
+    vec = make_env(SOLO, 2, kwargs, seed=0, normalize=True)
+    model = ALGOS["ppo"]("MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8,
+                         policy_kwargs=NET)
+
+    def gap() -> float:  # policy vs reference action on fresh reset states, normalised obs
+        obs = vec.venv.reset()
+        ref = np.stack(vec.venv.env_method("reference_action"))
+        act, _ = model.predict(vec.normalize_obs(obs), deterministic=True)
+        return float(np.mean((act - ref) ** 2))
+
+    before = gap()
+    start_at_reference_pd(300, 30, tmp_path, seed=0)(model)
+    assert vec.obs_rms.count > 300  # statistics started from the samples
+    record = json.loads((tmp_path / "warm_start.json").read_text())
+    assert record["samples"] == 300 and record["loss_last_epoch"] < record["loss_first_epoch"]
+    assert gap() < 0.5 * before

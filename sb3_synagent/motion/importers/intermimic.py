@@ -61,8 +61,8 @@ def parse_name(path: Path) -> tuple[str, str]:
     """``(subject, object)`` from ``<subject>_<object>_<NNN>.pt``."""
     m = _NAME.match(path.stem)
     if not m:
-        raise MotionFormatError(path, "<file name>",
-                                "expected '<subject>_<object>_<NNN>.pt' (e.g. sub2_woodchair_003.pt)")
+        raise MotionFormatError(path, "<file name>", "expected '<subject>_<object>_<NNN>.pt' "
+                                "(e.g. sub2_woodchair_003.pt)")
     return m["subject"], m["object"]
 
 

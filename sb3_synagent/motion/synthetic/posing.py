@@ -127,6 +127,7 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
             curl = tg.finger_curl[:, k]
             local = rot_z(-sign * 0.5 * curl) if "Thumb" in name else rot_x(-sign * curl)
             world[:, i] = parent @ local
-    positions, _ = skel.forward(tg.pelvis, matrix_to_quat(world[:, 0]), skel.local_from_world(world))
+    positions, _ = skel.forward(tg.pelvis, matrix_to_quat(world[:, 0]),
+                                skel.local_from_world(world))
     return positions, world
 
