@@ -21,13 +21,13 @@ SynAgent/SoloImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 2.0e-5
+  learning_rate: 5.0e-5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
-    log_std_init: -3.5
+    log_std_init: -2.5
     net_arch: {pi: [256, 256], vf: [256, 256]}
 
 SynAgent/DuoImitation-v0:
@@ -43,12 +43,12 @@ SynAgent/DuoImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 1.0e-5
+  learning_rate: 2.0e-5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
   policy_kwargs:
     critic_obs: local
-    log_std_init: -3.5
+    log_std_init: -2.5
     net_arch: {pi: [256, 256], vf: [256, 256]}
