@@ -7,6 +7,7 @@ stage1:
   per_subset: false
   eval_freq: 50000
   warm_start_samples: 20000
+  noise_radians: 0.0205
 
 SynAgent/SoloImitation-v0:
   n_envs: 8
@@ -21,7 +22,7 @@ SynAgent/SoloImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 5.0e-5
+  learning_rate: 1.5e-5
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -43,7 +44,7 @@ SynAgent/DuoImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 2.0e-5
+  learning_rate: 6.0e-6
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2

@@ -176,6 +176,14 @@ class CoopManipulationEnv(ParallelEnv):
         act = 2.0 * (angles - sc.ctrl_low) / (sc.ctrl_high - sc.ctrl_low) - 1.0
         return np.clip(act, -1.0, 1.0).astype(np.float32)
 
+    def action_radians(self) -> np.ndarray:
+        """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual
+        mode, half of each hinge's range in absolute mode."""
+        sc = self.scene
+        if self.config.action_mode == "residual":
+            return np.full(sc.ctrl_low.shape, self.config.residual_scale)
+        return 0.5 * (sc.ctrl_high - sc.ctrl_low)
+
     def tracking_errors(self) -> tuple[np.ndarray, float]:
         """Mean body-position error per agent ``(N,)`` and the object-position error, metres,
         of the simulated state against the reference at the current step."""

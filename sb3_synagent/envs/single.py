@@ -36,6 +36,11 @@ class SingleAgentEnv(gym.Env):
     def set_clips(self, names: list[str]) -> None:
         self.scene.set_clips(names)
 
+    def action_radians(self):
+        """Radians of PD target per unit of action, per dimension (see
+        :meth:`CoopManipulationEnv.action_radians`)."""
+        return self.scene.action_radians()[0]
+
     def reference_action(self):
         """The action of open-loop PD tracking of the reference at this step (see
         :meth:`CoopManipulationEnv.reference_action`)."""

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch as th
 import yaml
 
 from sb3_synagent.algos.cloning import fit_actor, reference_samples
@@ -63,6 +64,11 @@ class Stage1Settings:
         reference from this many of its (state, action) pairs (0 = off); for absolute PD
         targets this starts the policy where a residual one starts, at the reference
     :param warm_start_epochs: passes over those samples
+    :param noise_radians: the solo policy's initial exploration noise in radians of PD target
+        on every joint (each action dimension's ``log_std`` set to log(noise / its radians per
+        unit action)); None keeps the file's ``log_std_init``. With absolute targets a unit of
+        action is half a joint's range (0.17-2.6 rad here), so one ``log_std`` for all joints
+        shakes the shoulders fifteen times more than the ankles
     """
 
     per_subset: bool = True
@@ -74,6 +80,7 @@ class Stage1Settings:
     filter_tolerance: float = 2.0
     warm_start_samples: int = 0
     warm_start_epochs: int = 20
+    noise_radians: float | None = None
 
     @classmethod
     def from_file(cls, path: str | Path) -> Stage1Settings:
@@ -130,6 +137,31 @@ def start_from_solo(solo_dir: Path):
             norm.ret_rms.count = float(z["ret_count"])
 
     return init
+
+
+def noise_in_radians(radians: float):
+    """``init``: each action dimension's ``log_std`` set so that its noise is ``radians`` of
+    PD target (the environments' ``action_radians()``)."""
+
+    def init(model) -> None:
+        per_unit = np.asarray(model.get_env().env_method("action_radians")[0], np.float64)
+        with th.no_grad():
+            model.policy.log_std.copy_(th.as_tensor(np.log(radians / per_unit)))
+
+    return init
+
+
+def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
+    """The solo run's ``init`` from the settings (warm start, noise), or None."""
+    steps = []
+    if settings.warm_start_samples > 0:
+        steps.append(start_at_reference_pd(settings.warm_start_samples,
+                                           settings.warm_start_epochs, run_dir, seed))
+    if settings.noise_radians is not None:
+        steps.append(noise_in_radians(settings.noise_radians))
+    if not steps:
+        return None
+    return lambda model: [step(model) for step in steps]
 
 
 def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 0):
@@ -251,11 +283,8 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
         env = {**(env_overrides or {}), "dataset": str(dataset), "clips": names}
         common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
                       progress=progress)
-        warm = None
-        if settings.warm_start_samples > 0:
-            warm = start_at_reference_pd(settings.warm_start_samples, settings.warm_start_epochs,
-                                         gdir / "solo", seed)
-        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO, init=warm,
+        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
+                                init=solo_init(settings, gdir / "solo", seed),
                                 n_timesteps=steps[0] if steps else None, **common)
         kept = names
         if settings.filter_rounds > 0:

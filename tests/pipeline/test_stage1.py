@@ -141,3 +141,22 @@ def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_datas
     record = json.loads((tmp_path / "warm_start.json").read_text())
     assert record["samples"] == 300 and record["loss_last_epoch"] < record["loss_first_epoch"]
     assert gap() < 0.5 * before
+
+
+@pytest.mark.parametrize("mode", ["absolute", "residual"])
+def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
+    from sb3_synagent.pipeline.stage1 import noise_in_radians
+
+    kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": mode,
+              "residual_scale": 0.25}
+    vec = make_env(SOLO, 1, kwargs, seed=0, normalize=True)
+    model = ALGOS["ppo"]("MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8,
+                         policy_kwargs=NET)
+    noise_in_radians(0.02)(model)
+    std = model.policy.log_std.detach().exp().numpy()
+    scene = make_scene(SOLO, **kwargs)
+    scene.reset(seed=0)
+    per_unit = 0.5 * (scene.scene.ctrl_high - scene.scene.ctrl_low)[0]
+    if mode == "residual":
+        per_unit = np.full_like(per_unit, 0.25)
+    np.testing.assert_allclose(std * per_unit, 0.02, rtol=1e-5)
