@@ -13,7 +13,6 @@ object-position errors over its steps. Per group of episodes (a subset, or all):
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass

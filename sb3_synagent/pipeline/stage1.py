@@ -25,11 +25,8 @@ from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import torch as th
 import yaml
 
-from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
@@ -38,8 +35,8 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.run import train
+from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
 from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
 
 SOLO, DUO = "SynAgent/SoloImitation-v0", "SynAgent/DuoImitation-v0"
@@ -118,39 +115,6 @@ def clip_groups(dataset: str | Path, settings: Stage1Settings) -> dict[str, list
     return groups
 
 
-def start_from_solo(solo_dir: Path):
-    """``init`` for the duo run: the solo policy's weights and observation statistics."""
-
-    def init(model) -> None:
-        info = RunInfo.read(solo_dir)
-        transfer_weights(read_weights(info.model_path()), model.policy)
-        stats, norm = info.normalizer_path(), find_vecnormalize(model.get_env())
-        if stats is None or norm is None:
-            return
-        with np.load(stats, allow_pickle=False) as z:
-            rms = norm.obs_rms["obs"]
-            d = z["obs_mean__"].shape[0]
-            rms.mean[:d], rms.var[:d] = z["obs_mean__"], z["obs_var__"]
-            rms.mean[d:], rms.var[d:] = 0.0, 1.0
-            rms.count = float(z["obs_count__"])
-            norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
-            norm.ret_rms.count = float(z["ret_count"])
-
-    return init
-
-
-def noise_in_radians(radians: float):
-    """``init``: each action dimension's ``log_std`` set so that its noise is ``radians`` of
-    PD target (the environments' ``action_radians()``)."""
-
-    def init(model) -> None:
-        per_unit = np.asarray(model.get_env().env_method("action_radians")[0], np.float64)
-        with th.no_grad():
-            model.policy.log_std.copy_(th.as_tensor(np.log(radians / per_unit)))
-
-    return init
-
-
 def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
     """The solo run's ``init`` from the settings (warm start, noise), or None."""
     steps = []
@@ -162,26 +126,6 @@ def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
     if not steps:
         return None
     return lambda model: [step(model) for step in steps]
-
-
-def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 0):
-    """``init`` for the solo run: its actor cloned from open-loop PD tracking of the reference
-    (:mod:`~sb3_synagent.algos.cloning`) on the run's own environments, their observation
-    statistics started from those samples; ``warm_start.json`` records the losses."""
-
-    def init(model) -> None:
-        norm = find_vecnormalize(model.get_env())
-        raw = model.get_env() if norm is None else norm.venv
-        obs, actions = reference_samples(raw, samples)
-        if norm is not None and norm.norm_obs:
-            norm.obs_rms.update(obs)
-            obs = norm.normalize_obs(obs)
-        losses = fit_actor(model.policy, obs, actions, epochs, seed=seed)
-        atomic_write_json(run_dir / "warm_start.json", {
-            "samples": samples, "epochs": epochs, "loss_first_epoch": losses[0],
-            "loss_last_epoch": losses[-1]})
-
-    return init
 
 
 def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:

@@ -1,6 +1,5 @@
 """A perfect tracker: the simulated state set to the reference at every step."""
 
-import numpy as np
 import pytest
 
 from sb3_synagent.envs import CoopManipulationEnv, EnvConfig

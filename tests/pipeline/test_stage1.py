@@ -7,7 +7,8 @@ import pytest
 import yaml
 
 from sb3_synagent.envs import make_scene
-from sb3_synagent.pipeline.stage1 import DUO, METHODS, SOLO, run_stage1, start_from_solo
+from sb3_synagent.pipeline.stage1 import DUO, METHODS, SOLO, run_stage1
+from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
 from sb3_synagent.training.run import ALGOS, make_env
 from sb3_synagent.training.runs import actor_from_run
 
@@ -122,7 +123,6 @@ def test_eval_imitation_names_a_bad_run_folder(tmp_path, capsys):
 
 
 def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_dataset, tmp_path):
-    from sb3_synagent.pipeline.stage1 import start_at_reference_pd
 
     kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": "absolute"}
     vec = make_env(SOLO, 2, kwargs, seed=0, normalize=True)
@@ -145,7 +145,6 @@ def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_datas
 
 @pytest.mark.parametrize("mode", ["absolute", "residual"])
 def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
-    from sb3_synagent.pipeline.stage1 import noise_in_radians
 
     kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": mode,
               "residual_scale": 0.25}

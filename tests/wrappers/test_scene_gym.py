@@ -26,6 +26,8 @@ def test_dummy_vecenv_of_scenes_matches_selfplay(agent_dataset):
     for v in (ours, theirs):
         v.seed(5)
     a, b = ours.reset(), theirs.reset()
+    for key in ("obs", "state"):
+        np.testing.assert_allclose(a[key], b[key], atol=1e-6)
     rng = np.random.default_rng(0)
     ended = 0
     for _ in range(30):

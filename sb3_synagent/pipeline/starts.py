@@ -1,0 +1,73 @@
+"""How a Stage I run starts: ``init`` callables that ``train`` applies to a new model.
+
+- :func:`start_from_solo`: the duo run from the solo run's weights and observation statistics;
+- :func:`start_at_reference_pd`: the solo actor cloned from open-loop PD tracking of the
+  reference (the warm start);
+- :func:`noise_in_radians`: every joint's exploration noise in radians of PD target.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch as th
+
+from sb3_synagent.algos.cloning import fit_actor, reference_samples
+from sb3_synagent.callbacks.checkpoint import find_vecnormalize
+from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.policies.transfer import transfer_weights
+from sb3_synagent.training.runs import RunInfo, read_weights
+
+
+def start_from_solo(solo_dir: Path):
+    """``init`` for the duo run: the solo policy's weights and observation statistics."""
+
+    def init(model) -> None:
+        info = RunInfo.read(solo_dir)
+        transfer_weights(read_weights(info.model_path()), model.policy)
+        stats, norm = info.normalizer_path(), find_vecnormalize(model.get_env())
+        if stats is None or norm is None:
+            return
+        with np.load(stats, allow_pickle=False) as z:
+            rms = norm.obs_rms["obs"]
+            d = z["obs_mean__"].shape[0]
+            rms.mean[:d], rms.var[:d] = z["obs_mean__"], z["obs_var__"]
+            rms.mean[d:], rms.var[d:] = 0.0, 1.0
+            rms.count = float(z["obs_count__"])
+            norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
+            norm.ret_rms.count = float(z["ret_count"])
+
+    return init
+
+
+def noise_in_radians(radians: float):
+    """``init``: each action dimension's ``log_std`` set so that its noise is ``radians`` of
+    PD target (the environments' ``action_radians()``)."""
+
+    def init(model) -> None:
+        per_unit = np.asarray(model.get_env().env_method("action_radians")[0], np.float64)
+        with th.no_grad():
+            model.policy.log_std.copy_(th.as_tensor(np.log(radians / per_unit)))
+
+    return init
+
+
+def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 0):
+    """``init`` for the solo run: its actor cloned from open-loop PD tracking of the reference
+    (:mod:`~sb3_synagent.algos.cloning`) on the run's own environments, their observation
+    statistics started from those samples; ``warm_start.json`` records the losses."""
+
+    def init(model) -> None:
+        norm = find_vecnormalize(model.get_env())
+        raw = model.get_env() if norm is None else norm.venv
+        obs, actions = reference_samples(raw, samples)
+        if norm is not None and norm.norm_obs:
+            norm.obs_rms.update(obs)
+            obs = norm.normalize_obs(obs)
+        losses = fit_actor(model.policy, obs, actions, epochs, seed=seed)
+        atomic_write_json(run_dir / "warm_start.json", {
+            "samples": samples, "epochs": epochs, "loss_first_epoch": losses[0],
+            "loss_last_epoch": losses[-1]})
+
+    return init
