@@ -1,7 +1,11 @@
 # Stage I tiny with absolute PD targets (the paper's form: actions in [-1, 1] map to each
-# hinge's range). The same as stage1_tiny.yml but for the action mode and the exploration
-# noise and learning rate that suit it (a unit of action is a whole joint range here, a quarter
-# radian there). Same data recipe and command (--config zoo_configs/stage1_tiny_absolute.yml).
+# hinge's range). The same as stage1_tiny.yml but for the action mode and how the solo policy
+# starts: cloned from open-loop PD tracking of the reference (warm_start_samples), with the
+# residual config's 0.02 rad of exploration noise on every joint (noise_radians; a unit of
+# action is half a joint's range here, a quarter radian there), and learning rates that keep
+# the per-update KL near the residual run's. Same data recipe and command
+# (--config zoo_configs/stage1_tiny_absolute.yml). Measured here (README): beats PD tracking in
+# return and length, but completes no clip within this budget.
 
 stage1:
   per_subset: false
