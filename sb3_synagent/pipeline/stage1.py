@@ -95,6 +95,15 @@ class Stage1Settings:
             if key not in data and "default" not in data:
                 raise KeyError(f"{path}: no entry '{key}': Stage I trains both scenes")
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
+        bounds = {"warm_start_samples": 0, "warm_start_epochs": 1, "eval_freq": 1}
+        for key, low in bounds.items():
+            if key in values and not (isinstance(values[key], int) and values[key] >= low):
+                raise ValueError(f"{path}: field 'stage1.{key}' must be an integer >= {low}, "
+                                 f"got {values[key]!r}")
+        noise = values.get("noise_radians")
+        if noise is not None and not (isinstance(noise, (int, float)) and noise > 0):
+            raise ValueError(f"{path}: field 'stage1.noise_radians' must be a positive number "
+                             f"of radians (or null), got {noise!r}")
         return cls(**values)
 
 

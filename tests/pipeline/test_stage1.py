@@ -159,3 +159,18 @@ def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
     if mode == "residual":
         per_unit = np.full_like(per_unit, 0.25)
     np.testing.assert_allclose(std * per_unit, 0.02, rtol=1e-5)
+
+
+@pytest.mark.parametrize("stage, message", [
+    ({"noise_radians": 0}, "field 'stage1.noise_radians' must be a positive number"),
+    ({"warm_start_samples": -5}, "field 'stage1.warm_start_samples' must be an integer >= 0"),
+    ({"eval_freq": 0.5}, "field 'stage1.eval_freq' must be an integer >= 1"),
+    ({"warm_up": 3}, "field 'stage1.warm_up' is unknown"),
+])
+def test_bad_stage1_settings_name_the_file_and_field(tmp_path, stage, message):
+    from sb3_synagent.pipeline.stage1 import Stage1Settings
+
+    path = _conf(tmp_path, **stage)
+    with pytest.raises(ValueError, match=message) as err:
+        Stage1Settings.from_file(path)
+    assert str(path) in str(err.value)
