@@ -89,8 +89,13 @@ class ImitationEval(BaseCallback):
     def _on_training_end(self) -> None:
         if not self.history or self.history[-1]["timesteps"] != self.model.num_timesteps:
             self.evaluate_now()
-        self._env.close()
-        self._env = None
+        self.close()
+
+    def close(self) -> None:
+        """Close the evaluation scene (also when training stopped early, e.g. pruned)."""
+        if self._env is not None:
+            self._env.close()
+            self._env = None
 
 
 class TrialEval(ImitationEval):
@@ -115,7 +120,3 @@ class TrialEval(ImitationEval):
             raise optuna.TrialPruned(f"pruned at {row['timesteps']} steps "
                                      f"(evaluation return {self.last:.3f})")
         return row
-
-    def close(self) -> None:
-        if self._env is not None:
-            self._env.close()

@@ -134,7 +134,12 @@ def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
         steps.append(noise_in_radians(settings.noise_radians))
     if not steps:
         return None
-    return lambda model: [step(model) for step in steps]
+
+    def init(model) -> None:
+        for step in steps:
+            step(model)
+
+    return init
 
 
 def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:

@@ -55,11 +55,6 @@ class TqdmProgress(BaseCallback):
         self.bar.close()
 
 
-def log_formats() -> list[str]:
-    """SB3 logger outputs of a run: ``progress.csv`` and TensorBoard event files."""
-    return ["csv", "tensorboard"]
-
-
 def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any):
     """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
     copies of the Gymnasium env."""
@@ -150,7 +145,7 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         model = cls(policy, env, seed=seed, device="cpu", **hp)
         if init is not None:
             init(model)
-    model.set_logger(configure(str(run_dir), log_formats()))
+    model.set_logger(configure(str(run_dir), ["csv", "tensorboard"]))
     every = save_freq or max(total // 10, 1)
     chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), *callbacks]
     if eval_freq:
