@@ -37,6 +37,10 @@ class EnvConfig:
     :param action_mode: ``"absolute"`` PD targets (the paper's form, actions in [-1, 1] map to
         each hinge's range) or ``"residual"`` (target = next reference angle + scale * action)
     :param residual_scale: radians per unit action in residual mode
+    :param absolute_scale: radians per unit action in absolute mode: None (the default) maps
+        [-1, 1] onto each hinge's range; a number ``s`` makes the target ``centre + s *
+        action`` with the action's bounds at +-half the hinge's range / ``s`` (absolute
+        targets with the residual mode's unit, so its learning rate and noise carry over)
     :param random_start: reference state initialisation at a random frame
     :param start_at_zero_prob: with random starts, the probability of starting at frame 0
     :param min_remaining_steps: a random start leaves at least this many steps of clip
@@ -65,6 +69,7 @@ class EnvConfig:
     agent_collisions: bool = False
     action_mode: ActionMode = "absolute"
     residual_scale: float = 0.25
+    absolute_scale: float | None = None
     random_start: bool = True
     start_at_zero_prob: float = 0.1
     min_remaining_steps: int = 10

@@ -40,9 +40,10 @@ _INFO_KEYS = ("reward/imitation", "reward/contact", "reward/energy",
 class CoopManipulationEnv(ParallelEnv):
     """Cooperative humanoid manipulation (see :class:`EnvConfig` for every option).
 
-    Observations are ``float32`` vectors in each agent's heading frame; actions are in
-    ``[-1, 1]`` per hinge. ``info`` carries every reward factor (``reward/<name>``), every
-    deviation (``dev/<name>``), ``success``, ``unstable`` and the termination reason.
+    Observations are ``float32`` vectors in each agent's heading frame; actions are one value
+    per hinge, in ``[-1, 1]`` unless ``absolute_scale`` widens them. ``info`` carries every
+    reward factor (``reward/<name>``), every deviation (``dev/<name>``), ``success``,
+    ``unstable`` and the termination reason.
     """
 
     metadata = {"render_modes": ["rgb_array"], "name": "synagent_coop_v0"}
@@ -71,7 +72,7 @@ class CoopManipulationEnv(ParallelEnv):
         self.t = 0
         self._obs_dim = self._observe_state(self.reader.read())[0].shape[1]
         n_act = 3 * (self._n_bodies - 1)
-        self._action_space = spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        self._action_space = self._make_action_space(n_act)
         self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (c.n_agents * self._obs_dim,),
                                       np.float32)
@@ -113,13 +114,14 @@ class CoopManipulationEnv(ParallelEnv):
         c, ref = self.config, self.ref
         n = c.n_agents
         act = np.stack([np.asarray(actions[a], np.float64) for a in self.possible_agents])
-        act = np.clip(act, -1.0, 1.0)
+        act = np.clip(act, self._action_space.low, self._action_space.high)
         nxt = min(self.t + 1, ref.n_steps - 1)
         sc = self.scene
         if c.action_mode == "residual":
             target = ref.joint_angles[nxt] + c.residual_scale * act
         else:
-            target = sc.ctrl_low + (act + 1.0) * 0.5 * (sc.ctrl_high - sc.ctrl_low)
+            centre, radians = self._absolute_map()
+            target = np.clip(centre + radians * act, sc.ctrl_low, sc.ctrl_high)
         sc.data.ctrl[sc.ctrl_index] = target.reshape(-1)
         stable = self.scene.step(c.substeps)
         self.t, self.steps = nxt, self.steps + 1
@@ -169,20 +171,39 @@ class CoopManipulationEnv(ParallelEnv):
         """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
         PD tracking of the reference): zeros in residual mode, the angles mapped into ``[-1,
         1]`` by each hinge's range in absolute mode (clipped where the reference leaves it)."""
-        ref, sc = self.ref, self.scene
+        ref = self.ref
         angles = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
         if self.config.action_mode == "residual":
             return np.zeros(angles.shape, np.float32)
-        act = 2.0 * (angles - sc.ctrl_low) / (sc.ctrl_high - sc.ctrl_low) - 1.0
-        return np.clip(act, -1.0, 1.0).astype(np.float32)
+        centre, radians = self._absolute_map()
+        act = np.clip((angles - centre) / radians, self._action_space.low,
+                      self._action_space.high)
+        return act.astype(np.float32)
 
     def action_radians(self) -> np.ndarray:
         """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual
-        mode, half of each hinge's range in absolute mode."""
+        mode; in absolute mode ``absolute_scale``, or half of each hinge's range without it."""
         sc = self.scene
         if self.config.action_mode == "residual":
             return np.full(sc.ctrl_low.shape, self.config.residual_scale)
-        return 0.5 * (sc.ctrl_high - sc.ctrl_low)
+        return self._absolute_map()[1]
+
+    def _absolute_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute mode's ``target = centre + radians * action``, each ``(N, A)``."""
+        sc, scale = self.scene, self.config.absolute_scale
+        half = 0.5 * (sc.ctrl_high - sc.ctrl_low)
+        return sc.ctrl_low + half, half if scale is None else np.full(half.shape, scale)
+
+    def _make_action_space(self, n_act: int) -> spaces.Box:
+        c = self.config
+        if c.action_mode == "residual" or c.absolute_scale is None:
+            return spaces.Box(-1.0, 1.0, (n_act,), np.float32)
+        if not c.absolute_scale > 0:
+            raise ValueError(f"absolute_scale must be a positive number of radians, got "
+                             f"{c.absolute_scale}")
+        half = 0.5 * (self.scene.ctrl_high - self.scene.ctrl_low).max(axis=0)
+        bound = (half / c.absolute_scale).astype(np.float32)
+        return spaces.Box(-bound, bound, (n_act,), np.float32)
 
     def tracking_errors(self) -> tuple[np.ndarray, float]:
         """Mean body-position error per agent ``(N,)`` and the object-position error, metres,

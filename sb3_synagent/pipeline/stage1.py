@@ -29,6 +29,7 @@ import yaml
 
 from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
+from sb3_synagent.callbacks.warmup import CriticWarmup
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import make_scene
@@ -61,11 +62,17 @@ class Stage1Settings:
         reference from this many of its (state, action) pairs (0 = off); for absolute PD
         targets this starts the policy where a residual one starts, at the reference
     :param warm_start_epochs: passes over those samples
+    :param warm_start_noise: the samples come in equal parts from tracking with each of these
+        levels of action noise (radians of PD target on every joint; DART): the clone then
+        holds the reference on the states a noisy policy visits, not only on the reference's
     :param noise_radians: the solo policy's initial exploration noise in radians of PD target
         on every joint (each action dimension's ``log_std`` set to log(noise / its radians per
         unit action)); None keeps the file's ``log_std_init``. With absolute targets a unit of
         action is half a joint's range (0.17-2.6 rad here), so one ``log_std`` for all joints
         shakes the shoulders fifteen times more than the ankles
+    :param critic_warmup_steps: the solo run's updates up to this many steps train the critic
+        only, the actor frozen (:class:`~sb3_synagent.callbacks.warmup.CriticWarmup`), so an
+        untrained critic does not pull a warm-started actor off its clone (0 = off)
     """
 
     per_subset: bool = True
@@ -77,7 +84,9 @@ class Stage1Settings:
     filter_tolerance: float = 2.0
     warm_start_samples: int = 0
     warm_start_epochs: int = 20
+    warm_start_noise: tuple[float, ...] = (0.0, 0.02, 0.05)
     noise_radians: float | None = None
+    critic_warmup_steps: int = 0
 
     @classmethod
     def from_file(cls, path: str | Path) -> Stage1Settings:
@@ -95,11 +104,17 @@ class Stage1Settings:
             if key not in data and "default" not in data:
                 raise KeyError(f"{path}: no entry '{key}': Stage I trains both scenes")
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
-        bounds = {"warm_start_samples": 0, "warm_start_epochs": 1, "eval_freq": 1}
+        bounds = {"warm_start_samples": 0, "warm_start_epochs": 1, "eval_freq": 1,
+                  "critic_warmup_steps": 0}
         for key, low in bounds.items():
             if key in values and not (isinstance(values[key], int) and values[key] >= low):
                 raise ValueError(f"{path}: field 'stage1.{key}' must be an integer >= {low}, "
                                  f"got {values[key]!r}")
+        levels = values.get("warm_start_noise", (0.0,))
+        if not (isinstance(levels, tuple) and levels and all(
+                isinstance(v, (int, float)) and v >= 0 for v in levels)):
+            raise ValueError(f"{path}: field 'stage1.warm_start_noise' must be a list of "
+                             f"radians >= 0, got {raw.get('warm_start_noise')!r}")
         noise = values.get("noise_radians")
         if noise is not None and not (isinstance(noise, (int, float)) and noise > 0):
             raise ValueError(f"{path}: field 'stage1.noise_radians' must be a positive number "
@@ -129,7 +144,8 @@ def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
     steps = []
     if settings.warm_start_samples > 0:
         steps.append(start_at_reference_pd(settings.warm_start_samples,
-                                           settings.warm_start_epochs, run_dir, seed))
+                                           settings.warm_start_epochs, run_dir, seed,
+                                           settings.warm_start_noise))
     if settings.noise_radians is not None:
         steps.append(noise_in_radians(settings.noise_radians))
     if not steps:
@@ -140,6 +156,12 @@ def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
             step(model)
 
     return init
+
+
+def solo_callbacks(settings: Stage1Settings) -> list:
+    """The solo run's extra callbacks from the settings (the critic warm-up)."""
+    steps = settings.critic_warmup_steps
+    return [CriticWarmup(steps)] if steps > 0 else []
 
 
 def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
@@ -243,6 +265,7 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
                       progress=progress)
         solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
                                 init=solo_init(settings, gdir / "solo", seed),
+                                callbacks=solo_callbacks(settings),
                                 n_timesteps=steps[0] if steps else None, **common)
         kept = names
         if settings.filter_rounds > 0:

@@ -45,3 +45,17 @@ def test_fit_actor_moves_the_mean_onto_the_targets_and_leaves_the_critic(agent_d
     assert all(np.array_equal(state[k].numpy(), v.numpy()) for k, v in critic.items())
     with pytest.raises(ValueError, match="400 observations but 3 actions"):
         fit_actor(model.policy, obs, actions[:3], epochs=1)
+
+
+def test_noisy_tracking_visits_other_states_and_keeps_the_reference_labels(agent_dataset):
+    clean_obs, clean_act = reference_samples(_venv(agent_dataset, 1), 12)
+    obs, act = reference_samples(_venv(agent_dataset, 1), 12, noise=0.05, seed=3)
+    again, _ = reference_samples(_venv(agent_dataset, 1), 12, noise=0.05, seed=3)
+    np.testing.assert_array_equal(obs, again)  # seeded
+    np.testing.assert_array_equal(obs[0], clean_obs[0])  # the same start, then other states
+    assert not np.allclose(obs[1:], clean_obs[1:], atol=1e-4)
+    # each label is the noise-free reference action of the step it was seen at: with the
+    # same (reset-only) episodes the reference frames match while the states do not
+    np.testing.assert_allclose(act, clean_act, atol=1e-6)
+    with pytest.raises(ValueError, match="noise must be >= 0"):
+        reference_samples(_venv(agent_dataset, 1), 5, noise=-0.1)

@@ -76,6 +76,34 @@ def test_action_modes_map_zero_as_documented(agent_dataset):
         np.testing.assert_allclose(ctrl, want)
 
 
+@pytest.mark.parametrize("kw", [{"action_mode": "absolute"}, {"action_mode": "residual"},
+                                {"action_mode": "absolute", "absolute_scale": 0.25}],
+                         ids=["absolute", "residual", "absolute_scaled"])
+def test_reference_action_sets_the_next_reference_angles(agent_dataset, kw):
+    env = _env(agent_dataset, n_agents=1, **kw)
+    env.reset(seed=0, options={"start": 0})
+    slot = env.scene.agents[0]
+    want = np.clip(env.ref.joint_angles[1, 0], slot.ctrl_low, slot.ctrl_high)
+    act = env.reference_action()[0]
+    assert env.action_space("agent_0").contains(act)
+    env.step({"agent_0": act})
+    np.testing.assert_allclose(env.scene.data.ctrl[slot.ctrl], want, atol=1e-5)
+    radians = env.action_radians()[0]
+    if kw.get("absolute_scale"):  # one unit is 0.25 rad everywhere; bounds reach each range
+        np.testing.assert_allclose(radians, 0.25)
+        space = env.action_space("agent_0")
+        np.testing.assert_allclose(space.high, (slot.ctrl_high - slot.ctrl_low) / 0.5,
+                                   rtol=1e-6)
+        np.testing.assert_allclose(space.low, -space.high)
+        env.step({"agent_0": space.high + 10.0})  # clipped to the bound: the top of the range
+        np.testing.assert_allclose(env.scene.data.ctrl[slot.ctrl], slot.ctrl_high, atol=1e-5)
+
+
+def test_absolute_scale_must_be_positive(agent_dataset):
+    with pytest.raises(ValueError, match="absolute_scale"):
+        _env(agent_dataset, n_agents=1, absolute_scale=0.0)
+
+
 def test_simulator_blow_up_ends_the_episode_with_a_flag(agent_dataset):
     env = _env(agent_dataset, n_agents=1)
     env.reset(seed=0)

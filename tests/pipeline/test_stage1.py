@@ -136,11 +136,14 @@ def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_datas
         return float(np.mean((act - ref) ** 2))
 
     before = gap()
-    start_at_reference_pd(300, 30, tmp_path, seed=0)(model)
+    start_at_reference_pd(300, 30, tmp_path, seed=0, noise=(0.0, 0.05))(model)
     assert vec.obs_rms.count > 300  # statistics started from the samples
     record = json.loads((tmp_path / "warm_start.json").read_text())
     assert record["samples"] == 300 and record["loss_last_epoch"] < record["loss_first_epoch"]
+    assert record["noise_radians"] == [0.0, 0.05]
     assert gap() < 0.5 * before
+    with pytest.raises(ValueError, match="at least one noise level"):
+        start_at_reference_pd(300, 30, tmp_path, noise=())
 
 
 @pytest.mark.parametrize("mode", ["absolute", "residual"])
@@ -165,6 +168,8 @@ def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
     ({"noise_radians": 0}, "field 'stage1.noise_radians' must be a positive number"),
     ({"warm_start_samples": -5}, "field 'stage1.warm_start_samples' must be an integer >= 0"),
     ({"eval_freq": 0.5}, "field 'stage1.eval_freq' must be an integer >= 1"),
+    ({"warm_start_noise": 0.02}, "field 'stage1.warm_start_noise' must be a list of radians"),
+    ({"critic_warmup_steps": "10k"}, "field 'stage1.critic_warmup_steps' must be an integer"),
     ({"warm_up": 3}, "field 'stage1.warm_up' is unknown"),
 ])
 def test_bad_stage1_settings_name_the_file_and_field(tmp_path, stage, message):
