@@ -1,10 +1,13 @@
 """Critic warm-up: the first updates of a run train the critic only, the actor frozen.
 
-A warm-started actor (cloned from open-loop PD tracking of the reference) meets a critic that
-knows nothing: its first advantages are noise, and PPO's first update on them moved the cloned
-absolute-target policy by a KL of 5.6 here (the residual run's updates: 0.07), undoing the
-clone. Holding the actor (its layers and ``log_std``) still until the critic has seen a few
-rollouts of the cloned policy keeps what the clone learnt.
+A warm-started or distilled actor meets a critic that knows nothing, whose first advantages are
+noise. Holding the actor (its layers and ``log_std``) still until the critic has seen a few
+rollouts of it keeps those updates off the actor. Measured here (Stage I tiny, absolute
+targets): four critic-only updates took the critic's explained variance from 0.01 to 0.89,
+but they did not save an actor cloned from noise-free tracking alone (the first free update
+still moved it by a KL of 4.1: that clone was brittle off its samples, see
+:mod:`~sb3_synagent.algos.cloning`), and a clone from noisy tracking needs no warm-up (first
+update KL 0.18, later 0.07-0.1, as a residual run's).
 """
 
 from __future__ import annotations
