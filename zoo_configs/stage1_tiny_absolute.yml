@@ -1,16 +1,19 @@
 # Stage I tiny with absolute PD targets (the paper's form: actions in [-1, 1] map to each
 # hinge's range). The same as stage1_tiny.yml but for the action mode and how the solo policy
-# starts: cloned from open-loop PD tracking of the reference (warm_start_samples), with the
-# residual config's 0.02 rad of exploration noise on every joint (noise_radians; a unit of
+# starts: cloned from open-loop PD tracking of the reference (warm_start_samples), a third
+# each from tracking with 0, 0.02 and 0.05 rad of action noise (warm_start_noise: a clone of
+# noise-free tracking alone was off by 0.24 rad on its own noisy rollouts and stalled), with
+# the residual config's 0.02 rad of exploration noise on every joint (noise_radians; a unit of
 # action is half a joint's range here, a quarter radian there), and learning rates that keep
 # the per-update KL near the residual run's. Same data recipe and command
-# (--config zoo_configs/stage1_tiny_absolute.yml). Measured here (README): beats PD tracking in
-# return and length, but completes no clip within this budget.
+# (--config zoo_configs/stage1_tiny_absolute.yml). Measured here (README): 26.6 min, the duo
+# policy completes 1-2 of the 3 carries at its last evaluations, PD tracking none.
 
 stage1:
   per_subset: false
   eval_freq: 50000
-  warm_start_samples: 20000
+  warm_start_samples: 60000
+  warm_start_noise: [0.0, 0.02, 0.05]
   noise_radians: 0.0205
 
 SynAgent/SoloImitation-v0:
