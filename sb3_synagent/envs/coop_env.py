@@ -169,8 +169,8 @@ class CoopManipulationEnv(ParallelEnv):
 
     def reference_action(self) -> np.ndarray:
         """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
-        PD tracking of the reference): zeros in residual mode, the angles mapped into ``[-1,
-        1]`` by each hinge's range in absolute mode (clipped where the reference leaves it)."""
+        PD tracking of the reference): zeros in residual mode, the angles mapped into the
+        action's bounds in absolute mode (clipped where the reference leaves a range)."""
         ref = self.ref
         angles = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
         if self.config.action_mode == "residual":

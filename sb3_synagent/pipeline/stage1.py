@@ -72,7 +72,8 @@ class Stage1Settings:
         shakes the shoulders fifteen times more than the ankles
     :param critic_warmup_steps: the solo run's updates up to this many steps train the critic
         only, the actor frozen (:class:`~sb3_synagent.callbacks.warmup.CriticWarmup`), so an
-        untrained critic does not pull a warm-started actor off its clone (0 = off)
+        untrained critic does not pull a warm-started actor off its clone (0 = off; the tiny
+        configs do without: a clone from noisy tracking was not pulled off, see the README)
     """
 
     per_subset: bool = True
