@@ -114,15 +114,9 @@ class CoopManipulationEnv(ParallelEnv):
         c, ref = self.config, self.ref
         n = c.n_agents
         act = np.stack([np.asarray(actions[a], np.float64) for a in self.possible_agents])
-        act = np.clip(act, self._action_space.low, self._action_space.high)
         nxt = min(self.t + 1, ref.n_steps - 1)
         sc = self.scene
-        if c.action_mode == "residual":
-            target = ref.joint_angles[nxt] + c.residual_scale * act
-        else:
-            centre, radians = self._absolute_map()
-            target = np.clip(centre + radians * act, sc.ctrl_low, sc.ctrl_high)
-        sc.data.ctrl[sc.ctrl_index] = target.reshape(-1)
+        sc.data.ctrl[sc.ctrl_index] = self.pd_targets(act).reshape(-1)
         stable = self.scene.step(c.substeps)
         self.t, self.steps = nxt, self.steps + 1
         if not stable:
@@ -167,18 +161,44 @@ class CoopManipulationEnv(ParallelEnv):
                              if unknown else "set_clips needs at least one clip")
         self.clip_names = list(names)
 
+    def pd_targets(self, actions: np.ndarray) -> np.ndarray:
+        """``(N, A)`` radians: the PD targets that ``actions`` (``(N, A)``, in this env's
+        action mode) set at the current step, each clipped to its hinge's range. What a
+        teacher hands a student, whatever its action mode (the student has no reference to
+        add a residual to)."""
+        sc, ref = self.scene, self.ref
+        act = np.clip(np.asarray(actions, np.float64), self._action_space.low,
+                      self._action_space.high)
+        if self.config.action_mode == "residual":
+            target = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)] + (
+                self.config.residual_scale * act)
+        else:
+            centre, radians = self._absolute_map()
+            target = centre + radians * act
+        return np.clip(target, sc.ctrl_low, sc.ctrl_high)
+
+    def action_for_targets(self, targets: np.ndarray) -> np.ndarray:
+        """``(N, A)`` actions of this env's mode whose PD targets at the current step are
+        ``targets`` (radians; clipped to the action's bounds): the inverse of
+        :meth:`pd_targets` within the ranges."""
+        targets = np.asarray(targets, np.float64)
+        if self.config.action_mode == "residual":
+            ref = self.ref
+            act = (targets - ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]) / (
+                self.config.residual_scale)
+        else:
+            centre, radians = self._absolute_map()
+            act = (targets - centre) / radians
+        return np.clip(act, self._action_space.low, self._action_space.high).astype(np.float32)
+
     def reference_action(self) -> np.ndarray:
         """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
         PD tracking of the reference): zeros in residual mode, the angles mapped into the
         action's bounds in absolute mode (clipped where the reference leaves a range)."""
         ref = self.ref
-        angles = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
         if self.config.action_mode == "residual":
-            return np.zeros(angles.shape, np.float32)
-        centre, radians = self._absolute_map()
-        act = np.clip((angles - centre) / radians, self._action_space.low,
-                      self._action_space.high)
-        return act.astype(np.float32)
+            return np.zeros(ref.joint_angles.shape[1:], np.float32)
+        return self.action_for_targets(ref.joint_angles[min(self.t + 1, ref.n_steps - 1)])
 
     def action_radians(self) -> np.ndarray:
         """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual

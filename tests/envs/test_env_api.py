@@ -145,3 +145,23 @@ def test_render_gives_rgb_frames_headless(agent_dataset):
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
     env.close()
+
+
+def test_a_residual_teacher_hands_absolute_targets_to_a_student(agent_dataset):
+    teacher = _env(agent_dataset, n_agents=1, action_mode="residual")
+    rng = np.random.default_rng(0)
+    for kw in ({}, {"absolute_scale": 0.25}):
+        student = _env(agent_dataset, n_agents=1, action_mode="absolute", **kw)
+        for env in (teacher, student):
+            env.reset(seed=0, options={"start": 0, "clip": teacher.clip_names[0]})
+        act = rng.uniform(-0.5, 0.5, (1, 63)).astype(np.float32)
+        targets = teacher.pd_targets(act)
+        handed = student.action_for_targets(targets)
+        assert student.action_space("agent_0").contains(handed[0])
+        np.testing.assert_allclose(student.pd_targets(handed), targets, atol=1e-5)
+        teacher.step({"agent_0": act[0]})
+        student.step({"agent_0": handed[0]})
+        slot = teacher.scene.agents[0]
+        np.testing.assert_allclose(student.scene.data.ctrl[slot.ctrl],
+                                   teacher.scene.data.ctrl[slot.ctrl], atol=1e-5)
+        np.testing.assert_allclose(teacher.scene.data.ctrl[slot.ctrl], targets[0])
