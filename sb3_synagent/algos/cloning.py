@@ -15,6 +15,8 @@ import torch as th
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.vec_env import VecEnv
 
+from sb3_synagent.policies.transfer import ACTOR
+
 
 def reference_samples(venv: VecEnv, n: int, noise: float = 0.0,
                       seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
@@ -49,8 +51,8 @@ def fit_actor(policy: ActorCriticPolicy, obs: np.ndarray, actions: np.ndarray, e
     are. Returns each epoch's mean loss."""
     if len(obs) != len(actions):
         raise ValueError(f"{len(obs)} observations but {len(actions)} actions")
-    critic = ("value_net", "mlp_extractor.value_net", "log_std")
-    params = [p for name, p in policy.named_parameters() if not name.startswith(critic)]
+    params = [p for name, p in policy.named_parameters()
+              if name.startswith(ACTOR) and name != "log_std"]
     optimiser = th.optim.Adam(params, lr=learning_rate)
     x = th.as_tensor(obs, dtype=th.float32, device=policy.device)
     y = th.as_tensor(actions, dtype=th.float32, device=policy.device)

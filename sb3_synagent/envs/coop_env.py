@@ -166,12 +166,11 @@ class CoopManipulationEnv(ParallelEnv):
         action mode) set at the current step, each clipped to its hinge's range. What a
         teacher hands a student, whatever its action mode (the student has no reference to
         add a residual to)."""
-        sc, ref = self.scene, self.ref
+        sc = self.scene
         act = np.clip(np.asarray(actions, np.float64), self._action_space.low,
                       self._action_space.high)
         if self.config.action_mode == "residual":
-            target = ref.joint_angles[min(self.t + 1, ref.n_steps - 1)] + (
-                self.config.residual_scale * act)
+            target = self._next_angles() + self.config.residual_scale * act
         else:
             centre, radians = self._absolute_map()
             target = centre + radians * act
@@ -183,9 +182,7 @@ class CoopManipulationEnv(ParallelEnv):
         :meth:`pd_targets` within the ranges."""
         targets = np.asarray(targets, np.float64)
         if self.config.action_mode == "residual":
-            ref = self.ref
-            act = (targets - ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]) / (
-                self.config.residual_scale)
+            act = (targets - self._next_angles()) / self.config.residual_scale
         else:
             centre, radians = self._absolute_map()
             act = (targets - centre) / radians
@@ -195,10 +192,14 @@ class CoopManipulationEnv(ParallelEnv):
         """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
         PD tracking of the reference): zeros in residual mode, the angles mapped into the
         action's bounds in absolute mode (clipped where the reference leaves a range)."""
-        ref = self.ref
         if self.config.action_mode == "residual":
-            return np.zeros(ref.joint_angles.shape[1:], np.float32)
-        return self.action_for_targets(ref.joint_angles[min(self.t + 1, ref.n_steps - 1)])
+            return np.zeros(self.ref.joint_angles.shape[1:], np.float32)
+        return self.action_for_targets(self._next_angles())
+
+    def _next_angles(self) -> np.ndarray:
+        """``(N, A)`` the reference joint angles one step ahead (the clip's last at its end)."""
+        ref = self.ref
+        return ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
 
     def action_radians(self) -> np.ndarray:
         """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual

@@ -36,8 +36,8 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.training.run import train
 from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
+from sb3_synagent.training.run import train
 from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
 
 SOLO, DUO = "SynAgent/SoloImitation-v0", "SynAgent/DuoImitation-v0"
@@ -111,7 +111,7 @@ class Stage1Settings:
             if key in values and not (isinstance(values[key], int) and values[key] >= low):
                 raise ValueError(f"{path}: field 'stage1.{key}' must be an integer >= {low}, "
                                  f"got {values[key]!r}")
-        levels = values.get("warm_start_noise", (0.0,))
+        levels = values.get("warm_start_noise", cls.warm_start_noise)
         if not (isinstance(levels, tuple) and levels and all(
                 isinstance(v, (int, float)) and v >= 0 for v in levels)):
             raise ValueError(f"{path}: field 'stage1.warm_start_noise' must be a list of "

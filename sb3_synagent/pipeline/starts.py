@@ -76,7 +76,6 @@ def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 
         losses = fit_actor(model.policy, obs, actions, epochs, seed=seed)
         atomic_write_json(run_dir / "warm_start.json", {
             "samples": len(obs), "epochs": epochs, "noise_radians": list(noise),
-            "loss_first_epoch": losses[0],
-            "loss_last_epoch": losses[-1]})
+            "loss_first_epoch": losses[0], "loss_last_epoch": losses[-1]})
 
     return init
