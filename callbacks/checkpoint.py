@@ -1,17 +1,21 @@
-"""Resumable checkpoints: the model, its optimiser and the normalisation statistics, atomically.
+"""Resumable checkpoints: the model, its optimiser and the normalisation statistics, as one unit.
 
-``ResumableCheckpoint`` writes ``<run>/checkpoints/last.zip`` (SB3's format: weights, optimiser,
-hyperparameters) every ``every`` environment steps and at the end of training, the
-``VecNormalize`` running statistics as ``vecnormalize.npz`` (arrays, never pickled) and
-``state.json`` (steps done). Each file is written to a temporary name and renamed, so a kill
-leaves the previous checkpoint whole. :func:`resume` loads all of it back; the old
-``progress.csv`` is kept as ``progress.<n>.csv`` so a resumed run loses no logged history.
+A checkpoint is a folder ``<run>/checkpoints/step_<N>/`` holding ``model.zip`` (SB3's format:
+weights, optimiser, hyperparameters), ``vecnormalize.npz`` (the ``VecNormalize`` running
+statistics as arrays, never pickled) and ``state.json`` (steps and updates done), and
+``manifest.json``, written last, naming each file with its size and SHA-256. The folder is built
+under a temporary name and renamed into place, so a kill at any point leaves either the whole
+new checkpoint or none of it. :func:`resume` takes the newest checkpoint whose manifest matches
+its files, warns about any newer one that does not, and removes the temporary leftovers of a
+killed write. The newest ``keep`` checkpoints are kept. The old ``progress.csv`` is kept as
+``progress.<n>.csv`` so a resumed run loses no logged history.
 """
 
 from __future__ import annotations
 
 import json
-import os
+import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +23,21 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
-from sb3_synagent.common.io import atomic_save_npz, atomic_write_json
+from sb3_synagent.common.io import (
+    atomic_save_npz,
+    atomic_write_json,
+    file_sha256,
+    remove_stale_temporaries,
+    temporary_dir,
+)
 
-CHECKPOINT = "checkpoints/last.zip"
+CHECKPOINTS = "checkpoints"
+MODEL, STATS, STATE, MANIFEST = "model.zip", "vecnormalize.npz", "state.json", "manifest.json"
+FORMAT = "sb3_synagent.checkpoint"
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used (names the folder and what is wrong)."""
 
 
 def find_vecnormalize(env) -> VecNormalize | None:
@@ -42,6 +58,11 @@ def _stats_arrays(norm: VecNormalize) -> dict[str, np.ndarray]:
     return out
 
 
+def save_stats(norm: VecNormalize, path: str | Path) -> None:
+    """``norm``'s running statistics as ``.npz`` arrays (atomically)."""
+    atomic_save_npz(path, **_stats_arrays(norm))
+
+
 def load_stats(norm: VecNormalize, path: Path) -> None:
     with np.load(path, allow_pickle=False) as z:
         norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
@@ -55,42 +76,125 @@ def load_stats(norm: VecNormalize, path: Path) -> None:
             r.count = float(z[f"obs_count__{key}"])
 
 
-def save_checkpoint(model: BaseAlgorithm, run_dir: str | Path) -> Path:
-    """Write the checkpoint of ``model`` into ``run_dir`` (atomically, file by file)."""
-    run_dir = Path(run_dir)
-    path = run_dir / CHECKPOINT
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.stem}.{os.getpid()}.tmp.zip")
-    model.save(tmp)
-    os.replace(tmp, path)
+def _step_of(folder: Path) -> int | None:
+    tail = folder.name.removeprefix("step_")
+    return int(tail) if folder.name.startswith("step_") and tail.isdigit() else None
+
+
+def checkpoint_folders(run_dir: str | Path) -> list[Path]:
+    """The run's checkpoint folders, newest (most steps) first, complete or not."""
+    root = Path(run_dir) / CHECKPOINTS
+    found = [p for p in root.glob("step_*") if p.is_dir() and _step_of(p) is not None]
+    return sorted(found, key=lambda p: _step_of(p) or 0, reverse=True)
+
+
+def verify(folder: Path) -> dict:
+    """The checkpoint's ``state.json`` if its manifest matches its files, else a
+    :class:`CheckpointError` saying what is wrong."""
+    manifest = folder / MANIFEST
+    if not manifest.exists():
+        raise CheckpointError(f"{folder}: no {MANIFEST} (its write did not finish)")
+    try:
+        entries = json.loads(manifest.read_text())
+    except json.JSONDecodeError as exc:
+        raise CheckpointError(f"{manifest}: not JSON ({exc})") from None
+    if entries.get("format") != FORMAT:
+        raise CheckpointError(f"{manifest}: field 'format' is not '{FORMAT}'")
+    for name, meta in entries.get("files", {}).items():
+        path = folder / name
+        if not path.exists():
+            raise CheckpointError(f"{path}: missing (listed in {MANIFEST})")
+        if path.stat().st_size != meta["bytes"] or file_sha256(path) != meta["sha256"]:
+            raise CheckpointError(f"{path}: its bytes do not match {MANIFEST} (damaged)")
+    if MODEL not in entries.get("files", {}):
+        raise CheckpointError(f"{manifest}: lists no {MODEL}")
+    return json.loads((folder / STATE).read_text())
+
+
+def latest_checkpoint(run_dir: str | Path, warn: bool = True) -> Path | None:
+    """The newest complete checkpoint folder of the run (None if there is none); every newer
+    one that is incomplete or damaged is named in a warning."""
+    for folder in checkpoint_folders(run_dir):
+        try:
+            verify(folder)
+        except (CheckpointError, OSError, KeyError, json.JSONDecodeError) as exc:
+            if warn:
+                warnings.warn(f"skipping checkpoint {folder}: {exc}; falling back to the "
+                              "previous complete one", stacklevel=2)
+            continue
+        return folder
+    return None
+
+
+def save_checkpoint(model: BaseAlgorithm, run_dir: str | Path, keep: int = 2,
+                    _fail_after: str | None = None) -> Path:
+    """Write the checkpoint of ``model`` into ``run_dir/checkpoints/step_<N>/`` as one unit;
+    keep the newest ``keep`` complete checkpoints. ``_fail_after`` (tests only) raises after
+    the named part of the write, as a kill there would stop it."""
+    root = Path(run_dir) / CHECKPOINTS
+    remove_stale_temporaries(root)
+    step = int(model.num_timesteps)
+    tmp = temporary_dir(root, f"step_{step:012d}")
+
+    def mark(part: str) -> None:
+        if _fail_after == part:
+            raise KeyboardInterrupt(f"injected failure after {part}")
+
+    model.save(tmp / MODEL)
+    mark(MODEL)
+    files = [MODEL]
     norm = find_vecnormalize(model.get_env())
     if norm is not None:
-        atomic_save_npz(run_dir / "checkpoints" / "vecnormalize.npz", **_stats_arrays(norm))
-    atomic_write_json(run_dir / "checkpoints" / "state.json",
-                      {"num_timesteps": int(model.num_timesteps),
-                       "n_updates": int(getattr(model, "_n_updates", 0)),
-                       "normalized": norm is not None})
-    return path
+        save_stats(norm, tmp / STATS)
+        files.append(STATS)
+        mark(STATS)
+    atomic_write_json(tmp / STATE, {"num_timesteps": step,
+                                    "n_updates": int(getattr(model, "_n_updates", 0)),
+                                    "normalized": norm is not None})
+    files.append(STATE)
+    mark(STATE)
+    atomic_write_json(tmp / MANIFEST, {"format": FORMAT, "files": {
+        name: {"bytes": (tmp / name).stat().st_size, "sha256": file_sha256(tmp / name)}
+        for name in files}})
+    mark(MANIFEST)
+    final = root / f"step_{step:012d}"
+    if final.exists():  # the same step saved again (training end right after a periodic one)
+        try:
+            verify(final)
+            shutil.rmtree(tmp)  # the same weights are already saved whole
+        except CheckpointError:
+            shutil.rmtree(final)
+    if tmp.exists():
+        tmp.rename(final)
+    mark("rename")
+    complete = 0
+    for folder in checkpoint_folders(run_dir):
+        if (folder / MANIFEST).exists():
+            complete += 1
+            if complete > keep:
+                shutil.rmtree(folder)
+    return final
 
 
 def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
     """Continue ``run_dir``'s run in ``model``, a new model built with the run's settings on
-    its environment: weights and optimiser state from the last checkpoint (tensors only, read
-    with ``weights_only=True``: nothing is unpickled), the step count, and the normalisation
-    statistics into the environment's ``VecNormalize``."""
+    its environment: weights and optimiser state from the newest complete checkpoint (tensors
+    only, read with ``weights_only=True``: nothing is unpickled), the step count, and the
+    normalisation statistics into the environment's ``VecNormalize``."""
     run_dir = Path(run_dir)
-    path = run_dir / CHECKPOINT
-    if not path.exists():
-        raise FileNotFoundError(f"{path}: no checkpoint to resume from (the run saved none "
-                                "yet; start it without --resume)")
-    state = json.loads((run_dir / "checkpoints" / "state.json").read_text())
+    remove_stale_temporaries(run_dir / CHECKPOINTS)
+    folder = latest_checkpoint(run_dir)
+    if folder is None:
+        raise FileNotFoundError(f"{run_dir / CHECKPOINTS}: no complete checkpoint to resume "
+                                "from (the run saved none yet; start it without --resume)")
+    state = json.loads((folder / STATE).read_text())
     norm = find_vecnormalize(model.get_env())
     if state.get("normalized") and norm is None:
         raise ValueError(f"{run_dir}: the run was trained under VecNormalize; wrap the "
                          "environment the same way to resume it")
     if norm is not None and state.get("normalized"):
-        load_stats(norm, run_dir / "checkpoints" / "vecnormalize.npz")
-    model.set_parameters(str(path), exact_match=True, device=model.device)
+        load_stats(norm, folder / STATS)
+    model.set_parameters(str(folder / MODEL), exact_match=True, device=model.device)
     model.num_timesteps = int(state["num_timesteps"])
     model._n_updates = int(state.get("n_updates", 0))
     progress = run_dir / "progress.csv"
@@ -103,12 +207,13 @@ def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
 class ResumableCheckpoint(BaseCallback):
     """Checkpoint every ``every`` environment steps and when training ends."""
 
-    def __init__(self, run_dir: str | Path, every: int, verbose: int = 0):
+    def __init__(self, run_dir: str | Path, every: int, keep: int = 2, verbose: int = 0):
         super().__init__(verbose)
         if every < 1:
             raise ValueError(f"checkpoint interval must be at least 1 step, got {every}")
         self.run_dir = Path(run_dir)
         self.every = every
+        self.keep = keep
         self._last = 0
 
     def _on_training_start(self) -> None:
@@ -117,8 +222,8 @@ class ResumableCheckpoint(BaseCallback):
     def _on_step(self) -> bool:
         if self.model.num_timesteps - self._last >= self.every:
             self._last = self.model.num_timesteps
-            save_checkpoint(self.model, self.run_dir)
+            save_checkpoint(self.model, self.run_dir, self.keep)
         return True
 
     def _on_training_end(self) -> None:
-        save_checkpoint(self.model, self.run_dir)
+        save_checkpoint(self.model, self.run_dir, self.keep)

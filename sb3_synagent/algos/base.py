@@ -15,6 +15,7 @@ import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.buffers import RolloutBufferSamples
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import explained_variance
 
 
@@ -22,7 +23,7 @@ class HookedOnPolicy(OnPolicyAlgorithm):
     """:param batch_size: minibatch size; ``n_epochs``: passes over each rollout;
     ``normalize_advantage``: per minibatch; ``target_kl``: stop an update early past it."""
 
-    def __init__(self, policy, env, learning_rate=3e-4, n_steps: int = 2048,
+    def __init__(self, policy, env, learning_rate: float | Schedule = 3e-4, n_steps: int = 2048,
                  batch_size: int = 64, n_epochs: int = 10, gamma: float = 0.99,
                  gae_lambda: float = 0.95, ent_coef: float = 0.0, vf_coef: float = 0.5,
                  max_grad_norm: float = 0.5, normalize_advantage: bool = True,

@@ -13,6 +13,7 @@ import torch as th
 from stable_baselines3.common.buffers import RolloutBufferSamples
 from torch import nn
 from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
+from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule
 
 from sb3_synagent.algos.base import HookedOnPolicy
@@ -60,7 +61,8 @@ class MAPPO(HookedOnPolicy):
                       "MultiInputPolicy": MultiInputActorCriticPolicy,
                       "CentralValuePolicy": CentralValuePolicy}
 
-    def __init__(self, policy, env, clip_range=0.2, clip_range_vf=None,
+    def __init__(self, policy, env, clip_range: float | Schedule = 0.2,
+                 clip_range_vf: float | Schedule | None = None,
                  normalize_value: bool = False, **kwargs):
         self.clip_range = clip_range
         self.clip_range_vf = clip_range_vf

@@ -8,7 +8,12 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
+from sb3_synagent.cli.options import nonnegative_int, positive_float, positive_int
 from sb3_synagent.common.io import atomic_write_json
+
+
+OVERWRITE = ("replace a dataset of ours already in --out (only its manifest, clips/ and "
+             "objects/; any other folder is never written into)")
 
 
 def register(sub) -> None:
@@ -23,26 +28,26 @@ def register(sub) -> None:
                         "simulated agent's own shape")
     s.add_argument("--agent-shape", type=float, nargs=10, default=None, metavar="B",
                    help="shape vector of the 'agent' subject (default: the template)")
-    s.add_argument("--solo-per-subject", type=int, default=3)
+    s.add_argument("--solo-per-subject", type=nonnegative_int, default=3)
     s.add_argument("--objects", nargs="+", default=None,
                    help="objects of the solo clips (default: every solo carry object)")
-    s.add_argument("--pairs", type=int, default=4)
-    s.add_argument("--fps", type=float, default=30.0)
-    s.add_argument("--overwrite", action="store_true",
-                   help="replace an existing dataset in --out (only a folder with a manifest)")
+    s.add_argument("--pairs", type=nonnegative_int, default=4)
+    s.add_argument("--fps", type=positive_float, default=30.0)
+    s.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     s.set_defaults(func=cmd_synth)
 
     e = dsub.add_parser("excerpt", help="cut every clip to a few seconds around its lift")
     e.add_argument("dataset", type=Path)
     e.add_argument("--out", required=True, type=Path, help="new dataset folder")
-    e.add_argument("--seconds", type=float, default=4.0, help="length of each excerpt")
+    e.add_argument("--seconds", type=positive_float, default=4.0, help="length of each excerpt")
     e.add_argument("--lead", type=float, default=1.0,
                    help="seconds kept before the object leaves the ground")
     e.add_argument("--rise", type=float, default=0.02,
                    help="metres above its first height at which the object counts as lifted")
     e.add_argument("--subsets", nargs="+", default=None, help="only these subsets")
-    e.add_argument("--max-agents", type=int, default=None,
+    e.add_argument("--max-agents", type=positive_int, default=None,
                    help="only clips of at most this many people")
+    e.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     e.set_defaults(func=cmd_excerpt)
 
     i = dsub.add_parser("import", help="import real motion data into a native dataset")
@@ -55,11 +60,17 @@ def register(sub) -> None:
     i.add_argument("--allow-pickle", action="store_true",
                    help="allow unpickling (OMOMO raw, CORE4D): only for files you trust, "
                         "unpickling runs code from the file")
-    i.add_argument("--fps", type=float, default=None,
+    i.add_argument("--fps", type=positive_float, default=None,
                    help="frame rate (InterMimic/OMOMO default 30; required for CORE4D)")
     i.add_argument("--up-axis", choices=("y", "z"), default=None,
                    help="source up axis (required for CORE4D)")
     i.add_argument("--object", default=None, help="object name (CORE4D)")
+    i.add_argument("--catalogue-objects", action="store_true",
+                   help="bind object names not found in --objects to the procedural catalogue "
+                        "object of the same name (a different shape than the real object)")
+    i.add_argument("--unit", choices=("m", "cm", "mm"), default="m",
+                   help="the source's length unit (default metres)")
+    i.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     i.set_defaults(func=cmd_import)
 
     f = dsub.add_parser("info", help="summarise a dataset")
@@ -75,17 +86,12 @@ def register(sub) -> None:
 
 
 def cmd_synth(args: argparse.Namespace) -> int:
-    from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.motion.synthetic import synthesize
 
-    if args.overwrite and (args.out / MANIFEST).exists():
-        import shutil
-
-        shutil.rmtree(args.out)
     ds = synthesize(args.out, seed=args.seed, subjects=args.subjects,
                     solo_per_subject=args.solo_per_subject, pairs=args.pairs,
                     agent_shape=args.agent_shape, fps=args.fps, progress=True,
-                    solo_objects=args.objects)
+                    solo_objects=args.objects, overwrite=args.overwrite)
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0
 
@@ -94,7 +100,7 @@ def cmd_excerpt(args: argparse.Namespace) -> int:
     from sb3_synagent.motion.excerpt import excerpt_dataset
 
     ds, skipped = excerpt_dataset(args.dataset, args.out, args.seconds, args.lead, args.rise,
-                                  args.subsets, args.max_agents)
+                                  args.subsets, args.max_agents, args.overwrite)
     for line in skipped:
         print(f"skipped {line}", file=sys.stderr)
     print(f"wrote {len(ds)} excerpts of {args.seconds:g} s to {args.out}")
@@ -104,14 +110,14 @@ def cmd_excerpt(args: argparse.Namespace) -> int:
 def cmd_import(args: argparse.Namespace) -> int:
     from sb3_synagent.motion import importers
 
+    common = dict(strict=args.strict, progress=True, catalogue=args.catalogue_objects,
+                  overwrite=args.overwrite, unit=args.unit)
     if args.source == "intermimic":
         report = importers.import_intermimic(args.src, args.out, args.objects,
-                                             fps=args.fps or 30.0, strict=args.strict,
-                                             progress=True)
+                                             fps=args.fps or 30.0, **common)
     elif args.source == "omomo":
         report = importers.import_omomo_raw(args.src, args.out, args.objects,
-                                            allow_pickle=args.allow_pickle, strict=args.strict,
-                                            progress=True)
+                                            allow_pickle=args.allow_pickle, **common)
     else:
         missing = [n for n, v in (("--fps", args.fps), ("--up-axis", args.up_axis),
                                   ("--object", args.object)) if v is None]
@@ -120,8 +126,7 @@ def cmd_import(args: argparse.Namespace) -> int:
                              "neither its frame rate nor its up axis, and we never guess them")
         report = importers.import_core4d(args.src, args.out, args.fps, args.up_axis,
                                          args.object, args.objects,
-                                         allow_pickle=args.allow_pickle, strict=args.strict,
-                                         progress=True)
+                                         allow_pickle=args.allow_pickle, **common)
     print(report.summary())
     return 0
 
@@ -168,6 +173,9 @@ def cmd_check(args: argparse.Namespace) -> int:
     from sb3_synagent.motion.quality import clip_quality, format_table, summarize
 
     ds = Dataset.load(args.dataset)
+    if not len(ds):
+        print(f"{args.dataset}: the dataset lists no clips; nothing to check")
+        return 1
     rows = []
     for clip in tqdm(ds.iter_clips(), total=len(ds), desc="check", unit="clip",
                      file=sys.stderr, disable=args.json):

@@ -35,12 +35,14 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         os.environ.setdefault("MUJOCO_GL", "egl")
     from sb3_synagent.cli.options import parse_env_kwargs
     from sb3_synagent.envs import make_scene
-    from sb3_synagent.envs.render import write_video
+    from sb3_synagent.envs.render import require_video, write_video
     from sb3_synagent.eval.actors import ReferencePD
     from sb3_synagent.eval.imitation import (eval_kwargs, evaluate, format_table,
                                              imitation_table, run_episode, write_tables)
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
+    if args.video:
+        require_video()
     info = RunInfo.read(args.model)
     env_id = args.env or info.env_id
     kwargs = eval_kwargs({**info.env_kwargs, **parse_env_kwargs(args.env_kwargs)})

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
+import traceback
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
@@ -31,16 +32,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line(exc: BaseException) -> str:
+    msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
+    return str(msg)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command; a problem the user can fix is one line on stderr and exit code 2
+    (with ``-v`` also its traceback), Ctrl-C exits with 130."""
+    import pickle
+    import zipfile
+
+    from sb3_synagent.common.schema import ConfigValueError
+
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    user_errors = (UserError, ConfigValueError, FileNotFoundError, FileExistsError, KeyError,
+                   ValueError, PermissionError, NotADirectoryError, IsADirectoryError,
+                   zipfile.BadZipFile, pickle.UnpicklingError, EOFError)
     try:
         return int(args.func(args) or 0)
-    except (UserError, FileNotFoundError, FileExistsError, KeyError, ValueError,
-            PermissionError) as exc:
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"error: {msg}", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        text = str(exc) if str(exc) else "interrupted"
+        print(f"\n{text}", file=sys.stderr)
+        return 130
+    except user_errors as exc:
+        if args.verbose:
+            traceback.print_exc()
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
         return 2
 
 

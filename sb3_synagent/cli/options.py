@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import argparse
+
 
 def parse_env_kwargs(items: list[str]) -> dict:
     """``key:value`` pairs, each value read as YAML (never evaluated as Python)."""
@@ -16,16 +18,34 @@ def parse_env_kwargs(items: list[str]) -> dict:
     return out
 
 
+def _number(kind: type, low: float, strict: bool, what: str):
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not {what}") from None
+        if value < low or (strict and value == low):
+            raise argparse.ArgumentTypeError(f"'{text}' is not {what}")
+        return value
+
+    parse.__name__ = what  # argparse names the type in its message
+    return parse
+
+
+#: argparse types that refuse 0 and negative values (instead of silently ignoring them)
+positive_int = _number(int, 0, True, "a positive integer")
+nonnegative_int = _number(int, 0, False, "an integer >= 0")
+positive_float = _number(float, 0.0, True, "a positive number")
+
+
 def add_torch_threads(parser) -> None:
-    parser.add_argument("--torch-threads", type=int, default=None, metavar="N",
+    parser.add_argument("--torch-threads", type=positive_int, default=None, metavar="N",
                         help="threads torch may use (default: torch's choice; on 2 cores, 1 "
                              "was faster: the environment then keeps a core)")
 
 
 def apply_torch_threads(args) -> None:
-    if getattr(args, "torch_threads", None):
+    if getattr(args, "torch_threads", None) is not None:
         import torch
 
-        if args.torch_threads < 1:
-            raise ValueError(f"--torch-threads must be at least 1, got {args.torch_threads}")
         torch.set_num_threads(args.torch_threads)

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from sb3_synagent.cli.options import positive_int
+
 
 def register(sub) -> None:
     p = sub.add_parser("play", help="replay a clip in the simulator to a video and a PNG")
@@ -27,7 +29,7 @@ def register(sub) -> None:
     p.add_argument("--body", choices=("clip", "agent"), default="clip",
                    help="clip: humanoids with the shapes the clip was made for; agent: the "
                         "template humanoid, copying the clip's joint rotations")
-    p.add_argument("--every", type=int, default=1, help="render every k-th step")
+    p.add_argument("--every", type=positive_int, default=1, help="render every k-th step")
     p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
     p.set_defaults(func=cmd_play)
 
@@ -48,10 +50,11 @@ def cmd_play(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
-    from sb3_synagent.envs.render import contact_sheet, write_video
+    from sb3_synagent.envs.render import contact_sheet, require_video, write_video
     from sb3_synagent.envs.terms.terminations import TerminationThresholds
     from sb3_synagent.motion import Dataset
 
+    require_video()
     ds = Dataset.load(args.dataset)
     name = _pick(ds, args.clip, args.pick)
     entry = next((e for e in ds.clips if e.name == name), None)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sb3_synagent.cli.options import positive_float, positive_int
+
 
 def register(sub) -> None:
     p = sub.add_parser("retarget", help="retarget a dataset's clips onto the simulated humanoid")
@@ -20,18 +22,22 @@ def register(sub) -> None:
     p.add_argument("--smooth", action="store_true",
                    help="smooth after solving: Sobolev root, SmoothNet or low-pass rotations")
     p.add_argument("--smoothnet", default=None, help="trained SmoothNet weights (with --smooth)")
-    p.add_argument("--root-cutoff", type=float, default=3.0, help="Sobolev cutoff, Hz")
-    p.add_argument("--angle-cutoff", type=float, default=6.0,
+    p.add_argument("--root-cutoff", type=positive_float, default=3.0, help="Sobolev cutoff, Hz")
+    p.add_argument("--angle-cutoff", type=positive_float, default=6.0,
                    help="low-pass cutoff of the angles without SmoothNet, Hz")
     p.add_argument("--mesh", choices=("edges", "laplacian"), default="edges",
                    help="Interact Mesh energy: tetrahedron edges (paper) or Laplacian coordinates")
     p.add_argument("--weights", choices=("uniform", "inverse_distance"), default="uniform",
                    help="Laplacian neighbour weights")
-    p.add_argument("--iters", type=int, default=20,
+    p.add_argument("--iters", type=positive_int, default=20,
                    help="Levenberg-Marquardt iterations per frame (at most)")
-    p.add_argument("--workers", type=int, default=1, help="clips retargeted in parallel")
+    p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
-    p.add_argument("--strict", action="store_true", help="stop at the first failed clip")
+    p.add_argument("--strict", action="store_true",
+                   help="stop at the first failed clip (nothing is written)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace a retargeted dataset of ours already in --out (only its own "
+                        "files)")
     p.set_defaults(func=cmd_retarget)
 
 
@@ -69,7 +75,7 @@ def cmd_retarget(args: argparse.Namespace) -> int:
     smooth = SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) \
         if args.smooth else None
     report = retarget_dataset(args.src, args.out, shape, config, smooth, args.workers,
-                              args.pair, args.strict, args.clips)
+                              args.pair, args.strict, args.clips, overwrite=args.overwrite)
     print(format_summary(report.summary()))
     print(f"wrote {len(report.written)} clip(s) to {args.out}; {len(report.failures)} failed")
     for name, why in report.failures:
@@ -84,4 +90,4 @@ def cmd_retarget(args: argparse.Namespace) -> int:
                               ("retargeted", out.clip(name))],
                              src.object_asset(clip.object_name).surface_points)
         print(f"report: {Path(args.out) / 'retarget_report.json'}; figure: {png}")
-    return 0 if not report.failures or report.written else 1
+    return 0

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from sb3_synagent.cli.options import positive_float, positive_int
+
 
 def register(sub) -> None:
     p = sub.add_parser("smoothnet", help="the SmoothNet rotation smoother")
@@ -13,11 +15,11 @@ def register(sub) -> None:
     t.add_argument("--dataset", type=Path, nargs="+", required=True,
                    help="dataset folder(s) whose clips have joint angles")
     t.add_argument("--out", type=Path, required=True, help="weights file to write (.pt)")
-    t.add_argument("--steps", type=int, default=2000)
-    t.add_argument("--batch", type=int, default=256)
+    t.add_argument("--steps", type=positive_int, default=2000)
+    t.add_argument("--batch", type=positive_int, default=256)
     t.add_argument("--noise", type=float, default=0.03, help="jitter, radians")
     t.add_argument("--spikes", type=float, default=0.01, help="fraction of values spiked")
-    t.add_argument("--lr", type=float, default=1e-3)
+    t.add_argument("--lr", type=positive_float, default=1e-3)
     t.add_argument("--seed", type=int, default=0)
     t.set_defaults(func=cmd_train)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads
+from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
 
 
 def register(sub) -> None:
@@ -22,9 +22,12 @@ def register(sub) -> None:
                         "action_mode:absolute transfer:direct")
     p.add_argument("--clips", nargs="+", default=None,
                    help="train only these clips (default: the file's stage1.clips, else all)")
-    p.add_argument("--steps", type=int, nargs=2, default=None, metavar=("SOLO", "DUO"),
+    p.add_argument("--steps", type=positive_int, nargs=2, default=None, metavar=("SOLO", "DUO"),
                    help="environment steps of the solo and duo runs (default: the file's "
                         "n_timesteps)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start again in an --out made with other settings (removes only the "
+                        "folder's own Stage I files)")
     add_torch_threads(p)
     p.set_defaults(func=cmd_stage1)
 
@@ -35,8 +38,15 @@ def cmd_stage1(args: argparse.Namespace) -> int:
     from sb3_synagent.pipeline.stage1 import run_stage1
 
     apply_torch_threads(args)
-    out = run_stage1(args.dataset, args.config, args.out, args.seed,
-                     parse_env_kwargs(args.env_kwargs), steps=args.steps, clips=args.clips)
+    try:
+        out = run_stage1(args.dataset, args.config, args.out, args.seed,
+                         parse_env_kwargs(args.env_kwargs), steps=args.steps,
+                         clips=args.clips, overwrite=args.overwrite)
+    except KeyboardInterrupt as exc:
+        where = getattr(exc, "checkpoint", None)
+        saved = f"checkpoint saved in {where}; " if where else ""
+        raise KeyboardInterrupt(f"interrupted: {saved}run the same 'synagent stage1' "
+                                "command again to continue") from None
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads
+from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
 
 
 def register(sub) -> None:
@@ -14,7 +14,7 @@ def register(sub) -> None:
     p.add_argument("--env", required=True, help="environment id, e.g. SynAgent/DuoImitation-v0")
     p.add_argument("-conf", "--conf-file", dest="conf", required=True, type=Path,
                    help="YAML hyperparameters keyed by environment id (or 'default')")
-    p.add_argument("-n", "--n-timesteps", dest="n", type=int, default=None,
+    p.add_argument("-n", "--n-timesteps", dest="n", type=positive_int, default=None,
                    help="total environment steps (overrides the file's n_timesteps)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
@@ -25,7 +25,7 @@ def register(sub) -> None:
                    help="progress bar (rl-zoo's flag; the bar is on by default)")
     p.add_argument("--no-progress", dest="progress", action="store_false",
                    help="no progress bar (logs only)")
-    p.add_argument("--save-freq", type=int, default=None,
+    p.add_argument("--save-freq", type=positive_int, default=None,
                    help="checkpoint every this many steps (default: a tenth of the run)")
     p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
                    help="continue the run in RUN_DIR from its last checkpoint")
@@ -33,9 +33,9 @@ def register(sub) -> None:
     o = p.add_argument_group("hyperparameter search (Optuna)")
     o.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize",
                    action="store_true", help="run an Optuna sweep instead of one training")
-    o.add_argument("--n-trials", type=int, default=10)
-    o.add_argument("--n-jobs", type=int, default=1, help="trials run in parallel (threads)")
-    o.add_argument("--n-evaluations", type=int, default=4,
+    o.add_argument("--n-trials", type=positive_int, default=10)
+    o.add_argument("--n-jobs", type=positive_int, default=1, help="trials run in parallel (threads)")
+    o.add_argument("--n-evaluations", type=positive_int, default=4,
                    help="evaluations per trial (every clip from frame 0), reported to the "
                         "pruner")
     o.add_argument("--sampler", choices=("tpe", "random"), default="tpe")

@@ -2,10 +2,20 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 from sb3_synagent.body.skeleton import HandsMode
+from sb3_synagent.common.schema import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    Probability,
+    build_dataclass,
+    check_fields,
+    field_types,
+)
 from sb3_synagent.envs.terms.rewards import RewardWeights
 from sb3_synagent.envs.terms.terminations import TerminationThresholds
 
@@ -56,45 +66,40 @@ class EnvConfig:
     dataset: str
     clips: tuple[str, ...] | None = None
     subset: str | None = None
-    n_agents: int = 2
+    n_agents: PositiveInt = 2
     duplicate: bool = False
-    duplicate_offset: float = 0.0
+    duplicate_offset: NonNegativeFloat = 0.0
     hands: HandsMode = "none"
     agent_shape: tuple[float, ...] | Literal["clip"] | None = None
     transfer: Literal["retargeted", "direct"] = "retargeted"
     task: Task = "imitation"
-    trajectory_horizon: int = 10
-    control_hz: float = 30.0
-    substeps: int = 4
+    trajectory_horizon: PositiveInt = 10
+    control_hz: PositiveFloat = 30.0
+    substeps: PositiveInt = 4
     agent_collisions: bool = False
     action_mode: ActionMode = "absolute"
-    residual_scale: float = 0.25
-    absolute_scale: float | None = None
+    residual_scale: PositiveFloat = 0.25
+    absolute_scale: PositiveFloat | None = None
     random_start: bool = True
-    start_at_zero_prob: float = 0.1
-    min_remaining_steps: int = 10
-    max_episode_steps: int | None = None
+    start_at_zero_prob: Probability = 0.1
+    min_remaining_steps: NonNegativeInt = 10
+    max_episode_steps: PositiveInt | None = None
     obs_terms: tuple[str, ...] | None = None
-    contact_force: float = 0.1
+    contact_force: NonNegativeFloat = 0.1
     contact_mode: Literal["force_or_near", "force"] = "force_or_near"
     reward: RewardWeights = field(default_factory=RewardWeights)
     termination: TerminationThresholds = field(default_factory=TerminationThresholds)
-    render_size: tuple[int, int] = (480, 360)
+    render_size: tuple[PositiveInt, PositiveInt] = (480, 360)
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str = "<config>") -> EnvConfig:
-        """Build from plain values (YAML); an unknown key is an error naming key and source."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
-        if unknown:
-            raise KeyError(f"{source}: unknown environment option '{unknown[0]}' (known: "
-                           f"{', '.join(sorted(known))})")
-        values = dict(values)
-        if isinstance(values.get("reward"), dict):
-            values["reward"] = RewardWeights(**values["reward"])
-        if isinstance(values.get("termination"), dict):
-            values["termination"] = TerminationThresholds(**values["termination"])
-        for key in ("clips", "agent_shape", "obs_terms", "render_size"):
-            if isinstance(values.get(key), list):
-                values[key] = tuple(values[key])
-        return cls(**values)
+        """Build from plain values (YAML, keyword arguments), each checked against its field's
+        type and choices (:mod:`~sb3_synagent.common.schema`); an unknown key or a bad value is
+        an error naming the source, the field, the value and what is allowed."""
+        return build_dataclass(cls, values, source)
+
+    @classmethod
+    def check_values(cls, values: dict[str, Any], source: str, prefix: str = "") -> dict:
+        """Some of the fields (a zoo file's ``env_kwargs``, without ``dataset`` perhaps),
+        checked and converted, before anything is built."""
+        return check_fields(field_types(cls), values, source, prefix)

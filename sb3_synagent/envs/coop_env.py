@@ -15,7 +15,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from sb3_synagent.body.skeleton import HAND_BODIES
+from sb3_synagent.body.skeleton import HAND_BODIES, body_names
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
 from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.reference import Reference, build_reference
@@ -55,6 +55,7 @@ class CoopManipulationEnv(ParallelEnv):
         self.render_mode = render_mode
         self.dataset = Dataset.load(c.dataset)
         self.clip_names = self._select_clips()
+        self._check_bodies(self.clip_names)
         self.possible_agents = [f"agent_{i}" for i in range(c.n_agents)]
         self.agents: list[str] = []
         # one scene per (object, agent shapes); clips and references by clip name
@@ -104,6 +105,7 @@ class CoopManipulationEnv(ParallelEnv):
         self.steps = 0
         self.agents = list(self.possible_agents)
         self._mismatch = np.zeros(self.config.n_agents, int)
+        self.scene.reset()
         self.set_reference_state(start)
         obs = self._observe_state(self.reader.read())[0]
         self._last_obs = obs
@@ -113,7 +115,7 @@ class CoopManipulationEnv(ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         c, ref = self.config, self.ref
         n = c.n_agents
-        act = np.stack([np.asarray(actions[a], np.float64) for a in self.possible_agents])
+        act = self._check_actions(actions)
         nxt = min(self.t + 1, ref.n_steps - 1)
         sc = self.scene
         sc.data.ctrl[sc.ctrl_index] = self.pd_targets(act).reshape(-1)
@@ -135,6 +137,27 @@ class CoopManipulationEnv(ParallelEnv):
         label = "clip_end" if success else ("time_limit" if truncated else reason)
         return self._finish(obs, rewards, label, success=success, truncated=truncated,
                             factors=factors)
+
+    def _check_actions(self, actions: dict[str, np.ndarray]) -> np.ndarray:
+        """``(N, A)`` float64 actions, or a ValueError naming the agent, the expected shape
+        and the first bad index (MuJoCo would zero every control for a NaN and go on)."""
+        shape = self._action_space.shape
+        rows = []
+        for a in self.possible_agents:
+            if a not in actions:
+                raise ValueError(f"step(): no action for '{a}' (expected one per agent: "
+                                 f"{', '.join(self.possible_agents)})")
+            x = np.asarray(actions[a], np.float64)
+            if x.shape != shape:
+                raise ValueError(f"step(): the action of '{a}' has shape {x.shape}, expected "
+                                 f"{shape}")
+            rows.append(x)
+        act = np.stack(rows)
+        if not np.isfinite(act).all():
+            i, j = np.argwhere(~np.isfinite(act))[0]
+            raise ValueError(f"step(): the action of '{self.possible_agents[i]}' (shape "
+                             f"{shape}) is not finite at index {j}: {act[i, j]}")
+        return act
 
     def evaluate(self):
         """Observation ``(N, D)``, rewards ``(N,)``, per-agent factor dicts and the termination
@@ -268,6 +291,23 @@ class CoopManipulationEnv(ParallelEnv):
                                                  " (duplicate=True turns 1-person clips into "
                                                  f"{c.n_agents}-agent ones)"))
         return usable
+
+    def _check_bodies(self, names: list[str]) -> None:
+        """Every clip has the bodies of this env's humanoid (``hands``): checked from the clip
+        headers at construction, not at the first reset that picks a bad clip."""
+        needed = body_names(self.config.hands)
+        for name in names:
+            entry = next(e for e in self.dataset.clips if e.name == name)
+            header = Clip.read_header(self.dataset.root / entry.file)
+            for agent in header.get("agents", []):
+                missing = [b for b in needed if b not in agent["body_names"]]
+                if missing:
+                    raise ValueError(
+                        f"{self.dataset.root}: clip '{name}' has no '{missing[0]}' body "
+                        f"({len(missing)} of the {len(needed)} bodies of a hands="
+                        f"'{self.config.hands}' humanoid are missing: the clip was made "
+                        "without fingers). Use hands='none', or retarget the source with "
+                        "'synagent retarget --hands full'")
 
     def _load(self, name: str) -> None:
         """Make ``name`` the current clip: its scene (one per object) and its reference."""

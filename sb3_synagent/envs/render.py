@@ -46,6 +46,16 @@ def render_scene(scene: Scene, existing: SceneRenderer | None, size: tuple[int, 
     return existing
 
 
+def require_video() -> None:
+    """Check, before any work, that videos can be written (the optional ``render`` extra)."""
+    try:
+        import imageio  # noqa: F401
+        import imageio_ffmpeg  # noqa: F401
+    except ImportError:
+        raise ValueError("writing videos needs imageio and imageio-ffmpeg: pip install "
+                          "'sb3-synagent[render]'") from None
+
+
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> None:
     """Frames to an H.264 mp4 (imageio-ffmpeg ships its own ffmpeg binary)."""
     import imageio.v2 as imageio

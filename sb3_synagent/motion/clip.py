@@ -142,6 +142,18 @@ class Clip:
                 arrays[f"agent{i}_joint_angles"] = a.joint_angles.astype(np.float32)
         atomic_save_npz(path, **arrays)
 
+    @staticmethod
+    def read_header(path: str | Path) -> dict[str, Any]:
+        """Only the clip's JSON header (names, skeletons, bodies), without its arrays."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return json.loads(str(z["header"]))
+        except KeyError:
+            raise MotionFormatError(path, "header", "missing") from None
+        except Exception as exc:
+            raise MotionFormatError(path, "<file>", f"not a readable clip ({exc})") from exc
+
     @classmethod
     def load(cls, path: str | Path) -> Clip:
         """Read a clip written by :meth:`save`, validating every field."""

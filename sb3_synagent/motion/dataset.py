@@ -7,13 +7,22 @@ each clip file is replaced whole, and the manifest is rewritten last.
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import shutil
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.io import atomic_write_json, temporary_dir
+from sb3_synagent.common.schema import (
+    ConfigValueError,
+    PositiveFloat,
+    PositiveInt,
+    build_dataclass,
+)
 from sb3_synagent.motion.clip import Clip, MotionFormatError
 from sb3_synagent.objects.asset import ObjectAsset
 from sb3_synagent.objects.registry import resolve_object
@@ -32,9 +41,9 @@ class ClipEntry:
     name: str
     file: str
     subset: str
-    n_frames: int
-    n_agents: int
-    fps: float
+    n_frames: PositiveInt
+    n_agents: PositiveInt
+    fps: PositiveFloat
     object: str
 
     def to_json(self) -> dict[str, Any]:
@@ -95,7 +104,11 @@ class Dataset:
                 key = sorted(extra or missing)[0]
                 raise MotionFormatError(path, f"clips[{i}].{key}",
                                         "unknown key" if extra else "missing")
-            entries.append(ClipEntry(**row))
+            try:
+                entries.append(build_dataclass(ClipEntry, row, str(path), f"clips[{i}]."))
+            except ConfigValueError as exc:
+                raise MotionFormatError(path, f"clips[{i}]", str(exc).split(": ", 1)[1]
+                                        ) from None
         return cls(root, raw.get("name", root.name), entries, dict(raw.get("objects", {})),
                    raw.get("description", ""), raw.get("created_by", {}))
 
@@ -151,3 +164,71 @@ class Dataset:
                 raise KeyError(f"{self.root / MANIFEST}: object '{name}' is not in 'objects'")
             self._assets[name] = resolve_object(name, self.objects[name], self.root)
         return self._assets[name]
+
+
+#: What a dataset folder of ours owns: ``--overwrite`` replaces these and nothing else.
+OWNED = (MANIFEST, "clips", "objects")
+
+
+def is_dataset(folder: Path) -> bool:
+    """A folder holding a manifest of our format."""
+    try:
+        return json.loads((folder / MANIFEST).read_text()).get("format") == MANIFEST_FORMAT
+    except (OSError, ValueError, AttributeError):
+        return False
+
+
+def check_output(out: str | Path, overwrite: bool = False) -> Path:
+    """Refuse an output folder a new dataset may not be written to: a dataset of ours without
+    ``overwrite``, or any other non-empty folder (whose files are never touched)."""
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"{out} is a file; give a folder for the dataset")
+    if out.is_dir() and any(out.iterdir()):
+        if not is_dataset(out):
+            raise FileExistsError(f"{out} is not empty and holds no dataset of ours; choose a "
+                                  "new or empty folder (nothing in it is touched)")
+        if not overwrite:
+            raise FileExistsError(f"{out} already holds a dataset; pass --overwrite to "
+                                  "replace it (only its manifest, clips/ and objects/ are "
+                                  "replaced) or choose another folder")
+    return out
+
+
+@contextlib.contextmanager
+def dataset_writer(out: str | Path, overwrite: bool = False,
+                   owned: tuple[str, ...] = ()) -> Iterator[Path]:
+    """Build a dataset in a temporary sibling folder (yielded) and move it into ``out`` when
+    the block ends without an error; on an error or Ctrl-C the temporary folder is removed and
+    ``out`` is left as it was.
+
+    ``out`` is checked first (:func:`check_output`). Replacing a dataset of ours removes only
+    :data:`OWNED`, the names in ``owned`` and the names the new one writes; the manifest is
+    replaced last, in one rename, so a folder with a manifest always lists complete clips.
+    """
+    out = check_output(out, overwrite)
+    tmp = temporary_dir(out.resolve().parent, out.name)
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    try:
+        if not out.exists() or not any(out.iterdir()):
+            if out.exists():
+                out.rmdir()
+            tmp.rename(out)
+            return
+        names = [p.name for p in tmp.iterdir()]
+        replace = (set(OWNED) | set(owned) | set(names)) - {MANIFEST}
+        aside = temporary_dir(out, "replaced")
+        for name in sorted(replace):
+            if (out / name).exists():
+                (out / name).rename(aside / name)
+            if (tmp / name).exists():
+                (tmp / name).rename(out / name)
+        if (tmp / MANIFEST).exists():
+            os.replace(tmp / MANIFEST, out / MANIFEST)
+        shutil.rmtree(aside)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)

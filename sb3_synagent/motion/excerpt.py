@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from sb3_synagent.motion.clip import Clip
-from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.motion.dataset import Dataset, dataset_writer
 
 
 def lift_onset(clip: Clip, rise: float = 0.02) -> int | None:
@@ -41,27 +41,33 @@ def excerpt(clip: Clip, seconds: float, lead: float = 1.0, rise: float = 0.02) -
 
 def excerpt_dataset(src: str | Path, out: str | Path, seconds: float, lead: float = 1.0,
                     rise: float = 0.02, subsets: list[str] | None = None,
-                    max_agents: int | None = None) -> tuple[Dataset, list[str]]:
+                    max_agents: int | None = None, overwrite: bool = False
+                    ) -> tuple[Dataset, list[str]]:
     """Write the excerpts of ``src``'s clips (optionally only ``subsets`` and clips of at most
-    ``max_agents`` people) into a new dataset ``out``; returns it and the skipped clips'
-    reasons."""
+    ``max_agents`` people) into a new dataset ``out`` (built aside, moved into place at the
+    end); returns it and the skipped clips' reasons."""
     source = Dataset.load(src)
-    dest = Dataset.create(out, description=f"{seconds:g} s lift excerpts of {source.name}",
-                          created_by={"excerpt": {"source": str(src), "seconds": seconds,
-                                                  "lead": lead, "rise": rise}})
-    if (source.root / "objects").is_dir():
-        shutil.copytree(source.root / "objects", dest.root / "objects", dirs_exist_ok=True)
     skipped = []
-    for entry in source.clips:
-        if subsets and entry.subset not in subsets:
-            continue
-        if max_agents is not None and entry.n_agents > max_agents:
-            continue
-        part = excerpt(source.clip(entry.name), seconds, lead, rise)
-        if part is None:
-            skipped.append(f"{entry.name}: object never rises {rise * 100:g} cm")
-            continue
-        dest.add_object(part.object_name, source.objects[part.object_name])
-        dest.add_clip(part)
-    dest.save()
-    return dest, skipped
+    with dataset_writer(out, overwrite) as root:
+        dest = Dataset.create(root, name=Path(out).name,
+                              description=f"{seconds:g} s lift excerpts of {source.name}",
+                              created_by={"excerpt": {"source": str(src), "seconds": seconds,
+                                                      "lead": lead, "rise": rise}})
+        if (source.root / "objects").is_dir():
+            shutil.copytree(source.root / "objects", dest.root / "objects", dirs_exist_ok=True)
+        for entry in source.clips:
+            if subsets and entry.subset not in subsets:
+                continue
+            if max_agents is not None and entry.n_agents > max_agents:
+                continue
+            part = excerpt(source.clip(entry.name), seconds, lead, rise)
+            if part is None:
+                skipped.append(f"{entry.name}: object never rises {rise * 100:g} cm")
+                continue
+            dest.add_object(part.object_name, source.objects[part.object_name])
+            dest.add_clip(part)
+        if not dest.clips:
+            raise ValueError(f"{src}: no clip to excerpt (every one skipped: "
+                             f"{'; '.join(skipped) or 'none selected'}); nothing was written")
+        dest.save()
+    return Dataset.load(out), skipped

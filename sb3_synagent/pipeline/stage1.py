@@ -21,16 +21,21 @@ from __future__ import annotations
 
 import json
 import shutil
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-import yaml
-
-from sb3_synagent.callbacks.checkpoint import CHECKPOINT, find_vecnormalize, load_stats
+from sb3_synagent.callbacks.checkpoint import find_vecnormalize, latest_checkpoint, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.callbacks.warmup import CriticWarmup
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.schema import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+    PositiveInt,
+    build_dataclass,
+)
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
@@ -39,6 +44,7 @@ from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
 from sb3_synagent.training.run import train
 from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
+from sb3_synagent.training.zoo import read_zoo_file
 
 SOLO, DUO = "SynAgent/SoloImitation-v0", "SynAgent/DuoImitation-v0"
 METHODS = ("SynAgent MAPPO", "InterMimic-style", "reference PD")
@@ -79,48 +85,31 @@ class Stage1Settings:
     per_subset: bool = True
     subsets: tuple[str, ...] | None = None
     clips: tuple[str, ...] | None = None
-    eval_freq: int = 50_000
-    filter_rounds: int = 0
-    filter_round_steps: int = 50_000
-    filter_tolerance: float = 2.0
-    warm_start_samples: int = 0
-    warm_start_epochs: int = 20
-    warm_start_noise: tuple[float, ...] = (0.0, 0.02, 0.05)
-    noise_radians: float | None = None
-    critic_warmup_steps: int = 0
+    eval_freq: PositiveInt = 50_000
+    filter_rounds: NonNegativeInt = 0
+    filter_round_steps: PositiveInt = 50_000
+    filter_tolerance: NonNegativeFloat = 2.0
+    warm_start_samples: NonNegativeInt = 0
+    warm_start_epochs: PositiveInt = 20
+    warm_start_noise: tuple[NonNegativeFloat, ...] = (0.0, 0.02, 0.05)
+    noise_radians: PositiveFloat | None = None
+    critic_warmup_steps: NonNegativeInt = 0
+
+    def __post_init__(self):
+        if not self.warm_start_noise:
+            raise ValueError("field 'warm_start_noise' needs at least one level (0.0: none)")
 
     @classmethod
     def from_file(cls, path: str | Path) -> Stage1Settings:
+        """The file's ``stage1:`` section, every value checked against its field's type; the
+        file must also have entries for both scenes (or a ``default``)."""
         path = Path(path)
-        data = yaml.safe_load(path.read_text()) or {}
+        data = read_zoo_file(path)
         raw = data.get("stage1") or {}
-        if not isinstance(raw, dict):
-            raise ValueError(f"{path}: field 'stage1' must be a mapping")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(raw) - known)
-        if unknown:
-            raise ValueError(f"{path}: field 'stage1.{unknown[0]}' is unknown (known: "
-                             f"{', '.join(sorted(known))})")
         for key in (SOLO, DUO):
             if key not in data and "default" not in data:
                 raise KeyError(f"{path}: no entry '{key}': Stage I trains both scenes")
-        values = {k: tuple(v) if isinstance(v, list) else v for k, v in raw.items()}
-        bounds = {"warm_start_samples": 0, "warm_start_epochs": 1, "eval_freq": 1,
-                  "critic_warmup_steps": 0}
-        for key, low in bounds.items():
-            if key in values and not (isinstance(values[key], int) and values[key] >= low):
-                raise ValueError(f"{path}: field 'stage1.{key}' must be an integer >= {low}, "
-                                 f"got {values[key]!r}")
-        levels = values.get("warm_start_noise", cls.warm_start_noise)
-        if not (isinstance(levels, tuple) and levels and all(
-                isinstance(v, (int, float)) and v >= 0 for v in levels)):
-            raise ValueError(f"{path}: field 'stage1.warm_start_noise' must be a list of "
-                             f"radians >= 0, got {raw.get('warm_start_noise')!r}")
-        noise = values.get("noise_radians")
-        if noise is not None and not (isinstance(noise, (int, float)) and noise > 0):
-            raise ValueError(f"{path}: field 'stage1.noise_radians' must be a positive number "
-                             f"of radians (or null), got {noise!r}")
-        return cls(**values)
+        return build_dataclass(cls, raw, str(path), "stage1.")
 
 
 def clip_groups(dataset: str | Path, settings: Stage1Settings) -> dict[str, list[str]]:
@@ -168,7 +157,7 @@ def solo_callbacks(settings: Stage1Settings) -> list:
 def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
     if (run_dir / "final.zip").exists():
         return run_dir
-    if (run_dir / CHECKPOINT).exists():
+    if latest_checkpoint(run_dir, warn=False) is not None:
         return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
     if run_dir.exists() and any(run_dir.iterdir()):
         shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
@@ -238,25 +227,61 @@ def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dic
     return {m: imitation_table(e) for m, e in episodes.items()}, episodes
 
 
+def stage1_settings(dataset: Path, conf: Path, seed: int, env_overrides: dict[str, Any],
+                    steps: tuple[int, int] | None, settings: Stage1Settings) -> dict[str, Any]:
+    """Everything that decides a Stage I folder's results, checked: the dataset (its resolved
+    path and the hash of its manifest), both scenes' entries as written, the ``stage1:``
+    section, the seed, the steps and the environment options (every value checked against its
+    type before anything is made)."""
+    from stable_baselines3 import PPO
+
+    from sb3_synagent.algos import MAPPO
+    from sb3_synagent.common.io import file_sha256
+    from sb3_synagent.envs.registry import scene_config
+    from sb3_synagent.motion.dataset import MANIFEST
+    from sb3_synagent.training.zoo import load_entry
+
+    entries = {}
+    for env_id, algo in ((SOLO, PPO), (DUO, MAPPO)):
+        entry = load_entry(conf, env_id, algo)
+        scene_config(env_id, **{**entry.env_kwargs, **env_overrides, "dataset": str(dataset)})
+        entries[env_id] = entry.raw
+    return {"dataset": str(dataset), "manifest_sha256": file_sha256(dataset / MANIFEST),
+            "entries": entries, "stage1": asdict(settings), "seed": seed,
+            "steps": list(steps) if steps else None, "env_overrides": env_overrides}
+
+
 def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int = 0,
                env_overrides: dict[str, Any] | None = None, progress: bool = True,
-               steps: tuple[int, int] | None = None, clips: list[str] | None = None) -> Path:
+               steps: tuple[int, int] | None = None, clips: list[str] | None = None,
+               overwrite: bool = False) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
     ``curves.png``, a folder per group).
+
+    A rerun into the same folder with the same settings continues it (finished runs kept, a
+    started one resumed); with other settings it is refused, showing the difference
+    (:func:`~sb3_synagent.common.folders.claim_folder`), unless ``overwrite``.
 
     :param steps: (solo, duo) environment steps instead of the file's ``n_timesteps``
     :param clips: train only these clips (instead of the file's ``stage1.clips``)
     """
+    from sb3_synagent.common.folders import claim_folder
     from sb3_synagent.pipeline.plots import last_timesteps, plot_curves
 
     conf, out = Path(conf), Path(out)
+    dataset = Path(dataset).expanduser().resolve()
+    env_overrides = dict(env_overrides or {})
     settings = Stage1Settings.from_file(conf)
     if clips:
         settings = replace(settings, clips=tuple(clips))
     groups = clip_groups(dataset, settings)
-    out.mkdir(parents=True, exist_ok=True)
+    record = stage1_settings(dataset, conf, seed, env_overrides, steps, settings)
+    owned = [*groups, "stage1.json", "curves.png", "imitation.csv", "imitation.json",
+             "imitation.md"]
+    claim_folder(out, "stage1", record, owned, overwrite,
+                 hint=" (the same 'synagent stage1' command)")
     summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed, "steps": steps,
-               "settings": asdict(settings), "env_overrides": env_overrides or {},
+               "settings": asdict(settings), "env_overrides": env_overrides,
                "groups": {}, **provenance(seed=seed)}
     all_episodes: dict[str, list] = {m: [] for m in METHODS}
     for group, names in groups.items():

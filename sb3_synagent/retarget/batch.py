@@ -19,7 +19,7 @@ from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.motion.clip import Clip
-from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.motion.dataset import Dataset, dataset_writer
 from sb3_synagent.retarget import report as rp
 from sb3_synagent.retarget.direct import direct_clip
 from sb3_synagent.retarget.pipeline import RetargetConfig, RetargetResult, mesh_vertices, \
@@ -87,27 +87,54 @@ def _copy_objects(src: Dataset, dst: Dataset, names: set[str]) -> None:
         dst.add_object(name, dict(spec))
 
 
+#: files a retargeted dataset owns besides the dataset's own (``--overwrite`` replaces them)
+REPORT_FILES = ("retarget_report.json", "retarget_report.txt", "retarget_compare.png")
+
+
 def retarget_dataset(src: str | Path, out: str | Path, shape=None,
                      config: RetargetConfig | None = None, smooth: SmoothConfig | None = None,
                      workers: int = 1, pair: bool = False, strict: bool = False,
-                     clips: list[str] | None = None, progress: bool = True) -> BatchReport:
-    """Retarget the clips of dataset ``src`` onto our humanoid with ``shape`` into ``out``.
+                     clips: list[str] | None = None, progress: bool = True,
+                     overwrite: bool = False) -> BatchReport:
+    """Retarget the clips of dataset ``src`` onto our humanoid with ``shape`` into ``out``
+    (built aside and moved into place at the end; nothing is written when no clip succeeds,
+    or when ``strict`` stops at a failure).
 
     The people of a clip are always solved together; ``pair`` keeps only the clips with two
     or more people (the two-person subsets)."""
-    from tqdm import tqdm
-
     config = config or RetargetConfig()
     source = Dataset.load(src)
     names = clips or source.names()
+    unknown = sorted(set(names) - set(source.names()))
+    if unknown:
+        raise KeyError(f"{src}: no clip named '{unknown[0]}'")
     if pair:
         names = [e.name for e in source.clips if e.name in names and e.n_agents >= 2]
-    dst = Dataset.create(out, created_by=provenance(
-        retarget={"source": str(src), "shape": None if shape is None else list(map(float, shape)),
-                  "hands": config.hands, "mesh": config.mesh_form, "pair": pair,
-                  "smooth": None if smooth is None else smooth.__dict__}))
+    with dataset_writer(out, overwrite, REPORT_FILES) as root:
+        dst = Dataset.create(root, name=Path(out).name, created_by=provenance(
+            retarget={"source": str(Path(src).resolve()),
+                      "shape": None if shape is None else list(map(float, shape)),
+                      "hands": config.hands, "mesh": config.mesh_form, "pair": pair,
+                      "smooth": None if smooth is None else smooth.__dict__}))
+        report = _retarget_all(source, dst, names, shape, config, smooth, workers, strict,
+                               progress)
+        if not report.written:
+            raise ValueError(f"{src}: no clip could be retargeted ({len(report.failures)} "
+                             "failed); nothing was written")
+        dst.save()
+        atomic_write_json(root / "retarget_report.json", {
+            "summary": report.summary(), "failures": report.failures,
+            "clips": [r.as_dict() for r in report.rows]})
+        atomic_write_text(root / "retarget_report.txt", rp.format_summary(report.summary()))
+    return report
+
+
+def _retarget_all(source: Dataset, dst: Dataset, names: list[str], shape, config, smooth,
+                  workers: int, strict: bool, progress: bool) -> BatchReport:
+    from tqdm import tqdm
+
     report = BatchReport()
-    jobs = [(str(src), n, shape, config, smooth) for n in names]
+    jobs = [(str(source.root), n, shape, config, smooth) for n in names]
     bar = tqdm(total=len(jobs), desc="retarget", unit="clip", file=sys.stderr,
                disable=not progress)
     pool = None
@@ -123,7 +150,7 @@ def retarget_dataset(src: str | Path, out: str | Path, shape=None,
                 report.failures.append((name, failure))
                 bar.write(f"{name}: {failure}")
                 if strict:
-                    raise ValueError(f"{name}: {failure} (--strict)")
+                    raise ValueError(f"{name}: {failure} (--strict: nothing was written)")
             else:
                 if clip.object_name not in dst.objects:
                     _copy_objects(source, dst, {clip.object_name})
@@ -134,11 +161,6 @@ def retarget_dataset(src: str | Path, out: str | Path, shape=None,
         bar.close()
         if pool is not None:
             pool.terminate()
-        dst.save()  # what was written stays listed, even when --strict stops early
-    atomic_write_json(Path(out) / "retarget_report.json", {
-        "summary": report.summary(), "failures": report.failures,
-        "clips": [r.as_dict() for r in report.rows]})
-    atomic_write_text(Path(out) / "retarget_report.txt", rp.format_summary(report.summary()))
     return report
 
 

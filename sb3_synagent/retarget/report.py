@@ -146,7 +146,9 @@ _COLUMNS = (("mesh_energy", "mesh E", "{:.3f}"), ("contact_error_cm", "contact e
 
 
 def format_summary(summary: dict) -> str:
-    """One row per method."""
+    """One row per method (a line saying so when there is none)."""
+    if not summary:
+        return "no clip was retargeted: nothing to report"
     head = ["method", "clips", "frames"] + [c[1] for c in _COLUMNS]
     rows = [[m, str(s["clips"]), str(s["frames"])]
             + ["-" if s[k] is None else f.format(s[k]) for k, _, f in _COLUMNS]

@@ -197,6 +197,12 @@ class Scene:
     def forward(self) -> None:
         mujoco.mj_forward(self.model, self.data)
 
+    def reset(self) -> None:
+        """Clear every piece of simulation state (time, controls, the solver's warm start,
+        contacts, warnings): after this and setting a state, a step depends only on that
+        state and the controls, so a seed fixes an episode exactly."""
+        mujoco.mj_resetData(self.model, self.data)
+
     def step(self, n_substeps: int) -> bool:
         """Advance ``n_substeps`` physics steps; False if the simulation became unstable."""
         m, d = self.model, self.data

@@ -18,8 +18,9 @@ import optuna
 from stable_baselines3.common.logger import Logger
 
 from sb3_synagent.callbacks.evaluation import TrialEval
-from sb3_synagent.training.run import ALGOS, make_env, split_settings
-from sb3_synagent.training.zoo import load_hyperparams
+from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.training.run import ALGOS, make_env, resolve_paths
+from sb3_synagent.training.zoo import load_entry
 
 
 def sample_mappo(trial: optuna.Trial) -> dict[str, Any]:
@@ -60,7 +61,10 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
     if pruner not in PRUNERS:
         raise KeyError(f"unknown pruner '{pruner}'; known: {', '.join(PRUNERS)}")
     cls = ALGOS[algo]
-    run, base = split_settings(load_hyperparams(conf, env_id, cls))
+    entry = load_entry(conf, env_id, cls)
+    base = entry.model_kwargs()
+    env_kwargs = resolve_paths({**entry.env_kwargs, **(env_overrides or {})})
+    scene_config(env_id, **env_kwargs)  # every option checked before the study is made
     log_folder = Path(log_folder)
     log_folder.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
@@ -70,11 +74,10 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}
-        env_kwargs = {**run["env_kwargs"], **(env_overrides or {})}
-        env = make_env(env_id, run["n_envs"], env_kwargs, seed + trial.number, run["normalize"])
+        env = make_env(env_id, entry.n_envs, env_kwargs, seed + trial.number, entry.normalize)
         evaluation = TrialEval(trial, env_id, env_kwargs, n_timesteps // n_evaluations)
         try:
-            model = cls(run["policy"], env, seed=seed + trial.number, device="cpu", **hp)
+            model = cls(entry.policy, env, seed=seed + trial.number, device="cpu", **hp)
             model.set_logger(Logger(None, []))  # no files; Optuna's storage keeps the results
             model.learn(n_timesteps, callback=evaluation)
             return evaluation.last

@@ -1,9 +1,12 @@
 """One training run: environment from its id, algorithm from the zoo file, a run folder.
 
-The run folder (``<log_folder>/<algo>/<env>_<n>``) holds ``config.json`` (the entry used, as
-written, and the resolved settings), ``provenance.json`` (seed, command, package version, git
-revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` (and TensorBoard event
-files) and ``final.zip``.
+The run folder (``<log_folder>/<algo>/<env>_<n>``, the number taken atomically, so runs
+started together never share one) holds ``config.json`` (the entry used, as written, and the
+resolved settings; dataset paths absolute), ``provenance.json`` (seed, command, package
+version, git revision), ``checkpoints/`` (resumable after a kill), ``progress.csv`` (and
+TensorBoard event files), and at the end ``vecnormalize.npz`` (when normalised) and
+``final.zip``. Every value is checked before the folder is made. Ctrl-C saves a checkpoint and
+raises :class:`TrainingInterrupted`, which says where it is.
 """
 
 from __future__ import annotations
@@ -18,19 +21,37 @@ from typing import Any
 from stable_baselines3 import PPO
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import configure
-from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor, VecNormalize
+from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from sb3_synagent.algos import MAPPO
-from sb3_synagent.callbacks.checkpoint import ResumableCheckpoint, resume
+from sb3_synagent.callbacks.checkpoint import (
+    STATS,
+    ResumableCheckpoint,
+    find_vecnormalize,
+    resume,
+    save_checkpoint,
+    save_stats,
+)
 from sb3_synagent.callbacks.evaluation import ImitationEval
+from sb3_synagent.callbacks.logging import EpisodeTerms
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import SCENES
-from sb3_synagent.envs.registry import GYM_IDS
-from sb3_synagent.training.zoo import load_hyperparams
+from sb3_synagent.envs.registry import GYM_IDS, scene_config
+from sb3_synagent.training.zoo import ZooEntry, load_entry
 from sb3_synagent.wrappers import make_selfplay_env
 
 ALGOS = {"ppo": PPO, "mappo": MAPPO}
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Ctrl-C during training: a checkpoint was saved; ``run_dir`` and ``checkpoint`` say
+    where (continue with ``--resume``)."""
+
+    def __init__(self, run_dir: Path, checkpoint: Path):
+        super().__init__(f"interrupted: checkpoint saved in {checkpoint}; continue the run "
+                         f"with --resume {run_dir}")
+        self.run_dir, self.checkpoint = run_dir, checkpoint
 
 
 class TqdmProgress(BaseCallback):
@@ -39,7 +60,7 @@ class TqdmProgress(BaseCallback):
     def __init__(self, total: int):
         super().__init__()
         self.total = total
-        self.bar = None
+        self.bar: Any = None
 
     def _on_training_start(self) -> None:
         from tqdm import tqdm
@@ -55,11 +76,12 @@ class TqdmProgress(BaseCallback):
         self.bar.close()
 
 
-def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any):
+def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any) -> VecEnv:
     """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
     copies of the Gymnasium env."""
     if env_id not in SCENES:
         raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
+    vec: VecEnv
     if env_id in GYM_IDS:
         import gymnasium as gym
 
@@ -76,28 +98,43 @@ def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: A
     return vec
 
 
-def split_settings(hp: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """``(run settings, algorithm arguments)`` of a zoo entry: the run's ``n_envs``,
-    ``n_timesteps``, ``env_kwargs``, ``normalize`` (its kwargs, or a bool) and ``policy``."""
-    hp = dict(hp)
-    hp.pop("_entry", None)
-    hp.pop("_raw", None)
-    run = {"n_envs": int(hp.pop("n_envs", 1)), "n_timesteps": int(hp.pop("n_timesteps", 0)),
-           "env_kwargs": dict(hp.pop("env_kwargs", {}) or {}),
-           "policy": hp.pop("policy", "MlpPolicy")}
-    normalize = hp.pop("normalize", False)
-    run["normalize"] = hp.pop("normalize_kwargs", None) or normalize
-    return run, hp
+def resolve_paths(env_kwargs: dict[str, Any]) -> dict[str, Any]:
+    """``env_kwargs`` with the dataset folder made absolute (a run is read from anywhere)."""
+    out = dict(env_kwargs)
+    if isinstance(out.get("dataset"), (str, Path)):
+        out["dataset"] = str(Path(out["dataset"]).expanduser().resolve())
+    return out
 
 
-def _new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
+def new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
+    """``<log_folder>/<algo>/<env>_<n>`` with the next free ``n``, created atomically: two
+    runs started at once get two numbers."""
     base = log_folder / algo
+    base.mkdir(parents=True, exist_ok=True)
     stem = env_id.replace("/", "_")
     n = 1 + max([int(p.name.rsplit("_", 1)[1]) for p in base.glob(f"{stem}_*")
                  if p.name.rsplit("_", 1)[1].isdigit()] or [0])
-    run = base / f"{stem}_{n}"
-    run.mkdir(parents=True)
-    return run
+    while True:
+        run = base / f"{stem}_{n}"
+        try:
+            run.mkdir()
+            return run
+        except FileExistsError:
+            n += 1
+
+
+def _stored_entry(run_dir: Path, entry: ZooEntry, conf: str | Path) -> dict:
+    """The run's ``config.json``, refusing a ``conf`` whose entry differs from the one the run
+    was started with (the run keeps its settings)."""
+    config = json.loads((run_dir / "config.json").read_text())
+    if config.get("entry") != entry.raw:
+        old, new = config.get("entry", {}), entry.raw
+        diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
+        shown = "; ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:5])
+        raise ValueError(f"{conf}: its entry '{entry.name}' differs from the one "
+                         f"{run_dir} was started with ({shown}); resume with the same file, "
+                         "or start a new run")
+    return config
 
 
 def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = None,
@@ -108,8 +145,8 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
           callbacks: Sequence[BaseCallback] = ()) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
-    :param env_overrides: environment options over the file's ``env_kwargs`` (a resumed run
-        keeps the ones it was started with)
+    :param env_overrides: environment options over the file's ``env_kwargs`` (refused with
+        ``resume_run``: a resumed run keeps the ones it was started with)
     :param run_dir: the run folder (default: a new numbered one under ``log_folder``)
     :param eval_freq: evaluate every clip from frame 0 this often (``evaluations.csv``)
     :param init: called with the new model before training (e.g. to load weights)
@@ -117,43 +154,69 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
     if algo not in ALGOS:
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
     cls = ALGOS[algo]
-    hp = load_hyperparams(conf, env_id, cls)
-    raw = hp["_raw"]
-    run, hp = split_settings(hp)
-    n_envs, policy = run["n_envs"], run["policy"]
-    env_kwargs = {**run["env_kwargs"], **(env_overrides or {})}
-    if resume_run is not None:
-        env_kwargs = json.loads((Path(resume_run) / "config.json").read_text())["env_kwargs"]
-    total = int(n_timesteps or run["n_timesteps"])
+    entry = load_entry(conf, env_id, cls)
+    total = int(n_timesteps or entry.n_timesteps)
     if total < 1:
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
-    env = make_env(env_id, n_envs, env_kwargs, seed, run["normalize"])
+    if resume_run is not None:
+        if env_overrides:
+            raise ValueError(f"environment options {sorted(env_overrides)} given with "
+                             f"--resume: {resume_run} keeps the options it was started with "
+                             "(start a new run to change them)")
+        stored = _stored_entry(Path(resume_run), entry, conf)
+        env_kwargs = stored["env_kwargs"]
+    else:
+        given = {**entry.env_kwargs, **(env_overrides or {})}
+        env_kwargs = resolve_paths(given)
+    scene_config(env_id, **env_kwargs)  # every option checked before anything is made
+    env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize)
+    model = cls(entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs())
     if resume_run is not None:
         run_dir = Path(resume_run)
-        model = resume(cls(policy, env, seed=seed, device="cpu", **hp), run_dir)
+        resume(model, run_dir)
     else:
-        run_dir = _new_run_dir(Path(log_folder), algo, env_id) if run_dir is None else Path(
-            run_dir)
+        if run_dir is None:
+            run_dir = new_run_dir(Path(log_folder), algo, env_id)
+        run_dir = Path(run_dir)
         if (run_dir / "config.json").exists():
             raise FileExistsError(f"{run_dir} already holds a run; continue it with --resume "
                                   "or choose another folder")
         run_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_json(run_dir / "config.json", {
-            "algo": algo, "env_id": env_id, "conf": str(conf), "entry": raw,
-            "n_envs": n_envs, "n_timesteps": total, "env_kwargs": env_kwargs, "seed": seed})
+            "algo": algo, "env_id": env_id, "conf": str(Path(conf).resolve()),
+            "entry": entry.raw, "n_envs": entry.n_envs, "n_timesteps": total,
+            "env_kwargs": env_kwargs, "normalize": bool(entry.normalize),
+            "dataset_as_written": (env_overrides or {}).get(
+                "dataset", entry.env_kwargs.get("dataset")), "seed": seed})
         atomic_write_json(run_dir / "provenance.json", provenance(seed=seed))
-        model = cls(policy, env, seed=seed, device="cpu", **hp)
         if init is not None:
             init(model)
+    _learn(model, run_dir, env_id, env_kwargs, total, save_freq, eval_freq, progress,
+           callbacks, resumed=resume_run is not None)
+    norm = find_vecnormalize(env)
+    if norm is not None:
+        save_stats(norm, run_dir / STATS)  # before final.zip: final.zip present = both there
+    model.save(run_dir / "final.zip")
+    env.close()
+    return run_dir
+
+
+def _learn(model, run_dir: Path, env_id: str, env_kwargs: dict, total: int,
+           save_freq: int | None, eval_freq: int | None, progress: bool,
+           callbacks: Sequence[BaseCallback], resumed: bool) -> None:
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"]))
     every = save_freq or max(total // 10, 1)
-    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), *callbacks]
+    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), EpisodeTerms(),
+                                 *callbacks]
     if eval_freq:
         chain.append(ImitationEval(env_id, env_kwargs, eval_freq, run_dir))
     if progress:
         chain.append(TqdmProgress(total))
     remaining = max(total - model.num_timesteps, 0)
-    model.learn(remaining, callback=CallbackList(chain), reset_num_timesteps=resume_run is None)
-    model.save(run_dir / "final.zip")
-    env.close()
-    return run_dir
+    try:
+        model.learn(remaining, callback=CallbackList(chain), reset_num_timesteps=not resumed)
+    except KeyboardInterrupt as exc:
+        if isinstance(exc, TrainingInterrupted):
+            raise
+        checkpoint = save_checkpoint(model, run_dir)
+        raise TrainingInterrupted(run_dir, checkpoint) from None

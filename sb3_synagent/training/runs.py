@@ -19,60 +19,98 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
+from sb3_synagent.callbacks.checkpoint import MODEL, STATS, latest_checkpoint
 from sb3_synagent.training.run import ALGOS
+from sb3_synagent.training.zoo import policy_kwargs
 
 
 @dataclass
 class RunInfo:
-    """A run folder's ``config.json``, read and checked."""
+    """A run folder's ``config.json``, read and checked.
+
+    :param model: the model zip asked for (``--model RUN/checkpoints/step_.../model.zip``), or
+        None for the run's own choice (:meth:`model_path`)
+    """
 
     root: Path
     algo: str
     env_id: str
     env_kwargs: dict[str, Any]
     entry: dict[str, Any]
+    normalized: bool = False
+    model: Path | None = None
 
     @classmethod
     def read(cls, path: str | Path) -> RunInfo:
-        """From a run folder, or a model zip inside one (``final.zip``, ``checkpoints/...``)."""
+        """From a run folder, or a model zip inside one (``final.zip``, a checkpoint's
+        ``model.zip``)."""
         path = Path(path)
-        root = path if path.is_dir() else path.parent
-        for candidate in (root, root.parent):
-            if (candidate / "config.json").exists():
-                root = candidate
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: no such run folder or model file")
+        start = path if path.is_dir() else path.parent
+        for root in (start, *list(start.parents)[:3]):
+            if (root / "config.json").exists():
                 break
         else:
             raise FileNotFoundError(f"{path}: no config.json here or above; give the run "
                                     "folder made by 'synagent train' or 'synagent stage1'")
         conf = root / "config.json"
-        raw = json.loads(conf.read_text())
+        try:
+            raw = json.loads(conf.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{conf}: not JSON ({exc})") from None
         for key in ("algo", "env_id", "entry"):
             if key not in raw:
                 raise KeyError(f"{conf}: field '{key}' missing")
         if raw["algo"] not in ALGOS:
             raise ValueError(f"{conf}: field 'algo' is '{raw['algo']}', not one of "
                              f"{', '.join(ALGOS)}")
-        return cls(root, raw["algo"], raw["env_id"], dict(raw.get("env_kwargs", {})),
-                   dict(raw["entry"]))
+        entry = dict(raw["entry"])
+        normalized = bool(raw.get("normalize", entry.get("normalize_kwargs")
+                                  or entry.get("normalize", False)))
+        return cls(root, raw["algo"], raw["env_id"], dict(raw.get("env_kwargs", {})), entry,
+                   normalized, path if path.is_file() else None)
 
     def model_path(self) -> Path:
-        for rel in ("final.zip", "checkpoints/last.zip"):
-            if (self.root / rel).exists():
-                return self.root / rel
-        raise FileNotFoundError(f"{self.root}: neither final.zip nor checkpoints/last.zip")
+        """The zip asked for, else ``final.zip``, else the newest complete checkpoint's."""
+        if self.model is not None:
+            return self.model
+        if (self.root / "final.zip").exists():
+            return self.root / "final.zip"
+        folder = latest_checkpoint(self.root)
+        if folder is None:
+            raise FileNotFoundError(f"{self.root}: neither final.zip nor a complete "
+                                    "checkpoint (the run has not saved a model yet)")
+        return folder / MODEL
 
     def normalizer_path(self) -> Path | None:
-        path = self.root / "checkpoints" / "vecnormalize.npz"
-        return path if path.exists() else None
+        """The observation statistics that go with :meth:`model_path` (the ``vecnormalize.npz``
+        beside it), None for a run trained without normalisation; a normalised run whose file
+        is missing is an error naming the file."""
+        if not self.normalized:
+            return None
+        path = self.model_path().parent / STATS
+        if not path.exists():
+            raise FileNotFoundError(f"{path}: missing; {self.root} was trained with "
+                                    "normalize: true and its policy needs these statistics")
+        return path
 
 
 def read_weights(model_zip: str | Path) -> dict[str, torch.Tensor]:
     """The policy's state dict in an SB3 model zip (tensors only, ``weights_only=True``)."""
-    with zipfile.ZipFile(model_zip) as z:
-        if "policy.pth" not in z.namelist():
-            raise KeyError(f"{model_zip}: field 'policy.pth' missing; not an SB3 model file")
-        return torch.load(io.BytesIO(z.read("policy.pth")), map_location="cpu",
-                          weights_only=True)
+    try:
+        with zipfile.ZipFile(model_zip) as z:
+            if "policy.pth" not in z.namelist():
+                raise KeyError(f"{model_zip}: field 'policy.pth' missing; not an SB3 model "
+                               "file")
+            data = z.read("policy.pth")
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise ValueError(f"{model_zip}: not a readable model zip ({exc})") from None
+    try:
+        return torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch raises several kinds for a bad file
+        raise ValueError(f"{model_zip}: policy.pth is not a tensor file readable with "
+                         f"weights_only=True ({type(exc).__name__}: {exc})") from None
 
 
 def build_policy(info: RunInfo, observation_space: spaces.Space, action_space: spaces.Space,
@@ -83,7 +121,8 @@ def build_policy(info: RunInfo, observation_space: spaces.Space, action_space: s
     if alias not in algo.policy_aliases:
         raise KeyError(f"{info.root / 'config.json'}: policy '{alias}' is not one of "
                        f"{', '.join(algo.policy_aliases)}")
-    kwargs = dict(info.entry.get("policy_kwargs") or {})
+    kwargs = policy_kwargs(algo.policy_aliases[alias], info.entry.get("policy_kwargs"),
+                           str(info.root / "config.json"), "entry.policy_kwargs")
     policy = algo.policy_aliases[alias](observation_space, action_space, lambda _: 0.0,
                                         **kwargs)
     policy.load_state_dict(read_weights(model_zip or info.model_path()))

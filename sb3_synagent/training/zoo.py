@@ -1,37 +1,62 @@
-"""rl-baselines3-zoo style hyperparameter files, read safely.
+"""rl-baselines3-zoo style hyperparameter files, read safely and checked value by value.
 
 A YAML file maps environment ids (or ``default``) to hyperparameters: ``n_envs``,
 ``n_timesteps``, ``policy``, ``policy_kwargs``, ``env_kwargs``, ``normalize`` and the
 algorithm's own arguments under their SB3 names. The zoo evaluates Python strings found in such
 files (``policy_kwargs: "dict(net_arch=[64])"``); we never do: write mappings as YAML mappings.
-Schedules are written ``lin_<value>`` (linear decay to 0), as in the zoo.
+Schedules are written ``lin_<value>`` (linear decay to 0), as in the zoo; ``activation_fn``
+is a ``torch.nn`` class name (``ReLU``, ``Tanh``, ``nn.SiLU``).
+
+Every value is checked against its type before anything is built
+(:mod:`~sb3_synagent.common.schema`): the algorithm's arguments against the types of its
+constructors' signatures, ``policy_kwargs`` against the policy class's, ``env_kwargs`` against
+:class:`~sb3_synagent.envs.config.EnvConfig`, ``normalize`` against ``VecNormalize``'s. Numbers
+written ``1e-3`` (a string to PyYAML) are numbers.
 """
 
 from __future__ import annotations
 
-import inspect
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
+from stable_baselines3.common.vec_env import VecNormalize
+from torch import nn
+
+from sb3_synagent.common.schema import (
+    ConfigValueError,
+    NonNegativeInt,
+    PositiveInt,
+    check_fields,
+    check_value,
+    signature_types,
+)
+from sb3_synagent.envs.config import EnvConfig
 
 RUN_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "env_kwargs", "normalize",
             "normalize_kwargs"}
 REFUSED = {"env_wrapper", "callback", "frame_stack", "vec_env_wrapper"}
+_NOT_FROM_FILES = {"self", "policy", "env", "_init_setup_model", "seed", "device", "verbose",
+                   "tensorboard_log", "policy_kwargs", "supported_action_spaces",
+                   "support_multi_env", "monitor_wrapper"}
+_POLICY_SKIP = {"self", "observation_space", "action_space", "lr_schedule"}
+
+
+def _inits(cls: type) -> list:
+    return [c.__dict__["__init__"] for c in cls.__mro__ if "__init__" in c.__dict__
+            and c is not object]
+
+
+def algorithm_types(algo: type) -> dict[str, Any]:
+    """The algorithm's constructor arguments a file may set -> their types (through its
+    bases: keyword arguments a subclass passes on are typed by the base that takes them)."""
+    return signature_types(*_inits(algo), skip=_NOT_FROM_FILES)
 
 
 def algorithm_arguments(algo: type) -> set[str]:
     """Keyword arguments the algorithm's constructors accept (through its bases)."""
-    names: set[str] = set()
-    for cls in algo.__mro__:
-        init = cls.__dict__.get("__init__")
-        if init is None:
-            continue
-        for p in inspect.signature(init).parameters.values():
-            if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY):
-                names.add(p.name)
-    return names - {"self", "policy", "env", "_init_setup_model", "seed", "device", "verbose",
-                    "tensorboard_log"}
+    return set(algorithm_types(algo))
 
 
 def _schedule(value: Any, where: str):
@@ -39,13 +64,83 @@ def _schedule(value: Any, where: str):
         try:
             start = float(value[4:])
         except ValueError:
-            raise ValueError(f"{where}: '{value}' is not a schedule (lin_<number>)") from None
+            raise ConfigValueError(f"{where} = {value!r}: not a schedule (lin_<number>)"
+                                   ) from None
         return lambda progress: progress * start
     return value
 
 
-def load_hyperparams(path: str | Path, env_id: str, algo: type) -> dict[str, Any]:
-    """The hyperparameters for ``env_id`` (its own entry, else ``default``), validated."""
+def _activation(value: Any, where: str) -> Any:
+    if not isinstance(value, str):
+        return value
+    name = value.removeprefix("nn.").removeprefix("torch.nn.")
+    cls = getattr(nn, name, None)
+    if not (isinstance(cls, type) and issubclass(cls, nn.Module)):
+        choices = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
+        raise ConfigValueError(f"{where} = {value!r}: not a torch.nn activation (e.g. "
+                               f"{', '.join(choices)})")
+    return cls
+
+
+def policy_kwargs(policy_cls: type, values: Any, source: str, where: str) -> dict[str, Any]:
+    """``policy_kwargs`` checked against ``policy_cls``'s constructor (and its bases'), with
+    ``activation_fn`` names turned into ``torch.nn`` classes."""
+    if values is None:
+        return {}
+    if isinstance(values, str):
+        raise ConfigValueError(f"{source}: field '{where}': write it as a YAML mapping, not a "
+                               "Python string (we never evaluate strings)")
+    values = dict(check_value(dict[str, Any], values, source, where))
+    if "activation_fn" in values:
+        values["activation_fn"] = _activation(values["activation_fn"],
+                                              f"{source}: field '{where}.activation_fn'")
+    types = signature_types(*_inits(policy_cls), skip=_POLICY_SKIP)
+    return check_fields(types, values, source, f"{where}.")
+
+
+def normalize_kwargs(values: Any, source: str, where: str) -> dict[str, Any] | bool:
+    """``normalize``: a bool, or ``VecNormalize``'s keyword arguments (checked)."""
+    if isinstance(values, dict):
+        types = signature_types(VecNormalize.__init__, skip={"self", "venv", "norm_obs_keys"})
+        return check_fields(types, values, source, f"{where}.")
+    return bool(check_value(bool, values, source, where))
+
+
+@dataclass
+class ZooEntry:
+    """One entry of a zoo file, checked.
+
+    :param name: the entry used (the environment id, or ``default``)
+    :param raw: its values as written (saved in a run's ``config.json``)
+    :param n_envs: environments (scenes, for the self-play ids)
+    :param n_timesteps: environment steps (0: not set in the file)
+    :param policy: the policy alias
+    :param policy_kwargs: the policy's arguments (checked, activation classes resolved)
+    :param env_kwargs: environment options (checked against ``EnvConfig``)
+    :param normalize: False, True or ``VecNormalize``'s arguments
+    :param algo_kwargs: the algorithm's other arguments (checked, schedules built)
+    """
+
+    name: str
+    raw: dict[str, Any]
+    n_envs: int = 1
+    n_timesteps: int = 0
+    policy: str = "MlpPolicy"
+    policy_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    normalize: Any = False
+    algo_kwargs: dict[str, Any] = field(default_factory=dict)
+
+    def model_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for the algorithm's constructor besides policy, env and seed."""
+        out = dict(self.algo_kwargs)
+        if self.policy_kwargs:
+            out["policy_kwargs"] = dict(self.policy_kwargs)
+        return out
+
+
+def read_zoo_file(path: str | Path) -> dict[str, Any]:
+    """The file's mapping of entries (safe YAML)."""
     path = Path(path)
     try:
         data = yaml.safe_load(path.read_text())
@@ -53,26 +148,71 @@ def load_hyperparams(path: str | Path, env_id: str, algo: type) -> dict[str, Any
         raise ValueError(f"{path}: not valid YAML ({exc})") from exc
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping of environment ids to hyperparameters")
+    return data
+
+
+def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEntry:
+    """The checked :class:`ZooEntry` of ``raw`` (entry ``key`` of ``source``) for ``algo``."""
+    if not isinstance(raw, dict):
+        raise ConfigValueError(f"{source}: field '{key}' must be a mapping of hyperparameters")
+    types = algorithm_types(algo)
+    entry = ZooEntry(key, dict(raw))
+    aliases = getattr(algo, "policy_aliases", {})
+    for name, value in raw.items():
+        where = f"{key}.{name}"
+        if name in REFUSED:
+            raise ConfigValueError(f"{source}: field '{where}': not supported (the zoo "
+                                   "evaluates it as Python code; we do not run code from "
+                                   "configuration files)")
+        if name not in RUN_KEYS and name not in types:
+            raise ConfigValueError(f"{source}: field '{where}' = {value!r}: unknown "
+                                   f"hyperparameter for {algo.__name__} (known: "
+                                   f"{', '.join(sorted(RUN_KEYS | set(types)))})")
+    if "n_envs" in raw:
+        entry.n_envs = check_value(PositiveInt, raw["n_envs"], source, f"{key}.n_envs")
+    if "n_timesteps" in raw:
+        entry.n_timesteps = int(check_value(NonNegativeInt, _int_like(raw["n_timesteps"]),
+                                            source, f"{key}.n_timesteps"))
+    if "policy" in raw:
+        entry.policy = check_value(str, raw["policy"], source, f"{key}.policy")
+        if entry.policy not in aliases:
+            raise ConfigValueError(f"{source}: field '{key}.policy' = {entry.policy!r}: not "
+                                   f"one of {', '.join(aliases)}")
+    if entry.policy in aliases:
+        entry.policy_kwargs = policy_kwargs(aliases[entry.policy], raw.get("policy_kwargs"),
+                                            source, f"{key}.policy_kwargs")
+    env_kwargs = raw.get("env_kwargs") or {}
+    if isinstance(env_kwargs, str):
+        raise ConfigValueError(f"{source}: field '{key}.env_kwargs': write it as a YAML "
+                               "mapping, not a Python string (we never evaluate strings)")
+    entry.env_kwargs = EnvConfig.check_values(env_kwargs, source, f"{key}.env_kwargs.")
+    norm = raw.get("normalize_kwargs") or raw.get("normalize", False)
+    entry.normalize = normalize_kwargs(norm, source, f"{key}.normalize")
+    for name, value in raw.items():
+        if name in RUN_KEYS:
+            continue
+        value = _schedule(value, f"{source}: field '{key}.{name}'")
+        entry.algo_kwargs[name] = check_value(types[name], value, source, f"{key}.{name}")
+    return entry
+
+
+def _int_like(value: Any) -> Any:
+    """``1e6`` (a float, or a string to PyYAML) as the integer it writes."""
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            return value
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+def load_entry(path: str | Path, env_id: str, algo: type) -> ZooEntry:
+    """The checked entry for ``env_id`` (its own, else ``default``) of the file ``path``."""
+    data = read_zoo_file(path)
     key = env_id if env_id in data else "default" if "default" in data else None
     if key is None:
         raise KeyError(f"{path}: no entry '{env_id}' and no 'default' (entries: "
                        f"{', '.join(map(str, data))})")
-    hp = dict(data[key] or {})
-    raw = dict(hp)
-    allowed = RUN_KEYS | algorithm_arguments(algo)
-    for name, value in hp.items():
-        where = f"{path}: field '{key}.{name}'"
-        if name in REFUSED:
-            raise ValueError(f"{where}: not supported (the zoo evaluates it as Python code; "
-                             "we do not run code from configuration files)")
-        if name not in allowed:
-            raise ValueError(f"{where}: unknown hyperparameter for {algo.__name__}")
-        if name in ("policy_kwargs", "env_kwargs", "normalize_kwargs") and isinstance(value,
-                                                                                     str):
-            raise ValueError(f"{where}: write it as a YAML mapping, not a Python string (we "
-                             "never evaluate strings)")
-    for name in ("learning_rate", "clip_range"):
-        if name in hp:
-            hp[name] = _schedule(hp[name], f"{path}: field '{key}.{name}'")
-    hp["_entry"], hp["_raw"] = key, raw  # the entry's name and its values as written
-    return hp
+    return check_entry(data[key] or {}, key, algo, str(path))

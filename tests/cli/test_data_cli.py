@@ -41,11 +41,12 @@ def test_import_reports_bad_files_and_strict_fails(synth_dataset, tmp_path, caps
     torch.save(torch.as_tensor(x, dtype=torch.float32), src / "s1_woodchair_000.pt")
     x[3, 10] = np.nan
     torch.save(torch.as_tensor(x, dtype=torch.float32), src / "s1_woodchair_001.pt")
-    assert main(["data", "import", "intermimic", str(src), "--out", str(tmp_path / "o")]) == 0
+    assert main(["data", "import", "intermimic", str(src), "--out", str(tmp_path / "o"),
+                 "--catalogue-objects"]) == 0
     out = capsys.readouterr().out
     assert "imported 1 clip(s), 1 bad file(s)" in out and "s1_woodchair_001.pt" in out
     assert main(["data", "import", "intermimic", str(src), "--out", str(tmp_path / "o2"),
-                 "--strict"]) == 2
+                 "--strict", "--catalogue-objects"]) == 2
     assert "local_rot_expmap" in capsys.readouterr().err
 
 

@@ -56,7 +56,7 @@ def test_clips_for_another_body_need_retargeting_or_direct_transfer(synth_datase
 
 
 def test_unknown_option_and_missing_clips_are_named(agent_dataset):
-    with pytest.raises(KeyError, match="speed"):
+    with pytest.raises(ValueError, match="my.yml: field 'speed' is unknown"):
         EnvConfig.from_dict({"dataset": "x", "speed": 2}, "my.yml")
     with pytest.raises(KeyError, match="nope"):
         _env(agent_dataset, clips=("nope",))

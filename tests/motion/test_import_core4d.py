@@ -97,7 +97,7 @@ def test_unknown_object_is_named(pair_clip, tmp_path):
     _write_sequence(tmp_path / "src" / "a", pair_clip)
     with pytest.raises(KeyError, match="unknown object 'spaceship'"):
         import_core4d(tmp_path / "src", tmp_path / "out", 30.0, "y", "spaceship",
-                      allow_pickle=True)
+                      allow_pickle=True, catalogue=True)
 
 
 def test_folder_of_sequences_skips_bad_ones(pair_clip, tmp_path):
@@ -106,6 +106,7 @@ def test_folder_of_sequences_skips_bad_ones(pair_clip, tmp_path):
     _write_sequence(src / "b", pair_clip)
     (src / "b" / "person1_poses.npz").unlink()
     report = import_core4d(src, tmp_path / "out", fps=30.0, up_axis="y",
-                           object_name=pair_clip.object_name, allow_pickle=True)
+                           object_name=pair_clip.object_name, allow_pickle=True,
+                           catalogue=True)
     assert [c.name for c in report.clips] == ["a"] and len(report.failures) == 1
     assert Dataset.load(tmp_path / "out").clip("a").n_agents == 2

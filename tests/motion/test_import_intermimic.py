@@ -95,7 +95,7 @@ def test_mixed_folder_imports_good_files_and_names_bad_ones(good_tensor, tmp_pat
     _write(src / "s1_woodchair_000.pt", x)
     _write(src / "s1_woodchair_001.pt", _bad(x, "nan"))
     _write(src / "s1_spaceship_000.pt", x)
-    report = import_intermimic(src, tmp_path / "out")
+    report = import_intermimic(src, tmp_path / "out", catalogue=True)
     assert [c.name for c in report.clips] == ["s1_woodchair_000"]
     bad = dict(report.failures)
     assert set(bad) == {str(src / n) for n in ("s1_box_small_000.pt", "s1_woodchair_001.pt",
@@ -104,7 +104,7 @@ def test_mixed_folder_imports_good_files_and_names_bad_ones(good_tensor, tmp_pat
     ds = Dataset.load(tmp_path / "out")
     assert ds.names() == ["s1_woodchair_000"] and "woodchair" in ds.objects
     with pytest.raises(MotionFormatError):
-        import_intermimic(src, tmp_path / "strict", strict=True)
+        import_intermimic(src, tmp_path / "strict", strict=True, catalogue=True)
 
 
 @pytest.mark.slow

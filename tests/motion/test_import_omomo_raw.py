@@ -103,7 +103,7 @@ def test_mixed_file_keeps_good_sequences(sequence, tmp_path):
     unknown = dict(good, seq_name="sub3_spaceship_000")
     broken = dict(good, seq_name="sub3_woodchair_008", trans=good["trans"][:, :1])
     path = _dump(tmp_path / "mixed.p", [good, unknown, broken])
-    report = import_omomo_raw(path, tmp_path / "out", allow_pickle=True)
+    report = import_omomo_raw(path, tmp_path / "out", allow_pickle=True, catalogue=True)
     assert [c.name for c in report.clips] == ["sub3_woodchair_007"]
     reasons = " | ".join(why for _, why in report.failures)
     assert "spaceship" in reasons and "'trans'" in reasons and len(report.failures) == 2

@@ -165,12 +165,14 @@ def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
 
 
 @pytest.mark.parametrize("stage, message", [
-    ({"noise_radians": 0}, "field 'stage1.noise_radians' must be a positive number"),
-    ({"warm_start_samples": -5}, "field 'stage1.warm_start_samples' must be an integer >= 0"),
-    ({"eval_freq": 0.5}, "field 'stage1.eval_freq' must be an integer >= 1"),
-    ({"warm_start_noise": 0.02}, "field 'stage1.warm_start_noise' must be a list of radians"),
-    ({"critic_warmup_steps": "10k"}, "field 'stage1.critic_warmup_steps' must be an integer"),
-    ({"warm_up": 3}, "field 'stage1.warm_up' is unknown"),
+    ({"noise_radians": 0}, r"field 'stage1.noise_radians' = 0: .*expected float > 0 or null"),
+    ({"warm_start_samples": -5}, r"field 'stage1.warm_start_samples' = -5: .*int >= 0"),
+    ({"eval_freq": 0.5}, r"field 'stage1.eval_freq' = 0.5: .*expected int > 0"),
+    ({"warm_start_noise": 0.02}, r"field 'stage1.warm_start_noise' = 0.02: .*a list of float"),
+    ({"warm_start_noise": []}, r"field 'stage1.warm_start_noise' needs at least one level"),
+    ({"critic_warmup_steps": "10k"}, r"field 'stage1.critic_warmup_steps' = '10k'"),
+    ({"per_subset": "sometimes"}, r"field 'stage1.per_subset' = 'sometimes'"),
+    ({"warm_up": 3}, r"field 'stage1.warm_up' is unknown"),
 ])
 def test_bad_stage1_settings_name_the_file_and_field(tmp_path, stage, message):
     from sb3_synagent.pipeline.stage1 import Stage1Settings

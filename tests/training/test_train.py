@@ -9,7 +9,8 @@ import pytest
 
 from sb3_synagent.algos import MAPPO
 from sb3_synagent.cli.main import main
-from sb3_synagent.training.zoo import load_hyperparams
+from sb3_synagent.callbacks.checkpoint import latest_checkpoint
+from sb3_synagent.training.zoo import load_entry
 
 
 def _conf(tmp_path, dataset, extra=""):
@@ -46,11 +47,13 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     assert config["entry"]["learning_rate"] == "lin_3e-4" and config["seed"] == 3
     prov = json.loads((run / "provenance.json").read_text())
     assert prov["seed"] == 3 and prov["version"] and "command" in prov
-    for name in ("final.zip", "checkpoints/last.zip", "checkpoints/vecnormalize.npz",
-                 "progress.csv"):
+    for name in ("final.zip", "vecnormalize.npz", "progress.csv"):
         assert (run / name).exists(), name
-    state = json.loads((run / "checkpoints" / "state.json").read_text())
+    last = latest_checkpoint(run)
+    assert (last / "model.zip").exists() and (last / "vecnormalize.npz").exists()
+    state = json.loads((last / "state.json").read_text())
     assert state["num_timesteps"] == 64
+    assert config["env_kwargs"]["dataset"] == str(agent_dataset.root.resolve())
     # TensorBoard event files with the same scalars as progress.csv
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
@@ -64,7 +67,8 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     # continue the same run to 128 steps: history kept, steps continue
     assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
                  str(conf), "-n", "128", "--resume", str(run), "--save-freq", "32"]) == 0
-    assert json.loads((run / "checkpoints" / "state.json").read_text())["num_timesteps"] == 128
+    state = json.loads((latest_checkpoint(run) / "state.json").read_text())
+    assert state["num_timesteps"] == 128
     first = list(csv.DictReader(open(run / "progress.0.csv")))
     second = list(csv.DictReader(open(run / "progress.csv")))
     assert first and second
@@ -72,13 +76,14 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra, message", [
-    ("  gamma_typo: 0.9", "field 'SynAgent/DuoImitation-v0.gamma_typo': unknown hyperparameter"),
+    ("  gamma_typo: 0.9", "field 'SynAgent/DuoImitation-v0.gamma_typo' = 0.9: unknown "
+     "hyperparameter"),
     ("  callback: my.module.Callback", "not supported"),
 ])
 def test_bad_hyperparameters_are_named_with_their_file(agent_dataset, tmp_path, extra, message):
     conf = _conf(tmp_path, agent_dataset.root, extra)
     with pytest.raises(ValueError, match=message) as err:
-        load_hyperparams(conf, "SynAgent/DuoImitation-v0", MAPPO)
+        load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
     assert "tiny.yml" in str(err.value)
 
 
@@ -86,7 +91,7 @@ def test_python_strings_are_never_evaluated(tmp_path):
     conf = tmp_path / "z.yml"
     conf.write_text('default:\n  policy_kwargs: "dict(net_arch=[64])"\n')
     with pytest.raises(ValueError, match="not a Python string"):
-        load_hyperparams(conf, "SynAgent/DuoImitation-v0", MAPPO)
+        load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
     assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
                  str(conf), "-f", str(tmp_path)]) == 2
 

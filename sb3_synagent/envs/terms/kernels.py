@@ -34,10 +34,15 @@ def body_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, near_
     out = np.zeros((n, 5))
     near = np.empty(b)
     for i in range(n):
+        # softmax(-k d) computed as exp(-k (d - min d)): the same weights, and the largest
+        # is exp(0) = 1, so the sum never underflows to 0 however far the bodies are
+        dmin = np.inf
+        for j in range(b):
+            near[j] = np.sqrt(rig[i, j, 0] ** 2 + rig[i, j, 1] ** 2 + rig[i, j, 2] ** 2)
+            dmin = min(dmin, near[j])
         total = 0.0
         for j in range(b):
-            d = np.sqrt(rig[i, j, 0] ** 2 + rig[i, j, 1] ** 2 + rig[i, j, 2] ** 2)
-            near[j] = np.exp(-near_object * d)
+            near[j] = np.exp(-near_object * (near[j] - dmin))
             total += near[j]
         for j in range(b):
             w = 0.5 / b + 0.5 * near[j] / total

@@ -13,8 +13,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_synagent.common.schema import NonNegativeFloat
 from sb3_synagent.envs.terms import kernels
 
+
+#: The deviations, in the order the compiled reward reports them.
+DEVIATION_NAMES = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos",
+                   "object_rot", "object_vel", "object_angvel", "ig")
+#: ``lambda_k`` per deviation when a config names none.
+DEFAULT_DEVIATION = {"body_pos": 20.0, "body_rot": 2.0, "body_vel": 0.05, "body_angvel": 0.005,
+                     "object_pos": 20.0, "object_rot": 2.0, "object_vel": 0.1,
+                     "object_angvel": 0.01, "ig": 20.0}
 
 
 @dataclass(frozen=True)
@@ -22,7 +31,8 @@ class RewardWeights:
     """The lambdas (the same for every object, clip and stage, as the paper insists).
 
     :param deviation: ``lambda_k`` per deviation name (``body_pos`` in m^2, ``body_rot`` in rad^2,
-        velocities in (m/s)^2 and (rad/s)^2)
+        velocities in (m/s)^2 and (rad/s)^2); names left out keep their defaults
+        (:data:`DEFAULT_DEVIATION`), an unknown name is an error
     :param contact: ``lambda_c`` on the mean contact mismatch
     :param joint_vel: ``lambda_v`` on the mean absolute hinge velocity, per rad/s
     :param force: ``lambda_f`` on the largest body-object contact force, per newton
@@ -30,16 +40,20 @@ class RewardWeights:
     :param near_object: bodies near the object weigh more in ``body_pos``: ``exp(-k d)``
     """
 
-    deviation: dict[str, float] = field(default_factory=lambda: {
-        "body_pos": 20.0, "body_rot": 2.0, "body_vel": 0.05, "body_angvel": 0.005,
-        "object_pos": 20.0, "object_rot": 2.0, "object_vel": 0.1, "object_angvel": 0.01,
-        "ig": 20.0,
-    })
-    contact: float = 2.0
-    joint_vel: float = 0.002
-    force: float = 1e-4
-    trajectory: float = 5.0
-    near_object: float = 5.0
+    deviation: dict[str, NonNegativeFloat] = field(
+        default_factory=lambda: dict(DEFAULT_DEVIATION))
+    contact: NonNegativeFloat = 2.0
+    joint_vel: NonNegativeFloat = 0.002
+    force: NonNegativeFloat = 1e-4
+    trajectory: NonNegativeFloat = 5.0
+    near_object: NonNegativeFloat = 5.0
+
+    def __post_init__(self):
+        unknown = sorted(set(self.deviation) - set(DEVIATION_NAMES))
+        if unknown:
+            raise ValueError(f"field 'deviation.{unknown[0]}' is not a deviation (known: "
+                             f"{', '.join(DEVIATION_NAMES)})")
+        object.__setattr__(self, "deviation", {**DEFAULT_DEVIATION, **self.deviation})
 
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -51,11 +65,6 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     sign = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -1.0, 1.0)
     chord = np.sqrt(np.sum((a - sign * b) ** 2, axis=-1))
     return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
-
-
-#: The deviations, in the order the compiled reward reports them.
-DEVIATION_NAMES = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos",
-                   "object_rot", "object_vel", "object_angvel", "ig")
 
 
 def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],

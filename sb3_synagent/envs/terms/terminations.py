@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sb3_synagent.common.schema import NonNegativeInt
 from sb3_synagent.envs.terms.kernels import mean_distance
 
 
@@ -26,7 +27,7 @@ class TerminationThresholds:
     body_error: float = 0.5
     object_error: float = 0.5
     root_height: float = 0.3
-    hand_mismatch_frames: int = 10
+    hand_mismatch_frames: NonNegativeInt = 10
 
 
 def body_error_exceeded(pos: np.ndarray, ref: np.ndarray, limit: float) -> np.ndarray:

@@ -38,6 +38,8 @@ class ImportReport:
 
     clips: list[Clip] = field(default_factory=list)
     failures: list[tuple[str, str]] = field(default_factory=list)
+    #: clip name -> where its object came from (``catalogue:<name>`` or a file in the dataset)
+    objects: dict[str, str] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:
@@ -45,6 +47,11 @@ class ImportReport:
 
     def summary(self) -> str:
         lines = [f"imported {len(self.clips)} clip(s), {len(self.failures)} bad file(s)"]
+        by_source: dict[str, list[str]] = {}
+        for clip, source in self.objects.items():
+            by_source.setdefault(source, []).append(clip)
+        lines += [f"  object {source}: {len(names)} clip(s)"
+                  for source, names in sorted(by_source.items())]
         lines += [f"  skipped {src}: {why}" for src, why in self.failures]
         return "\n".join(lines)
 

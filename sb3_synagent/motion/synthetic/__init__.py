@@ -20,7 +20,7 @@ from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.rotations import matrix_to_quat
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
-from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.motion.dataset import Dataset, dataset_writer
 from sb3_synagent.motion.synthetic.scenes import ScriptError, pair_script, play, solo_script
 from sb3_synagent.objects.catalogue import CATALOGUE, make_object
 
@@ -82,14 +82,16 @@ def make_clip(name: str, object_name: str, shapes: Sequence[Sequence[float]], se
 def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = None,
                solo_per_subject: int = 3, pairs: int = 4, agent_shape: Sequence[float] | None
                = None, fps: float = DEFAULT_FPS, progress: bool = False,
-               solo_objects: Sequence[str] | None = None) -> Dataset:
-    """Write a synthetic dataset to ``out``.
+               solo_objects: Sequence[str] | None = None, overwrite: bool = False) -> Dataset:
+    """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
+    :func:`~sb3_synagent.motion.dataset.dataset_writer`).
 
     :param subjects: names from :data:`SUBJECT_SHAPES` and/or ``"agent"`` (the simulated
         agent's own shape, ``agent_shape``, default the template); all five subjects if None
     :param solo_per_subject: solo clips per subject (each with a different object)
     :param pairs: two-person clips (subjects paired in turn)
     :param solo_objects: objects of the solo clips (default :data:`SOLO_OBJECTS`)
+    :param overwrite: replace a dataset of ours already in ``out``
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -120,12 +122,20 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         jobs.append((f"pair_{a}_{b}_{{obj}}_{k:03d}", [shapes[a], shapes[b]], "pair",
                      [(str(o), int(sd)) for o, sd in zip(order, seeds)]))
-    ds = Dataset.create(out, name=Path(out).name, description="synthetic carry clips",
-                        created_by=provenance(
-                            generator="sb3_synagent.motion.synthetic", seed=seed,
-                            subjects={s: list(v) for s, v in shapes.items()},
-                            solo_per_subject=solo_per_subject, pairs=pairs, fps=fps,
-                            solo_objects=list(solo_pool)))
+    with dataset_writer(out, overwrite) as root:
+        ds = Dataset.create(root, name=Path(out).name, description="synthetic carry clips",
+                            created_by=provenance(
+                                generator="sb3_synagent.motion.synthetic", seed=seed,
+                                subjects={s: list(v) for s, v in shapes.items()},
+                                solo_per_subject=solo_per_subject, pairs=pairs, fps=fps,
+                                solo_objects=list(solo_pool)))
+        _play_jobs(ds, jobs, fps, progress)
+        ds.save()
+    return Dataset.load(out)
+
+
+def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
+    """Each job's first (object, seed) candidate that can be played, as a clip of ``ds``."""
     used: set[tuple[str, ...]] = set()
     items = jobs
     if progress:
@@ -149,5 +159,3 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
             break
         else:
             log.warning("no object could be played for %s", pattern)
-    ds.save()
-    return ds
