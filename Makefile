@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install test test-fast demo bench clean system-deps
+.PHONY: venv install test test-fast demo bench check clean system-deps
 
 system-deps:
 	@# Headless rendering (software EGL); needs root, skipped quietly otherwise.
@@ -37,16 +37,29 @@ demo: install
 	$(BIN)/synagent data info runs/demo/data
 	$(BIN)/synagent data check runs/demo/data
 	$(BIN)/synagent play --dataset runs/demo/data --pick pair --every 2 --out runs/demo/pair_carry.mp4
-	@# Stage I in small: carry excerpts on the agent's own body, a short solo + duo run
-	rm -rf runs/demo/tiny_full runs/demo/tiny_carry runs/demo/stage1
+	@# The shipped tiny Stage I duo model on the clips it was trained on: two agents carry to the end
 	$(BIN)/synagent data synth --out runs/demo/tiny_full --subjects agent \
-	    --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0
-	$(BIN)/synagent data excerpt runs/demo/tiny_full --out runs/demo/tiny_carry --seconds 2 --lead -1.5
-	$(BIN)/synagent stage1 --dataset runs/demo/tiny_carry --torch-threads 1 \
+	    --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0 --overwrite
+	$(BIN)/synagent data excerpt runs/demo/tiny_full --out runs/demo/tiny_carry --seconds 2 \
+	    --lead -1.5 --overwrite
+	$(BIN)/synagent eval imitation --model pretrained:stage1-tiny --dataset runs/demo/tiny_carry \
+	    --video agent_suitcase_002 --out runs/demo/pretrained/imitation
+	@# Stage I in small: a short solo + duo run (it learns, but cannot learn the carry this fast)
+	$(BIN)/synagent stage1 --dataset runs/demo/tiny_carry --torch-threads 1 --overwrite \
 	    --config zoo_configs/stage1_tiny.yml --out runs/demo/stage1 --steps 60000 20000
 	$(BIN)/synagent eval imitation --model runs/demo/stage1/all/duo \
 	    --intermimic runs/demo/stage1/all/solo --video agent_suitcase_002 \
 	    --out runs/demo/stage1/eval/imitation
+	@echo "shipped model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
+
+bench: install
+	$(BIN)/python benchmarks/env_throughput.py
+	$(BIN)/python benchmarks/training_throughput.py
+
+check: install
+	$(BIN)/ruff check sb3_synagent wrappers callbacks tests benchmarks examples
+	$(BIN)/ruff format --check sb3_synagent wrappers callbacks tests benchmarks examples
+	$(BIN)/mypy
 
 clean:
 	rm -rf $(VENV) runs .pytest_cache

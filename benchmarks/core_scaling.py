@@ -30,8 +30,16 @@ SUBSTEPS = 4
 
 
 def make_scenes(root: str, k: int):
-    env = CoopManipulationEnv(EnvConfig(root, n_agents=2, hands="none", duplicate=True,
-                                        action_mode="residual", random_start=False))
+    env = CoopManipulationEnv(
+        EnvConfig(
+            root,
+            n_agents=2,
+            hands="none",
+            duplicate=True,
+            action_mode="residual",
+            random_start=False,
+        )
+    )
     env.reset(seed=0)
     model, data = env.scene.model, env.scene.data
     lo, hi = model.actuator_ctrlrange.T
@@ -91,15 +99,23 @@ def main() -> None:
     model, datas = make_scenes(root, args.scenes)
     serial(model, datas, 20)  # warm-up
     base = serial(model, make_scenes(root, args.scenes)[1], args.steps)
-    rows = [("1 thread, scenes in turn", base),
-            ("2 threads, a scene's whole run per job",
-             threaded(model, make_scenes(root, args.scenes)[1], args.steps, fine=False)),
-            ("2 threads, one control step per job",
-             threaded(model, make_scenes(root, args.scenes)[1], args.steps, fine=True)),
-            ("1 process (same work, spawned)", processes(root, args.scenes, args.steps, 1)),
-            ("2 processes at once (sum)", processes(root, args.scenes, args.steps, 2))]
-    print(f"{args.scenes} scenes x {args.steps} control steps x {SUBSTEPS} substeps, "
-          f"{mp.cpu_count()} CPUs")
+    rows = [
+        ("1 thread, scenes in turn", base),
+        (
+            "2 threads, a scene's whole run per job",
+            threaded(model, make_scenes(root, args.scenes)[1], args.steps, fine=False),
+        ),
+        (
+            "2 threads, one control step per job",
+            threaded(model, make_scenes(root, args.scenes)[1], args.steps, fine=True),
+        ),
+        ("1 process (same work, spawned)", processes(root, args.scenes, args.steps, 1)),
+        ("2 processes at once (sum)", processes(root, args.scenes, args.steps, 2)),
+    ]
+    print(
+        f"{args.scenes} scenes x {args.steps} control steps x {SUBSTEPS} substeps, "
+        f"{mp.cpu_count()} CPUs"
+    )
     print(f"{'how':<42} {'control steps/s':>15} {'vs 1 thread':>11}")
     for label, rate in rows:
         print(f"{label:<42} {rate:>15.0f} {rate / base:>10.2f}x")

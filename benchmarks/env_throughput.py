@@ -38,8 +38,9 @@ def physics_only(env: CoopManipulationEnv, steps: int, rng: np.random.Generator)
     return steps / (time.perf_counter() - start)
 
 
-def env_steps(env: CoopManipulationEnv, steps: int, rng: np.random.Generator,
-              noise: float) -> tuple[float, float]:
+def env_steps(
+    env: CoopManipulationEnv, steps: int, rng: np.random.Generator, noise: float
+) -> tuple[float, float]:
     """Environment steps per second, and the share of that time spent outside ``mj_step``
     relative to the time inside it (observation, reward, termination, contacts, state reads,
     resets, bookkeeping), measured on the same states.
@@ -67,19 +68,26 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--dataset", default=None, help="default: a fresh synthetic one")
-    parser.add_argument("--noise", type=float, default=0.2,
-                        help="size of the random residual actions (1 = full residual range)")
+    parser.add_argument(
+        "--noise",
+        type=float,
+        default=0.2,
+        help="size of the random residual actions (1 = full residual range)",
+    )
     args = parser.parse_args()
     root = args.dataset or f"{tempfile.mkdtemp()}/bench"
     if args.dataset is None:
         synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=1)
-    print(f"{'scene':<34} {'physics steps/s':>15} {'env steps/s':>11} {'env/physics':>11} "
-          f"{'non-physics / physics':>22}")
+    print(
+        f"{'scene':<34} {'physics steps/s':>15} {'env steps/s':>11} {'env/physics':>11} "
+        f"{'non-physics / physics':>22}"
+    )
     for hands in ("none", "full"):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            env = CoopManipulationEnv(EnvConfig(root, n_agents=2, hands=hands, duplicate=True,
-                                                action_mode="residual"))
+            env = CoopManipulationEnv(
+                EnvConfig(root, n_agents=2, hands=hands, duplicate=True, action_mode="residual")
+            )
         rng = np.random.default_rng(0)
         phys = np.median([physics_only(env, args.steps, rng) for _ in range(3)])
         runs = [env_steps(env, args.steps, rng, args.noise) for _ in range(3)]

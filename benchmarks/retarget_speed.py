@@ -28,8 +28,7 @@ def main() -> None:
     torch.set_num_threads(1)
     root = args.dataset or f"{tempfile.mkdtemp()}/bench"
     if args.dataset is None:
-        synthesize(root, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=1,
-                   pairs=1)
+        synthesize(root, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=1, pairs=1)
     ds = Dataset.load(root)
     print(f"{'scene':<28} {'hands':<5} {'frames':>6} {'seconds':>8} {'frames/s':>9}")
     for people in (1, 2):
@@ -38,11 +37,11 @@ def main() -> None:
         asset = ds.object_asset(clip.object_name)
         planes = part_planes(asset)
         for hands in ("none", "full"):
-            res = retarget_clip(clip, asset.surface_points, None, RetargetConfig(hands=hands),
-                                object_planes=planes)
+            res = retarget_clip(
+                clip, asset.surface_points, None, RetargetConfig(hands=hands), object_planes=planes
+            )
             label = f"{people} person{'s' if people > 1 else ''} + {clip.object_name}"
-            print(f"{label:<28} {hands:<5} {clip.n_frames:>6} {res.seconds:>8.2f} "
-                  f"{res.fps:>9.1f}")
+            print(f"{label:<28} {hands:<5} {clip.n_frames:>6} {res.seconds:>8.2f} {res.fps:>9.1f}")
 
 
 if __name__ == "__main__":

@@ -39,20 +39,27 @@ def main() -> None:
     args = parser.parse_args()
     root = f"{tempfile.mkdtemp()}/bench"
     synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)
-    print(f"{'scenes':>6} {'slots':>5} {'loop agent-steps/s':>19} {'threads agent-steps/s':>22} "
-          f"{'speed-up':>8}")
+    print(
+        f"{'scenes':>6} {'slots':>5} {'loop agent-steps/s':>19} {'threads agent-steps/s':>22} "
+        f"{'speed-up':>8}"
+    )
     for k in args.scenes:
         figures = []
         for threads in (0, 2):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                vec = make_selfplay_env("SynAgent/DuoImitation-v0", k,
-                                        {"dataset": root, "hands": args.hands,
-                                         "action_mode": "residual"}, threads=threads)
+                vec = make_selfplay_env(
+                    "SynAgent/DuoImitation-v0",
+                    k,
+                    {"dataset": root, "hands": args.hands, "action_mode": "residual"},
+                    threads=threads,
+                )
             figures.append(rate(vec, args.steps))
             vec.close()
-        print(f"{k:>6} {2 * k:>5} {figures[0]:>19.0f} {figures[1]:>22.0f} "
-              f"{figures[1] / figures[0]:>8.2f}")
+        print(
+            f"{k:>6} {2 * k:>5} {figures[0]:>19.0f} {figures[1]:>22.0f} "
+            f"{figures[1] / figures[0]:>8.2f}"
+        )
 
 
 if __name__ == "__main__":

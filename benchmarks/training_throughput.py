@@ -29,9 +29,13 @@ from sb3_synagent.wrappers import make_selfplay_env
 from sb3_synagent.wrappers.scene_gym import SceneGymEnv, SlotsVecEnv
 
 ENV = "SynAgent/DuoImitation-v0"
-HP = {"n_steps": 256, "batch_size": 1024, "n_epochs": 5, "learning_rate": 1e-4,
-      "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]},
-                        "log_std_init": -1.6}}
+HP = {
+    "n_steps": 256,
+    "batch_size": 1024,
+    "n_epochs": 5,
+    "learning_rate": 1e-4,
+    "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "log_std_init": -1.6},
+}
 
 
 class Timer:
@@ -78,8 +82,14 @@ def make_vec(kind: str, root: str, k: int):
     return vec
 
 
-def run(kind: str, root: str, k: int, updates: int, timer: Timer | None = None,
-        torch_threads: int | None = None) -> float:
+def run(
+    kind: str,
+    root: str,
+    k: int,
+    updates: int,
+    timer: Timer | None = None,
+    torch_threads: int | None = None,
+) -> float:
     default_threads = torch.get_num_threads()
     if torch_threads:
         torch.set_num_threads(torch_threads)
@@ -113,26 +123,30 @@ def main() -> None:
     args = parser.parse_args()
     root = f"{tempfile.mkdtemp()}/bench"
     synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)
-    print(f"MAPPO, {args.scenes} scenes x 2 agents, {HP['n_steps']} steps per rollout, "
-          f"{args.updates} updates")
+    print(
+        f"MAPPO, {args.scenes} scenes x 2 agents, {HP['n_steps']} steps per rollout, "
+        f"{args.updates} updates"
+    )
     print(f"{'stepping':<20} {'agent-steps/s':>14}")
     timer = Timer()
     base = None
     print(f"(torch uses {torch.get_num_threads()} threads unless said)")
     for kind in ("selfplay loop", "selfplay 2 threads", "DummyVecEnv", "SubprocVecEnv"):
-        rate = run(kind, root, args.scenes, args.updates, timer if kind == "selfplay loop"
-                   else None)
+        rate = run(
+            kind, root, args.scenes, args.updates, timer if kind == "selfplay loop" else None
+        )
         base = base or rate
         print(f"{kind:<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
     rate = run("selfplay loop", root, args.scenes, args.updates, torch_threads=1)
     print(f"{'loop, torch 1 thread':<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
     t = timer.total
-    parts = {"physics (mj_step)": t["physics"],
-             "observation + reward": t["observation + reward"],
-             "rest of env step": t["environment step"] - t["physics"]
-             - t["observation + reward"],
-             "policy inference + buffer": t["rollout"] - t["environment step"],
-             "PPO update": t["update"]}
+    parts = {
+        "physics (mj_step)": t["physics"],
+        "observation + reward": t["observation + reward"],
+        "rest of env step": t["environment step"] - t["physics"] - t["observation + reward"],
+        "policy inference + buffer": t["rollout"] - t["environment step"],
+        "PPO update": t["update"],
+    }
     print("\nwhere the self-play loop's wall time goes")
     for name, secs in parts.items():
         print(f"  {name:<26} {100 * secs / t['wall']:5.1f} %")

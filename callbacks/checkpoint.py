@@ -49,8 +49,11 @@ def find_vecnormalize(env) -> VecNormalize | None:
 
 
 def _stats_arrays(norm: VecNormalize) -> dict[str, np.ndarray]:
-    out = {"ret_mean": norm.ret_rms.mean, "ret_var": norm.ret_rms.var,
-           "ret_count": np.array(norm.ret_rms.count)}
+    out = {
+        "ret_mean": norm.ret_rms.mean,
+        "ret_var": norm.ret_rms.var,
+        "ret_count": np.array(norm.ret_rms.count),
+    }
     rms = norm.obs_rms if isinstance(norm.obs_rms, dict) else {"": norm.obs_rms}
     for key, r in rms.items():
         out[f"obs_mean__{key}"], out[f"obs_var__{key}"] = r.mean, r.var
@@ -70,8 +73,10 @@ def load_stats(norm: VecNormalize, path: Path) -> None:
         rms = norm.obs_rms if isinstance(norm.obs_rms, dict) else {"": norm.obs_rms}
         for key, r in rms.items():
             if f"obs_mean__{key}" not in z:
-                raise KeyError(f"{path}: field 'obs_mean__{key}' missing: the statistics were "
-                               "saved for other observation keys")
+                raise KeyError(
+                    f"{path}: field 'obs_mean__{key}' missing: the statistics were "
+                    "saved for other observation keys"
+                )
             r.mean, r.var = z[f"obs_mean__{key}"], z[f"obs_var__{key}"]
             r.count = float(z[f"obs_count__{key}"])
 
@@ -119,15 +124,19 @@ def latest_checkpoint(run_dir: str | Path, warn: bool = True) -> Path | None:
             verify(folder)
         except (CheckpointError, OSError, KeyError, json.JSONDecodeError) as exc:
             if warn:
-                warnings.warn(f"skipping checkpoint {folder}: {exc}; falling back to the "
-                              "previous complete one", stacklevel=2)
+                warnings.warn(
+                    f"skipping checkpoint {folder}: {exc}; falling back to the "
+                    "previous complete one",
+                    stacklevel=2,
+                )
             continue
         return folder
     return None
 
 
-def save_checkpoint(model: BaseAlgorithm, run_dir: str | Path, keep: int = 2,
-                    _fail_after: str | None = None) -> Path:
+def save_checkpoint(
+    model: BaseAlgorithm, run_dir: str | Path, keep: int = 2, _fail_after: str | None = None
+) -> Path:
     """Write the checkpoint of ``model`` into ``run_dir/checkpoints/step_<N>/`` as one unit;
     keep the newest ``keep`` complete checkpoints. ``_fail_after`` (tests only) raises after
     the named part of the write, as a kill there would stop it."""
@@ -148,14 +157,26 @@ def save_checkpoint(model: BaseAlgorithm, run_dir: str | Path, keep: int = 2,
         save_stats(norm, tmp / STATS)
         files.append(STATS)
         mark(STATS)
-    atomic_write_json(tmp / STATE, {"num_timesteps": step,
-                                    "n_updates": int(getattr(model, "_n_updates", 0)),
-                                    "normalized": norm is not None})
+    atomic_write_json(
+        tmp / STATE,
+        {
+            "num_timesteps": step,
+            "n_updates": int(getattr(model, "_n_updates", 0)),
+            "normalized": norm is not None,
+        },
+    )
     files.append(STATE)
     mark(STATE)
-    atomic_write_json(tmp / MANIFEST, {"format": FORMAT, "files": {
-        name: {"bytes": (tmp / name).stat().st_size, "sha256": file_sha256(tmp / name)}
-        for name in files}})
+    atomic_write_json(
+        tmp / MANIFEST,
+        {
+            "format": FORMAT,
+            "files": {
+                name: {"bytes": (tmp / name).stat().st_size, "sha256": file_sha256(tmp / name)}
+                for name in files
+            },
+        },
+    )
     mark(MANIFEST)
     final = root / f"step_{step:012d}"
     if final.exists():  # the same step saved again (training end right after a periodic one)
@@ -185,13 +206,17 @@ def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
     remove_stale_temporaries(run_dir / CHECKPOINTS)
     folder = latest_checkpoint(run_dir)
     if folder is None:
-        raise FileNotFoundError(f"{run_dir / CHECKPOINTS}: no complete checkpoint to resume "
-                                "from (the run saved none yet; start it without --resume)")
+        raise FileNotFoundError(
+            f"{run_dir / CHECKPOINTS}: no complete checkpoint to resume "
+            "from (the run saved none yet; start it without --resume)"
+        )
     state = json.loads((folder / STATE).read_text())
     norm = find_vecnormalize(model.get_env())
     if state.get("normalized") and norm is None:
-        raise ValueError(f"{run_dir}: the run was trained under VecNormalize; wrap the "
-                         "environment the same way to resume it")
+        raise ValueError(
+            f"{run_dir}: the run was trained under VecNormalize; wrap the "
+            "environment the same way to resume it"
+        )
     if norm is not None and state.get("normalized"):
         load_stats(norm, folder / STATS)
     model.set_parameters(str(folder / MODEL), exact_match=True, device=model.device)

@@ -40,9 +40,15 @@ class ImitationEval(BaseCallback):
     :param run_dir: where ``evaluations.csv`` goes (None: only the logger)
     :param clips: clips to evaluate (default: all of the scene's)"""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], eval_freq: int,
-                 run_dir: str | Path | None = None, clips: list[str] | None = None,
-                 verbose: int = 0):
+    def __init__(
+        self,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        eval_freq: int,
+        run_dir: str | Path | None = None,
+        clips: list[str] | None = None,
+        verbose: int = 0,
+    ):
         super().__init__(verbose)
         if eval_freq < 1:
             raise ValueError(f"eval_freq must be at least 1 step, got {eval_freq}")
@@ -104,8 +110,14 @@ class TrialEval(ImitationEval):
     ``trial`` at the current step; ``optuna.TrialPruned`` is raised when its pruner says so.
     ``last`` is the latest evaluation's return (the trial's value)."""
 
-    def __init__(self, trial, env_id: str, env_kwargs: dict[str, Any], eval_freq: int,
-                 clips: list[str] | None = None):
+    def __init__(
+        self,
+        trial,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        eval_freq: int,
+        clips: list[str] | None = None,
+    ):
         super().__init__(env_id, env_kwargs, eval_freq, clips=clips)
         self.trial = trial
         self.last = float("nan")
@@ -117,6 +129,7 @@ class TrialEval(ImitationEval):
         self.last = float(row["reward"])
         self.trial.report(self.last, row["timesteps"])
         if self.trial.should_prune():
-            raise optuna.TrialPruned(f"pruned at {row['timesteps']} steps "
-                                     f"(evaluation return {self.last:.3f})")
+            raise optuna.TrialPruned(
+                f"pruned at {row['timesteps']} steps (evaluation return {self.last:.3f})"
+            )
         return row

@@ -29,9 +29,17 @@ class TrainToFilter(BaseCallback):
     :param max_rounds: at most this many filtering rounds
     :param min_clips: never keep fewer clips than this (the longest ones are kept)"""
 
-    def __init__(self, env_id: str, env_kwargs: dict[str, Any], round_steps: int,
-                 clips: list[str] | None = None, tolerance: float = 1.0, max_rounds: int = 5,
-                 min_clips: int = 1, verbose: int = 0):
+    def __init__(
+        self,
+        env_id: str,
+        env_kwargs: dict[str, Any],
+        round_steps: int,
+        clips: list[str] | None = None,
+        tolerance: float = 1.0,
+        max_rounds: int = 5,
+        min_clips: int = 1,
+        verbose: int = 0,
+    ):
         super().__init__(verbose)
         if round_steps < 1 or max_rounds < 1 or min_clips < 1:
             raise ValueError("round_steps, max_rounds and min_clips must be at least 1")
@@ -59,17 +67,24 @@ class TrainToFilter(BaseCallback):
         previous = self.rounds[-1]["mean_length"] if self.rounds else None
         order = sorted(self.pool, key=lambda c: -lengths[c])
         kept = [c for c in order if lengths[c] >= mean] or order[:1]
-        kept = kept if len(kept) >= self.min_clips else order[:self.min_clips]
+        kept = kept if len(kept) >= self.min_clips else order[: self.min_clips]
         self.settled = previous is not None and abs(mean - previous) < self.tolerance
         if self.settled:
             kept = list(self.pool)  # the pool the mean settled on is the answer
-        dropped = {c: f"episode length {lengths[c]} < mean {mean:.1f}"
-                   for c in self.pool if c not in kept}
-        self.rounds.append({"round": len(self.rounds) + 1,
-                            "timesteps": int(self.model.num_timesteps),
-                            "mean_length": mean, "lengths": lengths, "dropped": dropped,
-                            "kept": [c for c in self.pool if c in kept],
-                            "settled": self.settled})
+        dropped = {
+            c: f"episode length {lengths[c]} < mean {mean:.1f}" for c in self.pool if c not in kept
+        }
+        self.rounds.append(
+            {
+                "round": len(self.rounds) + 1,
+                "timesteps": int(self.model.num_timesteps),
+                "mean_length": mean,
+                "lengths": lengths,
+                "dropped": dropped,
+                "kept": [c for c in self.pool if c in kept],
+                "settled": self.settled,
+            }
+        )
         self.logger.record("filter/mean_length", mean)
         self.logger.record("filter/clips", len(kept))
         self.pool = [c for c in self.pool if c in kept]

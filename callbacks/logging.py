@@ -42,8 +42,7 @@ class EpisodeTerms(BaseCallback):
             if dones[i]:
                 count = max(int(self._counts[i]), 1)
                 for key, total in sums.items():
-                    self.episodes.setdefault(key, deque(maxlen=self.window)).append(
-                        total / count)
+                    self.episodes.setdefault(key, deque(maxlen=self.window)).append(total / count)
                 self._sums[i], self._counts[i] = {}, 0
         return True
 
@@ -51,5 +50,5 @@ class EpisodeTerms(BaseCallback):
         for key, values in self.episodes.items():
             if values:
                 prefix = next(p for p in PREFIXES if key.startswith(p))
-                name = PREFIXES[prefix] + key[len(prefix):]
+                name = PREFIXES[prefix] + key[len(prefix) :]
                 self.logger.record(name, float(np.mean(values)))

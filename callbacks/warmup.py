@@ -28,8 +28,7 @@ class CriticWarmup(BaseCallback):
         self.steps = steps
 
     def _actor(self):
-        return [p for name, p in self.model.policy.named_parameters()
-                if name.startswith(ACTOR)]
+        return [p for name, p in self.model.policy.named_parameters() if name.startswith(ACTOR)]
 
     def _on_rollout_end(self) -> None:
         frozen = self.model.num_timesteps <= self.steps

@@ -14,8 +14,10 @@ synthesize(out, seed=0, subjects=["subj_tall", "agent"], solo_per_subject=1, pai
 
 ds = Dataset.load(out)
 clip = ds.clip(ds.names()[0])
-print(f"{clip.name}: {clip.n_agents} agent(s), {clip.n_frames} frames at {clip.fps:g} fps, "
-      f"object {clip.object_name}")
+print(
+    f"{clip.name}: {clip.n_agents} agent(s), {clip.n_frames} frames at {clip.fps:g} fps, "
+    f"object {clip.object_name}"
+)
 
 # Stage I augmentation: the same person twice, the twin 30 cm to the side.
 twins = duplicate_agent(clip, offset=[0.0, 0.3])

@@ -21,8 +21,7 @@ synthesize(out, seed=0, subjects=["subj_stocky"], solo_per_subject=1, pairs=0)
 ds = Dataset.load(out)
 clip = ds.clip(ds.names()[0])
 source = clip.agents[0]
-grasp = int(np.argmax((source.contact[:, [source.body_index(h) for h in HAND_BODIES]] == 1)
-                      .any(1)))
+grasp = int(np.argmax((source.contact[:, [source.body_index(h) for h in HAND_BODIES]] == 1).any(1)))
 clip = clip.frames(max(grasp - 20, 0), grasp + 40)  # reach, grasp, lift
 asset = ds.object_asset(clip.object_name)
 
@@ -35,7 +34,8 @@ planes = part_planes(asset)
 result = retarget_clip(clip, asset.surface_points, None, config, object_planes=planes)
 print(f"retargeted {clip.n_frames} frames at {result.fps:.0f} frames/s")
 direct = direct_clip(clip, [Skeleton.from_shape(None, "none")])
-rows = [score_motion(clip, direct, asset, result, config, planes, "direct"),
-        score_motion(clip, result.clip, asset, result, config, planes, "retargeted",
-                     result.fps)]
+rows = [
+    score_motion(clip, direct, asset, result, config, planes, "direct"),
+    score_motion(clip, result.clip, asset, result, config, planes, "retargeted", result.fps),
+]
 print(format_summary(summarize(rows)))

@@ -18,8 +18,9 @@ REF_HUMANOID = SHARED / "intermimic_humanoid" / "omomo.xml"
 def need_shared(path: Path) -> Path:
     """Skip the calling test unless ``path`` (under ../shared/data) exists."""
     if not path.exists():
-        pytest.skip(f"real data not found at {path} (tests that use ../shared/data skip "
-                    "without it)")
+        pytest.skip(
+            f"real data not found at {path} (tests that use ../shared/data skip without it)"
+        )
     return path
 
 
@@ -38,8 +39,9 @@ def synth_dataset(tmp_path_factory):
     from sb3_synagent.motion.synthetic import synthesize
 
     out = tmp_path_factory.mktemp("synth") / "ds"
-    return synthesize(out, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=2,
-                      pairs=1)
+    return synthesize(
+        out, seed=3, subjects=["subj_tall", "subj_stocky"], solo_per_subject=2, pairs=1
+    )
 
 
 @pytest.fixture(scope="session")

@@ -42,19 +42,39 @@ def test_data_layers_import_no_rl_code(layer):
 @pytest.mark.parametrize("layer", ["sim", "envs"])
 def test_simulation_layers_know_nothing_of_sb3(layer):
     for path in (ROOT / "sb3_synagent" / layer).rglob("*.py"):
-        bad = {n for n in _imports(path) if n.split(".")[0] in ("stable_baselines3", "sb3_contrib",
-                                                                 "rl_zoo3")}
+        bad = {
+            n
+            for n in _imports(path)
+            if n.split(".")[0] in ("stable_baselines3", "sb3_contrib", "rl_zoo3")
+        }
         assert not bad, f"{path.relative_to(ROOT)} imports SB3: {bad}"
 
 
-LAYERS = ["common", "body", "objects", "motion", "retarget", "sim", "envs", "wrappers",
-          "policies", "algos", "eval", "callbacks", "training", "pipeline"]
+LAYERS = [
+    "common",
+    "body",
+    "objects",
+    "motion",
+    "retarget",
+    "sim",
+    "envs",
+    "wrappers",
+    "policies",
+    "algos",
+    "eval",
+    "callbacks",
+    "training",
+    "pipeline",
+]
 PLUGIN_FOLDERS = {"wrappers", "callbacks"}  # top-level folders installed under the package
 
 
 def test_every_package_folder_has_a_layer():
-    folders = {p.name for p in (ROOT / "sb3_synagent").iterdir()
-               if p.is_dir() and (p / "__init__.py").exists()} | PLUGIN_FOLDERS
+    folders = {
+        p.name
+        for p in (ROOT / "sb3_synagent").iterdir()
+        if p.is_dir() and (p / "__init__.py").exists()
+    } | PLUGIN_FOLDERS
     assert folders - {"cli"} == set(LAYERS)
 
 
@@ -64,8 +84,10 @@ def test_setup_cfg_lists_every_package():
     cfg = configparser.ConfigParser()
     cfg.read(ROOT / "setup.cfg")
     listed = set(cfg["options"]["packages"].split())
-    found = {".".join(p.parent.relative_to(ROOT).parts) for p in
-             (ROOT / "sb3_synagent").rglob("__init__.py")}
+    found = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for p in (ROOT / "sb3_synagent").rglob("__init__.py")
+    }
     found |= {f"sb3_synagent.{f}" for f in PLUGIN_FOLDERS}
     assert found <= listed, f"missing from setup.cfg packages: {sorted(found - listed)}"
 
@@ -73,7 +95,7 @@ def test_setup_cfg_lists_every_package():
 def test_lower_layers_never_import_upper_ones():
     order = LAYERS
     for i, layer in enumerate(order):
-        above = {f"sb3_synagent.{u}" for u in order[i + 1:]} | {"sb3_synagent.cli"}
+        above = {f"sb3_synagent.{u}" for u in order[i + 1 :]} | {"sb3_synagent.cli"}
         folder = ROOT / layer if layer in PLUGIN_FOLDERS else ROOT / "sb3_synagent" / layer
         for path in folder.rglob("*.py"):
             bad = {n for n in _imports(path) if any(n.startswith(a) for a in above)}

@@ -9,8 +9,13 @@ from sb3_synagent.envs.registry import make_scene
 from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 
 
-def make_selfplay_env(env_id: str, n_envs: int = 1, env_kwargs: dict[str, Any] | None = None,
-                      seed: int | None = None, threads: int = 0) -> SelfPlayVecEnv:
+def make_selfplay_env(
+    env_id: str,
+    n_envs: int = 1,
+    env_kwargs: dict[str, Any] | None = None,
+    seed: int | None = None,
+    threads: int = 0,
+) -> SelfPlayVecEnv:
     """``n_envs`` scenes of ``env_id`` (see :data:`sb3_synagent.envs.SCENES`), seeded
     ``seed, seed + 1, ...`` on their first reset."""
     if n_envs < 1:

@@ -34,15 +34,17 @@ class SceneGymEnv(gym.Env):
         n = len(self.agents)
         slot = slot_space(self.scene)
         act = self.scene.action_space(self.agents[0])
-        self.observation_space = spaces.Dict({
-            k: spaces.Box(-np.inf, np.inf, (n,) + slot[k].shape, np.float32) for k in slot})
-        self.action_space = spaces.Box(np.broadcast_to(act.low, (n,) + act.shape),
-                                       np.broadcast_to(act.high, (n,) + act.shape),
-                                       dtype=np.float32)
+        self.observation_space = spaces.Dict(
+            {k: spaces.Box(-np.inf, np.inf, (n,) + slot[k].shape, np.float32) for k in slot}
+        )
+        self.action_space = spaces.Box(
+            np.broadcast_to(act.low, (n,) + act.shape),
+            np.broadcast_to(act.high, (n,) + act.shape),
+            dtype=np.float32,
+        )
 
     def _obs(self, obs: dict) -> dict[str, np.ndarray]:
-        return {k: np.ascontiguousarray(v) for k, v in slot_observations(self.scene,
-                                                                         obs).items()}
+        return {k: np.ascontiguousarray(v) for k, v in slot_observations(self.scene, obs).items()}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -51,7 +53,8 @@ class SceneGymEnv(gym.Env):
 
     def step(self, action):
         obs, rew, term, trunc, infos = self.scene.step(
-            {a: action[i] for i, a in enumerate(self.agents)})
+            {a: action[i] for i, a in enumerate(self.agents)}
+        )
         rewards = np.array([float(rew.get(a, 0.0)) for a in self.agents])
         terminated = any(bool(term.get(a, False)) for a in self.agents)
         truncated = any(bool(trunc.get(a, False)) for a in self.agents) and not terminated
@@ -78,8 +81,12 @@ class SlotsVecEnv(VecEnvWrapper):
     def __init__(self, venv: VecEnv):
         space = venv.observation_space
         self.n_agents = space["obs"].shape[0]
-        obs = spaces.Dict({k: spaces.Box(-np.inf, np.inf, space[k].shape[1:], np.float32)
-                           for k in ("obs", "state")})
+        obs = spaces.Dict(
+            {
+                k: spaces.Box(-np.inf, np.inf, space[k].shape[1:], np.float32)
+                for k in ("obs", "state")
+            }
+        )
         act = venv.action_space
         super().__init__(venv, obs, spaces.Box(act.low[0], act.high[0], dtype=np.float32))
         self.num_envs = venv.num_envs * self.n_agents
@@ -98,8 +105,11 @@ class SlotsVecEnv(VecEnvWrapper):
         return self._flat(self.venv.reset())
 
     def step_async(self, actions: np.ndarray) -> None:
-        self.venv.step_async(np.asarray(actions).reshape(
-            (self.venv.num_envs, self.n_agents) + self.action_space.shape))
+        self.venv.step_async(
+            np.asarray(actions).reshape(
+                (self.venv.num_envs, self.n_agents) + self.action_space.shape
+            )
+        )
 
     def step_wait(self):
         obs, _, dones, scene_infos = self.venv.step_wait()
@@ -117,8 +127,10 @@ class SlotsVecEnv(VecEnvWrapper):
                     agent_info["terminal_observation"] = {key: term[key][i] for key in term}
                     agent_info["TimeLimit.truncated"] = bool(info.get("TimeLimit.truncated"))
                     agent_info["episode"] = {
-                        "r": float(self._returns[slot]), "l": int(self._lengths[slot]),
-                        "t": round(time.perf_counter() - self._starts[k], 6)}
+                        "r": float(self._returns[slot]),
+                        "l": int(self._lengths[slot]),
+                        "t": round(time.perf_counter() - self._starts[k], 6),
+                    }
                     self._returns[slot], self._lengths[slot] = 0.0, 0
                 infos.append(agent_info)
             if dones[k]:
@@ -133,12 +145,17 @@ class SlotsVecEnv(VecEnvWrapper):
         return [by_scene[i // self.n_agents] for i in slots]
 
     def env_method(self, method_name: str, *method_args, indices=None, **method_kwargs):
-        return self._per_slot(indices, lambda scenes: self.venv.env_method(
-            "env_method_scene", method_name, *method_args, indices=scenes, **method_kwargs))
+        return self._per_slot(
+            indices,
+            lambda scenes: self.venv.env_method(
+                "env_method_scene", method_name, *method_args, indices=scenes, **method_kwargs
+            ),
+        )
 
     def get_attr(self, attr_name: str, indices=None) -> list:
-        return self._per_slot(indices, lambda scenes: self.venv.env_method(
-            "scene_attr", attr_name, indices=scenes))
+        return self._per_slot(
+            indices, lambda scenes: self.venv.env_method("scene_attr", attr_name, indices=scenes)
+        )
 
     def set_attr(self, attr_name: str, value: Any, indices=None) -> None:
         scenes = sorted({i // self.n_agents for i in self._get_indices(indices)})

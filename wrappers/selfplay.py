@@ -33,9 +33,12 @@ def slot_space(scene: ParallelEnv) -> spaces.Dict:
     own, n = scene.observation_space(agents[0]), len(agents)
     low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(n)])
     high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(n)])
-    return spaces.Dict({
-        "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
-        "state": spaces.Box(-np.inf, np.inf, scene.state_space.shape, np.float32)})
+    return spaces.Dict(
+        {
+            "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+            "state": spaces.Box(-np.inf, np.inf, scene.state_space.shape, np.float32),
+        }
+    )
 
 
 def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -45,8 +48,10 @@ def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[st
     own = np.stack([np.asarray(obs[a], np.float32) for a in agents])
     state = np.asarray(scene.state(), np.float32)
     n = len(agents)
-    return {"obs": np.concatenate([own, np.eye(n, dtype=np.float32)], 1),
-            "state": np.broadcast_to(state, (n,) + state.shape)}
+    return {
+        "obs": np.concatenate([own, np.eye(n, dtype=np.float32)], 1),
+        "state": np.broadcast_to(state, (n,) + state.shape),
+    }
 
 
 class SelfPlayVecEnv(VecEnv):
@@ -63,12 +68,17 @@ class SelfPlayVecEnv(VecEnv):
         self.n_agents = len(self.agents)
         own = first.observation_space(self.agents[0])
         for k, env in enumerate(self.scenes[1:], 1):
-            if (list(env.possible_agents) != self.agents
-                    or env.observation_space(self.agents[0]).shape != own.shape):
-                raise ValueError(f"scene {k} differs from scene 0 in its agents or observation "
-                                 "space; every scene must offer the same slots")
-        super().__init__(len(self.scenes) * self.n_agents, slot_space(first),
-                         first.action_space(self.agents[0]))
+            if (
+                list(env.possible_agents) != self.agents
+                or env.observation_space(self.agents[0]).shape != own.shape
+            ):
+                raise ValueError(
+                    f"scene {k} differs from scene 0 in its agents or observation "
+                    "space; every scene must offer the same slots"
+                )
+        super().__init__(
+            len(self.scenes) * self.n_agents, slot_space(first), first.action_space(self.agents[0])
+        )
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
@@ -97,8 +107,10 @@ class SelfPlayVecEnv(VecEnv):
         return self._scene_obs(k, obs)
 
     def reset(self):
-        jobs = [(k, self._seeds[k * self.n_agents], self._options[k * self.n_agents])
-                for k in range(len(self.scenes))]
+        jobs = [
+            (k, self._seeds[k * self.n_agents], self._options[k * self.n_agents])
+            for k in range(len(self.scenes))
+        ]
         per_scene = self._map(lambda j: self._reset_scene(*j), jobs)
         self._reset_seeds()
         self._reset_options()
@@ -109,7 +121,7 @@ class SelfPlayVecEnv(VecEnv):
 
     def _step_scene(self, k: int):
         env = self.scenes[k]
-        acts = self._actions[k * self.n_agents:(k + 1) * self.n_agents]
+        acts = self._actions[k * self.n_agents : (k + 1) * self.n_agents]
         obs, rew, term, trunc, infos = env.step({a: acts[i] for i, a in enumerate(self.agents)})
         rewards = np.array([float(rew.get(a, 0.0)) for a in self.agents])
         terminated = any(bool(term.get(a, False)) for a in self.agents)
@@ -131,17 +143,24 @@ class SelfPlayVecEnv(VecEnv):
                     slot = k * self.n_agents + i
                     info["terminal_observation"] = {key: obs[key][i].copy() for key in obs}
                     info["TimeLimit.truncated"] = truncated
-                    info["episode"] = {"r": float(self._returns[slot]),
-                                       "l": int(self._lengths[slot]),
-                                       "t": round(time.perf_counter() - self._starts[k], 6)}
-                obs = self._reset_scene(k, self._seeds[k * self.n_agents],
-                                        self._options[k * self.n_agents])
+                    info["episode"] = {
+                        "r": float(self._returns[slot]),
+                        "l": int(self._lengths[slot]),
+                        "t": round(time.perf_counter() - self._starts[k], 6),
+                    }
+                obs = self._reset_scene(
+                    k, self._seeds[k * self.n_agents], self._options[k * self.n_agents]
+                )
             per_scene.append(obs)
             rewards.append(rew)
             dones += [done] * self.n_agents
             infos += slot_infos
-        return (self._stack(per_scene), np.concatenate(rewards).astype(np.float32),
-                np.array(dones), infos)
+        return (
+            self._stack(per_scene),
+            np.concatenate(rewards).astype(np.float32),
+            np.array(dones),
+            infos,
+        )
 
     def close(self) -> None:
         for env in self.scenes:
@@ -159,8 +178,9 @@ class SelfPlayVecEnv(VecEnv):
         for k in sorted(set(self._scene_indices(indices))):
             setattr(self.scenes[k], attr_name, value)
 
-    def env_method(self, method_name: str, *method_args, indices: VecEnvIndices = None,
-                   **method_kwargs) -> list[Any]:
+    def env_method(
+        self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
         """Calls the method once per scene; every slot of the scene gets the scene's result."""
         done: dict[int, Any] = {}
         out = []

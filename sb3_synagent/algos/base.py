@@ -23,22 +23,54 @@ class HookedOnPolicy(OnPolicyAlgorithm):
     """:param batch_size: minibatch size; ``n_epochs``: passes over each rollout;
     ``normalize_advantage``: per minibatch; ``target_kl``: stop an update early past it."""
 
-    def __init__(self, policy, env, learning_rate: float | Schedule = 3e-4, n_steps: int = 2048,
-                 batch_size: int = 64, n_epochs: int = 10, gamma: float = 0.99,
-                 gae_lambda: float = 0.95, ent_coef: float = 0.0, vf_coef: float = 0.5,
-                 max_grad_norm: float = 0.5, normalize_advantage: bool = True,
-                 target_kl: float | None = None, use_sde: bool = False,
-                 sde_sample_freq: int = -1, stats_window_size: int = 100,
-                 tensorboard_log: str | None = None, policy_kwargs: dict | None = None,
-                 verbose: int = 0, seed: int | None = None, device="auto",
-                 _init_setup_model: bool = True, **kwargs: Any):
-        super().__init__(policy, env, learning_rate=learning_rate, n_steps=n_steps, gamma=gamma,
-                         gae_lambda=gae_lambda, ent_coef=ent_coef, vf_coef=vf_coef,
-                         max_grad_norm=max_grad_norm, use_sde=use_sde,
-                         sde_sample_freq=sde_sample_freq, stats_window_size=stats_window_size,
-                         tensorboard_log=tensorboard_log, policy_kwargs=policy_kwargs,
-                         verbose=verbose, device=device, seed=seed, _init_setup_model=False,
-                         supported_action_spaces=(spaces.Box, spaces.Discrete), **kwargs)
+    def __init__(
+        self,
+        policy,
+        env,
+        learning_rate: float | Schedule = 3e-4,
+        n_steps: int = 2048,
+        batch_size: int = 64,
+        n_epochs: int = 10,
+        gamma: float = 0.99,
+        gae_lambda: float = 0.95,
+        ent_coef: float = 0.0,
+        vf_coef: float = 0.5,
+        max_grad_norm: float = 0.5,
+        normalize_advantage: bool = True,
+        target_kl: float | None = None,
+        use_sde: bool = False,
+        sde_sample_freq: int = -1,
+        stats_window_size: int = 100,
+        tensorboard_log: str | None = None,
+        policy_kwargs: dict | None = None,
+        verbose: int = 0,
+        seed: int | None = None,
+        device="auto",
+        _init_setup_model: bool = True,
+        **kwargs: Any,
+    ):
+        super().__init__(
+            policy,
+            env,
+            learning_rate=learning_rate,
+            n_steps=n_steps,
+            gamma=gamma,
+            gae_lambda=gae_lambda,
+            ent_coef=ent_coef,
+            vf_coef=vf_coef,
+            max_grad_norm=max_grad_norm,
+            use_sde=use_sde,
+            sde_sample_freq=sde_sample_freq,
+            stats_window_size=stats_window_size,
+            tensorboard_log=tensorboard_log,
+            policy_kwargs=policy_kwargs,
+            verbose=verbose,
+            device=device,
+            seed=seed,
+            _init_setup_model=False,
+            supported_action_spaces=(spaces.Box, spaces.Discrete),
+            **kwargs,
+        )
         if normalize_advantage and batch_size < 2:
             raise ValueError("batch_size must be at least 2 to normalise advantages")
         self.batch_size = batch_size
@@ -49,18 +81,25 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             self._setup_model()
 
     # -- hooks -----------------------------------------------------------------------------
-    def policy_loss(self, batch: RolloutBufferSamples, advantages: th.Tensor,
-                    log_prob: th.Tensor, logs: dict[str, list]) -> th.Tensor:
+    def policy_loss(
+        self,
+        batch: RolloutBufferSamples,
+        advantages: th.Tensor,
+        log_prob: th.Tensor,
+        logs: dict[str, list],
+    ) -> th.Tensor:
         """The policy surrogate to minimise (default: the plain policy gradient)."""
         return -(advantages * log_prob).mean()
 
-    def value_loss(self, batch: RolloutBufferSamples, values: th.Tensor,
-                   logs: dict[str, list]) -> th.Tensor:
+    def value_loss(
+        self, batch: RolloutBufferSamples, values: th.Tensor, logs: dict[str, list]
+    ) -> th.Tensor:
         """The critic's loss (default: mean squared error to the GAE returns)."""
         return th.nn.functional.mse_loss(batch.returns, values)
 
-    def auxiliary_losses(self, batch: RolloutBufferSamples, out: dict[str, th.Tensor],
-                         logs: dict[str, list]) -> dict[str, th.Tensor]:
+    def auxiliary_losses(
+        self, batch: RolloutBufferSamples, out: dict[str, th.Tensor], logs: dict[str, list]
+    ) -> dict[str, th.Tensor]:
         """Extra weighted terms by name (default: none)."""
         return {}
 
@@ -80,17 +119,20 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 actions = batch.actions
                 if isinstance(self.action_space, spaces.Discrete):
                     actions = actions.long().flatten()
-                values, log_prob, entropy = self.policy.evaluate_actions(batch.observations,
-                                                                         actions)
+                values, log_prob, entropy = self.policy.evaluate_actions(
+                    batch.observations, actions
+                )
                 values = values.flatten()
                 advantages = batch.advantages
                 if self.normalize_advantage and len(advantages) > 1:
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
                 out = {"values": values, "log_prob": log_prob, "entropy": entropy}
                 ent = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-                terms = {"policy": self.policy_loss(batch, advantages, log_prob, logs),
-                         "value": self.vf_coef * self.value_loss(batch, values, logs),
-                         "entropy": self.ent_coef * ent}
+                terms = {
+                    "policy": self.policy_loss(batch, advantages, log_prob, logs),
+                    "value": self.vf_coef * self.value_loss(batch, values, logs),
+                    "entropy": self.ent_coef * ent,
+                }
                 terms.update(self.auxiliary_losses(batch, out, logs))
                 loss = sum(terms.values())
                 for name, term in terms.items():
@@ -112,8 +154,14 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         for name, values in logs.items():
             if values:
                 self.logger.record(f"train/{name}", float(np.mean(values)))
-        self.logger.record("train/explained_variance", float(explained_variance(
-            self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten())))
+        self.logger.record(
+            "train/explained_variance",
+            float(
+                explained_variance(
+                    self.rollout_buffer.values.flatten(), self.rollout_buffer.returns.flatten()
+                )
+            ),
+        )
         if hasattr(self.policy, "log_std"):
             self.logger.record("train/std", th.exp(self.policy.log_std).mean().item())
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")

@@ -18,8 +18,9 @@ from stable_baselines3.common.vec_env import VecEnv
 from sb3_synagent.policies.transfer import ACTOR
 
 
-def reference_samples(venv: VecEnv, n: int, noise: float = 0.0,
-                      seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def reference_samples(
+    venv: VecEnv, n: int, noise: float = 0.0, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """``n`` (observation, action) pairs of open-loop PD tracking of the reference, from the
     environments' own starts (their random starts when on), episodes restarting as they end.
     With ``noise``, the actions stepped are the reference's plus Gaussian noise of that many
@@ -44,15 +45,23 @@ def reference_samples(venv: VecEnv, n: int, noise: float = 0.0,
     return np.concatenate(obs_rows)[:n], np.concatenate(act_rows)[:n]
 
 
-def fit_actor(policy: ActorCriticPolicy, obs: np.ndarray, actions: np.ndarray, epochs: int,
-              batch_size: int = 256, learning_rate: float = 1e-3, seed: int = 0) -> list[float]:
+def fit_actor(
+    policy: ActorCriticPolicy,
+    obs: np.ndarray,
+    actions: np.ndarray,
+    epochs: int,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    seed: int = 0,
+) -> list[float]:
     """Regress the actor's mean action onto ``actions`` (mean squared error, a fresh Adam so
     the policy's own optimiser state is untouched); the critic and ``log_std`` stay as they
     are. Returns each epoch's mean loss."""
     if len(obs) != len(actions):
         raise ValueError(f"{len(obs)} observations but {len(actions)} actions")
-    params = [p for name, p in policy.named_parameters()
-              if name.startswith(ACTOR) and name != "log_std"]
+    params = [
+        p for name, p in policy.named_parameters() if name.startswith(ACTOR) and name != "log_std"
+    ]
     optimiser = th.optim.Adam(params, lr=learning_rate)
     x = th.as_tensor(obs, dtype=th.float32, device=policy.device)
     y = th.as_tensor(actions, dtype=th.float32, device=policy.device)
@@ -62,7 +71,7 @@ def fit_actor(policy: ActorCriticPolicy, obs: np.ndarray, actions: np.ndarray, e
     for _ in range(epochs):
         order, total = th.randperm(len(x), generator=gen), 0.0
         for start in range(0, len(x), batch_size):
-            idx = order[start:start + batch_size]
+            idx = order[start : start + batch_size]
             mean = policy.get_distribution(x[idx]).distribution.mean
             loss = th.nn.functional.mse_loss(mean, y[idx])
             optimiser.zero_grad()

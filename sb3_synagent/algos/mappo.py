@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import torch as th
 from stable_baselines3.common.buffers import RolloutBufferSamples
-from torch import nn
 from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule
+from torch import nn
 
 from sb3_synagent.algos.base import HookedOnPolicy
 from sb3_synagent.policies import CentralValuePolicy
@@ -47,7 +47,7 @@ class DenormalizedValue(nn.Module):
         mean, var = returns.mean(), returns.var(unbiased=False)
         delta = mean - self.mean
         total = self.count + n
-        m2 = self.var * self.count + var * n + delta ** 2 * self.count * n / total
+        m2 = self.var * self.count + var * n + delta**2 * self.count * n / total
         self.mean.copy_(self.mean + delta * n / total)
         self.var.copy_(m2 / total)
         self.count.copy_(total)
@@ -57,13 +57,21 @@ class MAPPO(HookedOnPolicy):
     """:param clip_range: PPO's ratio clip (float or schedule); ``clip_range_vf``: optional
     clip of the value change."""
 
-    policy_aliases = {"MlpPolicy": ActorCriticPolicy,
-                      "MultiInputPolicy": MultiInputActorCriticPolicy,
-                      "CentralValuePolicy": CentralValuePolicy}
+    policy_aliases = {
+        "MlpPolicy": ActorCriticPolicy,
+        "MultiInputPolicy": MultiInputActorCriticPolicy,
+        "CentralValuePolicy": CentralValuePolicy,
+    }
 
-    def __init__(self, policy, env, clip_range: float | Schedule = 0.2,
-                 clip_range_vf: float | Schedule | None = None,
-                 normalize_value: bool = False, **kwargs):
+    def __init__(
+        self,
+        policy,
+        env,
+        clip_range: float | Schedule = 0.2,
+        clip_range_vf: float | Schedule | None = None,
+        normalize_value: bool = False,
+        **kwargs,
+    ):
         self.clip_range = clip_range
         self.clip_range_vf = clip_range_vf
         self.normalize_value = normalize_value
@@ -80,23 +88,34 @@ class MAPPO(HookedOnPolicy):
 
     def begin_update(self) -> None:
         if self.normalize_value:
-            self.policy.value_net.update(th.as_tensor(self.rollout_buffer.returns,
-                                                      device=self.device).flatten())
+            self.policy.value_net.update(
+                th.as_tensor(self.rollout_buffer.returns, device=self.device).flatten()
+            )
         self._clip = self.clip_range(self._current_progress_remaining)
-        self._clip_vf = (None if self.clip_range_vf is None
-                         else self.clip_range_vf(self._current_progress_remaining))
+        self._clip_vf = (
+            None
+            if self.clip_range_vf is None
+            else self.clip_range_vf(self._current_progress_remaining)
+        )
         self.logger.record("train/clip_range", self._clip)
 
-    def policy_loss(self, batch: RolloutBufferSamples, advantages: th.Tensor,
-                    log_prob: th.Tensor, logs: dict[str, list]) -> th.Tensor:
+    def policy_loss(
+        self,
+        batch: RolloutBufferSamples,
+        advantages: th.Tensor,
+        log_prob: th.Tensor,
+        logs: dict[str, list],
+    ) -> th.Tensor:
         ratio = th.exp(log_prob - batch.old_log_prob)
         clipped = th.clamp(ratio, 1 - self._clip, 1 + self._clip)
         logs.setdefault("clip_fraction", []).append(
-            float(((ratio - 1).abs() > self._clip).float().mean()))
+            float(((ratio - 1).abs() > self._clip).float().mean())
+        )
         return -th.min(advantages * ratio, advantages * clipped).mean()
 
-    def value_loss(self, batch: RolloutBufferSamples, values: th.Tensor,
-                   logs: dict[str, list]) -> th.Tensor:
+    def value_loss(
+        self, batch: RolloutBufferSamples, values: th.Tensor, logs: dict[str, list]
+    ) -> th.Tensor:
         old, returns = batch.old_values, batch.returns
         if self.normalize_value:  # the loss on the standardised scale the head learns
             norm = self.policy.value_net.normalize

@@ -53,8 +53,9 @@ def body_geoms(
     zero = np.zeros(3)
     if name == "Pelvis":
         hip = abs(offsets["L_Hip"][1])
-        return [_capsule(np.array([0, hip * 0.8, -0.03]), np.array([0, -hip * 0.8, -0.03]),
-                         0.09 * g)]
+        return [
+            _capsule(np.array([0, hip * 0.8, -0.03]), np.array([0, -hip * 0.8, -0.03]), 0.09 * g)
+        ]
     if core in ("Hip", "Knee"):
         child = _children(name, offsets)[0]
         r = (0.065 if core == "Hip" else 0.05) * g
@@ -63,11 +64,21 @@ def body_geoms(
         toe = offsets[name[:2] + "Toe"]
         heel = -0.055 * g
         half_z = 0.5 * (ANKLE_HEIGHT - 0.01)
-        return [GeomSpec("box", ((toe[0] - heel) / 2, 0.045 * g, half_z),
-                         pos=((toe[0] + heel) / 2, toe[1] * 0.5, -ANKLE_HEIGHT + half_z))]
+        return [
+            GeomSpec(
+                "box",
+                ((toe[0] - heel) / 2, 0.045 * g, half_z),
+                pos=((toe[0] + heel) / 2, toe[1] * 0.5, -ANKLE_HEIGHT + half_z),
+            )
+        ]
     if core == "Toe":
-        return [GeomSpec("box", (0.028 * g, 0.045 * g, TOE_HEIGHT * 0.5),
-                         pos=(0.028 * g, 0.0, -TOE_HEIGHT * 0.5))]
+        return [
+            GeomSpec(
+                "box",
+                (0.028 * g, 0.045 * g, TOE_HEIGHT * 0.5),
+                pos=(0.028 * g, 0.0, -TOE_HEIGHT * 0.5),
+            )
+        ]
     if core in ("Torso", "Spine", "Chest"):
         hip = abs(offsets["L_Hip"][1])
         width = {"Torso": hip * 0.8, "Spine": hip * 0.85, "Chest": hip * 1.0}[core]
@@ -88,11 +99,19 @@ def body_geoms(
     if core == "Wrist":
         if hand_geoms:
             length = abs(offsets[name[:2] + "Middle1"][1])
-            return [GeomSpec("box", (0.04 * g, 0.5 * length, 0.014 * g),
-                             pos=(0.0, side * 0.5 * length, -0.004))]
+            return [
+                GeomSpec(
+                    "box",
+                    (0.04 * g, 0.5 * length, 0.014 * g),
+                    pos=(0.0, side * 0.5 * length, -0.004),
+                )
+            ]
         length = abs(offsets[name[:2] + "Middle1"][1]) + 0.07
-        return [GeomSpec("box", (0.042 * g, 0.5 * length, 0.017 * g),
-                         pos=(0.0, side * 0.5 * length, -0.004))]
+        return [
+            GeomSpec(
+                "box", (0.042 * g, 0.5 * length, 0.017 * g), pos=(0.0, side * 0.5 * length, -0.004)
+            )
+        ]
     if name in FINGER_BODIES:
         children = _children(name, offsets)
         tip = children[0] if children else offsets[name] * 0.9

@@ -28,7 +28,12 @@ from sb3_synagent.body.skeleton import (
 #: Armature (reflected rotor inertia, kg m^2) per gain group. Light finger and wrist segments
 #: need proportionally more so that their PD loops stay stable at the default 1/120 s step.
 ARMATURE: dict[str, float] = {
-    "leg": 0.02, "toe": 0.02, "spine": 0.02, "arm": 0.02, "wrist": 0.05, "finger": 0.05,
+    "leg": 0.02,
+    "toe": 0.02,
+    "spine": 0.02,
+    "arm": 0.02,
+    "wrist": 0.05,
+    "finger": 0.05,
 }
 
 
@@ -56,8 +61,7 @@ class HumanoidConfig:
     friction: tuple[float, float, float] = (1.0, 0.02, 0.01)
 
     def skeleton(self) -> Skeleton:
-        return Skeleton.from_shape(None if self.shape is None else np.array(self.shape),
-                                   self.hands)
+        return Skeleton.from_shape(None if self.shape is None else np.array(self.shape), self.hands)
 
 
 @dataclass
@@ -106,21 +110,43 @@ def build_humanoid(config: HumanoidConfig) -> HumanoidParts:
             for k, axis in enumerate(HINGE_AXES):
                 jname = f"{p}{name}_{axis}"
                 joint_names.append(jname)
-                ET.SubElement(body, "joint", {
-                    "name": jname, "type": "hinge", "pos": "0 0 0",
-                    "axis": _fmt(np.eye(3)[k]), "range": _fmt(rng[k]), "limited": "true",
-                    "damping": _fmt(kv), "armature": _fmt(ARMATURE[group]),
-                })
-                actuators.append(ET.Element("position", {
-                    "name": jname, "joint": jname, "kp": _fmt(kp),
-                    "ctrlrange": _fmt(rng[k]), "ctrllimited": "true",
-                }))
+                ET.SubElement(
+                    body,
+                    "joint",
+                    {
+                        "name": jname,
+                        "type": "hinge",
+                        "pos": "0 0 0",
+                        "axis": _fmt(np.eye(3)[k]),
+                        "range": _fmt(rng[k]),
+                        "limited": "true",
+                        "damping": _fmt(kv),
+                        "armature": _fmt(ARMATURE[group]),
+                    },
+                )
+                actuators.append(
+                    ET.Element(
+                        "position",
+                        {
+                            "name": jname,
+                            "joint": jname,
+                            "kp": _fmt(kp),
+                            "ctrlrange": _fmt(rng[k]),
+                            "ctrllimited": "true",
+                        },
+                    )
+                )
         for j, geom in enumerate(body_geoms(name, offsets, g, hand_geoms)):
             gattrs = {
-                "name": f"{p}{name}_geom{j}", "type": geom.kind, "size": _fmt(geom.size),
-                "density": _fmt(DENSITY), "contype": str(config.contype),
-                "conaffinity": str(config.conaffinity), "rgba": _fmt(config.rgba),
-                "friction": _fmt(config.friction), "condim": "3",
+                "name": f"{p}{name}_geom{j}",
+                "type": geom.kind,
+                "size": _fmt(geom.size),
+                "density": _fmt(DENSITY),
+                "contype": str(config.contype),
+                "conaffinity": str(config.conaffinity),
+                "rgba": _fmt(config.rgba),
+                "friction": _fmt(config.friction),
+                "condim": "3",
             }
             if geom.fromto is not None:
                 gattrs["fromto"] = _fmt(geom.fromto)
@@ -135,10 +161,17 @@ def physics_options(timestep: float = 1.0 / 120.0) -> ET.Element:
     ``impratio`` 10, as MuJoCo's documentation advises for grasping (with the default soft
     pyramidal cones a squeezed object slid slowly out of the hands: a policy trained to carry
     lost the object after 45-52 of 60 steps where it carried it to the end with these)."""
-    return ET.Element("option", {
-        "timestep": _fmt(timestep), "integrator": "implicitfast", "cone": "elliptic",
-        "impratio": "10", "iterations": "50", "ls_iterations": "20",
-    })
+    return ET.Element(
+        "option",
+        {
+            "timestep": _fmt(timestep),
+            "integrator": "implicitfast",
+            "cone": "elliptic",
+            "impratio": "10",
+            "iterations": "50",
+            "ls_iterations": "20",
+        },
+    )
 
 
 def humanoid_model_xml(config: HumanoidConfig, timestep: float = 1.0 / 120.0) -> str:
@@ -148,8 +181,18 @@ def humanoid_model_xml(config: HumanoidConfig, timestep: float = 1.0 / 120.0) ->
     root.append(physics_options(timestep))
     world = ET.SubElement(root, "worldbody")
     ET.SubElement(world, "light", {"pos": "0 0 4", "dir": "0 0 -1", "directional": "true"})
-    ET.SubElement(world, "geom", {"name": "floor", "type": "plane", "size": "20 20 0.1",
-                                  "rgba": "0.8 0.85 0.8 1", "contype": "1", "conaffinity": "1"})
+    ET.SubElement(
+        world,
+        "geom",
+        {
+            "name": "floor",
+            "type": "plane",
+            "size": "20 20 0.1",
+            "rgba": "0.8 0.85 0.8 1",
+            "contype": "1",
+            "conaffinity": "1",
+        },
+    )
     parts = build_humanoid(config)
     world.append(parts.root)
     act = ET.SubElement(root, "actuator")

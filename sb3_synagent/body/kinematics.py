@@ -142,8 +142,7 @@ _LOCK_DAMPING = 0.03
 _LOCK_TOLERANCE = np.deg2rad(3.0)
 
 
-def _continuous_near_lock(local_rot: np.ndarray, angles: np.ndarray, iters: int = 10
-                          ) -> np.ndarray:
+def _continuous_near_lock(local_rot: np.ndarray, angles: np.ndarray, iters: int = 10) -> np.ndarray:
     """Near gimbal lock (y near +-90 deg, e.g. the hips in a deep squat) the exact x and z
     angles swing by up to 180 degrees within a few frames, which no PD loop can follow. There
     the angles are re-solved by damped least squares from the previous frame's: they move
@@ -163,8 +162,13 @@ def _continuous_near_lock(local_rot: np.ndarray, angles: np.ndarray, iters: int 
         for _ in range(iters):
             base = euler_xyz_to_matrix(theta)
             r = (base - target).reshape(len(j), 9)
-            jac = np.stack([(euler_xyz_to_matrix(theta + 1e-6 * eye[k]) - base)
-                            .reshape(len(j), 9) / 1e-6 for k in range(3)], axis=-1)
+            jac = np.stack(
+                [
+                    (euler_xyz_to_matrix(theta + 1e-6 * eye[k]) - base).reshape(len(j), 9) / 1e-6
+                    for k in range(3)
+                ],
+                axis=-1,
+            )
             h = np.swapaxes(jac, 1, 2) @ jac + _LOCK_DAMPING * eye
             g = np.einsum("jnk,jn->jk", jac, r) + _LOCK_DAMPING * (theta - prev)
             theta = theta - np.linalg.solve(h, g[..., None])[..., 0]

@@ -15,8 +15,16 @@ from sb3_synagent.body.skeleton import BODY_NAMES, FINGER_BODIES
 SHAPE_DIM = 10
 SHAPE_STEP = 0.05
 SHAPE_COMPONENTS: tuple[str, ...] = (
-    "stature", "leg_length", "torso_length", "arm_length", "shoulder_width",
-    "hip_width", "girth", "hand_size", "foot_length", "head_size",
+    "stature",
+    "leg_length",
+    "torso_length",
+    "arm_length",
+    "shoulder_width",
+    "hip_width",
+    "girth",
+    "hand_size",
+    "foot_length",
+    "head_size",
 )
 
 # Rest offsets of each body from its parent in the T-pose, metres, left side and midline.

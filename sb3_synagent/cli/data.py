@@ -11,9 +11,10 @@ from pathlib import Path
 from sb3_synagent.cli.options import nonnegative_int, positive_float, positive_int
 from sb3_synagent.common.io import atomic_write_json
 
-
-OVERWRITE = ("replace a dataset of ours already in --out (only its manifest, clips/ and "
-             "objects/; any other folder is never written into)")
+OVERWRITE = (
+    "replace a dataset of ours already in --out (only its manifest, clips/ and "
+    "objects/; any other folder is never written into)"
+)
 
 
 def register(sub) -> None:
@@ -23,14 +24,28 @@ def register(sub) -> None:
     s = dsub.add_parser("synth", help="generate the synthetic carry dataset")
     s.add_argument("--out", required=True, type=Path, help="new dataset folder")
     s.add_argument("--seed", type=int, default=0)
-    s.add_argument("--subjects", nargs="+", default=None,
-                   help="subject shapes (default: the five built-in subjects); 'agent' = the "
-                        "simulated agent's own shape")
-    s.add_argument("--agent-shape", type=float, nargs=10, default=None, metavar="B",
-                   help="shape vector of the 'agent' subject (default: the template)")
+    s.add_argument(
+        "--subjects",
+        nargs="+",
+        default=None,
+        help="subject shapes (default: the five built-in subjects); 'agent' = the "
+        "simulated agent's own shape",
+    )
+    s.add_argument(
+        "--agent-shape",
+        type=float,
+        nargs=10,
+        default=None,
+        metavar="B",
+        help="shape vector of the 'agent' subject (default: the template)",
+    )
     s.add_argument("--solo-per-subject", type=nonnegative_int, default=3)
-    s.add_argument("--objects", nargs="+", default=None,
-                   help="objects of the solo clips (default: every solo carry object)")
+    s.add_argument(
+        "--objects",
+        nargs="+",
+        default=None,
+        help="objects of the solo clips (default: every solo carry object)",
+    )
     s.add_argument("--pairs", type=nonnegative_int, default=4)
     s.add_argument("--fps", type=positive_float, default=30.0)
     s.add_argument("--overwrite", action="store_true", help=OVERWRITE)
@@ -40,13 +55,22 @@ def register(sub) -> None:
     e.add_argument("dataset", type=Path)
     e.add_argument("--out", required=True, type=Path, help="new dataset folder")
     e.add_argument("--seconds", type=positive_float, default=4.0, help="length of each excerpt")
-    e.add_argument("--lead", type=float, default=1.0,
-                   help="seconds kept before the object leaves the ground")
-    e.add_argument("--rise", type=float, default=0.02,
-                   help="metres above its first height at which the object counts as lifted")
+    e.add_argument(
+        "--lead", type=float, default=1.0, help="seconds kept before the object leaves the ground"
+    )
+    e.add_argument(
+        "--rise",
+        type=float,
+        default=0.02,
+        help="metres above its first height at which the object counts as lifted",
+    )
     e.add_argument("--subsets", nargs="+", default=None, help="only these subsets")
-    e.add_argument("--max-agents", type=positive_int, default=None,
-                   help="only clips of at most this many people")
+    e.add_argument(
+        "--max-agents",
+        type=positive_int,
+        default=None,
+        help="only clips of at most this many people",
+    )
     e.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     e.set_defaults(func=cmd_excerpt)
 
@@ -54,22 +78,41 @@ def register(sub) -> None:
     i.add_argument("source", choices=("intermimic", "omomo", "core4d"))
     i.add_argument("src", type=Path, help="file or folder to import")
     i.add_argument("--out", required=True, type=Path, help="new dataset folder")
-    i.add_argument("--objects", type=Path, default=None,
-                   help="folder with the objects' meshes (<name>/<name>.obj, sample_points.npy)")
+    i.add_argument(
+        "--objects",
+        type=Path,
+        default=None,
+        help="folder with the objects' meshes (<name>/<name>.obj, sample_points.npy)",
+    )
     i.add_argument("--strict", action="store_true", help="stop at the first bad file")
-    i.add_argument("--allow-pickle", action="store_true",
-                   help="allow unpickling (OMOMO raw, CORE4D): only for files you trust, "
-                        "unpickling runs code from the file")
-    i.add_argument("--fps", type=positive_float, default=None,
-                   help="frame rate (InterMimic/OMOMO default 30; required for CORE4D)")
-    i.add_argument("--up-axis", choices=("y", "z"), default=None,
-                   help="source up axis (required for CORE4D)")
+    i.add_argument(
+        "--allow-pickle",
+        action="store_true",
+        help="allow unpickling (OMOMO raw, CORE4D): only for files you trust, "
+        "unpickling runs code from the file",
+    )
+    i.add_argument(
+        "--fps",
+        type=positive_float,
+        default=None,
+        help="frame rate (InterMimic/OMOMO default 30; required for CORE4D)",
+    )
+    i.add_argument(
+        "--up-axis", choices=("y", "z"), default=None, help="source up axis (required for CORE4D)"
+    )
     i.add_argument("--object", default=None, help="object name (CORE4D)")
-    i.add_argument("--catalogue-objects", action="store_true",
-                   help="bind object names not found in --objects to the procedural catalogue "
-                        "object of the same name (a different shape than the real object)")
-    i.add_argument("--unit", choices=("m", "cm", "mm"), default="m",
-                   help="the source's length unit (default metres)")
+    i.add_argument(
+        "--catalogue-objects",
+        action="store_true",
+        help="bind object names not found in --objects to the procedural catalogue "
+        "object of the same name (a different shape than the real object)",
+    )
+    i.add_argument(
+        "--unit",
+        choices=("m", "cm", "mm"),
+        default="m",
+        help="the source's length unit (default metres)",
+    )
     i.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     i.set_defaults(func=cmd_import)
 
@@ -88,10 +131,18 @@ def register(sub) -> None:
 def cmd_synth(args: argparse.Namespace) -> int:
     from sb3_synagent.motion.synthetic import synthesize
 
-    ds = synthesize(args.out, seed=args.seed, subjects=args.subjects,
-                    solo_per_subject=args.solo_per_subject, pairs=args.pairs,
-                    agent_shape=args.agent_shape, fps=args.fps, progress=True,
-                    solo_objects=args.objects, overwrite=args.overwrite)
+    ds = synthesize(
+        args.out,
+        seed=args.seed,
+        subjects=args.subjects,
+        solo_per_subject=args.solo_per_subject,
+        pairs=args.pairs,
+        agent_shape=args.agent_shape,
+        fps=args.fps,
+        progress=True,
+        solo_objects=args.objects,
+        overwrite=args.overwrite,
+    )
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0
 
@@ -99,8 +150,16 @@ def cmd_synth(args: argparse.Namespace) -> int:
 def cmd_excerpt(args: argparse.Namespace) -> int:
     from sb3_synagent.motion.excerpt import excerpt_dataset
 
-    ds, skipped = excerpt_dataset(args.dataset, args.out, args.seconds, args.lead, args.rise,
-                                  args.subsets, args.max_agents, args.overwrite)
+    ds, skipped = excerpt_dataset(
+        args.dataset,
+        args.out,
+        args.seconds,
+        args.lead,
+        args.rise,
+        args.subsets,
+        args.max_agents,
+        args.overwrite,
+    )
     for line in skipped:
         print(f"skipped {line}", file=sys.stderr)
     print(f"wrote {len(ds)} excerpts of {args.seconds:g} s to {args.out}")
@@ -110,23 +169,46 @@ def cmd_excerpt(args: argparse.Namespace) -> int:
 def cmd_import(args: argparse.Namespace) -> int:
     from sb3_synagent.motion import importers
 
-    common = dict(strict=args.strict, progress=True, catalogue=args.catalogue_objects,
-                  overwrite=args.overwrite, unit=args.unit)
+    common = dict(
+        strict=args.strict,
+        progress=True,
+        catalogue=args.catalogue_objects,
+        overwrite=args.overwrite,
+        unit=args.unit,
+    )
     if args.source == "intermimic":
-        report = importers.import_intermimic(args.src, args.out, args.objects,
-                                             fps=args.fps or 30.0, **common)
+        report = importers.import_intermimic(
+            args.src, args.out, args.objects, fps=args.fps or 30.0, **common
+        )
     elif args.source == "omomo":
-        report = importers.import_omomo_raw(args.src, args.out, args.objects,
-                                            allow_pickle=args.allow_pickle, **common)
+        report = importers.import_omomo_raw(
+            args.src, args.out, args.objects, allow_pickle=args.allow_pickle, **common
+        )
     else:
-        missing = [n for n, v in (("--fps", args.fps), ("--up-axis", args.up_axis),
-                                  ("--object", args.object)) if v is None]
+        missing = [
+            n
+            for n, v in (
+                ("--fps", args.fps),
+                ("--up-axis", args.up_axis),
+                ("--object", args.object),
+            )
+            if v is None
+        ]
         if missing:
-            raise ValueError(f"CORE4D import needs {', '.join(missing)}: CORE4D documents "
-                             "neither its frame rate nor its up axis, and we never guess them")
-        report = importers.import_core4d(args.src, args.out, args.fps, args.up_axis,
-                                         args.object, args.objects,
-                                         allow_pickle=args.allow_pickle, **common)
+            raise ValueError(
+                f"CORE4D import needs {', '.join(missing)}: CORE4D documents "
+                "neither its frame rate nor its up axis, and we never guess them"
+            )
+        report = importers.import_core4d(
+            args.src,
+            args.out,
+            args.fps,
+            args.up_axis,
+            args.object,
+            args.objects,
+            allow_pickle=args.allow_pickle,
+            **common,
+        )
     print(report.summary())
     return 0
 
@@ -135,8 +217,9 @@ def dataset_info(root: Path) -> dict:
     from sb3_synagent.motion import Dataset
 
     ds = Dataset.load(root)
-    per: dict[str, dict] = defaultdict(lambda: {"clips": 0, "frames": 0, "seconds": 0.0,
-                                                "agents": set(), "objects": set()})
+    per: dict[str, dict] = defaultdict(
+        lambda: {"clips": 0, "frames": 0, "seconds": 0.0, "agents": set(), "objects": set()}
+    )
     for e in ds.clips:
         row = per[e.subset]
         row["clips"] += 1
@@ -144,12 +227,19 @@ def dataset_info(root: Path) -> dict:
         row["seconds"] += e.n_frames / e.fps
         row["agents"].add(e.n_agents)
         row["objects"].add(e.object)
-    subsets = {k: {**v, "agents": sorted(v["agents"]), "objects": sorted(v["objects"])}
-               for k, v in sorted(per.items())}
-    return {"dataset": str(root), "name": ds.name, "clips": len(ds),
-            "frames": sum(e.n_frames for e in ds.clips),
-            "seconds": round(sum(e.n_frames / e.fps for e in ds.clips), 2),
-            "objects": sorted(ds.objects), "subsets": subsets}
+    subsets = {
+        k: {**v, "agents": sorted(v["agents"]), "objects": sorted(v["objects"])}
+        for k, v in sorted(per.items())
+    }
+    return {
+        "dataset": str(root),
+        "name": ds.name,
+        "clips": len(ds),
+        "frames": sum(e.n_frames for e in ds.clips),
+        "seconds": round(sum(e.n_frames / e.fps for e in ds.clips), 2),
+        "objects": sorted(ds.objects),
+        "subsets": subsets,
+    }
 
 
 def cmd_info(args: argparse.Namespace) -> int:
@@ -157,12 +247,16 @@ def cmd_info(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(info, indent=2))
         return 0
-    print(f"{info['name']}: {info['clips']} clips, {info['frames']} frames "
-          f"({info['seconds']:.1f} s), {len(info['objects'])} objects")
+    print(
+        f"{info['name']}: {info['clips']} clips, {info['frames']} frames "
+        f"({info['seconds']:.1f} s), {len(info['objects'])} objects"
+    )
     print(f"{'subset':<20} {'clips':>5} {'frames':>7} {'seconds':>8}  agents  objects")
     for name, row in info["subsets"].items():
-        print(f"{name:<20} {row['clips']:>5} {row['frames']:>7} {row['seconds']:>8.1f}  "
-              f"{','.join(map(str, row['agents'])):<6}  {', '.join(row['objects'])}")
+        print(
+            f"{name:<20} {row['clips']:>5} {row['frames']:>7} {row['seconds']:>8.1f}  "
+            f"{','.join(map(str, row['agents'])):<6}  {', '.join(row['objects'])}"
+        )
     return 0
 
 
@@ -177,11 +271,20 @@ def cmd_check(args: argparse.Namespace) -> int:
         print(f"{args.dataset}: the dataset lists no clips; nothing to check")
         return 1
     rows = []
-    for clip in tqdm(ds.iter_clips(), total=len(ds), desc="check", unit="clip",
-                     file=sys.stderr, disable=args.json):
+    for clip in tqdm(
+        ds.iter_clips(),
+        total=len(ds),
+        desc="check",
+        unit="clip",
+        file=sys.stderr,
+        disable=args.json,
+    ):
         rows.append(clip_quality(clip, ds.object_asset(clip.object_name).surface_points))
-    report = {"dataset": str(args.dataset), "summary": summarize(rows),
-              "clips": [r.as_dict() for r in rows]}
+    report = {
+        "dataset": str(args.dataset),
+        "summary": summarize(rows),
+        "clips": [r.as_dict() for r in rows],
+    }
     if args.out:
         atomic_write_json(args.out, report)
     if args.json:

@@ -11,20 +11,34 @@ def register(sub) -> None:
     p = sub.add_parser("eval", help="evaluate trained policies")
     esub = p.add_subparsers(dest="eval_command", required=True)
     i = esub.add_parser("imitation", help="Succ. Rate, Ep. Len., Reward, E_h, E_o per subset")
-    i.add_argument("--model", required=True, type=Path,
-                   help="run folder (or its final.zip) from 'synagent train' / 'stage1'")
-    i.add_argument("--dataset", type=Path, default=None,
-                   help="dataset to evaluate on (default: the run's)")
-    i.add_argument("--env", default=None,
-                   help="scene id (default: the run's; a solo run on SynAgent/DuoImitation-v0 "
-                        "acts each agent on its own)")
+    i.add_argument(
+        "--model",
+        required=True,
+        type=Path,
+        help="run folder (or its final.zip) from 'synagent train' / 'stage1'",
+    )
+    i.add_argument(
+        "--dataset", type=Path, default=None, help="dataset to evaluate on (default: the run's)"
+    )
+    i.add_argument(
+        "--env",
+        default=None,
+        help="scene id (default: the run's; a solo run on SynAgent/DuoImitation-v0 "
+        "acts each agent on its own)",
+    )
     i.add_argument("--clips", nargs="+", default=None, help="only these clips")
-    i.add_argument("--intermimic", type=Path, default=None, metavar="SOLO_RUN",
-                   help="also the InterMimic-style baseline: this solo run acting each agent "
-                        "of the same scene on its own")
+    i.add_argument(
+        "--intermimic",
+        type=Path,
+        default=None,
+        metavar="SOLO_RUN",
+        help="also the InterMimic-style baseline: this solo run acting each agent "
+        "of the same scene on its own",
+    )
     i.add_argument("--no-pd", action="store_true", help="leave out open-loop PD tracking")
-    i.add_argument("--out", type=Path, default=None,
-                   help="table files prefix (default: <run>/eval/imitation)")
+    i.add_argument(
+        "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/imitation)"
+    )
     i.add_argument("--video", default=None, metavar="CLIP", help="render this clip to mp4")
     i.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE")
     i.set_defaults(func=cmd_eval_imitation)
@@ -37,8 +51,14 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
     from sb3_synagent.envs import make_scene
     from sb3_synagent.envs.render import require_video, write_video
     from sb3_synagent.eval.actors import ReferencePD
-    from sb3_synagent.eval.imitation import (eval_kwargs, evaluate, format_table,
-                                             imitation_table, run_episode, write_tables)
+    from sb3_synagent.eval.imitation import (
+        eval_kwargs,
+        evaluate,
+        format_table,
+        imitation_table,
+        run_episode,
+        write_tables,
+    )
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     if args.video:
@@ -65,8 +85,9 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
     print(f"tables: {out}.csv / .json / .md")
     if args.video:
         frames = []
-        run_episode(env, actors["policy"], args.video, frame_hook=lambda e: frames.append(
-            e.render()))
+        run_episode(
+            env, actors["policy"], args.video, frame_hook=lambda e: frames.append(e.render())
+        )
         path = Path(f"{out}_{args.video}.mp4")
         write_video(frames, path, env.config.control_hz)
         print(f"video: {path} ({len(frames)} frames)")

@@ -18,7 +18,8 @@ class UserError(Exception):
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
-        prog="synagent", description="SynAgent: cooperative humanoid manipulation on SB3.")
+        prog="synagent", description="SynAgent: cooperative humanoid manipulation on SB3."
+    )
     parser.add_argument("--version", action="version", version=f"sb3-synagent {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     sub = parser.add_subparsers(dest="command", required=True)
@@ -46,11 +47,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sb3_synagent.common.schema import ConfigValueError
 
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
-    user_errors = (UserError, ConfigValueError, FileNotFoundError, FileExistsError, KeyError,
-                   ValueError, PermissionError, NotADirectoryError, IsADirectoryError,
-                   zipfile.BadZipFile, pickle.UnpicklingError, EOFError)
+    logging.basicConfig(
+        level=logging.DEBUG if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    user_errors = (
+        UserError,
+        ConfigValueError,
+        FileNotFoundError,
+        FileExistsError,
+        KeyError,
+        ValueError,
+        PermissionError,
+        NotADirectoryError,
+        IsADirectoryError,
+        zipfile.BadZipFile,
+        pickle.UnpicklingError,
+        EOFError,
+    )
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt as exc:

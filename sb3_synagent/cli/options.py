@@ -39,9 +39,14 @@ positive_float = _number(float, 0.0, True, "a positive number")
 
 
 def add_torch_threads(parser) -> None:
-    parser.add_argument("--torch-threads", type=positive_int, default=None, metavar="N",
-                        help="threads torch may use (default: torch's choice; on 2 cores, 1 "
-                             "was faster: the environment then keeps a core)")
+    parser.add_argument(
+        "--torch-threads",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="threads torch may use (default: torch's choice; on 2 cores, 1 "
+        "was faster: the environment then keeps a core)",
+    )
 
 
 def apply_torch_threads(args) -> None:

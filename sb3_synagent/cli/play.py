@@ -17,18 +17,31 @@ def register(sub) -> None:
     p = sub.add_parser("play", help="replay a clip in the simulator to a video and a PNG")
     p.add_argument("clip", nargs="?", default=None, help="clip name (or use --pick)")
     p.add_argument("--dataset", required=True, type=Path)
-    p.add_argument("--pick", choices=("solo", "pair"), default=None,
-                   help="take the dataset's first one- or two-person clip")
+    p.add_argument(
+        "--pick",
+        choices=("solo", "pair"),
+        default=None,
+        help="take the dataset's first one- or two-person clip",
+    )
     p.add_argument("--out", type=Path, default=Path("play.mp4"), help="video file (.mp4)")
-    p.add_argument("--sheet", type=Path, default=None,
-                   help="PNG contact sheet (default: next to the video)")
-    p.add_argument("--mode", choices=("kinematic", "pd"), default="kinematic",
-                   help="kinematic: the reference state every frame; pd: open-loop PD "
-                        "tracking of the reference joint angles from its first frame")
+    p.add_argument(
+        "--sheet", type=Path, default=None, help="PNG contact sheet (default: next to the video)"
+    )
+    p.add_argument(
+        "--mode",
+        choices=("kinematic", "pd"),
+        default="kinematic",
+        help="kinematic: the reference state every frame; pd: open-loop PD "
+        "tracking of the reference joint angles from its first frame",
+    )
     p.add_argument("--hands", choices=("none", "full"), default="full")
-    p.add_argument("--body", choices=("clip", "agent"), default="clip",
-                   help="clip: humanoids with the shapes the clip was made for; agent: the "
-                        "template humanoid, copying the clip's joint rotations")
+    p.add_argument(
+        "--body",
+        choices=("clip", "agent"),
+        default="clip",
+        help="clip: humanoids with the shapes the clip was made for; agent: the "
+        "template humanoid, copying the clip's joint rotations",
+    )
     p.add_argument("--every", type=positive_int, default=1, help="render every k-th step")
     p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
     p.set_defaults(func=cmd_play)
@@ -61,14 +74,21 @@ def cmd_play(args: argparse.Namespace) -> int:
     if entry is None:
         raise KeyError(f"{args.dataset}: no clip named '{name}'")
     width, height = (int(v) for v in args.size.lower().split("x"))
-    never = TerminationThresholds(body_error=1e9, object_error=1e9, root_height=-1e9,
-                                  hand_mismatch_frames=10**9)
-    config = EnvConfig(str(args.dataset), clips=(name,), n_agents=entry.n_agents,
-                       hands=args.hands, agent_shape="clip" if args.body == "clip" else None,
-                       transfer="retargeted" if args.body == "clip" else "direct",
-                       action_mode="residual", random_start=False,
-                       termination=never if args.mode == "kinematic" else TerminationThresholds(),
-                       render_size=(width, height))
+    never = TerminationThresholds(
+        body_error=1e9, object_error=1e9, root_height=-1e9, hand_mismatch_frames=10**9
+    )
+    config = EnvConfig(
+        str(args.dataset),
+        clips=(name,),
+        n_agents=entry.n_agents,
+        hands=args.hands,
+        agent_shape="clip" if args.body == "clip" else None,
+        transfer="retargeted" if args.body == "clip" else "direct",
+        action_mode="residual",
+        random_start=False,
+        termination=never if args.mode == "kinematic" else TerminationThresholds(),
+        render_size=(width, height),
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore" if args.body == "clip" else "default")
         env = CoopManipulationEnv(config, render_mode="rgb_array")

@@ -12,32 +12,63 @@ def register(sub) -> None:
     p = sub.add_parser("retarget", help="retarget a dataset's clips onto the simulated humanoid")
     p.add_argument("src", type=Path, help="source dataset folder (synagent data import/synth)")
     p.add_argument("--out", required=True, type=Path, help="new dataset folder")
-    p.add_argument("--agent", default="default",
-                   help="the agent's body: 'default' (the template) or 10 comma-separated shape "
-                        "numbers")
-    p.add_argument("--hands", choices=("none", "full"), default="full",
-                   help="'none' solves (and keeps) the 22 body joints only")
-    p.add_argument("--pair", action="store_true",
-                   help="only the clips with two or more people (always solved jointly)")
-    p.add_argument("--smooth", action="store_true",
-                   help="smooth after solving: Sobolev root, SmoothNet or low-pass rotations")
+    p.add_argument(
+        "--agent",
+        default="default",
+        help="the agent's body: 'default' (the template) or 10 comma-separated shape numbers",
+    )
+    p.add_argument(
+        "--hands",
+        choices=("none", "full"),
+        default="full",
+        help="'none' solves (and keeps) the 22 body joints only",
+    )
+    p.add_argument(
+        "--pair",
+        action="store_true",
+        help="only the clips with two or more people (always solved jointly)",
+    )
+    p.add_argument(
+        "--smooth",
+        action="store_true",
+        help="smooth after solving: Sobolev root, SmoothNet or low-pass rotations",
+    )
     p.add_argument("--smoothnet", default=None, help="trained SmoothNet weights (with --smooth)")
     p.add_argument("--root-cutoff", type=positive_float, default=3.0, help="Sobolev cutoff, Hz")
-    p.add_argument("--angle-cutoff", type=positive_float, default=6.0,
-                   help="low-pass cutoff of the angles without SmoothNet, Hz")
-    p.add_argument("--mesh", choices=("edges", "laplacian"), default="edges",
-                   help="Interact Mesh energy: tetrahedron edges (paper) or Laplacian coordinates")
-    p.add_argument("--weights", choices=("uniform", "inverse_distance"), default="uniform",
-                   help="Laplacian neighbour weights")
-    p.add_argument("--iters", type=positive_int, default=20,
-                   help="Levenberg-Marquardt iterations per frame (at most)")
+    p.add_argument(
+        "--angle-cutoff",
+        type=positive_float,
+        default=6.0,
+        help="low-pass cutoff of the angles without SmoothNet, Hz",
+    )
+    p.add_argument(
+        "--mesh",
+        choices=("edges", "laplacian"),
+        default="edges",
+        help="Interact Mesh energy: tetrahedron edges (paper) or Laplacian coordinates",
+    )
+    p.add_argument(
+        "--weights",
+        choices=("uniform", "inverse_distance"),
+        default="uniform",
+        help="Laplacian neighbour weights",
+    )
+    p.add_argument(
+        "--iters",
+        type=positive_int,
+        default=20,
+        help="Levenberg-Marquardt iterations per frame (at most)",
+    )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
-    p.add_argument("--strict", action="store_true",
-                   help="stop at the first failed clip (nothing is written)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="replace a retargeted dataset of ours already in --out (only its own "
-                        "files)")
+    p.add_argument(
+        "--strict", action="store_true", help="stop at the first failed clip (nothing is written)"
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace a retargeted dataset of ours already in --out (only its own files)",
+    )
     p.set_defaults(func=cmd_retarget)
 
 
@@ -49,33 +80,47 @@ def parse_agent(spec: str):
     except ValueError:
         values = []
     if len(values) != 10:
-        raise ValueError(f"--agent: expected 'default' or 10 comma-separated numbers, got "
-                         f"{spec!r}")
+        raise ValueError(f"--agent: expected 'default' or 10 comma-separated numbers, got {spec!r}")
     from sb3_synagent.body.shape import check_shape
 
     return check_shape(values)
 
 
 def cmd_retarget(args: argparse.Namespace) -> int:
+    from sb3_synagent.body.kinematics import Skeleton
     from sb3_synagent.motion.dataset import Dataset
     from sb3_synagent.retarget.batch import retarget_dataset
-    from sb3_synagent.retarget.smoothing import SmoothConfig
     from sb3_synagent.retarget.direct import direct_clip
     from sb3_synagent.retarget.figure import compare_figure
     from sb3_synagent.retarget.pipeline import RetargetConfig
     from sb3_synagent.retarget.report import format_summary
+    from sb3_synagent.retarget.smoothing import SmoothConfig
     from sb3_synagent.retarget.solver import SolverConfig
-    from sb3_synagent.body.kinematics import Skeleton
 
     if args.smoothnet and not args.smooth:
         raise ValueError("--smoothnet needs --smooth")
     shape = parse_agent(args.agent)
-    config = RetargetConfig(hands=args.hands, mesh_form=args.mesh, mesh_weights=args.weights,
-                            solver=SolverConfig(iters=args.iters))
-    smooth = SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) \
-        if args.smooth else None
-    report = retarget_dataset(args.src, args.out, shape, config, smooth, args.workers,
-                              args.pair, args.strict, args.clips, overwrite=args.overwrite)
+    config = RetargetConfig(
+        hands=args.hands,
+        mesh_form=args.mesh,
+        mesh_weights=args.weights,
+        solver=SolverConfig(iters=args.iters),
+    )
+    smooth = (
+        SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) if args.smooth else None
+    )
+    report = retarget_dataset(
+        args.src,
+        args.out,
+        shape,
+        config,
+        smooth,
+        args.workers,
+        args.pair,
+        args.strict,
+        args.clips,
+        overwrite=args.overwrite,
+    )
     print(format_summary(report.summary()))
     print(f"wrote {len(report.written)} clip(s) to {args.out}; {len(report.failures)} failed")
     for name, why in report.failures:
@@ -85,9 +130,14 @@ def cmd_retarget(args: argparse.Namespace) -> int:
         name = report.written[0]
         clip = src.clip(name)
         skels = [Skeleton.from_shape(shape, args.hands)] * clip.n_agents
-        png = compare_figure(Path(args.out) / "retarget_compare.png",
-                             [("source", clip), ("direct", direct_clip(clip, skels)),
-                              ("retargeted", out.clip(name))],
-                             src.object_asset(clip.object_name).surface_points)
+        png = compare_figure(
+            Path(args.out) / "retarget_compare.png",
+            [
+                ("source", clip),
+                ("direct", direct_clip(clip, skels)),
+                ("retargeted", out.clip(name)),
+            ],
+            src.object_asset(clip.object_name).surface_points,
+        )
         print(f"report: {Path(args.out) / 'retarget_report.json'}; figure: {png}")
     return 0

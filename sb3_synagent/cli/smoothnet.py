@@ -12,8 +12,13 @@ def register(sub) -> None:
     p = sub.add_parser("smoothnet", help="the SmoothNet rotation smoother")
     ssub = p.add_subparsers(dest="smoothnet_command", required=True)
     t = ssub.add_parser("train", help="train SmoothNet on clean clips with synthetic jitter")
-    t.add_argument("--dataset", type=Path, nargs="+", required=True,
-                   help="dataset folder(s) whose clips have joint angles")
+    t.add_argument(
+        "--dataset",
+        type=Path,
+        nargs="+",
+        required=True,
+        help="dataset folder(s) whose clips have joint angles",
+    )
     t.add_argument("--out", type=Path, required=True, help="weights file to write (.pt)")
     t.add_argument("--steps", type=positive_int, default=2000)
     t.add_argument("--batch", type=positive_int, default=256)
@@ -42,12 +47,17 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise ValueError(f"{args.dataset[0]}: no clip with joint angles to learn from")
     settings = {k: v for k, v in vars(args).items() if k not in ("func",)}
     settings = json.loads(json.dumps(settings, default=str))
-    net, figures = train(sequences, args.steps, args.batch, args.noise, args.spikes, args.lr,
-                         args.seed)
+    net, figures = train(
+        sequences, args.steps, args.batch, args.noise, args.spikes, args.lr, args.seed
+    )
     save_trained(net, args.out, figures, **settings)
-    print(f"wrote {args.out}: {len(sequences)} sequences, "
-          f"{sum(len(s) for s in sequences)} frames, {np.int64(figures['windows'])} windows")
-    print(f"held-out windows: error {figures['val_input_error']:.4f} -> "
-          f"{figures['val_output_error']:.4f} rad, acceleration error "
-          f"{figures['val_input_accel_error']:.4f} -> {figures['val_output_accel_error']:.4f}")
+    print(
+        f"wrote {args.out}: {len(sequences)} sequences, "
+        f"{sum(len(s) for s in sequences)} frames, {np.int64(figures['windows'])} windows"
+    )
+    print(
+        f"held-out windows: error {figures['val_input_error']:.4f} -> "
+        f"{figures['val_output_error']:.4f} rad, acceleration error "
+        f"{figures['val_input_accel_error']:.4f} -> {figures['val_output_accel_error']:.4f}"
+    )
     return 0

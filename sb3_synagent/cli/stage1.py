@@ -9,25 +9,50 @@ from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, pos
 
 
 def register(sub) -> None:
-    p = sub.add_parser("stage1", help="Stage I: solo PPO, then two agents sharing its actor "
-                                      "trained with MAPPO, then the imitation table")
+    p = sub.add_parser(
+        "stage1",
+        help="Stage I: solo PPO, then two agents sharing its actor "
+        "trained with MAPPO, then the imitation table",
+    )
     p.add_argument("--dataset", required=True, type=Path, help="native dataset folder")
-    p.add_argument("--config", required=True, type=Path,
-                   help="zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')")
-    p.add_argument("--out", required=True, type=Path,
-                   help="output folder (an existing one is resumed)")
+    p.add_argument(
+        "--config",
+        required=True,
+        type=Path,
+        help="zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')",
+    )
+    p.add_argument(
+        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
-                   help="environment options over the file's (values read as YAML), e.g. "
-                        "action_mode:absolute transfer:direct")
-    p.add_argument("--clips", nargs="+", default=None,
-                   help="train only these clips (default: the file's stage1.clips, else all)")
-    p.add_argument("--steps", type=positive_int, nargs=2, default=None, metavar=("SOLO", "DUO"),
-                   help="environment steps of the solo and duo runs (default: the file's "
-                        "n_timesteps)")
-    p.add_argument("--overwrite", action="store_true",
-                   help="start again in an --out made with other settings (removes only the "
-                        "folder's own Stage I files)")
+    p.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=[],
+        metavar="KEY:VALUE",
+        help="environment options over the file's (values read as YAML), e.g. "
+        "action_mode:absolute transfer:direct",
+    )
+    p.add_argument(
+        "--clips",
+        nargs="+",
+        default=None,
+        help="train only these clips (default: the file's stage1.clips, else all)",
+    )
+    p.add_argument(
+        "--steps",
+        type=positive_int,
+        nargs=2,
+        default=None,
+        metavar=("SOLO", "DUO"),
+        help="environment steps of the solo and duo runs (default: the file's n_timesteps)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start again in an --out made with other settings (removes only the "
+        "folder's own Stage I files)",
+    )
     add_torch_threads(p)
     p.set_defaults(func=cmd_stage1)
 
@@ -39,14 +64,22 @@ def cmd_stage1(args: argparse.Namespace) -> int:
 
     apply_torch_threads(args)
     try:
-        out = run_stage1(args.dataset, args.config, args.out, args.seed,
-                         parse_env_kwargs(args.env_kwargs), steps=args.steps,
-                         clips=args.clips, overwrite=args.overwrite)
+        out = run_stage1(
+            args.dataset,
+            args.config,
+            args.out,
+            args.seed,
+            parse_env_kwargs(args.env_kwargs),
+            steps=args.steps,
+            clips=args.clips,
+            overwrite=args.overwrite,
+        )
     except KeyboardInterrupt as exc:
         where = getattr(exc, "checkpoint", None)
         saved = f"checkpoint saved in {where}; " if where else ""
-        raise KeyboardInterrupt(f"interrupted: {saved}run the same 'synagent stage1' "
-                                "command again to continue") from None
+        raise KeyboardInterrupt(
+            f"interrupted: {saved}run the same 'synagent stage1' command again to continue"
+        ) from None
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

@@ -12,37 +12,83 @@ def register(sub) -> None:
     p = sub.add_parser("train", help="train a policy from a zoo-style hyperparameter file")
     p.add_argument("--algo", required=True, choices=("ppo", "mappo"))
     p.add_argument("--env", required=True, help="environment id, e.g. SynAgent/DuoImitation-v0")
-    p.add_argument("-conf", "--conf-file", dest="conf", required=True, type=Path,
-                   help="YAML hyperparameters keyed by environment id (or 'default')")
-    p.add_argument("-n", "--n-timesteps", dest="n", type=positive_int, default=None,
-                   help="total environment steps (overrides the file's n_timesteps)")
+    p.add_argument(
+        "-conf",
+        "--conf-file",
+        dest="conf",
+        required=True,
+        type=Path,
+        help="YAML hyperparameters keyed by environment id (or 'default')",
+    )
+    p.add_argument(
+        "-n",
+        "--n-timesteps",
+        dest="n",
+        type=positive_int,
+        default=None,
+        help="total environment steps (overrides the file's n_timesteps)",
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE",
-                   help="environment options over the file's env_kwargs (values read as "
-                        "YAML), e.g. dataset:runs/demo/data action_mode:residual")
+    p.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=[],
+        metavar="KEY:VALUE",
+        help="environment options over the file's env_kwargs (values read as "
+        "YAML), e.g. dataset:runs/demo/data action_mode:residual",
+    )
     p.add_argument("-f", "--log-folder", dest="log_folder", type=Path, default=Path("logs"))
-    p.add_argument("-P", "--progress", dest="progress", action="store_true", default=True,
-                   help="progress bar (rl-zoo's flag; the bar is on by default)")
-    p.add_argument("--no-progress", dest="progress", action="store_false",
-                   help="no progress bar (logs only)")
-    p.add_argument("--save-freq", type=positive_int, default=None,
-                   help="checkpoint every this many steps (default: a tenth of the run)")
-    p.add_argument("--resume", type=Path, default=None, metavar="RUN_DIR",
-                   help="continue the run in RUN_DIR from its last checkpoint")
+    p.add_argument(
+        "-P",
+        "--progress",
+        dest="progress",
+        action="store_true",
+        default=True,
+        help="progress bar (rl-zoo's flag; the bar is on by default)",
+    )
+    p.add_argument(
+        "--no-progress", dest="progress", action="store_false", help="no progress bar (logs only)"
+    )
+    p.add_argument(
+        "--save-freq",
+        type=positive_int,
+        default=None,
+        help="checkpoint every this many steps (default: a tenth of the run)",
+    )
+    p.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        metavar="RUN_DIR",
+        help="continue the run in RUN_DIR from its last checkpoint",
+    )
     add_torch_threads(p)
     o = p.add_argument_group("hyperparameter search (Optuna)")
-    o.add_argument("-optimize", "--optimize-hyperparameters", dest="optimize",
-                   action="store_true", help="run an Optuna sweep instead of one training")
+    o.add_argument(
+        "-optimize",
+        "--optimize-hyperparameters",
+        dest="optimize",
+        action="store_true",
+        help="run an Optuna sweep instead of one training",
+    )
     o.add_argument("--n-trials", type=positive_int, default=10)
-    o.add_argument("--n-jobs", type=positive_int, default=1, help="trials run in parallel (threads)")
-    o.add_argument("--n-evaluations", type=positive_int, default=4,
-                   help="evaluations per trial (every clip from frame 0), reported to the "
-                        "pruner")
+    o.add_argument(
+        "--n-jobs", type=positive_int, default=1, help="trials run in parallel (threads)"
+    )
+    o.add_argument(
+        "--n-evaluations",
+        type=positive_int,
+        default=4,
+        help="evaluations per trial (every clip from frame 0), reported to the pruner",
+    )
     o.add_argument("--sampler", choices=("tpe", "random"), default="tpe")
     o.add_argument("--pruner", choices=("median", "halving", "none"), default="median")
-    o.add_argument("--storage", default=None,
-                   help="study storage URL (default: sqlite file in the log folder); an RDB URL "
-                        "shares one study between machines")
+    o.add_argument(
+        "--storage",
+        default=None,
+        help="study storage URL (default: sqlite file in the log folder); an RDB URL "
+        "shares one study between machines",
+    )
     o.add_argument("--study-name", default=None)
     p.set_defaults(func=cmd_train)
 
@@ -57,17 +103,39 @@ def cmd_train(args: argparse.Namespace) -> int:
 
         if args.n is None:
             raise ValueError("-optimize needs -n: the steps each trial trains for")
-        study = optimize(args.algo, args.env, args.conf, args.n_trials, args.n, args.log_folder,
-                         args.n_jobs, args.sampler, args.pruner, args.storage, args.study_name,
-                         args.seed, parse_env_kwargs(args.env_kwargs), args.n_evaluations)
+        study = optimize(
+            args.algo,
+            args.env,
+            args.conf,
+            args.n_trials,
+            args.n,
+            args.log_folder,
+            args.n_jobs,
+            args.sampler,
+            args.pruner,
+            args.storage,
+            args.study_name,
+            args.seed,
+            parse_env_kwargs(args.env_kwargs),
+            args.n_evaluations,
+        )
         done = [t for t in study.trials if t.state == t.state.COMPLETE]
         print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")
         if done:
             print(f"best value {study.best_value:.5f} with {study.best_params}")
         return 0
 
-    run = train(args.algo, args.env, args.conf, args.n, args.seed, args.log_folder,
-                args.resume, args.save_freq, progress=args.progress,
-                env_overrides=parse_env_kwargs(args.env_kwargs))
+    run = train(
+        args.algo,
+        args.env,
+        args.conf,
+        args.n,
+        args.seed,
+        args.log_folder,
+        args.resume,
+        args.save_freq,
+        progress=args.progress,
+        env_overrides=parse_env_kwargs(args.env_kwargs),
+    )
     print(f"run folder: {run}")
     return 0

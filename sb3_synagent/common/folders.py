@@ -55,8 +55,14 @@ def _remove(folder: Path, names: Iterable[str]) -> None:
             path.unlink()
 
 
-def claim_folder(folder: str | Path, kind: str, settings: dict[str, Any],
-                 owned: Iterable[str], overwrite: bool = False, hint: str = "") -> bool:
+def claim_folder(
+    folder: str | Path,
+    kind: str,
+    settings: dict[str, Any],
+    owned: Iterable[str],
+    overwrite: bool = False,
+    hint: str = "",
+) -> bool:
     """Make ``folder`` this command's, for these ``settings``; returns True when it already
     was (same kind, same settings: continue where it stopped).
 
@@ -70,8 +76,10 @@ def claim_folder(folder: str | Path, kind: str, settings: dict[str, Any],
     if marker.exists():
         old = json.loads(marker.read_text())
         if old.get("kind") != kind:
-            raise FileExistsError(f"{folder} holds a '{old.get('kind')}' folder, not a "
-                                  f"'{kind}' one; choose another folder")
+            raise FileExistsError(
+                f"{folder} holds a '{old.get('kind')}' folder, not a "
+                f"'{kind}' one; choose another folder"
+            )
         if old.get("settings") == settings:
             return True
         if not overwrite:
@@ -79,11 +87,14 @@ def claim_folder(folder: str | Path, kind: str, settings: dict[str, Any],
             raise FolderSettingsError(
                 f"{folder} was made with other settings; rerun with the same ones to continue "
                 f"it, choose another folder, or pass --overwrite to start it again (only its "
-                f"own files are removed){hint}. Differences (folder -> now):\n  {diff}")
+                f"own files are removed){hint}. Differences (folder -> now):\n  {diff}"
+            )
         _remove(folder, set(old.get("owned", [])) | set(owned))
     elif folder.exists() and any(folder.iterdir()):
-        raise FileExistsError(f"{folder} is not empty and was not made by this command; "
-                              "choose a new or empty folder (nothing in it is touched)")
+        raise FileExistsError(
+            f"{folder} is not empty and was not made by this command; "
+            "choose a new or empty folder (nothing in it is touched)"
+        )
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_json(marker, {"kind": kind, "settings": settings, "owned": owned})
     return False

@@ -14,10 +14,19 @@ def git_revision() -> str | None:
     """The package checkout's git revision (with ``+dirty`` for local changes), if any."""
     root = Path(__file__).resolve().parents[2]
     try:
-        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True,
-                             text=True, timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
+        rev = subprocess.run(
+            ["git", "-C", str(root), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(root), "status", "--porcelain"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return None
     return rev + ("+dirty" if dirty else "")
@@ -25,7 +34,11 @@ def git_revision() -> str | None:
 
 def provenance(**extra) -> dict:
     """A JSON-ready record of how something was made, plus ``extra`` fields (seed, config)."""
-    return {"package": "sb3-synagent", "version": __version__, "git_revision": git_revision(),
-            "command": list(sys.argv),
-            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-            **extra}
+    return {
+        "package": "sb3-synagent",
+        "version": __version__,
+        "git_revision": git_revision(),
+        "command": list(sys.argv),
+        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        **extra,
+    }

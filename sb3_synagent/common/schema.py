@@ -28,7 +28,7 @@ class ConfigValueError(ValueError):
     """A configuration value that does not fit its field (names file, field and value)."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _adapter(tp: Any) -> TypeAdapter:
     return TypeAdapter(tp)
 
@@ -44,8 +44,12 @@ def describe_type(tp: Any) -> str:
     """A type as a user reads it: ``int > 0``, ``one of 'a', 'b'``, ``list of float``."""
     origin, args = typing.get_origin(tp), typing.get_args(tp)
     if origin is typing.Annotated:
-        bounds = [f"{sign} {getattr(m, k)}" for m in args[1:] for k, sign in _BOUNDS.items()
-                  if hasattr(m, k)]
+        bounds = [
+            f"{sign} {getattr(m, k)}"
+            for m in args[1:]
+            for k, sign in _BOUNDS.items()
+            if hasattr(m, k)
+        ]
         return " ".join([describe_type(args[0]), *bounds]) if bounds else describe_type(args[0])
     if origin is typing.Literal:
         return "one of " + ", ".join(repr(a) for a in args)
@@ -70,13 +74,18 @@ def check_value(tp: Any, value: Any, source: str, path: str) -> Any:
     except ValidationError as exc:
         errors = exc.errors()
         if len(errors) > 1 and typing.get_origin(_strip(tp)) in (typing.Union, types.UnionType):
-            raise ConfigValueError(f"{source}: field '{path}' = {value!r}: expected "
-                                   f"{describe_type(tp)}") from None
+            raise ConfigValueError(
+                f"{source}: field '{path}' = {value!r}: expected {describe_type(tp)}"
+            ) from None
         err = errors[0]
-        where = path + "".join(f"[{p}]" if isinstance(p, int) else f".{p}"
-                               for p in err["loc"] if not str(p).startswith("function-"))
-        raise ConfigValueError(f"{source}: field '{where}' = {value!r}: {err['msg']} "
-                               f"(expected {describe_type(tp)})") from None
+        where = path + "".join(
+            f"[{p}]" if isinstance(p, int) else f".{p}"
+            for p in err["loc"]
+            if not str(p).startswith("function-")
+        )
+        raise ConfigValueError(
+            f"{source}: field '{where}' = {value!r}: {err['msg']} (expected {describe_type(tp)})"
+        ) from None
     except TypeError as exc:  # a type pydantic cannot build a schema for
         raise ConfigValueError(f"{source}: field '{path}' = {value!r}: {exc}") from None
 
@@ -91,20 +100,23 @@ def _is_dataclass_type(tp: Any) -> bool:
     return isinstance(tp, type) and dataclasses.is_dataclass(tp)
 
 
-def check_fields(types: Mapping[str, Any], values: Mapping[str, Any], source: str,
-                 prefix: str = "") -> dict[str, Any]:
+def check_fields(
+    types: Mapping[str, Any], values: Mapping[str, Any], source: str, prefix: str = ""
+) -> dict[str, Any]:
     """Every entry of ``values`` validated against ``types`` (name -> type); returns the
     converted values. A nested dataclass given as a mapping is checked field by field and
     built; an unknown name is an error listing the known ones."""
     if not isinstance(values, Mapping):
-        raise ConfigValueError(f"{source}: field '{prefix.rstrip('.') or '<top>'}' = "
-                               f"{values!r}: expected a mapping")
+        raise ConfigValueError(
+            f"{source}: field '{prefix.rstrip('.') or '<top>'}' = {values!r}: expected a mapping"
+        )
     out: dict[str, Any] = {}
     for name, value in values.items():
         path = f"{prefix}{name}"
         if name not in types:
-            raise ConfigValueError(f"{source}: field '{path}' is unknown (known: "
-                                   f"{', '.join(sorted(types))})")
+            raise ConfigValueError(
+                f"{source}: field '{path}' is unknown (known: {', '.join(sorted(types))})"
+            )
         tp = types[name]
         if _is_dataclass_type(tp) and isinstance(value, Mapping):
             out[name] = build_dataclass(tp, value, source, f"{path}.")
@@ -117,9 +129,14 @@ def build_dataclass(cls: type, values: Mapping[str, Any], source: str, prefix: s
     """``cls(**values)`` after :func:`check_fields`; errors raised by the dataclass itself
     (``__post_init__`` checks) are given the source and path too."""
     checked = check_fields(field_types(cls), values, source, prefix)
-    missing = [f.name for f in dataclasses.fields(cls) if f.init and f.name not in checked
-               and f.default is dataclasses.MISSING
-               and f.default_factory is dataclasses.MISSING]
+    missing = [
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.init
+        and f.name not in checked
+        and f.default is dataclasses.MISSING
+        and f.default_factory is dataclasses.MISSING
+    ]
     if missing:
         raise ConfigValueError(f"{source}: field '{prefix}{missing[0]}' is required")
     try:
@@ -129,7 +146,7 @@ def build_dataclass(cls: type, values: Mapping[str, Any], source: str, prefix: s
     except (TypeError, ValueError, KeyError) as exc:
         msg = str(exc.args[0] if exc.args else exc)
         if msg.startswith("field '"):  # the dataclass's own check names the field: add the path
-            msg = "field '" + prefix + msg[len("field '"):]
+            msg = "field '" + prefix + msg[len("field '") :]
         else:
             msg = f"{prefix.rstrip('.') or cls.__name__}: {msg}"
         raise ConfigValueError(f"{source}: {msg}") from None
@@ -146,8 +163,11 @@ def signature_types(*callables: Callable, skip: set[str] = frozenset()) -> dict[
         module = sys.modules.get(getattr(fn, "__module__", ""), None)
         namespace = dict(vars(module)) if module else {}
         for p in inspect.signature(fn).parameters.values():
-            if (p.name in out or p.name in skip
-                    or p.kind not in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)):
+            if (
+                p.name in out
+                or p.name in skip
+                or p.kind not in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+            ):
                 continue
             ann = p.annotation
             if isinstance(ann, str):
@@ -157,8 +177,13 @@ def signature_types(*callables: Callable, skip: set[str] = frozenset()) -> dict[
                     ann = inspect.Parameter.empty
             if ann is inspect.Parameter.empty:
                 default = p.default
-                ann = (Any if default is inspect.Parameter.empty or default is None
-                       else float if isinstance(default, float) else type(default))
+                ann = (
+                    Any
+                    if default is inspect.Parameter.empty or default is None
+                    else float
+                    if isinstance(default, float)
+                    else type(default)
+                )
             out[p.name] = ann
     return out
 

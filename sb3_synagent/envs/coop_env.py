@@ -31,10 +31,13 @@ from sb3_synagent.objects.nearest import SurfaceIndex
 from sb3_synagent.sim.contacts import object_contact_forces
 from sb3_synagent.sim.scene import Scene, SceneConfig
 
-
 _RULES = (None, "root_height", "object_error", "body_error", "hand_contact")
-_INFO_KEYS = ("reward/imitation", "reward/contact", "reward/energy",
-              *(f"dev/{k}" for k in rw.DEVIATION_NAMES))
+_INFO_KEYS = (
+    "reward/imitation",
+    "reward/contact",
+    "reward/energy",
+    *(f"dev/{k}" for k in rw.DEVIATION_NAMES),
+)
 
 
 class CoopManipulationEnv(ParallelEnv):
@@ -48,8 +51,9 @@ class CoopManipulationEnv(ParallelEnv):
 
     metadata = {"render_modes": ["rgb_array"], "name": "synagent_coop_v0"}
 
-    def __init__(self, config: EnvConfig | None = None, render_mode: str | None = None,
-                 **kwargs: Any):
+    def __init__(
+        self, config: EnvConfig | None = None, render_mode: str | None = None, **kwargs: Any
+    ):
         self.config = config or EnvConfig.from_dict(kwargs, "CoopManipulationEnv(...)")
         c = self.config
         self.render_mode = render_mode
@@ -67,23 +71,23 @@ class CoopManipulationEnv(ParallelEnv):
         self._renderer = None
         self._rng = np.random.default_rng()
         self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
-        self.obs_names = c.obs_terms or (obs_terms.IMITATION_OBS if c.task == "imitation"
-                                         else obs_terms.TRAJECTORY_OBS)
+        self.obs_names = c.obs_terms or (
+            obs_terms.IMITATION_OBS if c.task == "imitation" else obs_terms.TRAJECTORY_OBS
+        )
         self._load(self.clip_names[0])
         self.t = 0
         self._obs_dim = self._observe_state(self.reader.read())[0].shape[1]
         n_act = 3 * (self._n_bodies - 1)
         self._action_space = self._make_action_space(n_act)
         self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
-        self.state_space = spaces.Box(-np.inf, np.inf, (c.n_agents * self._obs_dim,),
-                                      np.float32)
+        self.state_space = spaces.Box(-np.inf, np.inf, (c.n_agents * self._obs_dim,), np.float32)
 
     # -- PettingZoo API ------------------------------------------------------------------
-    @functools.lru_cache(maxsize=None)  # noqa: B019 - one space object per agent, as required
+    @functools.cache  # noqa: B019 - one space object per agent, as required
     def observation_space(self, agent: str) -> spaces.Box:
         return self._obs_space
 
-    @functools.lru_cache(maxsize=None)  # noqa: B019
+    @functools.cache  # noqa: B019
     def action_space(self, agent: str) -> spaces.Box:
         return self._action_space
 
@@ -122,21 +126,31 @@ class CoopManipulationEnv(ParallelEnv):
         stable = self.scene.step(c.substeps)
         self.t, self.steps = nxt, self.steps + 1
         if not stable:
-            return self._finish(self._last_obs, np.zeros(n), "unstable", success=False,
-                                extra={"unstable": True})
+            return self._finish(
+                self._last_obs, np.zeros(n), "unstable", success=False, extra={"unstable": True}
+            )
         obs, rewards, factors, reason = self.evaluate()
         success = reason is None and self.t >= ref.n_steps - 1
-        truncated = (reason is None and not success and c.max_episode_steps is not None
-                     and self.steps >= c.max_episode_steps)
+        truncated = (
+            reason is None
+            and not success
+            and c.max_episode_steps is not None
+            and self.steps >= c.max_episode_steps
+        )
         if reason is None and not success and not truncated:
             infos = {a: dict(factors[i]) for i, a in enumerate(self.agents)}
             zeros = {a: False for a in self.agents}
-            return ({a: obs[i] for i, a in enumerate(self.agents)},
-                    {a: float(rewards[i]) for i, a in enumerate(self.agents)}, zeros,
-                    dict(zeros), infos)
+            return (
+                {a: obs[i] for i, a in enumerate(self.agents)},
+                {a: float(rewards[i]) for i, a in enumerate(self.agents)},
+                zeros,
+                dict(zeros),
+                infos,
+            )
         label = "clip_end" if success else ("time_limit" if truncated else reason)
-        return self._finish(obs, rewards, label, success=success, truncated=truncated,
-                            factors=factors)
+        return self._finish(
+            obs, rewards, label, success=success, truncated=truncated, factors=factors
+        )
 
     def _check_actions(self, actions: dict[str, np.ndarray]) -> np.ndarray:
         """``(N, A)`` float64 actions, or a ValueError naming the agent, the expected shape
@@ -145,18 +159,23 @@ class CoopManipulationEnv(ParallelEnv):
         rows = []
         for a in self.possible_agents:
             if a not in actions:
-                raise ValueError(f"step(): no action for '{a}' (expected one per agent: "
-                                 f"{', '.join(self.possible_agents)})")
+                raise ValueError(
+                    f"step(): no action for '{a}' (expected one per agent: "
+                    f"{', '.join(self.possible_agents)})"
+                )
             x = np.asarray(actions[a], np.float64)
             if x.shape != shape:
-                raise ValueError(f"step(): the action of '{a}' has shape {x.shape}, expected "
-                                 f"{shape}")
+                raise ValueError(
+                    f"step(): the action of '{a}' has shape {x.shape}, expected {shape}"
+                )
             rows.append(x)
         act = np.stack(rows)
         if not np.isfinite(act).all():
             i, j = np.argwhere(~np.isfinite(act))[0]
-            raise ValueError(f"step(): the action of '{self.possible_agents[i]}' (shape "
-                             f"{shape}) is not finite at index {j}: {act[i, j]}")
+            raise ValueError(
+                f"step(): the action of '{self.possible_agents[i]}' (shape "
+                f"{shape}) is not finite at index {j}: {act[i, j]}"
+            )
         return act
 
     def evaluate(self):
@@ -180,8 +199,11 @@ class CoopManipulationEnv(ParallelEnv):
         by train-to-filter to drop clips between training rounds)."""
         unknown = sorted(set(names) - set(self._select_clips()))
         if unknown or not names:
-            raise ValueError(f"set_clips: '{unknown[0]}' is not one of this scene's clips"
-                             if unknown else "set_clips needs at least one clip")
+            raise ValueError(
+                f"set_clips: '{unknown[0]}' is not one of this scene's clips"
+                if unknown
+                else "set_clips needs at least one clip"
+            )
         self.clip_names = list(names)
 
     def pd_targets(self, actions: np.ndarray) -> np.ndarray:
@@ -190,8 +212,9 @@ class CoopManipulationEnv(ParallelEnv):
         teacher hands a student, whatever its action mode (the student has no reference to
         add a residual to)."""
         sc = self.scene
-        act = np.clip(np.asarray(actions, np.float64), self._action_space.low,
-                      self._action_space.high)
+        act = np.clip(
+            np.asarray(actions, np.float64), self._action_space.low, self._action_space.high
+        )
         if self.config.action_mode == "residual":
             target = self._next_angles() + self.config.residual_scale * act
         else:
@@ -243,8 +266,9 @@ class CoopManipulationEnv(ParallelEnv):
         if c.action_mode == "residual" or c.absolute_scale is None:
             return spaces.Box(-1.0, 1.0, (n_act,), np.float32)
         if not c.absolute_scale > 0:
-            raise ValueError(f"absolute_scale must be a positive number of radians, got "
-                             f"{c.absolute_scale}")
+            raise ValueError(
+                f"absolute_scale must be a positive number of radians, got {c.absolute_scale}"
+            )
         half = 0.5 * (self.scene.ctrl_high - self.scene.ctrl_low).max(axis=0)
         bound = (half / c.absolute_scale).astype(np.float32)
         return spaces.Box(-bound, bound, (n_act,), np.float32)
@@ -277,19 +301,30 @@ class CoopManipulationEnv(ParallelEnv):
     # -- episode setup -------------------------------------------------------------------
     def _select_clips(self) -> list[str]:
         c = self.config
-        names = list(c.clips) if c.clips else [e.name for e in self.dataset.clips
-                                                if c.subset is None or e.subset == c.subset]
+        names = (
+            list(c.clips)
+            if c.clips
+            else [e.name for e in self.dataset.clips if c.subset is None or e.subset == c.subset]
+        )
         missing = set(names) - set(self.dataset.names())
         if missing:
             raise KeyError(f"{c.dataset}: no clip named '{sorted(missing)[0]}'")
         entries = {e.name: e for e in self.dataset.clips}
-        usable = [n for n in names if entries[n].n_agents == c.n_agents
-                  or (c.duplicate and entries[n].n_agents == 1)]
+        usable = [
+            n
+            for n in names
+            if entries[n].n_agents == c.n_agents or (c.duplicate and entries[n].n_agents == 1)
+        ]
         if not usable:
-            raise ValueError(f"{c.dataset}: no clip with {c.n_agents} agent(s) among the "
-                             f"selected ones" + ("" if c.duplicate else
-                                                 " (duplicate=True turns 1-person clips into "
-                                                 f"{c.n_agents}-agent ones)"))
+            raise ValueError(
+                f"{c.dataset}: no clip with {c.n_agents} agent(s) among the "
+                f"selected ones"
+                + (
+                    ""
+                    if c.duplicate
+                    else f" (duplicate=True turns 1-person clips into {c.n_agents}-agent ones)"
+                )
+            )
         return usable
 
     def _check_bodies(self, names: list[str]) -> None:
@@ -307,7 +342,8 @@ class CoopManipulationEnv(ParallelEnv):
                         f"({len(missing)} of the {len(needed)} bodies of a hands="
                         f"'{self.config.hands}' humanoid are missing: the clip was made "
                         "without fingers). Use hands='none', or retarget the source with "
-                        "'synagent retarget --hands full'")
+                        "'synagent retarget --hands full'"
+                    )
 
     def _load(self, name: str) -> None:
         """Make ``name`` the current clip: its scene (one per object) and its reference."""
@@ -317,9 +353,15 @@ class CoopManipulationEnv(ParallelEnv):
             if clip.n_agents == 1 and c.n_agents > 1:
                 asset = self.dataset.object_asset(clip.object_name)
                 rng = np.random.default_rng(zlib.crc32(name.encode()))
-                dup = [duplicate_agent(clip, rng=rng, max_offset=c.duplicate_offset,
-                                       surface_points=asset.surface_points).agents[1]
-                       for _ in range(c.n_agents - 1)]
+                dup = [
+                    duplicate_agent(
+                        clip,
+                        rng=rng,
+                        max_offset=c.duplicate_offset,
+                        surface_points=asset.surface_points,
+                    ).agents[1]
+                    for _ in range(c.n_agents - 1)
+                ]
                 clip = clip.with_agents(clip.agents + dup)
             self._clips[name] = clip
         clip = self._clips[name]
@@ -327,17 +369,24 @@ class CoopManipulationEnv(ParallelEnv):
         shapes = self._shapes_for(clip)
         key = (obj, shapes)
         if key not in self._scenes:
-            scene = Scene(SceneConfig(c.n_agents, c.hands, shapes, c.agent_collisions,
-                                      1.0 / (c.control_hz * c.substeps)),
-                          self.dataset.object_asset(obj))
+            scene = Scene(
+                SceneConfig(
+                    c.n_agents,
+                    c.hands,
+                    shapes,
+                    c.agent_collisions,
+                    1.0 / (c.control_hz * c.substeps),
+                ),
+                self.dataset.object_asset(obj),
+            )
             self._scenes[key] = scene
             self._readers[key] = StateReader(scene)
             self._surfaces[key] = SurfaceIndex(scene.object.surface_points)
         if name not in self._refs:
             skels = [a.skeleton for a in self._scenes[key].agents]
-            self._refs[name] = build_reference(clip, skels,
-                                               self._scenes[key].object.surface_points,
-                                               c.control_hz, c.transfer)
+            self._refs[name] = build_reference(
+                clip, skels, self._scenes[key].object.surface_points, c.control_hz, c.transfer
+            )
         if self._renderer is not None and self._scenes[key] is not getattr(self, "scene", None):
             self._renderer.close()
             self._renderer = None
@@ -354,22 +403,34 @@ class CoopManipulationEnv(ParallelEnv):
         if shape != "clip":
             return (tuple(shape),) * self.config.n_agents
         if any(a.shape is None for a in clip.agents):
-            raise ValueError(f"clip '{clip.name}' was not made on our humanoid, so "
-                             "agent_shape='clip' has no shape to take; retarget it first")
+            raise ValueError(
+                f"clip '{clip.name}' was not made on our humanoid, so "
+                "agent_shape='clip' has no shape to take; retarget it first"
+            )
         return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)
 
     def set_reference_state(self, t: int) -> None:
         """Put every agent and the object in the reference state of step ``t``."""
         ref = self.ref
-        for i, slot in enumerate(self.scene.agents):
+        for i in range(len(self.scene.agents)):
             root_w = ref.body_angvel[t, i, 0]
             local_w = quat_rotate(quat_conj(ref.body_quat[t, i, 0]), root_w)
-            self.scene.set_agent_state(i, ref.body_pos[t, i, 0], ref.body_quat[t, i, 0],
-                                       ref.joint_angles[t, i], ref.body_linvel[t, i, 0],
-                                       local_w, ref.joint_vel[t, i])
+            self.scene.set_agent_state(
+                i,
+                ref.body_pos[t, i, 0],
+                ref.body_quat[t, i, 0],
+                ref.joint_angles[t, i],
+                ref.body_linvel[t, i, 0],
+                local_w,
+                ref.joint_vel[t, i],
+            )
         oq = ref.object_quat[t]
-        self.scene.set_object_state(ref.object_pos[t], oq, ref.object_linvel[t],
-                                    quat_rotate(quat_conj(oq), ref.object_angvel[t]))
+        self.scene.set_object_state(
+            ref.object_pos[t],
+            oq,
+            ref.object_linvel[t],
+            quat_rotate(quat_conj(oq), ref.object_angvel[t]),
+        )
         self.scene.forward()
 
     # -- terms ---------------------------------------------------------------------------
@@ -392,15 +453,34 @@ class CoopManipulationEnv(ParallelEnv):
     def _observe(self, state: SimState, contact: np.ndarray, ig: np.ndarray):
         ref, t = self.ref, self.t
         nxt = min(t + 1, ref.n_steps - 1)
-        horizon = np.clip(np.arange(t + 1, t + 1 + self.config.trajectory_horizon), 0,
-                          ref.n_steps - 1)
+        horizon = np.clip(
+            np.arange(t + 1, t + 1 + self.config.trajectory_horizon), 0, ref.n_steps - 1
+        )
         ctx = obs_terms.ObsContext(
-            state.body_pos, state.body_quat, state.body_linvel, state.body_angvel, contact,
-            state.object_pos, state.object_quat, state.object_linvel, state.object_angvel, ig,
-            ref.body_pos[t], ref.object_pos[t], ref.ig[t], ref.body_pos[nxt],
-            ref.body_quat[nxt], ref.object_pos[nxt], ref.object_quat[nxt], ref.ig[nxt],
-            ref.object_pos[horizon], state.body_mat, state.object_mat, ref.body_mat[nxt],
-            ref.object_mat[nxt])
+            state.body_pos,
+            state.body_quat,
+            state.body_linvel,
+            state.body_angvel,
+            contact,
+            state.object_pos,
+            state.object_quat,
+            state.object_linvel,
+            state.object_angvel,
+            ig,
+            ref.body_pos[t],
+            ref.object_pos[t],
+            ref.ig[t],
+            ref.body_pos[nxt],
+            ref.body_quat[nxt],
+            ref.object_pos[nxt],
+            ref.object_quat[nxt],
+            ref.ig[nxt],
+            ref.object_pos[horizon],
+            state.body_mat,
+            state.object_mat,
+            ref.body_mat[nxt],
+            ref.object_mat[nxt],
+        )
         return obs_terms.compose(ctx, self.obs_names), ctx
 
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):
@@ -409,16 +489,39 @@ class CoopManipulationEnv(ParallelEnv):
         if c.task == "trajectory":
             f = rw.trajectory_factor(state.object_pos, ref.object_pos[t], c.reward.trajectory, n)
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
-            return f, [{"reward/trajectory": float(f[i]), "dev/object_dist": dist}
-                       for i in range(n)]
+            return f, [
+                {"reward/trajectory": float(f[i]), "dev/object_dist": dist} for i in range(n)
+            ]
         w = c.reward
         table = kernels.imitation_reward(
-            state.body_pos, ref.body_pos[t], state.body_quat, ref.body_quat[t],
-            state.body_linvel, ref.body_linvel[t], state.body_angvel, ref.body_angvel[t],
-            ctx.ig, ref.ig[t], state.object_pos, ref.object_pos[t], state.object_quat,
-            ref.object_quat[t], state.object_linvel, ref.object_linvel[t], state.object_angvel,
-            ref.object_angvel[t], ref.contact[t], contact, state.joint_vel, forces,
-            self._lambdas, w.near_object, w.contact, w.joint_vel, w.force)
+            state.body_pos,
+            ref.body_pos[t],
+            state.body_quat,
+            ref.body_quat[t],
+            state.body_linvel,
+            ref.body_linvel[t],
+            state.body_angvel,
+            ref.body_angvel[t],
+            ctx.ig,
+            ref.ig[t],
+            state.object_pos,
+            ref.object_pos[t],
+            state.object_quat,
+            ref.object_quat[t],
+            state.object_linvel,
+            ref.object_linvel[t],
+            state.object_angvel,
+            ref.object_angvel[t],
+            ref.contact[t],
+            contact,
+            state.joint_vel,
+            forces,
+            self._lambdas,
+            w.near_object,
+            w.contact,
+            w.joint_vel,
+            w.force,
+        )
         total = table[:, 0] * table[:, 1] * table[:, 2]
         infos = [dict(zip(_INFO_KEYS, row)) for row in table.tolist()]
         return total, infos
@@ -429,24 +532,53 @@ class CoopManipulationEnv(ParallelEnv):
         c, ref, t = self.config, self.ref, self.t
         th = c.termination
         code = kernels.first_termination(
-            state.body_pos[:, 0, 2], th.root_height, state.object_pos, ref.object_pos[t],
-            th.object_error, state.body_pos, ref.body_pos[t], th.body_error,
-            ref.contact[t][:, self._hands], contact[:, self._hands], self._mismatch,
-            th.hand_mismatch_frames, c.task == "imitation")
+            state.body_pos[:, 0, 2],
+            th.root_height,
+            state.object_pos,
+            ref.object_pos[t],
+            th.object_error,
+            state.body_pos,
+            ref.body_pos[t],
+            th.body_error,
+            ref.contact[t][:, self._hands],
+            contact[:, self._hands],
+            self._mismatch,
+            th.hand_mismatch_frames,
+            c.task == "imitation",
+        )
         return _RULES[code]
 
-    def _finish(self, obs, rewards, reason: str, success: bool, truncated: bool = False,
-                factors=None, extra=None):
+    def _finish(
+        self,
+        obs,
+        rewards,
+        reason: str,
+        success: bool,
+        truncated: bool = False,
+        factors=None,
+        extra=None,
+    ):
         agents = list(self.agents)
         infos = {}
         for i, a in enumerate(agents):
             info = dict(factors[i]) if factors else {}
-            info.update({"success": bool(success), "termination": reason,
-                         "clip": self.ref.clip_name, "frame": self.t,
-                         "unstable": False, **(extra or {})})
+            info.update(
+                {
+                    "success": bool(success),
+                    "termination": reason,
+                    "clip": self.ref.clip_name,
+                    "frame": self.t,
+                    "unstable": False,
+                    **(extra or {}),
+                }
+            )
             infos[a] = info
-        out = ({a: obs[i] for i, a in enumerate(agents)},
-               {a: float(rewards[i]) for i, a in enumerate(agents)},
-               {a: not truncated for a in agents}, {a: bool(truncated) for a in agents}, infos)
+        out = (
+            {a: obs[i] for i, a in enumerate(agents)},
+            {a: float(rewards[i]) for i, a in enumerate(agents)},
+            {a: not truncated for a in agents},
+            {a: bool(truncated) for a in agents},
+            infos,
+        )
         self.agents = []
         return out

@@ -107,19 +107,24 @@ def angular_velocity(quat: np.ndarray, fps: float) -> np.ndarray:
 
 
 def _same_body(agent: AgentMotion, skel: Skeleton) -> bool:
-    return (agent.skeleton == "synagent" and agent.shape is not None
-            and np.allclose(agent.shape, skel.shape, atol=1e-6))
+    return (
+        agent.skeleton == "synagent"
+        and agent.shape is not None
+        and np.allclose(agent.shape, skel.shape, atol=1e-6)
+    )
 
 
-def agent_reference(agent: AgentMotion, skel: Skeleton, transfer: str, clip_name: str
-                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def agent_reference(
+    agent: AgentMotion, skel: Skeleton, transfer: str, clip_name: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Positions, quaternions, hinge angles and labels of one agent on ``skel``'s bodies."""
     sel = [agent.body_index(n) for n in skel.names]
     if agent.joint_angles is None and not _same_body(agent, skel):
-        raise ValueError(f"clip '{clip_name}': no joint angles to transfer; retarget it first "
-                         "('synagent retarget')")
-    angles = None if agent.joint_angles is None else agent.joint_angles[:, [i - 1 for i in
-                                                                            sel[1:]]]
+        raise ValueError(
+            f"clip '{clip_name}': no joint angles to transfer; retarget it first "
+            "('synagent retarget')"
+        )
+    angles = None if agent.joint_angles is None else agent.joint_angles[:, [i - 1 for i in sel[1:]]]
     labels = agent.contact[:, sel]
     if _same_body(agent, skel):
         return agent.body_pos[:, sel], agent.body_quat[:, sel], angles, labels
@@ -127,20 +132,31 @@ def agent_reference(agent: AgentMotion, skel: Skeleton, transfer: str, clip_name
         raise ValueError(
             f"clip '{clip_name}' was made for skeleton '{agent.skeleton}' with another shape "
             "than the agent's: retarget it ('synagent retarget') or pass transfer='direct' to "
-            "copy its joint rotations onto the agent")
-    warnings.warn(f"clip '{clip_name}': copying joint rotations of a '{agent.skeleton}' body "
-                  "onto the agent (transfer='direct'); hand contacts will be off, retargeting "
-                  "keeps them", stacklevel=3)
+            "copy its joint rotations onto the agent"
+        )
+    warnings.warn(
+        f"clip '{clip_name}': copying joint rotations of a '{agent.skeleton}' body "
+        "onto the agent (transfer='direct'); hand contacts will be off, retargeting "
+        "keeps them",
+        stacklevel=3,
+    )
     moved = direct_transfer(agent, skel)
     return moved.body_pos, moved.body_quat, moved.joint_angles, moved.contact
 
 
-def build_reference(clip: Clip, skeletons: list[Skeleton], surface_points: np.ndarray,
-                    control_hz: float, transfer: str = "retargeted") -> Reference:
+def build_reference(
+    clip: Clip,
+    skeletons: list[Skeleton],
+    surface_points: np.ndarray,
+    control_hz: float,
+    transfer: str = "retargeted",
+) -> Reference:
     """The episode reference of ``clip`` for agents with ``skeletons``."""
     if clip.n_agents != len(skeletons):
-        raise ValueError(f"clip '{clip.name}' has {clip.n_agents} agent(s), the scene "
-                         f"{len(skeletons)}; duplicate single-person clips for two agents")
+        raise ValueError(
+            f"clip '{clip.name}' has {clip.n_agents} agent(s), the scene "
+            f"{len(skeletons)}; duplicate single-person clips for two agents"
+        )
     parts = [agent_reference(a, s, transfer, clip.name) for a, s in zip(clip.agents, skeletons)]
     fps = clip.fps
     pos = resample(np.stack([p[0] for p in parts], 1), fps, control_hz)
@@ -156,7 +172,19 @@ def build_reference(clip: Clip, skeletons: list[Skeleton], surface_points: np.nd
     ig = quat_rotate(oquat[:, None, None], nearest - rel)
     grad = lambda x: np.gradient(x, axis=0) * control_hz  # noqa: E731
     # hinge angles wrap at +-pi: differentiate the unwrapped sequence
-    return Reference(clip.name, 1.0 / control_hz, pos, quat, grad(pos),
-                     angular_velocity(quat, control_hz), ang, grad(np.unwrap(ang, axis=0)),
-                     labels.astype(np.int8),
-                     opos, oquat, grad(opos), angular_velocity(oquat, control_hz), ig)
+    return Reference(
+        clip.name,
+        1.0 / control_hz,
+        pos,
+        quat,
+        grad(pos),
+        angular_velocity(quat, control_hz),
+        ang,
+        grad(np.unwrap(ang, axis=0)),
+        labels.astype(np.int8),
+        opos,
+        oquat,
+        grad(opos),
+        angular_velocity(oquat, control_hz),
+        ig,
+    )

@@ -23,14 +23,25 @@ from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
 SCENES: dict[str, dict[str, Any]] = {
-    "SynAgent/SoloImitation-v0": {"n_agents": 1, "task": "imitation",
-                                  "agent_collisions": False},
-    "SynAgent/DuoImitation-v0": {"n_agents": 2, "task": "imitation", "duplicate": True,
-                                 "agent_collisions": False},
-    "SynAgent/PairImitation-v0": {"n_agents": 2, "task": "imitation", "duplicate": False,
-                                  "agent_collisions": True},
-    "SynAgent/PairTrajectory-v0": {"n_agents": 2, "task": "trajectory", "duplicate": False,
-                                   "agent_collisions": True},
+    "SynAgent/SoloImitation-v0": {"n_agents": 1, "task": "imitation", "agent_collisions": False},
+    "SynAgent/DuoImitation-v0": {
+        "n_agents": 2,
+        "task": "imitation",
+        "duplicate": True,
+        "agent_collisions": False,
+    },
+    "SynAgent/PairImitation-v0": {
+        "n_agents": 2,
+        "task": "imitation",
+        "duplicate": False,
+        "agent_collisions": True,
+    },
+    "SynAgent/PairTrajectory-v0": {
+        "n_agents": 2,
+        "task": "trajectory",
+        "duplicate": False,
+        "agent_collisions": True,
+    },
 }
 GYM_IDS = ("SynAgent/SoloImitation-v0",)
 
@@ -41,13 +52,16 @@ def scene_config(env_id: str, **env_kwargs: Any) -> EnvConfig:
         raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
     fixed = {k: v for k, v in env_kwargs.items() if k == "n_agents" and v != SCENES[env_id][k]}
     if fixed:
-        raise ValueError(f"{env_id} has {SCENES[env_id]['n_agents']} agent(s); pick another id "
-                         "instead of env_kwargs n_agents")
+        raise ValueError(
+            f"{env_id} has {SCENES[env_id]['n_agents']} agent(s); pick another id "
+            "instead of env_kwargs n_agents"
+        )
     return EnvConfig.from_dict({**SCENES[env_id], **env_kwargs}, f"env_kwargs of {env_id}")
 
 
-def make_scene(env_id: str, render_mode: str | None = None, **env_kwargs: Any
-               ) -> CoopManipulationEnv:
+def make_scene(
+    env_id: str, render_mode: str | None = None, **env_kwargs: Any
+) -> CoopManipulationEnv:
     """One PettingZoo scene of ``env_id``."""
     return CoopManipulationEnv(scene_config(env_id, **env_kwargs), render_mode=render_mode)
 
@@ -57,5 +71,6 @@ def register_gym_ids() -> None:
     for env_id in GYM_IDS:
         if env_id not in gym.registry:
             defaults = {k: v for k, v in SCENES[env_id].items() if k != "n_agents"}
-            gym.register(env_id, entry_point="sb3_synagent.envs.single:SingleAgentEnv",
-                         kwargs=defaults)
+            gym.register(
+                env_id, entry_point="sb3_synagent.envs.single:SingleAgentEnv", kwargs=defaults
+            )

@@ -29,9 +29,14 @@ def _look_at(scene: Scene) -> np.ndarray:
     return np.mean(pts, axis=0)
 
 
-def render_scene(scene: Scene, existing: SceneRenderer | None, size: tuple[int, int],
-                 distance: float = 4.0, azimuth: float = 135.0, elevation: float = -20.0
-                 ) -> SceneRenderer:
+def render_scene(
+    scene: Scene,
+    existing: SceneRenderer | None,
+    size: tuple[int, int],
+    distance: float = 4.0,
+    azimuth: float = 135.0,
+    elevation: float = -20.0,
+) -> SceneRenderer:
     """Render the scene's current state into ``.frame`` (``(H, W, 3)`` uint8)."""
     if existing is None:
         width, height = size
@@ -52,8 +57,9 @@ def require_video() -> None:
         import imageio  # noqa: F401
         import imageio_ffmpeg  # noqa: F401
     except ImportError:
-        raise ValueError("writing videos needs imageio and imageio-ffmpeg: pip install "
-                          "'sb3-synagent[render]'") from None
+        raise ValueError(
+            "writing videos needs imageio and imageio-ffmpeg: pip install 'sb3-synagent[render]'"
+        ) from None
 
 
 def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> None:
@@ -63,15 +69,15 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
-    with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7,
-                            macro_block_size=8) as writer:
+    with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
         for f in frames:
             writer.append_data(f)
     tmp.replace(path)
 
 
-def contact_sheet(frames: list[np.ndarray], path: str | Path, columns: int = 4,
-                  count: int = 8) -> np.ndarray:
+def contact_sheet(
+    frames: list[np.ndarray], path: str | Path, columns: int = 4, count: int = 8
+) -> np.ndarray:
     """A PNG grid of ``count`` frames evenly spread over the list; returns the image."""
     import imageio.v2 as imageio
 
@@ -82,7 +88,7 @@ def contact_sheet(frames: list[np.ndarray], path: str | Path, columns: int = 4,
     sheet = np.full((rows * h, columns * w, 3), 255, np.uint8)
     for k, tile in enumerate(tiles):
         r, c = divmod(k, columns)
-        sheet[r * h:(r + 1) * h, c * w:(c + 1) * w] = tile
+        sheet[r * h : (r + 1) * h, c * w : (c + 1) * w] = tile
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp.png")

@@ -35,15 +35,26 @@ class StateReader:
         m = scene.model
         self.body_ids = np.stack([a.body_ids for a in scene.agents])  # (N, B)
         self.root_of = m.body_rootid[self.body_ids]
-        self.hinge_vel = np.stack([np.arange(a.qvel.start + 6, a.qvel.stop)
-                                   for a in scene.agents])
+        self.hinge_vel = np.stack([np.arange(a.qvel.start + 6, a.qvel.stop) for a in scene.agents])
 
     def read(self) -> SimState:
         d = self.scene.data
-        pos, quat, mat, lin, ang = gather_bodies(self.body_ids, self.root_of, d.xpos, d.xquat,
-                                                 d.xmat, d.cvel, d.subtree_com)
+        pos, quat, mat, lin, ang = gather_bodies(
+            self.body_ids, self.root_of, d.xpos, d.xquat, d.xmat, d.cvel, d.subtree_com
+        )
         oq = d.qpos[self.scene.object_qpos]
         ov = d.qvel[self.scene.object_qvel]
         omat = d.xmat[self.scene.object_body].reshape(3, 3).copy()
-        return SimState(pos, quat, lin, ang, d.qvel[self.hinge_vel], oq[:3].copy(),
-                        oq[3:].copy(), ov[:3].copy(), omat @ ov[3:], omat, mat)
+        return SimState(
+            pos,
+            quat,
+            lin,
+            ang,
+            d.qvel[self.hinge_vel],
+            oq[:3].copy(),
+            oq[3:].copy(),
+            ov[:3].copy(),
+            omat @ ov[3:],
+            omat,
+            mat,
+        )

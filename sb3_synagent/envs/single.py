@@ -30,8 +30,7 @@ class SingleAgentEnv(gym.Env):
 
     def step(self, action):
         obs, rew, term, trunc, infos = self.scene.step({"agent_0": action})
-        return (obs["agent_0"], rew["agent_0"], term["agent_0"], trunc["agent_0"],
-                infos["agent_0"])
+        return (obs["agent_0"], rew["agent_0"], term["agent_0"], trunc["agent_0"], infos["agent_0"])
 
     def set_clips(self, names: list[str]) -> None:
         self.scene.set_clips(names)

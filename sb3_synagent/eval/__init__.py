@@ -2,8 +2,23 @@
 policies, the InterMimic-style solo-per-agent baseline, open-loop PD tracking)."""
 
 from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor, ReferencePD
-from sb3_synagent.eval.imitation import (EpisodeResult, evaluate, imitation_table, run_episode,
-                                         summarize, write_tables)
+from sb3_synagent.eval.imitation import (
+    EpisodeResult,
+    evaluate,
+    imitation_table,
+    run_episode,
+    summarize,
+    write_tables,
+)
 
-__all__ = ["EpisodeResult", "ObsNormalizer", "PolicyActor", "ReferencePD", "evaluate",
-           "imitation_table", "run_episode", "summarize", "write_tables"]
+__all__ = [
+    "EpisodeResult",
+    "ObsNormalizer",
+    "PolicyActor",
+    "ReferencePD",
+    "evaluate",
+    "imitation_table",
+    "run_episode",
+    "summarize",
+    "write_tables",
+]

@@ -26,8 +26,9 @@ class ReferencePD:
 
     name = "reference PD"
 
-    def __call__(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
-                 ) -> dict[str, np.ndarray]:
+    def __call__(
+        self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
+    ) -> dict[str, np.ndarray]:
         act = env.reference_action()
         return {a: act[i] for i, a in enumerate(env.possible_agents)}
 
@@ -47,13 +48,16 @@ class ObsNormalizer:
         with np.load(path, allow_pickle=False) as z:
             field = f"obs_mean__{key}"
             if field not in z:
-                raise KeyError(f"{path}: field '{field}' missing (statistics saved for "
-                               f"{sorted(k for k in z if k.startswith('obs_mean'))})")
+                raise KeyError(
+                    f"{path}: field '{field}' missing (statistics saved for "
+                    f"{sorted(k for k in z if k.startswith('obs_mean'))})"
+                )
             return cls(z[field].copy(), z[f"obs_var__{key}"].copy(), clip)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.clip((x - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip,
-                       self.clip).astype(np.float32)
+        return np.clip(
+            (x - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip, self.clip
+        ).astype(np.float32)
 
 
 class PolicyActor:
@@ -65,8 +69,9 @@ class PolicyActor:
     InterMimic-style baseline: each agent acted on its own, never trained jointly.
     """
 
-    def __init__(self, policy: BasePolicy, normalizer: ObsNormalizer | None = None,
-                 name: str = "policy"):
+    def __init__(
+        self, policy: BasePolicy, normalizer: ObsNormalizer | None = None, name: str = "policy"
+    ):
         self.policy = policy.eval()
         self.normalizer = normalizer
         self.name = name
@@ -81,8 +86,9 @@ class PolicyActor:
             slots["obs"] = self.normalizer(slots["obs"])
         return slots
 
-    def __call__(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
-                 ) -> dict[str, np.ndarray]:
+    def __call__(
+        self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
+    ) -> dict[str, np.ndarray]:
         with torch.no_grad():
             act, _ = self.policy.predict(self.observations(env, obs), deterministic=True)
         return {a: act[i] for i, a in enumerate(env.possible_agents)}

@@ -45,9 +45,13 @@ class EpisodeResult:
     termination: str
 
 
-def run_episode(env: CoopManipulationEnv, actor: Actor, clip: str, start: int = 0,
-                frame_hook: Callable[[CoopManipulationEnv], None] | None = None
-                ) -> EpisodeResult:
+def run_episode(
+    env: CoopManipulationEnv,
+    actor: Actor,
+    clip: str,
+    start: int = 0,
+    frame_hook: Callable[[CoopManipulationEnv], None] | None = None,
+) -> EpisodeResult:
     """Track ``clip`` from ``start`` until the scene ends; ``frame_hook`` sees every step."""
     obs, _ = env.reset(options={"clip": clip, "start": start})
     total, length, body, obj = 0.0, 0, [], []
@@ -64,12 +68,24 @@ def run_episode(env: CoopManipulationEnv, actor: Actor, clip: str, start: int = 
             break
     info = next(iter(infos.values()))
     entry = next(e for e in env.dataset.clips if e.name == clip)
-    return EpisodeResult(clip, entry.subset, bool(info["success"]), length, total,
-                         float(np.mean(body)), float(np.mean(obj)), str(info["termination"]))
+    return EpisodeResult(
+        clip,
+        entry.subset,
+        bool(info["success"]),
+        length,
+        total,
+        float(np.mean(body)),
+        float(np.mean(obj)),
+        str(info["termination"]),
+    )
 
 
-def evaluate(env: CoopManipulationEnv, actor: Actor, clips: Iterable[str] | None = None,
-             progress: bool = False) -> list[EpisodeResult]:
+def evaluate(
+    env: CoopManipulationEnv,
+    actor: Actor,
+    clips: Iterable[str] | None = None,
+    progress: bool = False,
+) -> list[EpisodeResult]:
     """One episode per clip (default: all of the env's clips), each from frame 0."""
     names = list(clips or env.clip_names)
     if progress:
@@ -89,11 +105,15 @@ def summarize(results: list[EpisodeResult], group: str = "all") -> dict:
     def weighted(values: list[float]) -> float:
         return 100.0 * float(np.mean(values)) / rate if ok else math.inf
 
-    return {"group": group, "episodes": len(results), "succ_rate": rate,
-            "ep_len": float(np.mean([r.length for r in results])),
-            "reward": float(np.mean([r.reward for r in results])),
-            "e_h_cm": weighted([r.body_error for r in ok]),
-            "e_o_cm": weighted([r.object_error for r in ok])}
+    return {
+        "group": group,
+        "episodes": len(results),
+        "succ_rate": rate,
+        "ep_len": float(np.mean([r.length for r in results])),
+        "reward": float(np.mean([r.reward for r in results])),
+        "e_h_cm": weighted([r.body_error for r in ok]),
+        "e_o_cm": weighted([r.object_error for r in ok]),
+    }
 
 
 def imitation_table(results: list[EpisodeResult]) -> list[dict]:
@@ -105,18 +125,23 @@ def imitation_table(results: list[EpisodeResult]) -> list[dict]:
 
 def format_table(tables: dict[str, list[dict]]) -> str:
     """Markdown: one block of rows per method."""
-    lines = ["| method | group | episodes | Succ. Rate | Ep. Len. | Reward | E_h cm | E_o cm |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| method | group | episodes | Succ. Rate | Ep. Len. | Reward | E_h cm | E_o cm |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for method, rows in tables.items():
         for r in rows:
-            lines.append(f"| {method} | {r['group']} | {r['episodes']} | {r['succ_rate']:.2f} | "
-                         f"{r['ep_len']:.1f} | {r['reward']:.1f} | {r['e_h_cm']:.2f} | "
-                         f"{r['e_o_cm']:.2f} |")
+            lines.append(
+                f"| {method} | {r['group']} | {r['episodes']} | {r['succ_rate']:.2f} | "
+                f"{r['ep_len']:.1f} | {r['reward']:.1f} | {r['e_h_cm']:.2f} | "
+                f"{r['e_o_cm']:.2f} |"
+            )
     return "\n".join(lines)
 
 
-def write_tables(tables: dict[str, list[dict]], episodes: dict[str, list[EpisodeResult]],
-                 out: str | Path) -> None:
+def write_tables(
+    tables: dict[str, list[dict]], episodes: dict[str, list[EpisodeResult]], out: str | Path
+) -> None:
     """``<out>.csv`` (a row per method and group), ``<out>.json`` (rows and every episode)
     and ``<out>.md``."""
     out = Path(out)
@@ -126,10 +151,21 @@ def write_tables(tables: dict[str, list[dict]], episodes: dict[str, list[Episode
         for r in rows:
             buf.append(",".join([method] + [str(r[c]) for c in COLUMNS]))
     atomic_write_text(out.with_suffix(".csv"), "\n".join(buf) + "\n")
-    atomic_write_json(out.with_suffix(".json"), {
-        "tables": {m: [{k: (None if isinstance(v, float) and math.isinf(v) else v)
-                        for k, v in r.items()} for r in rows] for m, rows in tables.items()},
-        "episodes": {m: [asdict(e) for e in eps] for m, eps in episodes.items()},
-        "note": "e_h_cm / e_o_cm null = inf (nothing succeeded)"})
+    atomic_write_json(
+        out.with_suffix(".json"),
+        {
+            "tables": {
+                m: [
+                    {
+                        k: (None if isinstance(v, float) and math.isinf(v) else v)
+                        for k, v in r.items()
+                    }
+                    for r in rows
+                ]
+                for m, rows in tables.items()
+            },
+            "episodes": {m: [asdict(e) for e in eps] for m, eps in episodes.items()},
+            "note": "e_h_cm / e_o_cm null = inf (nothing succeeded)",
+        },
+    )
     atomic_write_text(out.with_suffix(".md"), format_table(tables) + "\n")
-

@@ -15,9 +15,13 @@ from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
 
 
-def duplicate_agent(clip: Clip, offset: np.ndarray | None = None, rng: np.random.Generator |
-                    None = None, max_offset: float = 0.0,
-                    surface_points: np.ndarray | None = None) -> Clip:
+def duplicate_agent(
+    clip: Clip,
+    offset: np.ndarray | None = None,
+    rng: np.random.Generator | None = None,
+    max_offset: float = 0.0,
+    surface_points: np.ndarray | None = None,
+) -> Clip:
     """A two-agent clip from a one-agent clip.
 
     :param offset: ``(2,)`` ground-plane shift of the duplicate (wins over ``max_offset``)
@@ -37,14 +41,19 @@ def duplicate_agent(clip: Clip, offset: np.ndarray | None = None, rng: np.random
     offset = np.asarray(offset, dtype=np.float64).reshape(2)
     a = clip.agents[0]
     shift = np.array([offset[0], offset[1], 0.0])
-    twin = replace(a, body_pos=a.body_pos + shift, body_quat=a.body_quat.copy(),
-                   contact=a.contact.copy(),
-                   joint_angles=None if a.joint_angles is None else a.joint_angles.copy())
+    twin = replace(
+        a,
+        body_pos=a.body_pos + shift,
+        body_quat=a.body_quat.copy(),
+        contact=a.contact.copy(),
+        joint_angles=None if a.joint_angles is None else a.joint_angles.copy(),
+    )
     if np.any(offset != 0):
         # the original's labels no longer describe a displaced twin's distance to the object
         if surface_points is not None:
-            dist = surface_distances(twin.body_pos, clip.object_pos, clip.object_quat,
-                                     surface_points)
+            dist = surface_distances(
+                twin.body_pos, clip.object_pos, clip.object_quat, surface_points
+            )
             labels = labels_from_distance(dist)
         else:
             labels = np.where(twin.contact == 1, 0, twin.contact).astype(np.int8)

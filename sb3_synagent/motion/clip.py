@@ -111,23 +111,40 @@ class Clip:
     def frames(self, start: int, stop: int | None = None) -> Clip:
         """The frames ``[start, stop)`` of this clip (same name)."""
         s = slice(start, stop)
-        agents = [replace(a, body_pos=a.body_pos[s], body_quat=a.body_quat[s],
-                          contact=a.contact[s], joint_angles=None if a.joint_angles is None
-                          else a.joint_angles[s]) for a in self.agents]
-        return replace(self, agents=agents, object_pos=self.object_pos[s],
-                       object_quat=self.object_quat[s])
+        agents = [
+            replace(
+                a,
+                body_pos=a.body_pos[s],
+                body_quat=a.body_quat[s],
+                contact=a.contact[s],
+                joint_angles=None if a.joint_angles is None else a.joint_angles[s],
+            )
+            for a in self.agents
+        ]
+        return replace(
+            self, agents=agents, object_pos=self.object_pos[s], object_quat=self.object_quat[s]
+        )
 
     # -- storage -------------------------------------------------------------------------
     def save(self, path: str | Path) -> None:
         """Write the clip as ``.npz`` (atomic; no pickled objects)."""
         validate_clip(self, path)
         header = {
-            "format_version": CLIP_FORMAT_VERSION, "name": self.name, "fps": float(self.fps),
-            "object_name": self.object_name, "subset": self.subset, "meta": self.meta,
-            "agents": [{"body_names": list(a.body_names), "skeleton": a.skeleton,
-                        "has_joint_angles": a.joint_angles is not None,
-                        "shape": None if a.shape is None else [float(v) for v in a.shape]}
-                       for a in self.agents],
+            "format_version": CLIP_FORMAT_VERSION,
+            "name": self.name,
+            "fps": float(self.fps),
+            "object_name": self.object_name,
+            "subset": self.subset,
+            "meta": self.meta,
+            "agents": [
+                {
+                    "body_names": list(a.body_names),
+                    "skeleton": a.skeleton,
+                    "has_joint_angles": a.joint_angles is not None,
+                    "shape": None if a.shape is None else [float(v) for v in a.shape],
+                }
+                for a in self.agents
+            ],
         }
         arrays: dict[str, np.ndarray] = {
             "header": np.array(json.dumps(header)),
@@ -170,28 +187,44 @@ class Clip:
         except json.JSONDecodeError as exc:
             raise MotionFormatError(path, "header", f"not JSON ({exc})") from exc
         if header.get("format_version") != CLIP_FORMAT_VERSION:
-            raise MotionFormatError(path, "header.format_version",
-                                    f"expected {CLIP_FORMAT_VERSION}, got "
-                                    f"{header.get('format_version')}")
+            raise MotionFormatError(
+                path,
+                "header.format_version",
+                f"expected {CLIP_FORMAT_VERSION}, got {header.get('format_version')}",
+            )
         agents = []
         for i, info in enumerate(header.get("agents", [])):
+
             def get(key: str, i: int = i) -> np.ndarray:
                 k = f"agent{i}_{key}"
                 if k not in data:
                     raise MotionFormatError(path, k, "missing")
                 return data[k].astype(np.float64 if key != "contact" else np.int8)
 
-            agents.append(AgentMotion(
-                tuple(info["body_names"]), get("body_pos"), get("body_quat"), get("contact"),
-                get("joint_angles") if info.get("has_joint_angles") else None,
-                info.get("skeleton", "synagent"),
-                None if info.get("shape") is None else np.asarray(info["shape"], np.float64)))
+            agents.append(
+                AgentMotion(
+                    tuple(info["body_names"]),
+                    get("body_pos"),
+                    get("body_quat"),
+                    get("contact"),
+                    get("joint_angles") if info.get("has_joint_angles") else None,
+                    info.get("skeleton", "synagent"),
+                    None if info.get("shape") is None else np.asarray(info["shape"], np.float64),
+                )
+            )
         for key in ("object_pos", "object_quat"):
             if key not in data:
                 raise MotionFormatError(path, key, "missing")
-        clip = cls(header["name"], float(header["fps"]), agents, header["object_name"],
-                   data["object_pos"].astype(np.float64), data["object_quat"].astype(np.float64),
-                   header.get("subset", "default"), header.get("meta", {}))
+        clip = cls(
+            header["name"],
+            float(header["fps"]),
+            agents,
+            header["object_name"],
+            data["object_pos"].astype(np.float64),
+            data["object_quat"].astype(np.float64),
+            header.get("subset", "default"),
+            header.get("meta", {}),
+        )
         validate_clip(clip, path)
         return clip
 
@@ -213,14 +246,18 @@ def check_unit_quats(source, name: str, q: np.ndarray, tol: float = QUAT_TOLERAN
     err = np.abs(np.linalg.norm(q, axis=-1) - 1.0)
     if np.any(err > tol):
         frame = int(np.argwhere(err > tol)[0][0])
-        raise MotionFormatError(source, name, f"non-unit quaternion (|q| off by "
-                                f"{err.max():.3g}, first at frame {frame})")
+        raise MotionFormatError(
+            source,
+            name,
+            f"non-unit quaternion (|q| off by {err.max():.3g}, first at frame {frame})",
+        )
 
 
 def check_fps(source, fps: float) -> None:
     if not (np.isfinite(fps) and FPS_RANGE[0] <= fps <= FPS_RANGE[1]):
-        raise MotionFormatError(source, "fps", f"{fps} is outside {FPS_RANGE[0]:g}-"
-                                f"{FPS_RANGE[1]:g} frames per second")
+        raise MotionFormatError(
+            source, "fps", f"{fps} is outside {FPS_RANGE[0]:g}-{FPS_RANGE[1]:g} frames per second"
+        )
 
 
 def validate_clip(clip: Clip, source: str | Path = "<clip>") -> None:

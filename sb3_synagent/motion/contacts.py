@@ -15,8 +15,13 @@ CONTACT_NEAR = 0.07
 CONTACT_FAR = 0.2
 
 
-def surface_distances(body_pos: np.ndarray, object_pos: np.ndarray, object_quat: np.ndarray,
-                      surface_points: np.ndarray, tree: cKDTree | None = None) -> np.ndarray:
+def surface_distances(
+    body_pos: np.ndarray,
+    object_pos: np.ndarray,
+    object_quat: np.ndarray,
+    surface_points: np.ndarray,
+    tree: cKDTree | None = None,
+) -> np.ndarray:
     """Distance from each body to the nearest object surface point.
 
     Queried in the object frame with a KD-tree (one tree for the whole clip, not a
@@ -34,8 +39,9 @@ def surface_distances(body_pos: np.ndarray, object_pos: np.ndarray, object_quat:
     return dist.reshape(body_pos.shape[:2])
 
 
-def labels_from_distance(dist: np.ndarray, near: float = CONTACT_NEAR,
-                         far: float = CONTACT_FAR) -> np.ndarray:
+def labels_from_distance(
+    dist: np.ndarray, near: float = CONTACT_NEAR, far: float = CONTACT_FAR
+) -> np.ndarray:
     """``(T, B)`` int8 labels from distances: +1 below ``near``, -1 above ``far``, else 0."""
     if not near < far:
         raise ValueError(f"contact thresholds need near < far, got {near} and {far}")

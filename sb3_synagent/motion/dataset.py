@@ -67,15 +67,19 @@ class Dataset:
     _assets: dict[str, ObjectAsset] = field(default_factory=dict, repr=False)
 
     @classmethod
-    def create(cls, root: str | Path, name: str | None = None, description: str = "",
-               created_by: dict[str, Any] | None = None) -> Dataset:
+    def create(
+        cls,
+        root: str | Path,
+        name: str | None = None,
+        description: str = "",
+        created_by: dict[str, Any] | None = None,
+    ) -> Dataset:
         """A new empty dataset in ``root`` (created if needed; refuses a non-empty manifest)."""
         root = Path(root)
         if (root / MANIFEST).exists():
             raise FileExistsError(f"{root / MANIFEST} exists; choose an empty folder")
         (root / "clips").mkdir(parents=True, exist_ok=True)
-        return cls(root, name or root.name, description=description,
-                   created_by=created_by or {})
+        return cls(root, name or root.name, description=description, created_by=created_by or {})
 
     @classmethod
     def load(cls, root: str | Path) -> Dataset:
@@ -83,8 +87,10 @@ class Dataset:
         root = Path(root)
         path = root / MANIFEST
         if not path.exists():
-            raise FileNotFoundError(f"{path}: no dataset manifest here (make one with "
-                                    "'synagent data synth' or 'synagent data import')")
+            raise FileNotFoundError(
+                f"{path}: no dataset manifest here (make one with "
+                "'synagent data synth' or 'synagent data import')"
+            )
         try:
             raw = json.loads(path.read_text())
         except json.JSONDecodeError as exc:
@@ -102,15 +108,21 @@ class Dataset:
             missing = _CLIP_KEYS - set(row)
             if extra or missing:
                 key = sorted(extra or missing)[0]
-                raise MotionFormatError(path, f"clips[{i}].{key}",
-                                        "unknown key" if extra else "missing")
+                raise MotionFormatError(
+                    path, f"clips[{i}].{key}", "unknown key" if extra else "missing"
+                )
             try:
                 entries.append(build_dataclass(ClipEntry, row, str(path), f"clips[{i}]."))
             except ConfigValueError as exc:
-                raise MotionFormatError(path, f"clips[{i}]", str(exc).split(": ", 1)[1]
-                                        ) from None
-        return cls(root, raw.get("name", root.name), entries, dict(raw.get("objects", {})),
-                   raw.get("description", ""), raw.get("created_by", {}))
+                raise MotionFormatError(path, f"clips[{i}]", str(exc).split(": ", 1)[1]) from None
+        return cls(
+            root,
+            raw.get("name", root.name),
+            entries,
+            dict(raw.get("objects", {})),
+            raw.get("description", ""),
+            raw.get("created_by", {}),
+        )
 
     # -- writing -------------------------------------------------------------------------
     def add_object(self, name: str, spec: dict[str, Any]) -> None:
@@ -119,22 +131,39 @@ class Dataset:
     def add_clip(self, clip: Clip) -> ClipEntry:
         """Write ``clip`` into ``clips/`` (replacing one of the same name) and list it."""
         if clip.object_name not in self.objects:
-            raise MotionFormatError(clip.name, "object_name",
-                                    f"'{clip.object_name}' is not in the dataset's object table")
+            raise MotionFormatError(
+                clip.name,
+                "object_name",
+                f"'{clip.object_name}' is not in the dataset's object table",
+            )
         rel = f"clips/{clip.name}.npz"
         clip.save(self.root / rel)
-        entry = ClipEntry(clip.name, rel, clip.subset, clip.n_frames, clip.n_agents,
-                          float(clip.fps), clip.object_name)
+        entry = ClipEntry(
+            clip.name,
+            rel,
+            clip.subset,
+            clip.n_frames,
+            clip.n_agents,
+            float(clip.fps),
+            clip.object_name,
+        )
         self.clips = [e for e in self.clips if e.name != clip.name] + [entry]
         return entry
 
     def save(self) -> None:
         """Rewrite the manifest atomically."""
-        atomic_write_json(self.root / MANIFEST, {
-            "format": MANIFEST_FORMAT, "version": MANIFEST_VERSION, "name": self.name,
-            "description": self.description, "created_by": self.created_by,
-            "objects": self.objects, "clips": [e.to_json() for e in self.clips],
-        })
+        atomic_write_json(
+            self.root / MANIFEST,
+            {
+                "format": MANIFEST_FORMAT,
+                "version": MANIFEST_VERSION,
+                "name": self.name,
+                "description": self.description,
+                "created_by": self.created_by,
+                "objects": self.objects,
+                "clips": [e.to_json() for e in self.clips],
+            },
+        )
 
     # -- reading -------------------------------------------------------------------------
     def __len__(self) -> int:
@@ -186,18 +215,23 @@ def check_output(out: str | Path, overwrite: bool = False) -> Path:
         raise FileExistsError(f"{out} is a file; give a folder for the dataset")
     if out.is_dir() and any(out.iterdir()):
         if not is_dataset(out):
-            raise FileExistsError(f"{out} is not empty and holds no dataset of ours; choose a "
-                                  "new or empty folder (nothing in it is touched)")
+            raise FileExistsError(
+                f"{out} is not empty and holds no dataset of ours; choose a "
+                "new or empty folder (nothing in it is touched)"
+            )
         if not overwrite:
-            raise FileExistsError(f"{out} already holds a dataset; pass --overwrite to "
-                                  "replace it (only its manifest, clips/ and objects/ are "
-                                  "replaced) or choose another folder")
+            raise FileExistsError(
+                f"{out} already holds a dataset; pass --overwrite to "
+                "replace it (only its manifest, clips/ and objects/ are "
+                "replaced) or choose another folder"
+            )
     return out
 
 
 @contextlib.contextmanager
-def dataset_writer(out: str | Path, overwrite: bool = False,
-                   owned: tuple[str, ...] = ()) -> Iterator[Path]:
+def dataset_writer(
+    out: str | Path, overwrite: bool = False, owned: tuple[str, ...] = ()
+) -> Iterator[Path]:
     """Build a dataset in a temporary sibling folder (yielded) and move it into ``out`` when
     the block ends without an error; on an error or Ctrl-C the temporary folder is removed and
     ``out`` is left as it was.

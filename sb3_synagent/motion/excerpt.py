@@ -33,26 +33,46 @@ def excerpt(clip: Clip, seconds: float, lead: float = 1.0, rise: float = 0.02) -
         return clip
     start = max(0, min(onset - int(round(lead * clip.fps)), clip.n_frames - length))
     part = clip.frames(start, start + length)
-    meta = {**clip.meta, "excerpt": {"from": clip.name, "start": start,
-                                     "stop": start + length, "lift_onset": onset}}
-    return Clip(part.name, part.fps, part.agents, part.object_name, part.object_pos,
-                part.object_quat, part.subset, meta)
+    meta = {
+        **clip.meta,
+        "excerpt": {"from": clip.name, "start": start, "stop": start + length, "lift_onset": onset},
+    }
+    return Clip(
+        part.name,
+        part.fps,
+        part.agents,
+        part.object_name,
+        part.object_pos,
+        part.object_quat,
+        part.subset,
+        meta,
+    )
 
 
-def excerpt_dataset(src: str | Path, out: str | Path, seconds: float, lead: float = 1.0,
-                    rise: float = 0.02, subsets: list[str] | None = None,
-                    max_agents: int | None = None, overwrite: bool = False
-                    ) -> tuple[Dataset, list[str]]:
+def excerpt_dataset(
+    src: str | Path,
+    out: str | Path,
+    seconds: float,
+    lead: float = 1.0,
+    rise: float = 0.02,
+    subsets: list[str] | None = None,
+    max_agents: int | None = None,
+    overwrite: bool = False,
+) -> tuple[Dataset, list[str]]:
     """Write the excerpts of ``src``'s clips (optionally only ``subsets`` and clips of at most
     ``max_agents`` people) into a new dataset ``out`` (built aside, moved into place at the
     end); returns it and the skipped clips' reasons."""
     source = Dataset.load(src)
     skipped = []
     with dataset_writer(out, overwrite) as root:
-        dest = Dataset.create(root, name=Path(out).name,
-                              description=f"{seconds:g} s lift excerpts of {source.name}",
-                              created_by={"excerpt": {"source": str(src), "seconds": seconds,
-                                                      "lead": lead, "rise": rise}})
+        dest = Dataset.create(
+            root,
+            name=Path(out).name,
+            description=f"{seconds:g} s lift excerpts of {source.name}",
+            created_by={
+                "excerpt": {"source": str(src), "seconds": seconds, "lead": lead, "rise": rise}
+            },
+        )
         if (source.root / "objects").is_dir():
             shutil.copytree(source.root / "objects", dest.root / "objects", dirs_exist_ok=True)
         for entry in source.clips:
@@ -67,7 +87,9 @@ def excerpt_dataset(src: str | Path, out: str | Path, seconds: float, lead: floa
             dest.add_object(part.object_name, source.objects[part.object_name])
             dest.add_clip(part)
         if not dest.clips:
-            raise ValueError(f"{src}: no clip to excerpt (every one skipped: "
-                             f"{'; '.join(skipped) or 'none selected'}); nothing was written")
+            raise ValueError(
+                f"{src}: no clip to excerpt (every one skipped: "
+                f"{'; '.join(skipped) or 'none selected'}); nothing was written"
+            )
         dest.save()
     return Dataset.load(out), skipped

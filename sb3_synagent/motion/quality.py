@@ -79,8 +79,9 @@ def clip_quality(clip: Clip, surface_points: np.ndarray) -> ClipQuality:
         stance_n += n
         lowest = min(lowest, float(a.body_pos[:, :, 2].min()))
         hand_idx = [a.body_index(b) for b in HAND_BODIES]
-        dist = surface_distances(a.body_pos[:, hand_idx], clip.object_pos, clip.object_quat,
-                                 surface_points)
+        dist = surface_distances(
+            a.body_pos[:, hand_idx], clip.object_pos, clip.object_quat, surface_points
+        )
         on = a.contact[:, hand_idx] == 1
         gaps.append(dist[on].sum())
         gap_n += int(on.sum())
@@ -89,10 +90,15 @@ def clip_quality(clip: Clip, surface_points: np.ndarray) -> ClipQuality:
     free = ~held
     floating = free & (obj_low > FLOAT_TOLERANCE)
     return ClipQuality(
-        clip=clip.name, agents=clip.n_agents, frames=clip.n_frames,
-        foot_skate_mm=1000 * sum(skates) / max(stance_n, 1), stance_frames=stance_n,
-        ground_penetration_mm=1000 * max(0.0, -lowest), lowest_joint_cm=100 * lowest,
-        hand_gap_cm=100 * sum(gaps) / max(gap_n, 1), contact_frames=gap_n,
+        clip=clip.name,
+        agents=clip.n_agents,
+        frames=clip.n_frames,
+        foot_skate_mm=1000 * sum(skates) / max(stance_n, 1),
+        stance_frames=stance_n,
+        ground_penetration_mm=1000 * max(0.0, -lowest),
+        lowest_joint_cm=100 * lowest,
+        hand_gap_cm=100 * sum(gaps) / max(gap_n, 1),
+        contact_frames=gap_n,
         object_floating_pct=100 * float(floating.mean()),
         object_penetration_mm=1000 * max(0.0, -float(obj_low.min())),
     )
@@ -107,8 +113,10 @@ def summarize(rows: list[ClipQuality]) -> dict:
         w = np.array([getattr(r, weight) for r in rows], float)
         v = np.array([getattr(r, key) for r in rows], float)
         return float((v * w).sum() / max(w.sum(), 1))
+
     return {
-        "clips": len(rows), "frames": int(sum(r.frames for r in rows)),
+        "clips": len(rows),
+        "frames": int(sum(r.frames for r in rows)),
         "foot_skate_mm": weighted("foot_skate_mm", "stance_frames"),
         "ground_penetration_mm_max": max(r.ground_penetration_mm for r in rows),
         "lowest_joint_cm_min": min(r.lowest_joint_cm for r in rows),
@@ -119,9 +127,13 @@ def summarize(rows: list[ClipQuality]) -> dict:
 
 
 COLUMNS = (
-    ("clip", "clip", "{}"), ("agents", "ag", "{}"), ("frames", "frames", "{}"),
-    ("foot_skate_mm", "skate mm/fr", "{:.2f}"), ("ground_penetration_mm", "gnd pen mm", "{:.1f}"),
-    ("lowest_joint_cm", "low jnt cm", "{:.1f}"), ("hand_gap_cm", "hand gap cm", "{:.1f}"),
+    ("clip", "clip", "{}"),
+    ("agents", "ag", "{}"),
+    ("frames", "frames", "{}"),
+    ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
+    ("ground_penetration_mm", "gnd pen mm", "{:.1f}"),
+    ("lowest_joint_cm", "low jnt cm", "{:.1f}"),
+    ("hand_gap_cm", "hand gap cm", "{:.1f}"),
     ("object_floating_pct", "obj float %", "{:.1f}"),
     ("object_penetration_mm", "obj pen mm", "{:.1f}"),
 )
@@ -132,11 +144,19 @@ def format_table(rows: list[ClipQuality], summary: dict) -> str:
     head = [c[1] for c in COLUMNS]
     body = [[fmt.format(getattr(r, key)) for key, _, fmt in COLUMNS] for r in rows]
     if summary:
-        body.append(["all", "", str(summary["frames"]), f"{summary['foot_skate_mm']:.2f}",
-                     f"{summary['ground_penetration_mm_max']:.1f}",
-                     f"{summary['lowest_joint_cm_min']:.1f}", f"{summary['hand_gap_cm']:.1f}",
-                     f"{summary['object_floating_pct']:.1f}",
-                     f"{summary['object_penetration_mm_max']:.1f}"])
+        body.append(
+            [
+                "all",
+                "",
+                str(summary["frames"]),
+                f"{summary['foot_skate_mm']:.2f}",
+                f"{summary['ground_penetration_mm_max']:.1f}",
+                f"{summary['lowest_joint_cm_min']:.1f}",
+                f"{summary['hand_gap_cm']:.1f}",
+                f"{summary['object_floating_pct']:.1f}",
+                f"{summary['object_penetration_mm_max']:.1f}",
+            ]
+        )
     widths = [max(len(h), *(len(r[i]) for r in body)) for i, h in enumerate(head)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths))]
     lines.append("  ".join("-" * w for w in widths))

@@ -36,8 +36,10 @@ def scale_clip(clip: Clip, metres_per_unit: float) -> Clip:
 def _unit_hint(stature: float) -> str:
     for unit, factor in (("mm", 0.001), ("cm", 0.01)):
         if STATURE[0] <= stature * factor <= STATURE[1]:
-            return f": looks like {'millimetres' if unit == 'mm' else 'centimetres'}, pass " \
-                   f"--unit {unit}"
+            return (
+                f": looks like {'millimetres' if unit == 'mm' else 'centimetres'}, pass "
+                f"--unit {unit}"
+            )
     return ""
 
 
@@ -49,19 +51,28 @@ def check_plausible(clip: Clip, source: str | Path) -> None:
         z = agent.body_pos[..., 2]
         stature = float(np.median(z.max(axis=1) - z.min(axis=1)))
         if not STATURE[0] <= stature <= STATURE[1]:
-            raise MotionFormatError(source, f"agents[{i}].body_pos",
-                                    f"the person spans {stature:.3g} (highest minus lowest "
-                                    f"joint), not a human's {STATURE[0]}-{STATURE[1]} m"
-                                    + _unit_hint(stature))
+            raise MotionFormatError(
+                source,
+                f"agents[{i}].body_pos",
+                f"the person spans {stature:.3g} (highest minus lowest "
+                f"joint), not a human's {STATURE[0]}-{STATURE[1]} m" + _unit_hint(stature),
+            )
         if agent.n_frames > 1:
             speed = np.linalg.norm(np.diff(agent.body_pos[:, 0], axis=0), axis=-1) * clip.fps
             fast = float(np.percentile(speed, 99))
             if fast > MAX_SPEED:
-                raise MotionFormatError(source, f"agents[{i}].body_pos",
-                                        f"the root moves at {fast:.3g} m/s (99th percentile), "
-                                        f"faster than {MAX_SPEED} m/s: wrong unit or frame "
-                                        "rate (--unit, --fps)?")
+                raise MotionFormatError(
+                    source,
+                    f"agents[{i}].body_pos",
+                    f"the root moves at {fast:.3g} m/s (99th percentile), "
+                    f"faster than {MAX_SPEED} m/s: wrong unit or frame "
+                    "rate (--unit, --fps)?",
+                )
     if not FLOOR[0] <= lowest <= FLOOR[1]:
-        raise MotionFormatError(source, "body_pos", f"the lowest joint is at {lowest:.3g} m, "
-                                f"not near a floor at z = 0 ({FLOOR[0]} to {FLOOR[1]} m): "
-                                "wrong up axis or unit?")
+        raise MotionFormatError(
+            source,
+            "body_pos",
+            f"the lowest joint is at {lowest:.3g} m, "
+            f"not near a floor at z = 0 ({FLOOR[0]} to {FLOOR[1]} m): "
+            "wrong up axis or unit?",
+        )

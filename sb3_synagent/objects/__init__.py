@@ -6,6 +6,13 @@ from sb3_synagent.objects.mesh_loader import load_mesh_object, object_from_point
 from sb3_synagent.objects.registry import resolve_object
 
 __all__ = [
-    "CATALOGUE", "CATEGORIES", "ConvexPart", "ObjectAsset", "load_mesh_object", "make_object",
-    "object_from_points", "object_model_xml", "resolve_object",
+    "CATALOGUE",
+    "CATEGORIES",
+    "ConvexPart",
+    "ObjectAsset",
+    "load_mesh_object",
+    "make_object",
+    "object_from_points",
+    "object_model_xml",
+    "resolve_object",
 ]

@@ -42,8 +42,9 @@ class ConvexPart:
         if self.kind == "box":
             return trimesh.creation.box(extents=2 * np.asarray(self.size), transform=tf)
         if self.kind == "cylinder":
-            return trimesh.creation.cylinder(radius=self.size[0], height=2 * self.size[1],
-                                             sections=24, transform=tf)
+            return trimesh.creation.cylinder(
+                radius=self.size[0], height=2 * self.size[1], sections=24, transform=tf
+            )
         raise ValueError(f"unknown part kind {self.kind!r}")
 
     def volume(self) -> float:
@@ -84,8 +85,13 @@ class ObjectAsset:
         """Height of the frame origin when the object stands upright on the floor."""
         return float(-self.bounds[0, 2])
 
-    def mjcf_body(self, prefix: str = "obj", contype: int = 1, conaffinity: int = 1,
-                  rgba=(0.85, 0.55, 0.3, 1.0)) -> tuple[ET.Element, list[ET.Element]]:
+    def mjcf_body(
+        self,
+        prefix: str = "obj",
+        contype: int = 1,
+        conaffinity: int = 1,
+        rgba=(0.85, 0.55, 0.3, 1.0),
+    ) -> tuple[ET.Element, list[ET.Element]]:
         """The object as a free MuJoCo body plus the ``<mesh>`` assets it needs."""
         body = ET.Element("body", {"name": prefix, "pos": f"0 0 {self.rest_height:.6g}"})
         ET.SubElement(body, "freejoint", {"name": prefix})
@@ -94,30 +100,43 @@ class ObjectAsset:
         masses = self.mass * volumes / volumes.sum()
         for i, (part, m) in enumerate(zip(self.parts, masses)):
             attrs = {
-                "name": f"{prefix}_part{i}", "mass": f"{m:.6g}", "contype": str(contype),
-                "conaffinity": str(conaffinity), "rgba": " ".join(map(str, rgba)),
-                "condim": "3", "friction": "1.0 0.02 0.01",
+                "name": f"{prefix}_part{i}",
+                "mass": f"{m:.6g}",
+                "contype": str(contype),
+                "conaffinity": str(conaffinity),
+                "rgba": " ".join(map(str, rgba)),
+                "condim": "3",
+                "friction": "1.0 0.02 0.01",
             }
             if part.kind == "mesh":
                 mesh_name = f"{prefix}_mesh{i}"
                 verts = np.asarray(part.vertices)
-                assets.append(ET.Element("mesh", {
-                    "name": mesh_name,
-                    "vertex": " ".join(f"{v:.6g}" for v in verts.reshape(-1)),
-                }))
+                assets.append(
+                    ET.Element(
+                        "mesh",
+                        {
+                            "name": mesh_name,
+                            "vertex": " ".join(f"{v:.6g}" for v in verts.reshape(-1)),
+                        },
+                    )
+                )
                 attrs.update({"type": "mesh", "mesh": mesh_name})
             else:
-                attrs.update({
-                    "type": part.kind, "size": " ".join(f"{s:.6g}" for s in part.size),
-                    "pos": " ".join(f"{s:.6g}" for s in part.pos),
-                    "quat": " ".join(f"{s:.6g}" for s in part.quat),
-                })
+                attrs.update(
+                    {
+                        "type": part.kind,
+                        "size": " ".join(f"{s:.6g}" for s in part.size),
+                        "pos": " ".join(f"{s:.6g}" for s in part.pos),
+                        "quat": " ".join(f"{s:.6g}" for s in part.quat),
+                    }
+                )
             ET.SubElement(body, "geom", attrs)
         return body, assets
 
 
-def sample_surface(mesh: trimesh.Trimesh, count: int = DEFAULT_SURFACE_POINTS,
-                   seed: int = 0) -> np.ndarray:
+def sample_surface(
+    mesh: trimesh.Trimesh, count: int = DEFAULT_SURFACE_POINTS, seed: int = 0
+) -> np.ndarray:
     """``(count, 3)`` area-uniform points on a mesh, deterministic by ``seed``."""
     points, _ = trimesh.sample.sample_surface(mesh, count, seed=seed)
     return np.asarray(points, dtype=np.float64)

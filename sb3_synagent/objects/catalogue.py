@@ -21,7 +21,14 @@ from sb3_synagent.objects.asset import (
 )
 
 CATEGORIES: tuple[str, ...] = (
-    "box", "bucket", "chair", "clothesstand", "table", "floorlamp", "monitor", "suitcase",
+    "box",
+    "bucket",
+    "chair",
+    "clothesstand",
+    "table",
+    "floorlamp",
+    "monitor",
+    "suitcase",
     "tripod",
 )
 
@@ -31,8 +38,9 @@ def _box(c, half) -> ConvexPart:
 
 
 def _cyl(c, radius, half_h, quat=(1.0, 0.0, 0.0, 0.0)) -> ConvexPart:
-    return ConvexPart("cylinder", (float(radius), float(half_h)), tuple(map(float, c)),
-                      tuple(map(float, quat)))
+    return ConvexPart(
+        "cylinder", (float(radius), float(half_h)), tuple(map(float, c)), tuple(map(float, quat))
+    )
 
 
 def _tilted_box(a, b, half_w) -> ConvexPart:
@@ -65,8 +73,9 @@ def open_crate(sx: float, sy: float, sz: float, wall: float = 0.012) -> list[Con
     ]
 
 
-def bucket(radius: float, height: float, n_staves: int = 12, wall: float = 0.012,
-           taper: float = 0.85) -> list[ConvexPart]:
+def bucket(
+    radius: float, height: float, n_staves: int = 12, wall: float = 0.012, taper: float = 0.85
+) -> list[ConvexPart]:
     """An open cylinder (bucket, bin): a floor disc and ``n_staves`` wall slabs."""
     parts = [_cyl((0, 0, wall / 2), radius * taper, wall / 2)]
     r_mid = radius * (1 + taper) / 2
@@ -79,15 +88,20 @@ def bucket(radius: float, height: float, n_staves: int = 12, wall: float = 0.012
         qt = np.array([np.cos(-slope / 2), 0, np.sin(-slope / 2), 0])
         w1, x1, y1, z1 = qz
         w2, x2, y2, z2 = qt
-        quat = (w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2)
+        quat = (
+            w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+            w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+            w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+            w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+        )
         c = (r_mid * np.cos(yaw), r_mid * np.sin(yaw), wall + height / 2)
         parts.append(ConvexPart("box", (wall / 2, chord / 2, height / 2), c, quat))
     return parts
 
 
-def table(sx: float, sy: float, sz: float, top: float = 0.03, leg: float = 0.025,
-          inset: float = 0.05) -> list[ConvexPart]:
+def table(
+    sx: float, sy: float, sz: float, top: float = 0.03, leg: float = 0.025, inset: float = 0.05
+) -> list[ConvexPart]:
     parts = [_box((0, 0, sz - top / 2), (sx / 2, sy / 2, top / 2))]
     h = (sz - top) / 2
     for x in (sx / 2 - inset, -sx / 2 + inset):
@@ -97,8 +111,11 @@ def table(sx: float, sy: float, sz: float, top: float = 0.03, leg: float = 0.025
 
 
 def round_table(radius: float, height: float) -> list[ConvexPart]:
-    return [_cyl((0, 0, height - 0.015), radius, 0.015), _cyl((0, 0, height / 2), 0.03,
-            height / 2 - 0.015), _cyl((0, 0, 0.015), radius * 0.55, 0.015)]
+    return [
+        _cyl((0, 0, height - 0.015), radius, 0.015),
+        _cyl((0, 0, height / 2), 0.03, height / 2 - 0.015),
+        _cyl((0, 0, 0.015), radius * 0.55, 0.015),
+    ]
 
 
 def chair(seat: float, seat_h: float, back_h: float, leg: float = 0.02) -> list[ConvexPart]:
@@ -130,8 +147,10 @@ def office_chair(seat: float, seat_h: float, back_h: float) -> list[ConvexPart]:
 
 
 def clothes_stand(height: float, base_r: float, n_arms: int = 4) -> list[ConvexPart]:
-    parts = [_cyl((0, 0, 0.02), base_r, 0.02), _cyl((0, 0, height / 2 + 0.02), 0.018,
-             height / 2 - 0.02)]
+    parts = [
+        _cyl((0, 0, 0.02), base_r, 0.02),
+        _cyl((0, 0, height / 2 + 0.02), 0.018, height / 2 - 0.02),
+    ]
     for k in range(n_arms):
         yaw = 2 * np.pi * k / n_arms
         a = (0.0, 0.0, height - 0.1)
@@ -154,27 +173,36 @@ def garment_rack(width: float, height: float, depth: float) -> list[ConvexPart]:
 def floor_lamp(height: float, shade_r: float, base_r: float = 0.16) -> list[ConvexPart]:
     shade_h = 0.25
     pole = height - shade_h - 0.03
-    return [_cyl((0, 0, 0.015), base_r, 0.015), _cyl((0, 0, 0.03 + pole / 2), 0.015, pole / 2),
-            _cyl((0, 0, height - shade_h / 2), shade_r, shade_h / 2)]
+    return [
+        _cyl((0, 0, 0.015), base_r, 0.015),
+        _cyl((0, 0, 0.03 + pole / 2), 0.015, pole / 2),
+        _cyl((0, 0, height - shade_h / 2), shade_r, shade_h / 2),
+    ]
 
 
 def monitor(width: float, screen_h: float, stand_h: float) -> list[ConvexPart]:
-    return [_box((0, 0, 0.01), (0.1, 0.12, 0.01)),
-            _box((0, 0, 0.02 + stand_h / 2), (0.02, 0.03, stand_h / 2)),
-            _box((0.03, 0, stand_h + screen_h / 2), (0.025, width / 2, screen_h / 2))]
+    return [
+        _box((0, 0, 0.01), (0.1, 0.12, 0.01)),
+        _box((0, 0, 0.02 + stand_h / 2), (0.02, 0.03, stand_h / 2)),
+        _box((0.03, 0, stand_h + screen_h / 2), (0.025, width / 2, screen_h / 2)),
+    ]
 
 
 def suitcase(sx: float, sy: float, sz: float) -> list[ConvexPart]:
-    return [_box((0, 0, sz / 2), (sx / 2, sy / 2, sz / 2)),
-            _box((0, sy / 4, sz + 0.03), (0.015, 0.01, 0.03)),
-            _box((0, -sy / 4, sz + 0.03), (0.015, 0.01, 0.03)),
-            _box((0, 0, sz + 0.055), (0.015, sy / 4 + 0.01, 0.008))]
+    return [
+        _box((0, 0, sz / 2), (sx / 2, sy / 2, sz / 2)),
+        _box((0, sy / 4, sz + 0.03), (0.015, 0.01, 0.03)),
+        _box((0, -sy / 4, sz + 0.03), (0.015, 0.01, 0.03)),
+        _box((0, 0, sz + 0.055), (0.015, sy / 4 + 0.01, 0.008)),
+    ]
 
 
 def tripod(height: float, spread: float) -> list[ConvexPart]:
     hub = height - 0.15
-    parts = [_cyl((0, 0, hub + 0.075), 0.02, 0.075), _box((0, 0, height + 0.02), (0.05, 0.04,
-             0.02))]
+    parts = [
+        _cyl((0, 0, hub + 0.075), 0.02, 0.075),
+        _box((0, 0, height + 0.02), (0.05, 0.04, 0.02)),
+    ]
     for k in range(3):
         yaw = 2 * np.pi * k / 3
         foot = (spread * np.cos(yaw), spread * np.sin(yaw), 0.012)
@@ -224,8 +252,10 @@ CATALOGUE: dict[str, CatalogueEntry] = {
 def _recentre(parts: list[ConvexPart]) -> list[ConvexPart]:
     bounds = union_mesh(parts).bounds
     centre = (bounds[0] + bounds[1]) / 2
-    return [ConvexPart(p.kind, p.size, tuple(np.asarray(p.pos) - centre), p.quat, p.vertices)
-            for p in parts]
+    return [
+        ConvexPart(p.kind, p.size, tuple(np.asarray(p.pos) - centre), p.quat, p.vertices)
+        for p in parts
+    ]
 
 
 def make_object(name: str, n_points: int = DEFAULT_SURFACE_POINTS, seed: int = 0) -> ObjectAsset:
@@ -241,5 +271,6 @@ def make_object(name: str, n_points: int = DEFAULT_SURFACE_POINTS, seed: int = 0
     parts = _recentre(entry.build())
     visual = union_mesh(parts)
     points = sample_surface(visual, n_points, seed)
-    return ObjectAsset(name, entry.category, parts, entry.mass, visual, points,
-                       {"kind": "catalogue", "name": name})
+    return ObjectAsset(
+        name, entry.category, parts, entry.mass, visual, points, {"kind": "catalogue", "name": name}
+    )

@@ -71,27 +71,35 @@ def decimate(mesh: trimesh.Trimesh, max_faces: int) -> trimesh.Trimesh:
     import fast_simplification
 
     v, f = fast_simplification.simplify(
-        np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces), target_count=max_faces)
+        np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces), target_count=max_faces
+    )
     return trimesh.Trimesh(v, f, process=True)
 
 
-def convex_decomposition(mesh: trimesh.Trimesh, settings: DecompositionSettings
-                         ) -> list[np.ndarray]:
+def convex_decomposition(
+    mesh: trimesh.Trimesh, settings: DecompositionSettings
+) -> list[np.ndarray]:
     """Vertices of each convex part (CoACD)."""
     import coacd
 
     coacd.set_log_level("error")
     parts = coacd.run_coacd(
         coacd.Mesh(np.asarray(mesh.vertices, np.float64), np.asarray(mesh.faces, np.int32)),
-        threshold=settings.threshold, max_convex_hull=settings.max_parts,
-        preprocess_mode="auto", resolution=1000, mcts_iterations=60, mcts_max_depth=2,
-        mcts_nodes=12, seed=settings.seed,
+        threshold=settings.threshold,
+        max_convex_hull=settings.max_parts,
+        preprocess_mode="auto",
+        resolution=1000,
+        mcts_iterations=60,
+        mcts_max_depth=2,
+        mcts_nodes=12,
+        seed=settings.seed,
     )
     return [np.asarray(v, np.float64) for v, _ in parts]
 
 
-def _cached_parts(path: Path, mesh: trimesh.Trimesh, settings: DecompositionSettings,
-                  cache: Path | None) -> list[np.ndarray]:
+def _cached_parts(
+    path: Path, mesh: trimesh.Trimesh, settings: DecompositionSettings, cache: Path | None
+) -> list[np.ndarray]:
     key = hashlib.sha256(
         (file_sha256(path) + json.dumps(asdict(settings), sort_keys=True)).encode()
     ).hexdigest()[:32]
@@ -105,8 +113,9 @@ def _cached_parts(path: Path, mesh: trimesh.Trimesh, settings: DecompositionSett
         except Exception as exc:
             log.warning("%s: unreadable convex cache (%s); rebuilding", cache_file, exc)
     parts = convex_decomposition(decimate(mesh, settings.max_faces), settings)
-    atomic_save_npz(cache_file, counts=np.array([len(p) for p in parts]),
-                    vertices=np.concatenate(parts))
+    atomic_save_npz(
+        cache_file, counts=np.array([len(p) for p in parts]), vertices=np.concatenate(parts)
+    )
     return parts
 
 
@@ -140,14 +149,25 @@ def load_mesh_object(
     mesh = _read_mesh(path)
     parts = [ConvexPart("mesh", vertices=v) for v in _cached_parts(path, mesh, settings, cache)]
     visual = decimate(mesh, 20000)
-    points = (np.asarray(surface_points, np.float64) if surface_points is not None
-              else sample_surface(mesh, n_points, settings.seed))
-    return ObjectAsset(name or path.stem, "real", parts, _mass(parts, mass, density), visual,
-                       points, {"kind": "mesh", "path": str(path)})
+    points = (
+        np.asarray(surface_points, np.float64)
+        if surface_points is not None
+        else sample_surface(mesh, n_points, settings.seed)
+    )
+    return ObjectAsset(
+        name or path.stem,
+        "real",
+        parts,
+        _mass(parts, mass, density),
+        visual,
+        points,
+        {"kind": "mesh", "path": str(path)},
+    )
 
 
-def object_from_points(points: np.ndarray, name: str, mass: float | None = None,
-                       density: float = DEFAULT_DENSITY) -> ObjectAsset:
+def object_from_points(
+    points: np.ndarray, name: str, mass: float | None = None, density: float = DEFAULT_DENSITY
+) -> ObjectAsset:
     """An object known only by surface points: one convex part, their hull."""
     points = np.asarray(points, np.float64)
     if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
@@ -156,5 +176,6 @@ def object_from_points(points: np.ndarray, name: str, mass: float | None = None,
         raise ValueError(f"object '{name}': surface points contain NaN or Inf")
     hull = trimesh.convex.convex_hull(points)
     parts = [ConvexPart("mesh", vertices=np.asarray(hull.vertices))]
-    return ObjectAsset(name, "real", parts, _mass(parts, mass, density), hull, points,
-                       {"kind": "points"})
+    return ObjectAsset(
+        name, "real", parts, _mass(parts, mass, density), hull, points, {"kind": "points"}
+    )

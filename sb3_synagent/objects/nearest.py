@@ -66,8 +66,11 @@ def _gaps(body_pos, opos, omat, pts, starts, ends, lo, hi, lb):
     for i in range(n):
         for j in range(b):
             q = i * b + j
-            gx, gy, gz = pts[idx[q], 0] - rel[q, 0], pts[idx[q], 1] - rel[q, 1], \
-                pts[idx[q], 2] - rel[q, 2]
+            gx, gy, gz = (
+                pts[idx[q], 0] - rel[q, 0],
+                pts[idx[q], 1] - rel[q, 1],
+                pts[idx[q], 2] - rel[q, 2],
+            )
             for t in range(3):
                 gaps[i, j, t] = omat[t, 0] * gx + omat[t, 1] * gy + omat[t, 2] * gz
             dist[i, j] = np.sqrt(dist2[q])
@@ -80,8 +83,7 @@ class SurfaceIndex:
     def __init__(self, points: np.ndarray, leaf: int = 32):
         points = np.ascontiguousarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) == 0:
-            raise ValueError(f"surface points must be a non-empty (P, 3) array, got "
-                             f"{points.shape}")
+            raise ValueError(f"surface points must be a non-empty (P, 3) array, got {points.shape}")
         if leaf < 1:
             raise ValueError(f"leaf must be at least 1, got {leaf}")
         self.points = points
@@ -112,14 +114,23 @@ class SurfaceIndex:
         """Distance ``(M,)`` to and index ``(M,)`` into ``points`` of the nearest point of
         each query ``(M, 3)``."""
         q = np.ascontiguousarray(q, dtype=np.float64).reshape(-1, 3)
-        dist2, idx = _nearest(q, self._pts, self._starts, self._ends, self._lo, self._hi,
-                              self._lb)
+        dist2, idx = _nearest(q, self._pts, self._starts, self._ends, self._lo, self._hi, self._lb)
         return np.sqrt(dist2), self.order[idx]
 
-    def gaps(self, body_pos: np.ndarray, object_pos: np.ndarray,
-             object_mat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def gaps(
+        self, body_pos: np.ndarray, object_pos: np.ndarray, object_mat: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """World vectors ``(N, B, 3)`` from world points ``body_pos`` ``(N, B, 3)`` to their
         nearest surface point of the object at ``object_pos`` ``(3,)``, rotation
         ``object_mat`` ``(3, 3)``, and their lengths ``(N, B)``."""
-        return _gaps(body_pos, object_pos, object_mat, self._pts, self._starts, self._ends,
-                     self._lo, self._hi, self._lb)
+        return _gaps(
+            body_pos,
+            object_pos,
+            object_mat,
+            self._pts,
+            self._starts,
+            self._ends,
+            self._lo,
+            self._hi,
+            self._lb,
+        )

@@ -19,8 +19,7 @@ def object_spec_catalogue(name: str) -> dict[str, Any]:
     return {"kind": "catalogue", "name": name}
 
 
-def resolve_object(name: str, spec: dict[str, Any] | None, root: Path | None = None
-                   ) -> ObjectAsset:
+def resolve_object(name: str, spec: dict[str, Any] | None, root: Path | None = None) -> ObjectAsset:
     """Build the object ``name`` from its manifest ``spec`` (paths relative to ``root``).
 
     With no spec the name must be a catalogue object.

@@ -5,8 +5,11 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-PANELS = (("reward", "episode return"), ("ep_len", "episode length (steps)"),
-          ("succ_rate", "clip completion rate"))
+PANELS = (
+    ("reward", "episode return"),
+    ("ep_len", "episode length (steps)"),
+    ("succ_rate", "clip completion rate"),
+)
 
 
 def read_evaluations(path: str | Path) -> tuple[list[dict], dict | None]:
@@ -25,8 +28,9 @@ def last_timesteps(path: str | Path) -> int:
     return int(rows[-1]["timesteps"]) if rows else 0
 
 
-def plot_curves(runs: dict[str, str | Path], out: str | Path,
-                offsets: dict[str, int] | None = None) -> Path | None:
+def plot_curves(
+    runs: dict[str, str | Path], out: str | Path, offsets: dict[str, int] | None = None
+) -> Path | None:
     """One panel per metric, a line per run, the PD-tracking bar dashed; runs without an
     ``evaluations.csv`` are left out (None when no run has one). ``offsets`` shifts a run's
     steps (a stage that continues another starts where that one ended)."""
@@ -44,8 +48,13 @@ def plot_curves(runs: dict[str, str | Path], out: str | Path,
             rows, base = read_evaluations(path)
             colour = f"C{i}"
             shift = (offsets or {}).get(name, 0)
-            ax.plot([shift + int(r["timesteps"]) for r in rows], [float(r[key]) for r in rows],
-                    color=colour, marker=".", label=name)
+            ax.plot(
+                [shift + int(r["timesteps"]) for r in rows],
+                [float(r[key]) for r in rows],
+                color=colour,
+                marker=".",
+                label=name,
+            )
             if base is not None:
                 ax.axhline(float(base[key]), color=colour, ls="--", lw=0.8)
         ax.set_xlabel("environment steps (agent steps for two agents)")

@@ -29,6 +29,7 @@ from sb3_synagent.callbacks.checkpoint import find_vecnormalize, latest_checkpoi
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.callbacks.warmup import CriticWarmup
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import (
     NonNegativeFloat,
     NonNegativeInt,
@@ -36,7 +37,6 @@ from sb3_synagent.common.schema import (
     PositiveInt,
     build_dataclass,
 )
-from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
@@ -115,12 +115,18 @@ class Stage1Settings:
 def clip_groups(dataset: str | Path, settings: Stage1Settings) -> dict[str, list[str]]:
     """Group name -> the one-person clips Stage I trains on."""
     ds = Dataset.load(dataset)
-    entries = [e for e in ds.clips if e.n_agents == 1
-               and (settings.subsets is None or e.subset in settings.subsets)
-               and (settings.clips is None or e.name in settings.clips)]
+    entries = [
+        e
+        for e in ds.clips
+        if e.n_agents == 1
+        and (settings.subsets is None or e.subset in settings.subsets)
+        and (settings.clips is None or e.name in settings.clips)
+    ]
     if not entries:
-        raise ValueError(f"{dataset}: no one-person clips to train Stage I on (subsets "
-                         f"{settings.subsets or 'all'}, clips {settings.clips or 'all'})")
+        raise ValueError(
+            f"{dataset}: no one-person clips to train Stage I on (subsets "
+            f"{settings.subsets or 'all'}, clips {settings.clips or 'all'})"
+        )
     if not settings.per_subset:
         return {"all": [e.name for e in entries]}
     groups: dict[str, list[str]] = {}
@@ -133,9 +139,15 @@ def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
     """The solo run's ``init`` from the settings (warm start, noise), or None."""
     steps = []
     if settings.warm_start_samples > 0:
-        steps.append(start_at_reference_pd(settings.warm_start_samples,
-                                           settings.warm_start_epochs, run_dir, seed,
-                                           settings.warm_start_noise))
+        steps.append(
+            start_at_reference_pd(
+                settings.warm_start_samples,
+                settings.warm_start_epochs,
+                run_dir,
+                seed,
+                settings.warm_start_noise,
+            )
+        )
     if settings.noise_radians is not None:
         steps.append(noise_in_radians(settings.noise_radians))
     if not steps:
@@ -164,8 +176,15 @@ def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
     return train(run_dir=run_dir, **kwargs)
 
 
-def train_to_filter(solo_dir: Path, conf: Path, clips: list[str], env: dict,
-                    settings: Stage1Settings, seed: int, progress: bool) -> list[str]:
+def train_to_filter(
+    solo_dir: Path,
+    conf: Path,
+    clips: list[str],
+    env: dict,
+    settings: Stage1Settings,
+    seed: int,
+    progress: bool,
+) -> list[str]:
     """The train-to-filter driver: continue the solo run in ``solo_filter/`` with the
     :class:`~sb3_synagent.callbacks.filtering.TrainToFilter` callback and write its report
     (``filter.json``, ``filter.md``: each round's episode lengths, mean, and the clips dropped
@@ -174,17 +193,39 @@ def train_to_filter(solo_dir: Path, conf: Path, clips: list[str], env: dict,
     if report.exists():
         return json.loads(report.read_text())["kept"]
     fdir = solo_dir.parent / "solo_filter"
-    callback = TrainToFilter(SOLO, env, settings.filter_round_steps, clips,
-                             settings.filter_tolerance, settings.filter_rounds)
+    callback = TrainToFilter(
+        SOLO,
+        env,
+        settings.filter_round_steps,
+        clips,
+        settings.filter_tolerance,
+        settings.filter_rounds,
+    )
     steps = settings.filter_round_steps * (settings.filter_rounds - 1) + 1
     if fdir.exists():
         shutil.rmtree(fdir)
-    train("ppo", SOLO, conf, steps, seed, env_overrides=env, run_dir=fdir,
-          init=_continue_from(solo_dir), callbacks=[callback], progress=progress)
+    train(
+        "ppo",
+        SOLO,
+        conf,
+        steps,
+        seed,
+        env_overrides=env,
+        run_dir=fdir,
+        init=_continue_from(solo_dir),
+        callbacks=[callback],
+        progress=progress,
+    )
     kept = callback.pool
-    atomic_write_json(report, {"rounds": callback.rounds, "kept": kept,
-                               "settled": callback.settled,
-                               "tolerance": settings.filter_tolerance})
+    atomic_write_json(
+        report,
+        {
+            "rounds": callback.rounds,
+            "kept": kept,
+            "settled": callback.settled,
+            "tolerance": settings.filter_tolerance,
+        },
+    )
     atomic_write_text(report.with_suffix(".md"), filter_report(callback.rounds, kept))
     return kept
 
@@ -193,8 +234,10 @@ def filter_report(rounds: list[dict], kept: list[str]) -> str:
     """Markdown: per round, the mean episode length and each dropped clip with its reason."""
     lines = ["# Train-to-filter", ""]
     for r in rounds:
-        lines.append(f"## Round {r['round']} (after {r['timesteps']:,} steps): mean episode "
-                     f"length {r['mean_length']:.1f}" + (" - settled" if r["settled"] else ""))
+        lines.append(
+            f"## Round {r['round']} (after {r['timesteps']:,} steps): mean episode "
+            f"length {r['mean_length']:.1f}" + (" - settled" if r["settled"] else "")
+        )
         lines += [f"- dropped {c}: {why}" for c, why in r["dropped"].items()] or ["- none dropped"]
         lines.append("")
     lines.append(f"Kept ({len(kept)}): {', '.join(kept)}")
@@ -219,16 +262,44 @@ def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dic
     on each agent) and PD tracking on the duo run's scene, every clip from frame 0 to its end;
     returns (tables, episodes)."""
     env = make_scene(DUO, **{**eval_kwargs(RunInfo.read(duo_dir).env_kwargs), "clips": clips})
-    actors = {METHODS[0]: actor_from_run(duo_dir, env),
-              METHODS[1]: actor_from_run(solo_dir, env),
-              METHODS[2]: ReferencePD()}
+    actors = {
+        METHODS[0]: actor_from_run(duo_dir, env),
+        METHODS[1]: actor_from_run(solo_dir, env),
+        METHODS[2]: ReferencePD(),
+    }
     episodes = {m: evaluate(env, a, clips) for m, a in actors.items()}
     env.close()
     return {m: imitation_table(e) for m, e in episodes.items()}, episodes
 
 
-def stage1_settings(dataset: Path, conf: Path, seed: int, env_overrides: dict[str, Any],
-                    steps: tuple[int, int] | None, settings: Stage1Settings) -> dict[str, Any]:
+def dataset_fingerprint(dataset: Path) -> str:
+    """SHA-256 of what a dataset's manifest says of its content (every clip's row, the
+    objects, how it was made), leaving out when and from which command line it was made: the
+    same dataset made again has the same fingerprint, another seed or recipe another."""
+    import hashlib
+
+    ds = Dataset.load(dataset)
+    made = {
+        k: v
+        for k, v in ds.created_by.items()
+        if k not in ("created", "command", "git_revision", "version")
+    }
+    text = json.dumps(
+        {"clips": [e.to_json() for e in ds.clips], "objects": ds.objects, "created_by": made},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def stage1_settings(
+    dataset: Path,
+    conf: Path,
+    seed: int,
+    env_overrides: dict[str, Any],
+    steps: tuple[int, int] | None,
+    settings: Stage1Settings,
+) -> dict[str, Any]:
     """Everything that decides a Stage I folder's results, checked: the dataset (its resolved
     path and the hash of its manifest), both scenes' entries as written, the ``stage1:``
     section, the seed, the steps and the environment options (every value checked against its
@@ -236,9 +307,7 @@ def stage1_settings(dataset: Path, conf: Path, seed: int, env_overrides: dict[st
     from stable_baselines3 import PPO
 
     from sb3_synagent.algos import MAPPO
-    from sb3_synagent.common.io import file_sha256
     from sb3_synagent.envs.registry import scene_config
-    from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.training.zoo import load_entry
 
     entries = {}
@@ -246,15 +315,28 @@ def stage1_settings(dataset: Path, conf: Path, seed: int, env_overrides: dict[st
         entry = load_entry(conf, env_id, algo)
         scene_config(env_id, **{**entry.env_kwargs, **env_overrides, "dataset": str(dataset)})
         entries[env_id] = entry.raw
-    return {"dataset": str(dataset), "manifest_sha256": file_sha256(dataset / MANIFEST),
-            "entries": entries, "stage1": asdict(settings), "seed": seed,
-            "steps": list(steps) if steps else None, "env_overrides": env_overrides}
+    return {
+        "dataset": str(dataset),
+        "dataset_content": dataset_fingerprint(dataset),
+        "entries": entries,
+        "stage1": asdict(settings),
+        "seed": seed,
+        "steps": list(steps) if steps else None,
+        "env_overrides": env_overrides,
+    }
 
 
-def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int = 0,
-               env_overrides: dict[str, Any] | None = None, progress: bool = True,
-               steps: tuple[int, int] | None = None, clips: list[str] | None = None,
-               overwrite: bool = False) -> Path:
+def run_stage1(
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    env_overrides: dict[str, Any] | None = None,
+    progress: bool = True,
+    steps: tuple[int, int] | None = None,
+    clips: list[str] | None = None,
+    overwrite: bool = False,
+) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
     ``curves.png``, a folder per group).
 
@@ -276,42 +358,74 @@ def run_stage1(dataset: str | Path, conf: str | Path, out: str | Path, seed: int
         settings = replace(settings, clips=tuple(clips))
     groups = clip_groups(dataset, settings)
     record = stage1_settings(dataset, conf, seed, env_overrides, steps, settings)
-    owned = [*groups, "stage1.json", "curves.png", "imitation.csv", "imitation.json",
-             "imitation.md"]
-    claim_folder(out, "stage1", record, owned, overwrite,
-                 hint=" (the same 'synagent stage1' command)")
-    summary = {"dataset": str(dataset), "conf": str(conf), "seed": seed, "steps": steps,
-               "settings": asdict(settings), "env_overrides": env_overrides,
-               "groups": {}, **provenance(seed=seed)}
+    owned = [
+        *groups,
+        "stage1.json",
+        "curves.png",
+        "imitation.csv",
+        "imitation.json",
+        "imitation.md",
+    ]
+    claim_folder(
+        out, "stage1", record, owned, overwrite, hint=" (the same 'synagent stage1' command)"
+    )
+    summary = {
+        "dataset": str(dataset),
+        "conf": str(conf),
+        "seed": seed,
+        "steps": steps,
+        "settings": asdict(settings),
+        "env_overrides": env_overrides,
+        "groups": {},
+        **provenance(seed=seed),
+    }
     all_episodes: dict[str, list] = {m: [] for m in METHODS}
     for group, names in groups.items():
         gdir = out / group
         env = {**(env_overrides or {}), "dataset": str(dataset), "clips": names}
-        common = dict(conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq,
-                      progress=progress)
-        solo = _train_or_resume(gdir / "solo", algo="ppo", env_id=SOLO,
-                                init=solo_init(settings, gdir / "solo", seed),
-                                callbacks=solo_callbacks(settings),
-                                n_timesteps=steps[0] if steps else None, **common)
+        common = dict(
+            conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq, progress=progress
+        )
+        solo = _train_or_resume(
+            gdir / "solo",
+            algo="ppo",
+            env_id=SOLO,
+            init=solo_init(settings, gdir / "solo", seed),
+            callbacks=solo_callbacks(settings),
+            n_timesteps=steps[0] if steps else None,
+            **common,
+        )
         kept = names
         if settings.filter_rounds > 0:
             kept = train_to_filter(solo, conf, names, env, settings, seed, progress)
             solo = gdir / "solo_filter"
             env = {**env, "clips": kept}
             common["env_overrides"] = env
-        _train_or_resume(gdir / "duo", algo="mappo", env_id=DUO, init=start_from_solo(solo),
-                         n_timesteps=steps[1] if steps else None, **common)
+        _train_or_resume(
+            gdir / "duo",
+            algo="mappo",
+            env_id=DUO,
+            init=start_from_solo(solo),
+            n_timesteps=steps[1] if steps else None,
+            **common,
+        )
         tables, episodes = evaluate_group(gdir / "duo", solo, kept)
         write_tables(tables, episodes, gdir / "imitation")
         for m in METHODS:
             all_episodes[m].extend(episodes[m])
-        summary["groups"][group] = {"clips": names, "kept": kept, "solo": str(solo),
-                                    "duo": str(gdir / "duo")}
+        summary["groups"][group] = {
+            "clips": names,
+            "kept": kept,
+            "solo": str(solo),
+            "duo": str(gdir / "duo"),
+        }
     tables = {m: imitation_table(e) for m, e in all_episodes.items()}
     write_tables(tables, all_episodes, out / "imitation")
-    curves = {f"{g} {k}": out / g / k / "evaluations.csv" for g in groups
-              for k in ("solo", "duo")}
-    plot_curves(curves, out / "curves.png", {
-        f"{g} duo": last_timesteps(out / g / "solo" / "evaluations.csv") for g in groups})
+    curves = {f"{g} {k}": out / g / k / "evaluations.csv" for g in groups for k in ("solo", "duo")}
+    plot_curves(
+        curves,
+        out / "curves.png",
+        {f"{g} duo": last_timesteps(out / g / "solo" / "evaluations.csv") for g in groups},
+    )
     atomic_write_json(out / "stage1.json", summary)
     return out

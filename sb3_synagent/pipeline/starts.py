@@ -53,8 +53,9 @@ def noise_in_radians(radians: float):
     return init
 
 
-def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 0,
-                          noise: tuple[float, ...] = (0.0,)):
+def start_at_reference_pd(
+    samples: int, epochs: int, run_dir: Path, seed: int = 0, noise: tuple[float, ...] = (0.0,)
+):
     """``init`` for the solo run: its actor cloned from open-loop PD tracking of the reference
     (:mod:`~sb3_synagent.algos.cloning`) on the run's own environments, the ``samples`` split
     evenly over tracking with each of the ``noise`` levels (radians of PD target), their
@@ -66,16 +67,25 @@ def start_at_reference_pd(samples: int, epochs: int, run_dir: Path, seed: int = 
     def init(model) -> None:
         norm = find_vecnormalize(model.get_env())
         raw = model.get_env() if norm is None else norm.venv
-        parts = [reference_samples(raw, max(samples // len(noise), 1), level, seed + i)
-                 for i, level in enumerate(noise)]
+        parts = [
+            reference_samples(raw, max(samples // len(noise), 1), level, seed + i)
+            for i, level in enumerate(noise)
+        ]
         obs = np.concatenate([p[0] for p in parts])
         actions = np.concatenate([p[1] for p in parts])
         if norm is not None and norm.norm_obs:
             norm.obs_rms.update(obs)
             obs = norm.normalize_obs(obs)
         losses = fit_actor(model.policy, obs, actions, epochs, seed=seed)
-        atomic_write_json(run_dir / "warm_start.json", {
-            "samples": len(obs), "epochs": epochs, "noise_radians": list(noise),
-            "loss_first_epoch": losses[0], "loss_last_epoch": losses[-1]})
+        atomic_write_json(
+            run_dir / "warm_start.json",
+            {
+                "samples": len(obs),
+                "epochs": epochs,
+                "noise_radians": list(noise),
+                "loss_first_epoch": losses[0],
+                "loss_last_epoch": losses[-1],
+            },
+        )
 
     return init

@@ -26,8 +26,10 @@ class KeysExtractor(BaseFeaturesExtractor):
     def __init__(self, observation_space: spaces.Dict, keys: tuple[str, ...] = ("obs",)):
         missing = [k for k in keys if k not in observation_space.spaces]
         if missing:
-            raise KeyError(f"observation has no key '{missing[0]}' (it has "
-                           f"{', '.join(observation_space.spaces)}); use SelfPlayVecEnv")
+            raise KeyError(
+                f"observation has no key '{missing[0]}' (it has "
+                f"{', '.join(observation_space.spaces)}); use SelfPlayVecEnv"
+            )
         dim = sum(int(th.tensor(observation_space[k].shape).prod()) for k in keys)
         super().__init__(observation_space, features_dim=dim)
         self.keys = tuple(keys)
@@ -39,8 +41,13 @@ class KeysExtractor(BaseFeaturesExtractor):
 class SplitMlpExtractor(nn.Module):
     """Separate actor and critic MLPs on inputs of different widths."""
 
-    def __init__(self, pi_dim: int, vf_dim: int, net_arch: dict[str, list[int]] | list[int],
-                 activation_fn: type[nn.Module]):
+    def __init__(
+        self,
+        pi_dim: int,
+        vf_dim: int,
+        net_arch: dict[str, list[int]] | list[int],
+        activation_fn: type[nn.Module],
+    ):
         super().__init__()
         pi = net_arch.get("pi", []) if isinstance(net_arch, dict) else net_arch
         vf = net_arch.get("vf", []) if isinstance(net_arch, dict) else net_arch
@@ -63,14 +70,21 @@ class CentralValuePolicy(ActorCriticPolicy):
     """Actor on ``"obs"``; critic on ``"obs"`` (``critic_obs="local"``) or ``"obs"`` +
     ``"state"`` (``"global"``). Other arguments as SB3's ``MultiInputPolicy``."""
 
-    def __init__(self, observation_space: spaces.Dict, action_space: spaces.Space, lr_schedule,
-                 critic_obs: str = "local", **kwargs: Any):
+    def __init__(
+        self,
+        observation_space: spaces.Dict,
+        action_space: spaces.Space,
+        lr_schedule,
+        critic_obs: str = "local",
+        **kwargs: Any,
+    ):
         if critic_obs not in CRITIC_OBS:
-            raise ValueError(f"critic_obs must be one of {sorted(CRITIC_OBS)}, got "
-                             f"{critic_obs!r}")
+            raise ValueError(f"critic_obs must be one of {sorted(CRITIC_OBS)}, got {critic_obs!r}")
         if not isinstance(observation_space, spaces.Dict):
-            raise TypeError("CentralValuePolicy needs Dict observations {'obs', 'state'} "
-                            "(wrap the scenes in SelfPlayVecEnv)")
+            raise TypeError(
+                "CentralValuePolicy needs Dict observations {'obs', 'state'} "
+                "(wrap the scenes in SelfPlayVecEnv)"
+            )
         self.critic_obs = critic_obs
         kwargs["share_features_extractor"] = False
         kwargs["features_extractor_class"] = KeysExtractor
@@ -78,16 +92,23 @@ class CentralValuePolicy(ActorCriticPolicy):
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
     def _build_mlp_extractor(self) -> None:
-        self.vf_features_extractor = KeysExtractor(self.observation_space,
-                                                   CRITIC_OBS[self.critic_obs])
-        self.mlp_extractor = SplitMlpExtractor(self.pi_features_extractor.features_dim,
-                                               self.vf_features_extractor.features_dim,
-                                               self.net_arch, self.activation_fn)
+        self.vf_features_extractor = KeysExtractor(
+            self.observation_space, CRITIC_OBS[self.critic_obs]
+        )
+        self.mlp_extractor = SplitMlpExtractor(
+            self.pi_features_extractor.features_dim,
+            self.vf_features_extractor.features_dim,
+            self.net_arch,
+            self.activation_fn,
+        )
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data["critic_obs"] = self.critic_obs
-        for key in ("features_extractor_class", "features_extractor_kwargs",
-                    "share_features_extractor"):
+        for key in (
+            "features_extractor_class",
+            "features_extractor_kwargs",
+            "share_features_extractor",
+        ):
             data.pop(key, None)
         return data

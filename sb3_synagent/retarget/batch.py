@@ -22,8 +22,12 @@ from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.dataset import Dataset, dataset_writer
 from sb3_synagent.retarget import report as rp
 from sb3_synagent.retarget.direct import direct_clip
-from sb3_synagent.retarget.pipeline import RetargetConfig, RetargetResult, mesh_vertices, \
-    retarget_clip
+from sb3_synagent.retarget.pipeline import (
+    RetargetConfig,
+    RetargetResult,
+    mesh_vertices,
+    retarget_clip,
+)
 from sb3_synagent.retarget.smoothing import SmoothConfig
 
 
@@ -37,20 +41,43 @@ class BatchReport:
         return rp.summarize(self.rows)
 
 
-def score_motion(clip: Clip, candidate: Clip, asset, result: RetargetResult,
-                 config: RetargetConfig, planes, method: str, fps: float | None = None
-                 ) -> rp.RetargetQuality:
+def score_motion(
+    clip: Clip,
+    candidate: Clip,
+    asset,
+    result: RetargetResult,
+    config: RetargetConfig,
+    planes,
+    method: str,
+    fps: float | None = None,
+) -> rp.RetargetQuality:
     """The quality row of ``candidate`` (a motion of ``clip`` on our humanoid), scored with the
     Interact Mesh ``result`` was solved on."""
     joints = np.stack([a.body_pos for a in candidate.agents], 1)
-    verts, _ = mesh_vertices(joints, clip, asset.surface_points, config, result.problem.names,
-                             anchors_from=result.source_joints)
-    return rp.evaluate(candidate, clip, asset, result.problem.mesh, result.problem.source, verts,
-                       method, fps, planes)
+    verts, _ = mesh_vertices(
+        joints,
+        clip,
+        asset.surface_points,
+        config,
+        result.problem.names,
+        anchors_from=result.source_joints,
+    )
+    return rp.evaluate(
+        candidate,
+        clip,
+        asset,
+        result.problem.mesh,
+        result.problem.source,
+        verts,
+        method,
+        fps,
+        planes,
+    )
 
 
-def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
-                 smooth: SmoothConfig | None):
+def retarget_one(
+    src_root: str, name: str, shape, config: RetargetConfig, smooth: SmoothConfig | None
+):
     """Worker job: ``(clip or None, quality rows, failure reason or None)``."""
     import torch
 
@@ -61,20 +88,25 @@ def retarget_one(src_root: str, name: str, shape, config: RetargetConfig,
         asset = ds.object_asset(clip.object_name)
         shapes = [shape] * clip.n_agents
         planes = rp.part_planes(asset)
-        result = retarget_clip(clip, asset.surface_points, shapes, config, smooth=smooth,
-                               object_planes=planes)
+        result = retarget_clip(
+            clip, asset.surface_points, shapes, config, smooth=smooth, object_planes=planes
+        )
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
         direct = direct_clip(clip, skels)
-        rows = [score_motion(clip, direct, asset, result, config, planes, "direct"),
-                score_motion(clip, out, asset, result, config, planes, "retargeted",
-                             result.fps)]
+        rows = [
+            score_motion(clip, direct, asset, result, config, planes, "direct"),
+            score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps),
+        ]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"
     if result.bad_frames:
         frames = result.bad_frames
-        return None, rows, (f"solver failed on {len(frames)} frame(s) (first {frames[:5]}): "
-                            "not written")
+        return (
+            None,
+            rows,
+            (f"solver failed on {len(frames)} frame(s) (first {frames[:5]}): not written"),
+        )
     return out, rows, None
 
 
@@ -91,11 +123,19 @@ def _copy_objects(src: Dataset, dst: Dataset, names: set[str]) -> None:
 REPORT_FILES = ("retarget_report.json", "retarget_report.txt", "retarget_compare.png")
 
 
-def retarget_dataset(src: str | Path, out: str | Path, shape=None,
-                     config: RetargetConfig | None = None, smooth: SmoothConfig | None = None,
-                     workers: int = 1, pair: bool = False, strict: bool = False,
-                     clips: list[str] | None = None, progress: bool = True,
-                     overwrite: bool = False) -> BatchReport:
+def retarget_dataset(
+    src: str | Path,
+    out: str | Path,
+    shape=None,
+    config: RetargetConfig | None = None,
+    smooth: SmoothConfig | None = None,
+    workers: int = 1,
+    pair: bool = False,
+    strict: bool = False,
+    clips: list[str] | None = None,
+    progress: bool = True,
+    overwrite: bool = False,
+) -> BatchReport:
     """Retarget the clips of dataset ``src`` onto our humanoid with ``shape`` into ``out``
     (built aside and moved into place at the end; nothing is written when no clip succeeds,
     or when ``strict`` stops at a failure).
@@ -111,32 +151,55 @@ def retarget_dataset(src: str | Path, out: str | Path, shape=None,
     if pair:
         names = [e.name for e in source.clips if e.name in names and e.n_agents >= 2]
     with dataset_writer(out, overwrite, REPORT_FILES) as root:
-        dst = Dataset.create(root, name=Path(out).name, created_by=provenance(
-            retarget={"source": str(Path(src).resolve()),
-                      "shape": None if shape is None else list(map(float, shape)),
-                      "hands": config.hands, "mesh": config.mesh_form, "pair": pair,
-                      "smooth": None if smooth is None else smooth.__dict__}))
-        report = _retarget_all(source, dst, names, shape, config, smooth, workers, strict,
-                               progress)
+        dst = Dataset.create(
+            root,
+            name=Path(out).name,
+            created_by=provenance(
+                retarget={
+                    "source": str(Path(src).resolve()),
+                    "shape": None if shape is None else list(map(float, shape)),
+                    "hands": config.hands,
+                    "mesh": config.mesh_form,
+                    "pair": pair,
+                    "smooth": None if smooth is None else smooth.__dict__,
+                }
+            ),
+        )
+        report = _retarget_all(source, dst, names, shape, config, smooth, workers, strict, progress)
         if not report.written:
-            raise ValueError(f"{src}: no clip could be retargeted ({len(report.failures)} "
-                             "failed); nothing was written")
+            raise ValueError(
+                f"{src}: no clip could be retargeted ({len(report.failures)} "
+                "failed); nothing was written"
+            )
         dst.save()
-        atomic_write_json(root / "retarget_report.json", {
-            "summary": report.summary(), "failures": report.failures,
-            "clips": [r.as_dict() for r in report.rows]})
+        atomic_write_json(
+            root / "retarget_report.json",
+            {
+                "summary": report.summary(),
+                "failures": report.failures,
+                "clips": [r.as_dict() for r in report.rows],
+            },
+        )
         atomic_write_text(root / "retarget_report.txt", rp.format_summary(report.summary()))
     return report
 
 
-def _retarget_all(source: Dataset, dst: Dataset, names: list[str], shape, config, smooth,
-                  workers: int, strict: bool, progress: bool) -> BatchReport:
+def _retarget_all(
+    source: Dataset,
+    dst: Dataset,
+    names: list[str],
+    shape,
+    config,
+    smooth,
+    workers: int,
+    strict: bool,
+    progress: bool,
+) -> BatchReport:
     from tqdm import tqdm
 
     report = BatchReport()
     jobs = [(str(source.root), n, shape, config, smooth) for n in names]
-    bar = tqdm(total=len(jobs), desc="retarget", unit="clip", file=sys.stderr,
-               disable=not progress)
+    bar = tqdm(total=len(jobs), desc="retarget", unit="clip", file=sys.stderr, disable=not progress)
     pool = None
     if workers > 1:
         pool = multiprocessing.get_context("spawn").Pool(workers)

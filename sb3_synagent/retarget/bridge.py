@@ -46,8 +46,9 @@ def axis_angle(v: torch.Tensor) -> torch.Tensor:
     theta2 = (v * v).sum(-1, keepdim=True)[..., None]
     theta = torch.sqrt(theta2 + 1e-24)
     zero = torch.zeros_like(v[..., 0])
-    k = torch.stack([zero, -v[..., 2], v[..., 1], v[..., 2], zero, -v[..., 0],
-                     -v[..., 1], v[..., 0], zero], -1).reshape(v.shape[:-1] + (3, 3))
+    k = torch.stack(
+        [zero, -v[..., 2], v[..., 1], v[..., 2], zero, -v[..., 0], -v[..., 1], v[..., 0], zero], -1
+    ).reshape(v.shape[:-1] + (3, 3))
     small = theta2 < 1e-8
     a = torch.where(small, 1 - theta2 / 6, torch.sin(theta) / theta)
     b = torch.where(small, 0.5 - theta2 / 24, (1 - torch.cos(theta)) / (theta2 + 1e-24))
@@ -80,9 +81,14 @@ class BridgeBody:
             return self.template
         return self.template * (1 + torch.einsum("k,kbc->bc", beta, self.basis))
 
-    def forward(self, root_pos: torch.Tensor, root_rot: torch.Tensor, local_rot: torch.Tensor,
-                beta: torch.Tensor | None = None, align: torch.Tensor | None = None
-                ) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(
+        self,
+        root_pos: torch.Tensor,
+        root_rot: torch.Tensor,
+        local_rot: torch.Tensor,
+        beta: torch.Tensor | None = None,
+        align: torch.Tensor | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
         """World positions ``(T, B, 3)`` and rotations ``(T, B, 3, 3)``.
 
         :param root_pos: ``(T, 3)``; ``root_rot``: ``(T, 3, 3)``
@@ -92,8 +98,7 @@ class BridgeBody:
         n = root_pos.shape[0]
         off = self.offsets(beta)
         if align is not None:
-            off = torch.cat([off[:1], torch.einsum("bij,bj->bi", align[self.parents[1:]],
-                                                   off[1:])])
+            off = torch.cat([off[:1], torch.einsum("bij,bj->bi", align[self.parents[1:]], off[1:])])
         pos = root_pos.new_zeros((n, self.n_bodies, 3))
         rot = root_pos.new_zeros((n, self.n_bodies, 3, 3))
         pos[:, 0] = root_pos
@@ -104,14 +109,20 @@ class BridgeBody:
             rot[:, lv] = prot @ local_rot[:, lv - 1]
         return pos, rot
 
-    def forward_angles(self, root_pos: torch.Tensor, root_rot: torch.Tensor,
-                       angles: torch.Tensor, beta: torch.Tensor | None = None,
-                       align: torch.Tensor | None = None):
+    def forward_angles(
+        self,
+        root_pos: torch.Tensor,
+        root_rot: torch.Tensor,
+        angles: torch.Tensor,
+        beta: torch.Tensor | None = None,
+        align: torch.Tensor | None = None,
+    ):
         """FK from hinge angles ``(T, B-1, 3)``."""
         return self.forward(root_pos, root_rot, euler_xyz(angles), beta, align)
 
-    def tpose(self, beta: torch.Tensor | None = None, align: torch.Tensor | None = None
-              ) -> torch.Tensor:
+    def tpose(
+        self, beta: torch.Tensor | None = None, align: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``(B, 3)`` zero-pose joint positions with the root at the origin."""
         eye = torch.eye(3, dtype=DTYPE)
         local = eye.expand(1, self.n_bodies - 1, 3, 3)

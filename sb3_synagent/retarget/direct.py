@@ -15,8 +15,10 @@ def source_angles(agent: AgentMotion, names: tuple[str, ...]) -> np.ndarray:
     recorded ones, or decomposed from the body rotations when there are none."""
     missing = [n for n in names if n not in agent.body_names]
     if missing:
-        raise ValueError(f"the source has no body '{missing[0]}' (it has "
-                         f"{len(agent.body_names)} bodies; retarget with hands='none'?)")
+        raise ValueError(
+            f"the source has no body '{missing[0]}' (it has "
+            f"{len(agent.body_names)} bodies; retarget with hands='none'?)"
+        )
     sel = [agent.body_index(n) for n in names]
     if agent.joint_angles is not None:
         return agent.joint_angles[:, [i - 1 for i in sel[1:]]]
@@ -30,8 +32,9 @@ def direct_transfer(agent: AgentMotion, skeleton: Skeleton) -> AgentMotion:
     angles = source_angles(agent, names)
     pos, rot = skeleton.forward_angles(agent.root_pos, agent.root_quat, angles)
     labels = agent.contact[:, [agent.body_index(n) for n in names]]
-    return AgentMotion(names, pos, world_quats(rot), labels, angles, "synagent",
-                       skeleton.shape.copy())
+    return AgentMotion(
+        names, pos, world_quats(rot), labels, angles, "synagent", skeleton.shape.copy()
+    )
 
 
 def direct_clip(clip: Clip, skeletons: list[Skeleton]) -> Clip:

@@ -13,14 +13,19 @@ from sb3_synagent.motion.clip import Clip
 
 def contact_frame(clip: Clip) -> int:
     """The frame with the most wrists labelled +1 (the middle one among ties)."""
-    counts = sum((a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1).sum(1)
-                 for a in clip.agents)
+    counts = sum(
+        (a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1).sum(1) for a in clip.agents
+    )
     best = np.flatnonzero(counts == counts.max())
     return int(best[len(best) // 2])
 
 
-def compare_figure(path: str | Path, clips: list[tuple[str, Clip]], surface_points: np.ndarray,
-                   frame: int | None = None) -> Path:
+def compare_figure(
+    path: str | Path,
+    clips: list[tuple[str, Clip]],
+    surface_points: np.ndarray,
+    frame: int | None = None,
+) -> Path:
     """Write a PNG with one 3-D panel per ``(title, clip)`` at ``frame`` (default: the
     source's frame with the most hand contacts)."""
     import matplotlib
@@ -31,8 +36,7 @@ def compare_figure(path: str | Path, clips: list[tuple[str, Clip]], surface_poin
     frame = contact_frame(clips[0][1]) if frame is None else frame
     fig = plt.figure(figsize=(5 * len(clips), 5))
     first = clips[0][1]
-    obj = (quat_to_matrix(first.object_quat[frame]) @ surface_points.T).T \
-        + first.object_pos[frame]
+    obj = (quat_to_matrix(first.object_quat[frame]) @ surface_points.T).T + first.object_pos[frame]
     centre = obj.mean(0)
     for k, (title, clip) in enumerate(clips):
         ax = fig.add_subplot(1, len(clips), k + 1, projection="3d")

@@ -31,8 +31,9 @@ class FrameKinematics:
                 j = skeleton.parents[j]
         self.below = below[:, 1:]  # (B, B-1): hinged bodies only
 
-    def positions(self, root_pos: np.ndarray, root_rot: np.ndarray, angles: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
+    def positions(
+        self, root_pos: np.ndarray, root_rot: np.ndarray, angles: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Positions ``(B, 3)`` and the world axes ``(B-1, 3, 3)`` of every hinge (row a: the
         axis of hinge a of that body)."""
         sk = self.skeleton

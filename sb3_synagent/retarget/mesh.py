@@ -78,8 +78,9 @@ def _frame_edges(simplices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return edges, count
 
 
-def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges",
-               weights: Weights = "uniform") -> InteractMesh:
+def build_mesh(
+    source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges", weights: Weights = "uniform"
+) -> InteractMesh:
     """The Interact Mesh of ``source`` ``(T, V, 3)`` (tetrahedralised frame by frame).
 
     :param movable: ``(V,)`` bool, the vertices the target may move (people's joints)
@@ -87,8 +88,7 @@ def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges"
     if form not in ("edges", "laplacian"):
         raise ValueError(f"mesh form must be 'edges' or 'laplacian', got {form!r}")
     if weights not in ("uniform", "inverse_distance"):
-        raise ValueError(f"mesh weights must be 'uniform' or 'inverse_distance', got "
-                         f"{weights!r}")
+        raise ValueError(f"mesh weights must be 'uniform' or 'inverse_distance', got {weights!r}")
     n_frames, n_vertices = source.shape[:2]
     rows, frames, verts, coefs, row_frame, row_weight = [], [], [], [], [], []
     n_rows = 0
@@ -113,8 +113,7 @@ def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges"
         if weights == "uniform":
             w = np.ones(len(both))
         else:
-            w = 1.0 / np.maximum(np.linalg.norm(source[t, centre] - source[t, other], axis=1),
-                                 1e-6)
+            w = 1.0 / np.maximum(np.linalg.norm(source[t, centre] - source[t, other], axis=1), 1e-6)
         total = np.bincount(centre, w, n_vertices)
         w = w / total[centre]
         touches = movable.copy()
@@ -131,9 +130,15 @@ def build_mesh(source: np.ndarray, movable: np.ndarray, form: MeshForm = "edges"
         row_weight.append(np.ones(len(keep_v)))
         n_rows += len(keep_v)
     cat = lambda x, dt: np.concatenate(x).astype(dt) if x else np.zeros(0, dt)  # noqa: E731
-    return InteractMesh(cat(rows, np.int64), cat(frames, np.int64), cat(verts, np.int64),
-                        cat(coefs, float), cat(row_frame, np.int64), cat(row_weight, float),
-                        n_vertices)
+    return InteractMesh(
+        cat(rows, np.int64),
+        cat(frames, np.int64),
+        cat(verts, np.int64),
+        cat(coefs, float),
+        cat(row_frame, np.int64),
+        cat(row_weight, float),
+        n_vertices,
+    )
 
 
 def farthest_points(points: np.ndarray, k: int) -> np.ndarray:

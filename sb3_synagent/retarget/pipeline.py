@@ -68,9 +68,14 @@ def _leg_length(pos: np.ndarray, names: tuple[str, ...]) -> float:
     return total / 2
 
 
-def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
-                  config: RetargetConfig, names: tuple[str, ...],
-                  anchors_from: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def mesh_vertices(
+    joints: np.ndarray,
+    clip: Clip,
+    surface_points: np.ndarray,
+    config: RetargetConfig,
+    names: tuple[str, ...],
+    anchors_from: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """``(T, V, 3)`` vertices (joints ``(T, N, B, 3)`` first, then fixed ones) and the fixed
     ones alone. Floor anchors sit under the feet of ``anchors_from`` (default: ``joints``)."""
     t, n, b = joints.shape[:3]
@@ -88,9 +93,13 @@ def mesh_vertices(joints: np.ndarray, clip: Clip, surface_points: np.ndarray,
     return np.concatenate([joints.reshape(t, n * b, 3), fixed_arr], 1), fixed_arr
 
 
-def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarray],
-                  config: RetargetConfig, object_planes: list[np.ndarray] | None = None
-                  ) -> tuple[Problem, np.ndarray]:
+def build_problem(
+    clip: Clip,
+    surface_points: np.ndarray,
+    shapes: list[np.ndarray],
+    config: RetargetConfig,
+    object_planes: list[np.ndarray] | None = None,
+) -> tuple[Problem, np.ndarray]:
     """The solver's problem for ``clip`` onto bodies of ``shapes``, and the source joints.
 
     :param object_planes: the object's convex parts as face planes (see
@@ -99,8 +108,10 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
     src = np.stack([a.body_pos[:, [a.body_index(n) for n in names]] for a in clip.agents], 1)
     if not np.isfinite(src).all():
         frame = int(np.argwhere(~np.isfinite(src))[0][0])
-        raise ValueError(f"clip '{clip.name}': field 'body_pos' is not finite (first at frame "
-                         f"{frame}); nothing to retarget there")
+        raise ValueError(
+            f"clip '{clip.name}': field 'body_pos' is not finite (first at frame "
+            f"{frame}); nothing to retarget there"
+        )
     verts, fixed = mesh_vertices(src, clip, surface_points, config, names)
     n_joints = src.shape[1] * src.shape[2]
     movable = np.zeros(verts.shape[1], bool)
@@ -112,25 +123,47 @@ def build_problem(clip: Clip, surface_points: np.ndarray, shapes: list[np.ndarra
     still = step < config.foot_still_speed / clip.fps
     still[0] = False
     root_pos = src[:, :, 0].copy()
-    for i, (agent, beta) in enumerate(zip(clip.agents, shapes)):
-        target_leg = _leg_length(Skeleton.from_shape(beta, config.hands).tpose_positions()[None],
-                                 names)
+    for i, beta in enumerate(shapes):
+        target_leg = _leg_length(
+            Skeleton.from_shape(beta, config.hands).tpose_positions()[None], names
+        )
         root_pos[:, i, 2] += target_leg - _leg_length(src[:, i], names)
     root_rot = np.stack([quat_to_matrix(a.root_quat) for a in clip.agents], 1)
     angles = np.stack([source_angles(a, names) for a in clip.agents], 1)
     hand_idx = np.array([names.index(h) for h in HAND_BODIES])
-    touching = np.stack([a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1
-                         for a in clip.agents], 1)
-    problem = Problem(names, mesh, verts, fixed, root_pos, root_rot, angles, feet, still,
-                      np.stack(shapes), clip.fps, hand_idx, touching, object_planes,
-                      clip.object_pos, quat_to_matrix(clip.object_quat))
+    touching = np.stack(
+        [a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1 for a in clip.agents], 1
+    )
+    problem = Problem(
+        names,
+        mesh,
+        verts,
+        fixed,
+        root_pos,
+        root_rot,
+        angles,
+        feet,
+        still,
+        np.stack(shapes),
+        clip.fps,
+        hand_idx,
+        touching,
+        object_planes,
+        clip.object_pos,
+        quat_to_matrix(clip.object_quat),
+    )
     return problem, src
 
 
-def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = None,
-                  config: RetargetConfig | None = None, progress=None,
-                  smooth: SmoothConfig | None = None,
-                  object_planes: list[np.ndarray] | None = None) -> RetargetResult:
+def retarget_clip(
+    clip: Clip,
+    surface_points: np.ndarray,
+    shapes: list | None = None,
+    config: RetargetConfig | None = None,
+    progress=None,
+    smooth: SmoothConfig | None = None,
+    object_planes: list[np.ndarray] | None = None,
+) -> RetargetResult:
     """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None);
     ``object_planes``: the object's convex parts, to keep the joints out of it.
 
@@ -139,30 +172,39 @@ def retarget_clip(clip: Clip, surface_points: np.ndarray, shapes: list | None = 
     config = config or RetargetConfig()
     shapes = [check_shape(s) for s in (shapes or [None] * clip.n_agents)]
     if len(shapes) != clip.n_agents:
-        raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} "
-                         "shapes")
+        raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} shapes")
     start = time.perf_counter()
     problem, src = build_problem(clip, surface_points, shapes, config, object_planes)
     sol = solve(problem, config.solver, progress)
     if smooth is not None:
-        root, quat, angles = smooth_motion(sol.root_pos, world_quats(sol.root_rot), sol.angles,
-                                           clip.fps, smooth)
+        root, quat, angles = smooth_motion(
+            sol.root_pos, world_quats(sol.root_rot), sol.angles, clip.fps, smooth
+        )
         sol.root_pos, sol.root_rot = np.ascontiguousarray(root), quat_to_matrix(quat)
         sol.angles = np.ascontiguousarray(angles)
     agents = []
     for i, (person, beta) in enumerate(zip(clip.agents, shapes)):
         skel = Skeleton.from_shape(beta, config.hands)
-        pos, rot = skel.forward_angles(sol.root_pos[:, i], world_quats(sol.root_rot[:, i]),
-                                       sol.angles[:, i])
+        pos, rot = skel.forward_angles(
+            sol.root_pos[:, i], world_quats(sol.root_rot[:, i]), sol.angles[:, i]
+        )
         labels = person.contact[:, [person.body_index(n) for n in skel.names]]
-        agents.append(AgentMotion(skel.names, pos, world_quats(rot), labels, sol.angles[:, i],
-                                  "synagent", beta.copy()))
+        agents.append(
+            AgentMotion(
+                skel.names, pos, world_quats(rot), labels, sol.angles[:, i], "synagent", beta.copy()
+            )
+        )
     bad = np.flatnonzero(~sol.converged).tolist()
-    meta = {**clip.meta, "retarget": {"method": "interact_mesh", "mesh": config.mesh_form,
-                                      "weights": config.mesh_weights,
-                                      "hands": config.hands,
-                                      "source_skeleton": clip.agents[0].skeleton,
-                                      "smooth": None if smooth is None else smooth.__dict__}}
+    meta = {
+        **clip.meta,
+        "retarget": {
+            "method": "interact_mesh",
+            "mesh": config.mesh_form,
+            "weights": config.mesh_weights,
+            "hands": config.hands,
+            "source_skeleton": clip.agents[0].skeleton,
+            "smooth": None if smooth is None else smooth.__dict__,
+        },
+    }
     out = clip.with_agents(agents, meta=meta)
     return RetargetResult(out, bad, time.perf_counter() - start, problem, src)
-

@@ -67,29 +67,45 @@ def penetration_depth(points: np.ndarray, planes: list[np.ndarray]) -> np.ndarra
 
 
 def _wrist_distances(clip: Clip, points: np.ndarray) -> list[np.ndarray]:
-    return [surface_distances(a.body_pos[:, [a.body_index(h) for h in HAND_BODIES]],
-                              clip.object_pos, clip.object_quat, points) for a in clip.agents]
+    return [
+        surface_distances(
+            a.body_pos[:, [a.body_index(h) for h in HAND_BODIES]],
+            clip.object_pos,
+            clip.object_quat,
+            points,
+        )
+        for a in clip.agents
+    ]
 
 
-def evaluate(candidate: Clip, source: Clip, asset: ObjectAsset, mesh: InteractMesh,
-             mesh_source: np.ndarray, mesh_target: np.ndarray, method: str,
-             fps: float | None = None, planes: list[np.ndarray] | None = None
-             ) -> RetargetQuality:
+def evaluate(
+    candidate: Clip,
+    source: Clip,
+    asset: ObjectAsset,
+    mesh: InteractMesh,
+    mesh_source: np.ndarray,
+    mesh_target: np.ndarray,
+    method: str,
+    fps: float | None = None,
+    planes: list[np.ndarray] | None = None,
+) -> RetargetQuality:
     """Figures of ``candidate`` (on our humanoid) against ``source``; ``mesh_target`` are the
     candidate's mesh vertices laid out as ``mesh_source``."""
     pts = asset.surface_points
     planes = planes if planes is not None else part_planes(asset)
     err, n_on = 0.0, 0
-    for a_src, d_src, d_tgt in zip(source.agents, _wrist_distances(source, pts),
-                                   _wrist_distances(candidate, pts)):
+    for a_src, d_src, d_tgt in zip(
+        source.agents, _wrist_distances(source, pts), _wrist_distances(candidate, pts)
+    ):
         on = a_src.contact[:, [a_src.body_index(h) for h in HAND_BODIES]] == 1
         err += float(np.abs(d_tgt - d_src)[on].sum())
         n_on += int(on.sum())
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
     excess_max = 0.0
     for a in candidate.agents:
-        rel = quat_rotate(quat_conj(candidate.object_quat)[:, None],
-                          a.body_pos - candidate.object_pos[:, None])
+        rel = quat_rotate(
+            quat_conj(candidate.object_quat)[:, None], a.body_pos - candidate.object_pos[:, None]
+        )
         obj_depth = max(obj_depth, float(penetration_depth(rel, planes).max()))
         ground_depth = max(ground_depth, float(max(0.0, -a.body_pos[..., 2].min())))
         s, n = foot_skate(a.body_pos, [a.body_index(f) for f in FOOT_BODIES])
@@ -104,9 +120,20 @@ def evaluate(candidate: Clip, source: Clip, asset: ObjectAsset, mesh: InteractMe
             excess_max = max(excess_max, float(excess.max()))
     energy = float(mesh.frame_energy(mesh_source, mesh_target, source.n_frames).mean())
     return RetargetQuality(
-        candidate.name, method, candidate.n_frames, energy, 100 * err / max(n_on, 1), n_on,
-        1000 * obj_depth, 1000 * ground_depth, 1000 * skate / max(stance, 1), stance,
-        100 * outside / max(total, 1), excess_max, fps)
+        candidate.name,
+        method,
+        candidate.n_frames,
+        energy,
+        100 * err / max(n_on, 1),
+        n_on,
+        1000 * obj_depth,
+        1000 * ground_depth,
+        1000 * skate / max(stance, 1),
+        stance,
+        100 * outside / max(total, 1),
+        excess_max,
+        fps,
+    )
 
 
 def summarize(rows: list[RetargetQuality]) -> dict:
@@ -120,9 +147,11 @@ def summarize(rows: list[RetargetQuality]) -> dict:
             w = np.array([getattr(r, weight) for r in rs], float)
             v = np.array([getattr(r, key) for r in rs], float)
             return float((v * w).sum() / max(w.sum(), 1))
+
         fps = [r.fps for r in rs if r.fps is not None]
         out[method] = {
-            "clips": len(rs), "frames": int(sum(r.frames for r in rs)),
+            "clips": len(rs),
+            "frames": int(sum(r.frames for r in rs)),
             "mesh_energy": mean("mesh_energy"),
             "contact_error_cm": mean("contact_error_cm", "contact_frames"),
             "object_penetration_mm_max": max(r.object_penetration_mm for r in rs),
@@ -136,13 +165,17 @@ def summarize(rows: list[RetargetQuality]) -> dict:
     return out
 
 
-_COLUMNS = (("mesh_energy", "mesh E", "{:.3f}"), ("contact_error_cm", "contact err cm", "{:.2f}"),
-            ("object_penetration_mm_max", "obj pen mm (max)", "{:.1f}"),
-            ("object_penetration_mm_mean", "obj pen mm (mean)", "{:.1f}"),
-            ("ground_penetration_mm_max", "gnd pen mm", "{:.1f}"),
-            ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
-            ("limit_violation_pct", "limits %", "{:.2f}"),
-            ("limit_excess_deg_max", "limit excess deg", "{:.1f}"), ("fps", "frames/s", "{:.1f}"))
+_COLUMNS = (
+    ("mesh_energy", "mesh E", "{:.3f}"),
+    ("contact_error_cm", "contact err cm", "{:.2f}"),
+    ("object_penetration_mm_max", "obj pen mm (max)", "{:.1f}"),
+    ("object_penetration_mm_mean", "obj pen mm (mean)", "{:.1f}"),
+    ("ground_penetration_mm_max", "gnd pen mm", "{:.1f}"),
+    ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
+    ("limit_violation_pct", "limits %", "{:.2f}"),
+    ("limit_excess_deg_max", "limit excess deg", "{:.1f}"),
+    ("fps", "frames/s", "{:.1f}"),
+)
 
 
 def format_summary(summary: dict) -> str:
@@ -150,10 +183,14 @@ def format_summary(summary: dict) -> str:
     if not summary:
         return "no clip was retargeted: nothing to report"
     head = ["method", "clips", "frames"] + [c[1] for c in _COLUMNS]
-    rows = [[m, str(s["clips"]), str(s["frames"])]
-            + ["-" if s[k] is None else f.format(s[k]) for k, _, f in _COLUMNS]
-            for m, s in summary.items()]
+    rows = [
+        [m, str(s["clips"]), str(s["frames"])]
+        + ["-" if s[k] is None else f.format(s[k]) for k, _, f in _COLUMNS]
+        for m, s in summary.items()
+    ]
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(head)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)),
-             "  ".join("-" * w for w in widths)]
+    lines = [
+        "  ".join(h.ljust(w) for h, w in zip(head, widths)),
+        "  ".join("-" * w for w in widths),
+    ]
     return "\n".join(lines + ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows])

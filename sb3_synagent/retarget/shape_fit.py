@@ -44,12 +44,14 @@ class ShapeFit:
 
     def table(self) -> str:
         rows = [f"{n:<12} {100 * r:6.2f} cm" for n, r in zip(self.names, self.residual)]
-        return "\n".join(rows + [f"{'mean':<12} {100 * self.mean_residual:6.2f} cm "
-                                 "(non-root joints)"])
+        return "\n".join(
+            rows + [f"{'mean':<12} {100 * self.mean_residual:6.2f} cm (non-root joints)"]
+        )
 
 
-def mjcf_tpose(path: str | Path, names: tuple[str, ...] | None = None
-               ) -> tuple[tuple[str, ...], np.ndarray]:
+def mjcf_tpose(
+    path: str | Path, names: tuple[str, ...] | None = None
+) -> tuple[tuple[str, ...], np.ndarray]:
     """Zero-pose joint (body origin) positions of an MJCF humanoid, root at the origin, for
     the bodies it shares with ours (``names`` restricts them)."""
     import mujoco
@@ -65,14 +67,17 @@ def mjcf_tpose(path: str | Path, names: tuple[str, ...] | None = None
     wanted = names or tuple(n for n in BODY_NAMES if n in have)
     missing = [n for n in wanted if n not in have]
     if missing or not wanted or wanted[0] != "Pelvis":
-        raise ValueError(f"{path}: body '{(missing or ['Pelvis'])[0]}' not found; the model's "
-                         f"body names must match ours ({', '.join(BODY_NAMES[:4])}, ...)")
+        raise ValueError(
+            f"{path}: body '{(missing or ['Pelvis'])[0]}' not found; the model's "
+            f"body names must match ours ({', '.join(BODY_NAMES[:4])}, ...)"
+        )
     pos = np.array([data.xpos[model.body(n).id] for n in wanted])
     return wanted, pos - pos[0]
 
 
-def humanoid_tpose(beta: np.ndarray | None = None, hands: str = "full"
-                   ) -> tuple[tuple[str, ...], np.ndarray]:
+def humanoid_tpose(
+    beta: np.ndarray | None = None, hands: str = "full"
+) -> tuple[tuple[str, ...], np.ndarray]:
     """Zero-pose joint positions of our own humanoid with shape ``beta``."""
     skel = Skeleton.from_shape(beta, hands)  # type: ignore[arg-type]
     return skel.names, skel.tpose_positions()
@@ -80,26 +85,38 @@ def humanoid_tpose(beta: np.ndarray | None = None, hands: str = "full"
 
 def _prior(beta: torch.Tensor, rv: torch.Tensor | None, w_beta: float, w_align: float):
     excess = torch.relu(beta.abs() - BETA_LIMIT)
-    loss = w_beta * (beta ** 2).sum() + 1e3 * (excess ** 2).sum()
+    loss = w_beta * (beta**2).sum() + 1e3 * (excess**2).sum()
     if rv is not None:
-        loss = loss + w_align * (rv ** 2).sum()
+        loss = loss + w_align * (rv**2).sum()
     return loss
 
 
 def _minimize(params: list[torch.Tensor], loss_fn, iters: int) -> None:
-    opt = torch.optim.LBFGS(params, max_iter=iters, tolerance_grad=1e-12,
-                            tolerance_change=1e-14, line_search_fn="strong_wolfe")
+    opt = torch.optim.LBFGS(
+        params,
+        max_iter=iters,
+        tolerance_grad=1e-12,
+        tolerance_change=1e-14,
+        line_search_fn="strong_wolfe",
+    )
 
     def closure():
         opt.zero_grad()
         loss = loss_fn()
         loss.backward()
         return loss
+
     opt.step(closure)
 
 
-def fit_shape(names: tuple[str, ...], target: np.ndarray, align: bool = True,
-              iters: int = 500, w_beta: float = 1e-8, w_align: float = 1e-4) -> ShapeFit:
+def fit_shape(
+    names: tuple[str, ...],
+    target: np.ndarray,
+    align: bool = True,
+    iters: int = 500,
+    w_beta: float = 1e-8,
+    w_align: float = 1e-4,
+) -> ShapeFit:
     """Bridge shape whose zero-pose joints match ``target`` ``(B, 3)`` (root at the origin).
 
     :param align: also fit the per-body frame alignment (needed for skeletons made elsewhere;
@@ -107,8 +124,9 @@ def fit_shape(names: tuple[str, ...], target: np.ndarray, align: bool = True,
     """
     target = np.asarray(target, dtype=np.float64)
     if target.shape != (len(names), 3) or not np.isfinite(target).all():
-        raise ValueError(f"target joints must be a finite ({len(names)}, 3) array, got "
-                         f"{target.shape}")
+        raise ValueError(
+            f"target joints must be a finite ({len(names)}, 3) array, got {target.shape}"
+        )
     body = BridgeBody(names)
     tgt = torch.tensor(target - target[0], dtype=DTYPE)
     beta = torch.zeros(SHAPE_DIM, dtype=DTYPE, requires_grad=True)
@@ -118,18 +136,28 @@ def fit_shape(names: tuple[str, ...], target: np.ndarray, align: bool = True,
     def loss_fn():
         al = axis_angle(rv) if rv is not None else None
         return ((body.tpose(beta, al) - tgt) ** 2).sum() + _prior(beta, rv, w_beta, w_align)
+
     _minimize(params, loss_fn, iters)
     with torch.no_grad():
-        al = axis_angle(rv) if rv is not None else torch.eye(3, dtype=DTYPE).expand(
-            len(names), 3, 3)
+        al = (
+            axis_angle(rv) if rv is not None else torch.eye(3, dtype=DTYPE).expand(len(names), 3, 3)
+        )
         residual = (body.tpose(beta, al) - tgt).norm(dim=-1).numpy()
-    return ShapeFit(tuple(names), beta.detach().numpy().copy(), al.detach().numpy().copy(),
-                    residual)
+    return ShapeFit(
+        tuple(names), beta.detach().numpy().copy(), al.detach().numpy().copy(), residual
+    )
 
 
-def fit_motion_shape(names: tuple[str, ...], body_pos: np.ndarray, body_rot: np.ndarray,
-                     align: bool = True, frames: int = 64, iters: int = 300,
-                     w_beta: float = 1e-8, w_align: float = 1e-4) -> ShapeFit:
+def fit_motion_shape(
+    names: tuple[str, ...],
+    body_pos: np.ndarray,
+    body_rot: np.ndarray,
+    align: bool = True,
+    frames: int = 64,
+    iters: int = 300,
+    w_beta: float = 1e-8,
+    w_align: float = 1e-4,
+) -> ShapeFit:
     """A MoCap subject's bridge shape from posed joints ``(T, B, 3)`` and world rotations
     ``(T, B, 3, 3)`` (up to ``frames`` evenly spaced frames are used)."""
     body_pos = np.asarray(body_pos, dtype=np.float64)
@@ -150,10 +178,13 @@ def fit_motion_shape(names: tuple[str, ...], body_pos: np.ndarray, body_rot: np.
     def loss_fn():
         al = axis_angle(rv) if rv is not None else None
         return ((fk(al) - pos) ** 2).sum() / len(pick) + _prior(beta, rv, w_beta, w_align)
+
     _minimize(params, loss_fn, iters)
     with torch.no_grad():
-        al = axis_angle(rv) if rv is not None else torch.eye(3, dtype=DTYPE).expand(
-            len(names), 3, 3)
+        al = (
+            axis_angle(rv) if rv is not None else torch.eye(3, dtype=DTYPE).expand(len(names), 3, 3)
+        )
         residual = (fk(al) - pos).norm(dim=-1).mean(0).numpy()
-    return ShapeFit(tuple(names), beta.detach().numpy().copy(), al.detach().numpy().copy(),
-                    residual)
+    return ShapeFit(
+        tuple(names), beta.detach().numpy().copy(), al.detach().numpy().copy(), residual
+    )

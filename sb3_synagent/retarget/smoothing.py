@@ -60,8 +60,7 @@ def _zero_phase(x: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> 
     return filtfilt(b, a, x, axis=0, padlen=pad)
 
 
-def lowpass_angles(angles: np.ndarray, cutoff_hz: float, fps: float, order: int = 2
-                   ) -> np.ndarray:
+def lowpass_angles(angles: np.ndarray, cutoff_hz: float, fps: float, order: int = 2) -> np.ndarray:
     """Zero-phase Butterworth low-pass of hinge angles ``(T, ...)`` (unwrapped first)."""
     return _zero_phase(np.unwrap(angles, axis=0), cutoff_hz, fps, order)
 
@@ -89,8 +88,13 @@ def lowpass_quats(quat: np.ndarray, cutoff_hz: float, fps: float) -> np.ndarray:
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
 
 
-def smooth_motion(root_pos: np.ndarray, root_quat: np.ndarray, angles: np.ndarray, fps: float,
-                  config: SmoothConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def smooth_motion(
+    root_pos: np.ndarray,
+    root_quat: np.ndarray,
+    angles: np.ndarray,
+    fps: float,
+    config: SmoothConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Smoothed root positions ``(T, ...)``, root rotations and hinge angles. The root's
     rotation is filtered with the hinge angles: joints often compensate a jittering root, and
     filtering one without the other moves the limbs."""

@@ -38,9 +38,14 @@ class SmoothNetConfig:
 class _Block(nn.Module):
     def __init__(self, width: int, inner: int, dropout: float):
         super().__init__()
-        self.net = nn.Sequential(nn.Linear(width, inner), nn.LeakyReLU(0.2), nn.Dropout(dropout),
-                                 nn.Linear(inner, width), nn.LeakyReLU(0.2),
-                                 nn.Dropout(dropout))
+        self.net = nn.Sequential(
+            nn.Linear(width, inner),
+            nn.LeakyReLU(0.2),
+            nn.Dropout(dropout),
+            nn.Linear(inner, width),
+            nn.LeakyReLU(0.2),
+            nn.Dropout(dropout),
+        )
 
     def forward(self, x):
         return x + self.net(x)
@@ -53,8 +58,9 @@ class SmoothNet(nn.Module):
         super().__init__()
         self.config = c = config or SmoothNetConfig()
         self.encoder = nn.Sequential(nn.Linear(c.window, c.hidden), nn.LeakyReLU(0.2))
-        self.blocks = nn.Sequential(*[_Block(c.hidden, c.res_hidden, c.dropout)
-                                      for _ in range(c.blocks)])
+        self.blocks = nn.Sequential(
+            *[_Block(c.hidden, c.res_hidden, c.dropout) for _ in range(c.blocks)]
+        )
         self.decoder = nn.Linear(c.hidden, c.window)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -78,8 +84,8 @@ class SmoothNet(nn.Module):
         acc = np.zeros_like(x)
         count = np.zeros((len(x), 1))
         for s in range(out.shape[0]):
-            acc[s:s + w] += out[s].T
-            count[s:s + w] += 1
+            acc[s : s + w] += out[s].T
+            count[s : s + w] += 1
         return (acc / count)[:t].reshape(shape)
 
     # -- storage ---------------------------------------------------------------------------
@@ -87,8 +93,16 @@ class SmoothNet(nn.Module):
         import io
 
         buf = io.BytesIO()
-        torch.save({"format": FORMAT, "version": VERSION, "config": asdict(self.config),
-                    "state_dict": self.state_dict(), "meta": meta}, buf)
+        torch.save(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "config": asdict(self.config),
+                "state_dict": self.state_dict(),
+                "meta": meta,
+            },
+            buf,
+        )
         atomic_write_bytes(path, buf.getvalue())
 
     @classmethod
@@ -97,11 +111,15 @@ class SmoothNet(nn.Module):
         try:
             blob = torch.load(path, map_location="cpu", weights_only=True)
         except Exception as exc:
-            raise ValueError(f"{path}: not SmoothNet weights readable with weights_only=True "
-                             f"({type(exc).__name__}: {exc})") from exc
+            raise ValueError(
+                f"{path}: not SmoothNet weights readable with weights_only=True "
+                f"({type(exc).__name__}: {exc})"
+            ) from exc
         if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-            raise ValueError(f"{path}: field 'format': expected '{FORMAT}' (make weights with "
-                             "'synagent smoothnet train')")
+            raise ValueError(
+                f"{path}: field 'format': expected '{FORMAT}' (make weights with "
+                "'synagent smoothnet train')"
+            )
         if blob.get("version") != VERSION:
             raise ValueError(f"{path}: field 'version': expected {VERSION}")
         net = cls(SmoothNetConfig(**blob["config"]))
@@ -123,9 +141,17 @@ def loss_fn(pred: torch.Tensor, clean: torch.Tensor) -> torch.Tensor:
     return (pred - clean).abs().mean() + (acc(pred) - acc(clean)).abs().mean()
 
 
-def train(sequences: list[np.ndarray], steps: int = 2000, batch: int = 256,
-          noise: float = 0.03, spikes: float = 0.01, lr: float = 1e-3, seed: int = 0,
-          config: SmoothNetConfig | None = None, progress: bool = True) -> tuple[SmoothNet, dict]:
+def train(
+    sequences: list[np.ndarray],
+    steps: int = 2000,
+    batch: int = 256,
+    noise: float = 0.03,
+    spikes: float = 0.01,
+    lr: float = 1e-3,
+    seed: int = 0,
+    config: SmoothNetConfig | None = None,
+    progress: bool = True,
+) -> tuple[SmoothNet, dict]:
     """Fit SmoothNet on clean angle sequences ``(T_i, C_i)`` (unwrapped); returns the net and
     its figures (train loss; on 10 % of the windows held out: the jittered input's and the
     output's mean absolute error and acceleration error)."""
@@ -135,8 +161,11 @@ def train(sequences: list[np.ndarray], steps: int = 2000, batch: int = 256,
     rng = np.random.default_rng(seed)
     net = SmoothNet(config)
     w = net.config.window
-    windows = [np.lib.stride_tricks.sliding_window_view(np.unwrap(s, axis=0), w, axis=0)
-               .reshape(-1, w) for s in sequences if len(s) >= w]
+    windows = [
+        np.lib.stride_tricks.sliding_window_view(np.unwrap(s, axis=0), w, axis=0).reshape(-1, w)
+        for s in sequences
+        if len(s) >= w
+    ]
     if not windows:
         raise ValueError(f"no sequence has the {w} frames a window needs")
     data = np.concatenate(windows)
@@ -145,8 +174,7 @@ def train(sequences: list[np.ndarray], steps: int = 2000, batch: int = 256,
     val, data = data[:n_val], data[n_val:]
     opt = torch.optim.Adam(net.parameters(), lr=lr)
     sched = torch.optim.lr_scheduler.CosineAnnealingLR(opt, steps)
-    bar = tqdm(range(steps), desc="smoothnet", unit="step", file=sys.stderr,
-               disable=not progress)
+    bar = tqdm(range(steps), desc="smoothnet", unit="step", file=sys.stderr, disable=not progress)
     net.train()
     last = float("nan")
     for _ in bar:
@@ -165,11 +193,14 @@ def train(sequences: list[np.ndarray], steps: int = 2000, batch: int = 256,
         noisy = jitter(val, np.random.default_rng(seed + 1), noise, spikes)
         pred = net(torch.tensor(noisy, dtype=torch.float32)).double().numpy()
     acc = lambda v: np.diff(v, 2, axis=-1)  # noqa: E731
-    figures = {"train_loss": last, "windows": int(len(data)),
-               "val_input_error": float(np.abs(noisy - val).mean()),
-               "val_output_error": float(np.abs(pred - val).mean()),
-               "val_input_accel_error": float(np.abs(acc(noisy) - acc(val)).mean()),
-               "val_output_accel_error": float(np.abs(acc(pred) - acc(val)).mean())}
+    figures = {
+        "train_loss": last,
+        "windows": int(len(data)),
+        "val_input_error": float(np.abs(noisy - val).mean()),
+        "val_output_error": float(np.abs(pred - val).mean()),
+        "val_input_accel_error": float(np.abs(acc(noisy) - acc(val)).mean()),
+        "val_output_accel_error": float(np.abs(acc(pred) - acc(val)).mean()),
+    }
     return net, figures
 
 

@@ -157,14 +157,16 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
             root_pos[t] += correction[0]
             root_rot[t] = np.einsum("nij,njk->nik", correction[1], root_rot[t])
             angles[t] += correction[2]
-        prev = None if t == 0 else (root_pos[t - 1], root_rot[t - 1], angles[t - 1],
-                                    body_pos[t - 1])
+        prev = (
+            None if t == 0 else (root_pos[t - 1], root_rot[t - 1], angles[t - 1], body_pos[t - 1])
+        )
         still = p.foot_still[t] if t > 0 else np.zeros_like(p.foot_still[0])
         touch = None
         if p.hand_index is not None and w.contact > 0 and p.hand_contact[t].any():
             touch = p.hand_contact[t]
-            src_hands = p.source[t, :n_people * n_bodies].reshape(n_people, n_bodies, 3)[
-                :, p.hand_index]
+            src_hands = p.source[t, : n_people * n_bodies].reshape(n_people, n_bodies, 3)[
+                :, p.hand_index
+            ]
 
         def residuals(rp, rr, an, need_jac):
             res, jacs = [], []
@@ -173,15 +175,18 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
             for i in range(n_people):
                 pos[i], axes = kin[i].positions(rp[i], rr[i], an[i].reshape(-1, 3))
                 if need_jac:
-                    jx[i, :, :, i * n_vars:(i + 1) * n_vars] = kin[i].jacobian(pos[i], axes)
+                    jx[i, :, :, i * n_vars : (i + 1) * n_vars] = kin[i].jacobian(pos[i], axes)
             flat_pos = pos.reshape(-1, 3)
             res.append(np.sqrt(w.mesh) * (fm.joints @ flat_pos - fm.target).reshape(-1))
             if need_jac:
                 jflat = jx.reshape(n_people * n_bodies, 3, -1)
-                jacs.append(np.sqrt(w.mesh) * (fm.joints @ jflat.reshape(len(jflat), -1))
-                            .reshape(-1, n_people * n_vars))
-            var = np.concatenate([np.concatenate([rp[i], np.zeros(3), an[i]])
-                                  for i in range(n_people)])
+                jacs.append(
+                    np.sqrt(w.mesh)
+                    * (fm.joints @ jflat.reshape(len(jflat), -1)).reshape(-1, n_people * n_vars)
+                )
+            var = np.concatenate(
+                [np.concatenate([rp[i], np.zeros(3), an[i]]) for i in range(n_people)]
+            )
             ang = an.reshape(-1)
             below, above = np.minimum(ang - lo, 0.0), np.maximum(ang - hi, 0.0)
             res.append(np.sqrt(w.limits) * (below + above))
@@ -189,11 +194,12 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                 active = (below < 0) | (above > 0)
                 jacs.append(np.sqrt(w.limits) * eye_ang * active[:, None])
             if prev is not None:
-                prev_var = np.concatenate([np.concatenate([prev[0][i], np.zeros(3), prev[2][i]])
-                                           for i in range(n_people)])
+                prev_var = np.concatenate(
+                    [np.concatenate([prev[0][i], np.zeros(3), prev[2][i]]) for i in range(n_people)]
+                )
                 d = var - prev_var
                 for i in range(n_people):  # root rotation change as a rotation vector
-                    d[i * n_vars + 3:i * n_vars + 6] = _rotvec(rr[i] @ prev[1][i].T)
+                    d[i * n_vars + 3 : i * n_vars + 6] = _rotvec(rr[i] @ prev[1][i].T)
                 res.append(np.sqrt(w.smooth) * d)
                 if need_jac:
                     jacs.append(np.sqrt(w.smooth) * eye)
@@ -211,8 +217,9 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                     jacs.append(np.sqrt(w.skate) * jf.reshape(-1, n_people * n_vars))
             if touch is not None:
                 m = touch[..., None].astype(float)
-                res.append(np.sqrt(w.contact) * ((pos[:, p.hand_index] - src_hands) * m)
-                           .reshape(-1))
+                res.append(
+                    np.sqrt(w.contact) * ((pos[:, p.hand_index] - src_hands) * m).reshape(-1)
+                )
                 if need_jac:
                     jh = jx[:, p.hand_index] * m[..., None]
                     jacs.append(np.sqrt(w.contact) * jh.reshape(-1, n_people * n_vars))
@@ -230,13 +237,17 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                     res.append(np.sqrt(w.penetration) * depth[inside])
                     if need_jac:
                         normal = eq[face[inside], :3] @ p.object_rot[t].T  # world normals
-                        jacs.append(-np.sqrt(w.penetration)
-                                    * np.einsum("jc,jcv->jv", normal, jflat[inside]))
+                        jacs.append(
+                            -np.sqrt(w.penetration) * np.einsum("jc,jcv->jv", normal, jflat[inside])
+                        )
             depth = np.minimum(pos[..., 2], 0.0).reshape(-1)
             res.append(np.sqrt(w.ground) * depth)
             if need_jac:
-                jacs.append(np.sqrt(w.ground) * jx[:, :, 2].reshape(-1, n_people * n_vars)
-                            * (depth < 0)[:, None])
+                jacs.append(
+                    np.sqrt(w.ground)
+                    * jx[:, :, 2].reshape(-1, n_people * n_vars)
+                    * (depth < 0)[:, None]
+                )
             r = np.concatenate(res)
             return r, (np.concatenate(jacs) if need_jac else None), pos
 
@@ -267,8 +278,9 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                         break
             return rp, rr, an, cost, pos, cost0
 
-        rp, rr, an, cost, pos, cost0 = descend(root_pos[t].copy(), root_rot[t].copy(),
-                                               angles[t].copy())
+        rp, rr, an, cost, pos, cost0 = descend(
+            root_pos[t].copy(), root_rot[t].copy(), angles[t].copy()
+        )
         if t > 0 and cost > config.restart_ratio * cost_out[t - 1]:
             # the warm start may have led into a poor basin: try the plain source start too
             cold = descend(*(x.copy() for x in start))
@@ -281,8 +293,15 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
         correction = (rp - start[0], np.einsum("nij,nkj->nik", rr, start[1]), an - start[2])
         if progress is not None:
             progress(1)
-    return Solution(root_pos, root_rot, angles.reshape(p.init_angles.shape), body_pos,
-                    cost_out, converged, restarts)
+    return Solution(
+        root_pos,
+        root_rot,
+        angles.reshape(p.init_angles.shape),
+        body_pos,
+        cost_out,
+        converged,
+        restarts,
+    )
 
 
 def _apply(rp, rr, an, step, n_people, n_vars):

@@ -10,8 +10,19 @@ from sb3_synagent.sim.scene import Scene
 
 
 @njit(cache=True)
-def _object_normal_forces(geom1, geom2, efc_address, dim, efc_force, is_object_geom,
-                          geom_agent, geom_agent_body, n, b, pyramidal):
+def _object_normal_forces(
+    geom1,
+    geom2,
+    efc_address,
+    dim,
+    efc_force,
+    is_object_geom,
+    geom_agent,
+    geom_agent_body,
+    n,
+    b,
+    pyramidal,
+):
     out = np.zeros((n, b))
     for k in range(geom1.shape[0]):
         g1, g2 = geom1[k], geom2[k]
@@ -41,7 +52,16 @@ def object_contact_forces(scene: Scene) -> np.ndarray:
     ncon = d.ncon
     con = d.contact
     pyramidal = m.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL
-    return _object_normal_forces(con.geom1[:ncon], con.geom2[:ncon], con.efc_address[:ncon],
-                                 con.dim[:ncon], d.efc_force, scene.is_object_geom,
-                                 scene.geom_agent, scene.geom_agent_body, scene.n_agents,
-                                 len(scene.agents[0].body_ids), pyramidal)
+    return _object_normal_forces(
+        con.geom1[:ncon],
+        con.geom2[:ncon],
+        con.efc_address[:ncon],
+        con.dim[:ncon],
+        d.efc_force,
+        scene.is_object_geom,
+        scene.geom_agent,
+        scene.geom_agent_body,
+        scene.n_agents,
+        len(scene.agents[0].body_ids),
+        pyramidal,
+    )

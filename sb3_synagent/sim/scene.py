@@ -20,12 +20,19 @@ from sb3_synagent.body.skeleton import HandsMode
 from sb3_synagent.objects.asset import ObjectAsset
 
 #: MuJoCo's own instability warnings (it resets the data when one fires)
-_INSTABILITY = (mujoco.mjtWarning.mjWARN_BADQPOS, mujoco.mjtWarning.mjWARN_BADQVEL,
-                mujoco.mjtWarning.mjWARN_BADQACC)
+_INSTABILITY = (
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQACC,
+)
 FLOOR_BIT = 1
 OBJECT_BIT = 2
-AGENT_COLOURS = ((0.35, 0.55, 0.9, 1.0), (0.4, 0.8, 0.45, 1.0), (0.9, 0.5, 0.35, 1.0),
-                 (0.75, 0.45, 0.85, 1.0))
+AGENT_COLOURS = (
+    (0.35, 0.55, 0.9, 1.0),
+    (0.4, 0.8, 0.45, 1.0),
+    (0.9, 0.5, 0.35, 1.0),
+    (0.75, 0.45, 0.85, 1.0),
+)
 
 
 def agent_bit(i: int) -> int:
@@ -81,27 +88,54 @@ def _scene_xml(config: SceneConfig, obj: ObjectAsset) -> tuple[str, list[Humanoi
     ET.SubElement(visual, "global", {"offwidth": "1280", "offheight": "960"})
     ET.SubElement(visual, "quality", {"shadowsize": "2048"})
     assets = ET.SubElement(root, "asset")
-    ET.SubElement(assets, "texture", {"name": "grid", "type": "2d", "builtin": "checker",
-                                      "rgb1": "0.82 0.84 0.82", "rgb2": "0.7 0.72 0.7",
-                                      "width": "256", "height": "256"})
+    ET.SubElement(
+        assets,
+        "texture",
+        {
+            "name": "grid",
+            "type": "2d",
+            "builtin": "checker",
+            "rgb1": "0.82 0.84 0.82",
+            "rgb2": "0.7 0.72 0.7",
+            "width": "256",
+            "height": "256",
+        },
+    )
     ET.SubElement(assets, "material", {"name": "grid", "texture": "grid", "texrepeat": "8 8"})
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", {"pos": "0 0 5", "dir": "0 0 -1", "directional": "true",
-                                   "diffuse": "0.8 0.8 0.8"})
-    ET.SubElement(world, "geom", {"name": "floor", "type": "plane", "size": "30 30 0.1",
-                                  "material": "grid", "contype": str(FLOOR_BIT),
-                                  "conaffinity": str(OBJECT_BIT | all_agents), "condim": "3"})
-    body, meshes = obj.mjcf_body("object", contype=OBJECT_BIT,
-                                 conaffinity=FLOOR_BIT | all_agents)
+    ET.SubElement(
+        world,
+        "light",
+        {"pos": "0 0 5", "dir": "0 0 -1", "directional": "true", "diffuse": "0.8 0.8 0.8"},
+    )
+    ET.SubElement(
+        world,
+        "geom",
+        {
+            "name": "floor",
+            "type": "plane",
+            "size": "30 30 0.1",
+            "material": "grid",
+            "contype": str(FLOOR_BIT),
+            "conaffinity": str(OBJECT_BIT | all_agents),
+            "condim": "3",
+        },
+    )
+    body, meshes = obj.mjcf_body("object", contype=OBJECT_BIT, conaffinity=FLOOR_BIT | all_agents)
     assets.extend(meshes)
     world.append(body)
     actuators = ET.SubElement(root, "actuator")
     configs = []
     for i in range(n):
         others = (all_agents & ~agent_bit(i)) if config.agent_collisions else 0
-        hc = HumanoidConfig(hands=config.hands, shape=config.shape_of(i), prefix=f"a{i}/",
-                            contype=agent_bit(i), conaffinity=FLOOR_BIT | OBJECT_BIT | others,
-                            rgba=AGENT_COLOURS[i % len(AGENT_COLOURS)])
+        hc = HumanoidConfig(
+            hands=config.hands,
+            shape=config.shape_of(i),
+            prefix=f"a{i}/",
+            contype=agent_bit(i),
+            conaffinity=FLOOR_BIT | OBJECT_BIT | others,
+            rgba=AGENT_COLOURS[i % len(AGENT_COLOURS)],
+        )
         parts = build_humanoid(hc)
         parts.root.set("pos", f"{3.0 * (i + 1):.3f} 0 {parts.root.get('pos').split()[2]}")
         world.append(parts.root)
@@ -132,21 +166,33 @@ class Scene:
         self.agents: list[AgentSlots] = []
         for hc in configs:
             skel = hc.skeleton()
-            ids = np.array([mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, hc.prefix + n)
-                            for n in skel.names])
+            ids = np.array(
+                [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, hc.prefix + n) for n in skel.names]
+            )
             root_j = m.body_jntadr[ids[0]]
             q0, v0 = m.jnt_qposadr[root_j], m.jnt_dofadr[root_j]
             nh = 3 * (len(skel.names) - 1)
-            a0 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR,
-                                   f"{hc.prefix}{skel.names[1]}_x")
+            a0 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"{hc.prefix}{skel.names[1]}_x")
             ctrl = slice(a0, a0 + nh)
             index = {int(b): k for k, b in enumerate(ids)}
-            geom_body = {int(g): index[int(m.geom_bodyid[g])] for g in range(m.ngeom)
-                         if int(m.geom_bodyid[g]) in index}
-            self.agents.append(AgentSlots(hc.prefix, skel, ids, slice(q0, q0 + 7 + nh),
-                                          slice(v0, v0 + 6 + nh), ctrl,
-                                          m.actuator_ctrlrange[ctrl, 0].copy(),
-                                          m.actuator_ctrlrange[ctrl, 1].copy(), geom_body))
+            geom_body = {
+                int(g): index[int(m.geom_bodyid[g])]
+                for g in range(m.ngeom)
+                if int(m.geom_bodyid[g]) in index
+            }
+            self.agents.append(
+                AgentSlots(
+                    hc.prefix,
+                    skel,
+                    ids,
+                    slice(q0, q0 + 7 + nh),
+                    slice(v0, v0 + 6 + nh),
+                    ctrl,
+                    m.actuator_ctrlrange[ctrl, 0].copy(),
+                    m.actuator_ctrlrange[ctrl, 1].copy(),
+                    geom_body,
+                )
+            )
         # geom -> (agent, body index) lookup for contact sorting, -1 where not an agent
         self.geom_agent = np.full(m.ngeom, -1)
         self.geom_agent_body = np.full(m.ngeom, -1)
@@ -154,8 +200,9 @@ class Scene:
             for g, k in a.geom_body.items():
                 self.geom_agent[g], self.geom_agent_body[g] = i, k
         #: actuator indices of every agent, agent after agent (one write for all targets)
-        self.ctrl_index = np.concatenate([np.arange(a.ctrl.start, a.ctrl.stop)
-                                          for a in self.agents])
+        self.ctrl_index = np.concatenate(
+            [np.arange(a.ctrl.start, a.ctrl.stop) for a in self.agents]
+        )
         self.ctrl_low = np.stack([a.ctrl_low for a in self.agents])
         self.ctrl_high = np.stack([a.ctrl_high for a in self.agents])
         self.is_object_geom = np.zeros(m.ngeom, bool)
@@ -169,8 +216,16 @@ class Scene:
         return len(self.agents)
 
     # -- state ---------------------------------------------------------------------------
-    def set_agent_state(self, i: int, root_pos, root_quat, angles, root_linvel=None,
-                        root_angvel=None, angle_vel=None) -> None:
+    def set_agent_state(
+        self,
+        i: int,
+        root_pos,
+        root_quat,
+        angles,
+        root_linvel=None,
+        root_angvel=None,
+        angle_vel=None,
+    ) -> None:
         """Put agent ``i`` in a pose (hinge angles ``(J,)`` in actuator order)."""
         a = self.agents[i]
         q = self.data.qpos[a.qpos]

@@ -39,23 +39,38 @@ def sample_mappo(trial: optuna.Trial) -> dict[str, Any]:
 
 
 SAMPLERS = {"tpe": optuna.samplers.TPESampler, "random": optuna.samplers.RandomSampler}
-PRUNERS = {"median": lambda: optuna.pruners.MedianPruner(n_startup_trials=1),
-           "halving": optuna.pruners.SuccessiveHalvingPruner,
-           "none": optuna.pruners.NopPruner}
+PRUNERS = {
+    "median": lambda: optuna.pruners.MedianPruner(n_startup_trials=1),
+    "halving": optuna.pruners.SuccessiveHalvingPruner,
+    "none": optuna.pruners.NopPruner,
+}
 
 
-def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timesteps: int,
-             log_folder: str | Path = "logs", n_jobs: int = 1, sampler: str = "tpe",
-             pruner: str = "median", storage: str | None = None,
-             study_name: str | None = None, seed: int = 0,
-             env_overrides: dict | None = None, n_evaluations: int = 4) -> optuna.Study:
+def optimize(
+    algo: str,
+    env_id: str,
+    conf: str | Path,
+    n_trials: int,
+    n_timesteps: int,
+    log_folder: str | Path = "logs",
+    n_jobs: int = 1,
+    sampler: str = "tpe",
+    pruner: str = "median",
+    storage: str | None = None,
+    study_name: str | None = None,
+    seed: int = 0,
+    env_overrides: dict | None = None,
+    n_evaluations: int = 4,
+) -> optuna.Study:
     """Run ``n_trials`` trials (added to the study if it exists) and return the study.
 
     :param n_evaluations: evaluations per trial (every ``n_timesteps // n_evaluations`` steps),
         the points where the pruner may stop it"""
     if n_evaluations < 1 or n_timesteps // n_evaluations < 1:
-        raise ValueError(f"n_evaluations must be between 1 and the trial's {n_timesteps} "
-                         f"steps, got {n_evaluations}")
+        raise ValueError(
+            f"n_evaluations must be between 1 and the trial's {n_timesteps} "
+            f"steps, got {n_evaluations}"
+        )
     if sampler not in SAMPLERS:
         raise KeyError(f"unknown sampler '{sampler}'; known: {', '.join(SAMPLERS)}")
     if pruner not in PRUNERS:
@@ -68,9 +83,14 @@ def optimize(algo: str, env_id: str, conf: str | Path, n_trials: int, n_timestep
     log_folder = Path(log_folder)
     log_folder.mkdir(parents=True, exist_ok=True)
     storage = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
-    study = optuna.create_study(study_name=study_name or f"{algo}_{env_id.replace('/', '_')}",
-                                storage=storage, load_if_exists=True, direction="maximize",
-                                sampler=SAMPLERS[sampler](seed=seed), pruner=PRUNERS[pruner]())
+    study = optuna.create_study(
+        study_name=study_name or f"{algo}_{env_id.replace('/', '_')}",
+        storage=storage,
+        load_if_exists=True,
+        direction="maximize",
+        sampler=SAMPLERS[sampler](seed=seed),
+        pruner=PRUNERS[pruner](),
+    )
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}

@@ -49,8 +49,10 @@ class TrainingInterrupted(KeyboardInterrupt):
     where (continue with ``--resume``)."""
 
     def __init__(self, run_dir: Path, checkpoint: Path):
-        super().__init__(f"interrupted: checkpoint saved in {checkpoint}; continue the run "
-                         f"with --resume {run_dir}")
+        super().__init__(
+            f"interrupted: checkpoint saved in {checkpoint}; continue the run "
+            f"with --resume {run_dir}"
+        )
         self.run_dir, self.checkpoint = run_dir, checkpoint
 
 
@@ -65,8 +67,13 @@ class TqdmProgress(BaseCallback):
     def _on_training_start(self) -> None:
         from tqdm import tqdm
 
-        self.bar = tqdm(total=self.total, initial=self.model.num_timesteps, unit="step",
-                        desc="train", file=sys.stderr)
+        self.bar = tqdm(
+            total=self.total,
+            initial=self.model.num_timesteps,
+            unit="step",
+            desc="train",
+            file=sys.stderr,
+        )
 
     def _on_step(self) -> bool:
         self.bar.update(self.model.num_timesteps - self.bar.n)
@@ -112,8 +119,14 @@ def new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
     base = log_folder / algo
     base.mkdir(parents=True, exist_ok=True)
     stem = env_id.replace("/", "_")
-    n = 1 + max([int(p.name.rsplit("_", 1)[1]) for p in base.glob(f"{stem}_*")
-                 if p.name.rsplit("_", 1)[1].isdigit()] or [0])
+    n = 1 + max(
+        [
+            int(p.name.rsplit("_", 1)[1])
+            for p in base.glob(f"{stem}_*")
+            if p.name.rsplit("_", 1)[1].isdigit()
+        ]
+        or [0]
+    )
     while True:
         run = base / f"{stem}_{n}"
         try:
@@ -131,18 +144,30 @@ def _stored_entry(run_dir: Path, entry: ZooEntry, conf: str | Path) -> dict:
         old, new = config.get("entry", {}), entry.raw
         diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
         shown = "; ".join(f"{k}: {old.get(k)!r} -> {new.get(k)!r}" for k in diff[:5])
-        raise ValueError(f"{conf}: its entry '{entry.name}' differs from the one "
-                         f"{run_dir} was started with ({shown}); resume with the same file, "
-                         "or start a new run")
+        raise ValueError(
+            f"{conf}: its entry '{entry.name}' differs from the one "
+            f"{run_dir} was started with ({shown}); resume with the same file, "
+            "or start a new run"
+        )
     return config
 
 
-def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = None,
-          seed: int = 0, log_folder: str | Path = "logs", resume_run: str | Path | None = None,
-          save_freq: int | None = None, progress: bool = True,
-          env_overrides: dict[str, Any] | None = None, run_dir: str | Path | None = None,
-          eval_freq: int | None = None, init: Callable[[Any], None] | None = None,
-          callbacks: Sequence[BaseCallback] = ()) -> Path:
+def train(
+    algo: str,
+    env_id: str,
+    conf: str | Path,
+    n_timesteps: int | None = None,
+    seed: int = 0,
+    log_folder: str | Path = "logs",
+    resume_run: str | Path | None = None,
+    save_freq: int | None = None,
+    progress: bool = True,
+    env_overrides: dict[str, Any] | None = None,
+    run_dir: str | Path | None = None,
+    eval_freq: int | None = None,
+    init: Callable[[Any], None] | None = None,
+    callbacks: Sequence[BaseCallback] = (),
+) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
     :param env_overrides: environment options over the file's ``env_kwargs`` (refused with
@@ -160,9 +185,11 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
     if resume_run is not None:
         if env_overrides:
-            raise ValueError(f"environment options {sorted(env_overrides)} given with "
-                             f"--resume: {resume_run} keeps the options it was started with "
-                             "(start a new run to change them)")
+            raise ValueError(
+                f"environment options {sorted(env_overrides)} given with "
+                f"--resume: {resume_run} keeps the options it was started with "
+                "(start a new run to change them)"
+            )
         stored = _stored_entry(Path(resume_run), entry, conf)
         env_kwargs = stored["env_kwargs"]
     else:
@@ -179,20 +206,42 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
             run_dir = new_run_dir(Path(log_folder), algo, env_id)
         run_dir = Path(run_dir)
         if (run_dir / "config.json").exists():
-            raise FileExistsError(f"{run_dir} already holds a run; continue it with --resume "
-                                  "or choose another folder")
+            raise FileExistsError(
+                f"{run_dir} already holds a run; continue it with --resume or choose another folder"
+            )
         run_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(run_dir / "config.json", {
-            "algo": algo, "env_id": env_id, "conf": str(Path(conf).resolve()),
-            "entry": entry.raw, "n_envs": entry.n_envs, "n_timesteps": total,
-            "env_kwargs": env_kwargs, "normalize": bool(entry.normalize),
-            "dataset_as_written": (env_overrides or {}).get(
-                "dataset", entry.env_kwargs.get("dataset")), "seed": seed})
+        atomic_write_json(
+            run_dir / "config.json",
+            {
+                "algo": algo,
+                "env_id": env_id,
+                "conf": str(Path(conf).resolve()),
+                "entry": entry.raw,
+                "n_envs": entry.n_envs,
+                "n_timesteps": total,
+                "env_kwargs": env_kwargs,
+                "normalize": bool(entry.normalize),
+                "dataset_as_written": (env_overrides or {}).get(
+                    "dataset", entry.env_kwargs.get("dataset")
+                ),
+                "seed": seed,
+            },
+        )
         atomic_write_json(run_dir / "provenance.json", provenance(seed=seed))
         if init is not None:
             init(model)
-    _learn(model, run_dir, env_id, env_kwargs, total, save_freq, eval_freq, progress,
-           callbacks, resumed=resume_run is not None)
+    _learn(
+        model,
+        run_dir,
+        env_id,
+        env_kwargs,
+        total,
+        save_freq,
+        eval_freq,
+        progress,
+        callbacks,
+        resumed=resume_run is not None,
+    )
     norm = find_vecnormalize(env)
     if norm is not None:
         save_stats(norm, run_dir / STATS)  # before final.zip: final.zip present = both there
@@ -201,13 +250,21 @@ def train(algo: str, env_id: str, conf: str | Path, n_timesteps: int | None = No
     return run_dir
 
 
-def _learn(model, run_dir: Path, env_id: str, env_kwargs: dict, total: int,
-           save_freq: int | None, eval_freq: int | None, progress: bool,
-           callbacks: Sequence[BaseCallback], resumed: bool) -> None:
+def _learn(
+    model,
+    run_dir: Path,
+    env_id: str,
+    env_kwargs: dict,
+    total: int,
+    save_freq: int | None,
+    eval_freq: int | None,
+    progress: bool,
+    callbacks: Sequence[BaseCallback],
+    resumed: bool,
+) -> None:
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"]))
     every = save_freq or max(total // 10, 1)
-    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), EpisodeTerms(),
-                                 *callbacks]
+    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), EpisodeTerms(), *callbacks]
     if eval_freq:
         chain.append(ImitationEval(env_id, env_kwargs, eval_freq, run_dir))
     if progress:

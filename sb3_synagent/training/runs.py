@@ -15,11 +15,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.callbacks.checkpoint import MODEL, STATS, latest_checkpoint
+from sb3_synagent.training import pretrained
 from sb3_synagent.training.run import ALGOS
 from sb3_synagent.training.zoo import policy_kwargs
 
@@ -43,8 +45,8 @@ class RunInfo:
     @classmethod
     def read(cls, path: str | Path) -> RunInfo:
         """From a run folder, or a model zip inside one (``final.zip``, a checkpoint's
-        ``model.zip``)."""
-        path = Path(path)
+        ``model.zip``), or a shipped model (``pretrained:<name>``)."""
+        path = pretrained.resolve(path)
         if not path.exists():
             raise FileNotFoundError(f"{path}: no such run folder or model file")
         start = path if path.is_dir() else path.parent
@@ -52,8 +54,10 @@ class RunInfo:
             if (root / "config.json").exists():
                 break
         else:
-            raise FileNotFoundError(f"{path}: no config.json here or above; give the run "
-                                    "folder made by 'synagent train' or 'synagent stage1'")
+            raise FileNotFoundError(
+                f"{path}: no config.json here or above; give the run "
+                "folder made by 'synagent train' or 'synagent stage1'"
+            )
         conf = root / "config.json"
         try:
             raw = json.loads(conf.read_text())
@@ -63,24 +67,37 @@ class RunInfo:
             if key not in raw:
                 raise KeyError(f"{conf}: field '{key}' missing")
         if raw["algo"] not in ALGOS:
-            raise ValueError(f"{conf}: field 'algo' is '{raw['algo']}', not one of "
-                             f"{', '.join(ALGOS)}")
+            raise ValueError(
+                f"{conf}: field 'algo' is '{raw['algo']}', not one of {', '.join(ALGOS)}"
+            )
         entry = dict(raw["entry"])
-        normalized = bool(raw.get("normalize", entry.get("normalize_kwargs")
-                                  or entry.get("normalize", False)))
-        return cls(root, raw["algo"], raw["env_id"], dict(raw.get("env_kwargs", {})), entry,
-                   normalized, path if path.is_file() else None)
+        normalized = bool(
+            raw.get("normalize", entry.get("normalize_kwargs") or entry.get("normalize", False))
+        )
+        return cls(
+            root,
+            raw["algo"],
+            raw["env_id"],
+            dict(raw.get("env_kwargs", {})),
+            entry,
+            normalized,
+            path if path.is_file() else None,
+        )
 
     def model_path(self) -> Path:
         """The zip asked for, else ``final.zip``, else the newest complete checkpoint's."""
         if self.model is not None:
             return self.model
+        if (self.root / pretrained.WEIGHTS).exists():
+            return self.root / pretrained.WEIGHTS
         if (self.root / "final.zip").exists():
             return self.root / "final.zip"
         folder = latest_checkpoint(self.root)
         if folder is None:
-            raise FileNotFoundError(f"{self.root}: neither final.zip nor a complete "
-                                    "checkpoint (the run has not saved a model yet)")
+            raise FileNotFoundError(
+                f"{self.root}: neither final.zip nor a complete "
+                "checkpoint (the run has not saved a model yet)"
+            )
         return folder / MODEL
 
     def normalizer_path(self) -> Path | None:
@@ -91,40 +108,59 @@ class RunInfo:
             return None
         path = self.model_path().parent / STATS
         if not path.exists():
-            raise FileNotFoundError(f"{path}: missing; {self.root} was trained with "
-                                    "normalize: true and its policy needs these statistics")
+            raise FileNotFoundError(
+                f"{path}: missing; {self.root} was trained with "
+                "normalize: true and its policy needs these statistics"
+            )
         return path
 
 
 def read_weights(model_zip: str | Path) -> dict[str, torch.Tensor]:
-    """The policy's state dict in an SB3 model zip (tensors only, ``weights_only=True``)."""
+    """The policy's state dict in an SB3 model zip (tensors only, ``weights_only=True``), or
+    in a shipped model's ``policy.npz`` (plain arrays)."""
+    if Path(model_zip).suffix == ".npz":
+        try:
+            with np.load(model_zip, allow_pickle=False) as z:
+                return {k: torch.from_numpy(z[k].copy()) for k in z.files}
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"{model_zip}: not a readable weights file ({exc})") from None
     try:
         with zipfile.ZipFile(model_zip) as z:
             if "policy.pth" not in z.namelist():
-                raise KeyError(f"{model_zip}: field 'policy.pth' missing; not an SB3 model "
-                               "file")
+                raise KeyError(f"{model_zip}: field 'policy.pth' missing; not an SB3 model file")
             data = z.read("policy.pth")
     except (zipfile.BadZipFile, OSError) as exc:
         raise ValueError(f"{model_zip}: not a readable model zip ({exc})") from None
     try:
         return torch.load(io.BytesIO(data), map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - torch raises several kinds for a bad file
-        raise ValueError(f"{model_zip}: policy.pth is not a tensor file readable with "
-                         f"weights_only=True ({type(exc).__name__}: {exc})") from None
+        raise ValueError(
+            f"{model_zip}: policy.pth is not a tensor file readable with "
+            f"weights_only=True ({type(exc).__name__}: {exc})"
+        ) from None
 
 
-def build_policy(info: RunInfo, observation_space: spaces.Space, action_space: spaces.Space,
-                 model_zip: str | Path | None = None) -> BasePolicy:
+def build_policy(
+    info: RunInfo,
+    observation_space: spaces.Space,
+    action_space: spaces.Space,
+    model_zip: str | Path | None = None,
+) -> BasePolicy:
     """The run's policy for these spaces with its trained weights."""
     algo = ALGOS[info.algo]
     alias = info.entry.get("policy", "MlpPolicy")
     if alias not in algo.policy_aliases:
-        raise KeyError(f"{info.root / 'config.json'}: policy '{alias}' is not one of "
-                       f"{', '.join(algo.policy_aliases)}")
-    kwargs = policy_kwargs(algo.policy_aliases[alias], info.entry.get("policy_kwargs"),
-                           str(info.root / "config.json"), "entry.policy_kwargs")
-    policy = algo.policy_aliases[alias](observation_space, action_space, lambda _: 0.0,
-                                        **kwargs)
+        raise KeyError(
+            f"{info.root / 'config.json'}: policy '{alias}' is not one of "
+            f"{', '.join(algo.policy_aliases)}"
+        )
+    kwargs = policy_kwargs(
+        algo.policy_aliases[alias],
+        info.entry.get("policy_kwargs"),
+        str(info.root / "config.json"),
+        "entry.policy_kwargs",
+    )
+    policy = algo.policy_aliases[alias](observation_space, action_space, lambda _: 0.0, **kwargs)
     policy.load_state_dict(read_weights(model_zip or info.model_path()))
     return policy
 
@@ -133,8 +169,8 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     """A :class:`~sb3_synagent.eval.actors.PolicyActor` of the run's policy for scene ``env``
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
     one-agent run (applied to each agent on its own when the scene has more)."""
-    from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor
     from sb3_synagent.envs.registry import GYM_IDS
+    from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor
     from sb3_synagent.wrappers.selfplay import slot_space
 
     info = RunInfo.read(run)

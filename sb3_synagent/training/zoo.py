@@ -34,18 +34,37 @@ from sb3_synagent.common.schema import (
 )
 from sb3_synagent.envs.config import EnvConfig
 
-RUN_KEYS = {"n_envs", "n_timesteps", "policy", "policy_kwargs", "env_kwargs", "normalize",
-            "normalize_kwargs"}
+RUN_KEYS = {
+    "n_envs",
+    "n_timesteps",
+    "policy",
+    "policy_kwargs",
+    "env_kwargs",
+    "normalize",
+    "normalize_kwargs",
+}
 REFUSED = {"env_wrapper", "callback", "frame_stack", "vec_env_wrapper"}
-_NOT_FROM_FILES = {"self", "policy", "env", "_init_setup_model", "seed", "device", "verbose",
-                   "tensorboard_log", "policy_kwargs", "supported_action_spaces",
-                   "support_multi_env", "monitor_wrapper"}
+_NOT_FROM_FILES = {
+    "self",
+    "policy",
+    "env",
+    "_init_setup_model",
+    "seed",
+    "device",
+    "verbose",
+    "tensorboard_log",
+    "policy_kwargs",
+    "supported_action_spaces",
+    "support_multi_env",
+    "monitor_wrapper",
+}
 _POLICY_SKIP = {"self", "observation_space", "action_space", "lr_schedule"}
 
 
 def _inits(cls: type) -> list:
-    return [c.__dict__["__init__"] for c in cls.__mro__ if "__init__" in c.__dict__
-            and c is not object]
+    return [
+        c.__dict__["__init__"] for c in cls.__mro__ if "__init__" in c.__dict__ and c is not object
+    ]
 
 
 def algorithm_types(algo: type) -> dict[str, Any]:
@@ -64,8 +83,7 @@ def _schedule(value: Any, where: str):
         try:
             start = float(value[4:])
         except ValueError:
-            raise ConfigValueError(f"{where} = {value!r}: not a schedule (lin_<number>)"
-                                   ) from None
+            raise ConfigValueError(f"{where} = {value!r}: not a schedule (lin_<number>)") from None
         return lambda progress: progress * start
     return value
 
@@ -77,8 +95,9 @@ def _activation(value: Any, where: str) -> Any:
     cls = getattr(nn, name, None)
     if not (isinstance(cls, type) and issubclass(cls, nn.Module)):
         choices = ("ReLU", "Tanh", "ELU", "LeakyReLU", "SiLU", "GELU")
-        raise ConfigValueError(f"{where} = {value!r}: not a torch.nn activation (e.g. "
-                               f"{', '.join(choices)})")
+        raise ConfigValueError(
+            f"{where} = {value!r}: not a torch.nn activation (e.g. {', '.join(choices)})"
+        )
     return cls
 
 
@@ -88,12 +107,15 @@ def policy_kwargs(policy_cls: type, values: Any, source: str, where: str) -> dic
     if values is None:
         return {}
     if isinstance(values, str):
-        raise ConfigValueError(f"{source}: field '{where}': write it as a YAML mapping, not a "
-                               "Python string (we never evaluate strings)")
+        raise ConfigValueError(
+            f"{source}: field '{where}': write it as a YAML mapping, not a "
+            "Python string (we never evaluate strings)"
+        )
     values = dict(check_value(dict[str, Any], values, source, where))
     if "activation_fn" in values:
-        values["activation_fn"] = _activation(values["activation_fn"],
-                                              f"{source}: field '{where}.activation_fn'")
+        values["activation_fn"] = _activation(
+            values["activation_fn"], f"{source}: field '{where}.activation_fn'"
+        )
     types = signature_types(*_inits(policy_cls), skip=_POLICY_SKIP)
     return check_fields(types, values, source, f"{where}.")
 
@@ -161,30 +183,40 @@ def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEn
     for name, value in raw.items():
         where = f"{key}.{name}"
         if name in REFUSED:
-            raise ConfigValueError(f"{source}: field '{where}': not supported (the zoo "
-                                   "evaluates it as Python code; we do not run code from "
-                                   "configuration files)")
+            raise ConfigValueError(
+                f"{source}: field '{where}': not supported (the zoo "
+                "evaluates it as Python code; we do not run code from "
+                "configuration files)"
+            )
         if name not in RUN_KEYS and name not in types:
-            raise ConfigValueError(f"{source}: field '{where}' = {value!r}: unknown "
-                                   f"hyperparameter for {algo.__name__} (known: "
-                                   f"{', '.join(sorted(RUN_KEYS | set(types)))})")
+            raise ConfigValueError(
+                f"{source}: field '{where}' = {value!r}: unknown "
+                f"hyperparameter for {algo.__name__} (known: "
+                f"{', '.join(sorted(RUN_KEYS | set(types)))})"
+            )
     if "n_envs" in raw:
         entry.n_envs = check_value(PositiveInt, raw["n_envs"], source, f"{key}.n_envs")
     if "n_timesteps" in raw:
-        entry.n_timesteps = int(check_value(NonNegativeInt, _int_like(raw["n_timesteps"]),
-                                            source, f"{key}.n_timesteps"))
+        entry.n_timesteps = int(
+            check_value(NonNegativeInt, _int_like(raw["n_timesteps"]), source, f"{key}.n_timesteps")
+        )
     if "policy" in raw:
         entry.policy = check_value(str, raw["policy"], source, f"{key}.policy")
         if entry.policy not in aliases:
-            raise ConfigValueError(f"{source}: field '{key}.policy' = {entry.policy!r}: not "
-                                   f"one of {', '.join(aliases)}")
+            raise ConfigValueError(
+                f"{source}: field '{key}.policy' = {entry.policy!r}: not "
+                f"one of {', '.join(aliases)}"
+            )
     if entry.policy in aliases:
-        entry.policy_kwargs = policy_kwargs(aliases[entry.policy], raw.get("policy_kwargs"),
-                                            source, f"{key}.policy_kwargs")
+        entry.policy_kwargs = policy_kwargs(
+            aliases[entry.policy], raw.get("policy_kwargs"), source, f"{key}.policy_kwargs"
+        )
     env_kwargs = raw.get("env_kwargs") or {}
     if isinstance(env_kwargs, str):
-        raise ConfigValueError(f"{source}: field '{key}.env_kwargs': write it as a YAML "
-                               "mapping, not a Python string (we never evaluate strings)")
+        raise ConfigValueError(
+            f"{source}: field '{key}.env_kwargs': write it as a YAML "
+            "mapping, not a Python string (we never evaluate strings)"
+        )
     entry.env_kwargs = EnvConfig.check_values(env_kwargs, source, f"{key}.env_kwargs.")
     norm = raw.get("normalize_kwargs") or raw.get("normalize", False)
     entry.normalize = normalize_kwargs(norm, source, f"{key}.normalize")
@@ -213,6 +245,7 @@ def load_entry(path: str | Path, env_id: str, algo: type) -> ZooEntry:
     data = read_zoo_file(path)
     key = env_id if env_id in data else "default" if "default" in data else None
     if key is None:
-        raise KeyError(f"{path}: no entry '{env_id}' and no 'default' (entries: "
-                       f"{', '.join(map(str, data))})")
+        raise KeyError(
+            f"{path}: no entry '{env_id}' and no 'default' (entries: {', '.join(map(str, data))})"
+        )
     return check_entry(data[key] or {}, key, algo, str(path))

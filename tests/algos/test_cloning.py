@@ -35,8 +35,11 @@ def test_fit_actor_moves_the_mean_onto_the_targets_and_leaves_the_critic(agent_d
     venv = _venv(agent_dataset)
     model = PPO("MlpPolicy", venv, seed=0, device="cpu", policy_kwargs={"net_arch": [64]})
     obs, actions = reference_samples(venv, 400)
-    critic = {k: v.clone() for k, v in model.policy.state_dict().items()
-              if "value_net" in k or k == "log_std"}
+    critic = {
+        k: v.clone()
+        for k, v in model.policy.state_dict().items()
+        if "value_net" in k or k == "log_std"
+    }
     before = np.mean((model.predict(obs, deterministic=True)[0] - actions) ** 2)
     losses = fit_actor(model.policy, obs, actions, epochs=40, batch_size=64)
     after = np.mean((model.predict(obs, deterministic=True)[0] - actions) ** 2)

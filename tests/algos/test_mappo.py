@@ -32,9 +32,18 @@ class LastStepReward(gym.Env):
 
 def test_value_loss_matches_hand_worked_gae_on_a_constant_value(tmp_path):
     gamma, lam, b = 0.9, 0.8, 0.5
-    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=3, batch_size=3,
-                  n_epochs=1, gamma=gamma, gae_lambda=lam, learning_rate=0.0, seed=0,
-                  device="cpu")
+    model = MAPPO(
+        "MlpPolicy",
+        DummyVecEnv([LastStepReward]),
+        n_steps=3,
+        batch_size=3,
+        n_epochs=1,
+        gamma=gamma,
+        gae_lambda=lam,
+        learning_rate=0.0,
+        seed=0,
+        device="cpu",
+    )
     with th.no_grad():  # a critic that says 0.5 everywhere
         model.policy.value_net.weight.zero_()
         model.policy.value_net.bias.fill_(b)
@@ -45,8 +54,9 @@ def test_value_loss_matches_hand_worked_gae_on_a_constant_value(tmp_path):
     a1 = -0.05 + gamma * lam * a2
     a0 = -0.05 + gamma * lam * a1
     np.testing.assert_allclose(model.rollout_buffer.advantages[:, 0], [a0, a1, a2], atol=1e-6)
-    np.testing.assert_allclose(model.rollout_buffer.returns[:, 0], np.array([a0, a1, a2]) + b,
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        model.rollout_buffer.returns[:, 0], np.array([a0, a1, a2]) + b, atol=1e-6
+    )
     import csv
 
     rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
@@ -61,13 +71,27 @@ def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset
     from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
     from sb3_synagent.wrappers import SelfPlayVecEnv
 
-    fn = functools.partial(CoopManipulationEnv, EnvConfig(str(agent_dataset.root), n_agents=2,
-                                                          hands="none", duplicate=True,
-                                                          action_mode="residual"))
+    fn = functools.partial(
+        CoopManipulationEnv,
+        EnvConfig(
+            str(agent_dataset.root),
+            n_agents=2,
+            hands="none",
+            duplicate=True,
+            action_mode="residual",
+        ),
+    )
     vec = SelfPlayVecEnv([fn, fn])
-    model = MAPPO("CentralValuePolicy", vec, n_steps=8, batch_size=16, n_epochs=2, seed=0,
-                  device="cpu", policy_kwargs={"critic_obs": "global",
-                                               "net_arch": {"pi": [32], "vf": [32]}})
+    model = MAPPO(
+        "CentralValuePolicy",
+        vec,
+        n_steps=8,
+        batch_size=16,
+        n_epochs=2,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"critic_obs": "global", "net_arch": {"pi": [32], "vf": [32]}},
+    )
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(64)
     after = list(model.policy.parameters())
@@ -80,9 +104,19 @@ def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset
 
 def test_value_normalisation_learns_standardised_returns(tmp_path):
     gamma, lam, b = 0.9, 0.8, 0.25
-    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=3, batch_size=3,
-                  n_epochs=1, gamma=gamma, gae_lambda=lam, learning_rate=0.0, seed=0,
-                  device="cpu", normalize_value=True)
+    model = MAPPO(
+        "MlpPolicy",
+        DummyVecEnv([LastStepReward]),
+        n_steps=3,
+        batch_size=3,
+        n_epochs=1,
+        gamma=gamma,
+        gae_lambda=lam,
+        learning_rate=0.0,
+        seed=0,
+        device="cpu",
+        normalize_value=True,
+    )
     head = model.policy.value_net.head
     with th.no_grad():
         head.weight.zero_()
@@ -96,8 +130,9 @@ def test_value_normalisation_learns_standardised_returns(tmp_path):
     returns = np.array([a0, a1, a2]) + b
     prior = 1e-4  # the statistics start from mean 0, variance 1, weight 1e-4
     mean = returns.sum() / (3 + prior)
-    var = (prior * 1.0 + 3 * returns.var() + (returns.mean() ** 2) * prior * 3 / (3 + prior)) \
-        / (3 + prior)
+    var = (prior * 1.0 + 3 * returns.var() + (returns.mean() ** 2) * prior * 3 / (3 + prior)) / (
+        3 + prior
+    )
     std = np.sqrt(var + 1e-8)
     # the first update reads values b * std + mean, i.e. b on the standardised scale
     want = 0.5 * np.mean((b - (returns - mean) / std) ** 2)
@@ -109,12 +144,20 @@ def test_value_normalisation_learns_standardised_returns(tmp_path):
     stats = model.policy.value_net
     with th.no_grad():
         assert float(model.policy.predict_values(th.zeros((1, 2)))) == pytest.approx(
-            b * float(stats.std) + float(stats.mean), rel=1e-5)
+            b * float(stats.std) + float(stats.mean), rel=1e-5
+        )
 
 
 def test_normalised_model_saves_and_loads(tmp_path):
-    model = MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), n_steps=6, batch_size=6, seed=0,
-                  device="cpu", normalize_value=True)
+    model = MAPPO(
+        "MlpPolicy",
+        DummyVecEnv([LastStepReward]),
+        n_steps=6,
+        batch_size=6,
+        seed=0,
+        device="cpu",
+        normalize_value=True,
+    )
     model.learn(12)
     model.save(tmp_path / "m.zip")
     again = MAPPO.load(tmp_path / "m.zip", device="cpu")

@@ -12,8 +12,12 @@ from sb3_synagent.body.skeleton import (
     mirror_name,
 )
 
-VARIANTS = [("none", None), ("full", None), ("none", (2.5, 1, 0, 0, 0.5, 0, -0.5, 0, 1, 0)),
-            ("full", (-2.5, -0.5, 0, -0.5, 1, 1, 1, -0.5, -1, 0.5))]
+VARIANTS = [
+    ("none", None),
+    ("full", None),
+    ("none", (2.5, 1, 0, 0, 0.5, 0, -0.5, 0, 1, 0)),
+    ("full", (-2.5, -0.5, 0, -0.5, 1, 1, 1, -0.5, -1, 0.5)),
+]
 
 
 def _model(hands, shape=None):

@@ -23,8 +23,9 @@ def test_numpy_fk_matches_mujoco(hands):
     pos, rot = skel.forward_angles(root_p[None], root_q[None], angles)
     np.testing.assert_allclose(pos[0], d.xpos[1:], atol=1e-6)
     ours, theirs = matrix_to_quat(rot[0]), d.xquat[1:]
-    np.testing.assert_allclose(ours * np.sign(ours[:, :1]), theirs * np.sign(theirs[:, :1]),
-                               atol=1e-6)
+    np.testing.assert_allclose(
+        ours * np.sign(ours[:, :1]), theirs * np.sign(theirs[:, :1]), atol=1e-6
+    )
 
 
 def test_shape_components_scale_their_segments():
@@ -50,8 +51,9 @@ def test_hinge_angles_pick_the_decomposition_inside_the_joint_range():
     from sb3_synagent.common.rotations import rot_y
 
     knee = rot_y(np.deg2rad(100.0))[None, None]  # bent past 90 degrees
-    np.testing.assert_allclose(np.degrees(hinge_angles(knee, ("L_Knee",))[0, 0]), [0, 100, 0],
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        np.degrees(hinge_angles(knee, ("L_Knee",))[0, 0]), [0, 100, 0], atol=1e-9
+    )
 
 
 def test_hinge_angles_stay_continuous_through_gimbal_lock():

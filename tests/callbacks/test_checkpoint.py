@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+import os
+
 import numpy as np
 import pytest
 from stable_baselines3.common.callbacks import BaseCallback, CallbackList
@@ -9,9 +12,6 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
 from sb3_synagent.algos import MAPPO
-import json
-import os
-
 from sb3_synagent.callbacks.checkpoint import (
     ResumableCheckpoint,
     checkpoint_folders,
@@ -39,12 +39,12 @@ def _env():
 
 
 def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
-    model = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=0,
-                  device="cpu")
+    model = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=0, device="cpu")
     model.set_logger(configure(str(tmp_path), ["csv"]))
     with pytest.raises(KeyboardInterrupt):
-        model.learn(96, callback=CallbackList([ResumableCheckpoint(tmp_path, every=24),
-                                               Kill(at=60)]))
+        model.learn(
+            96, callback=CallbackList([ResumableCheckpoint(tmp_path, every=24), Kill(at=60)])
+        )
     env = _env()
     fresh = MAPPO("MlpPolicy", env, n_steps=6, batch_size=12, n_epochs=1, seed=1, device="cpu")
     again = resume(fresh, tmp_path)
@@ -58,14 +58,18 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
     assert env.obs_rms.count > 20
     # the weights are the checkpoint's (not the fresh model's own initialisation)
     import torch
+
     from sb3_synagent.training.runs import read_weights
 
     saved = read_weights(last / "model.zip")
     for name, value in again.policy.state_dict().items():
         torch.testing.assert_close(value, saved[name])
     again.set_logger(configure(str(tmp_path), ["csv"]))
-    again.learn(96 - again.num_timesteps, reset_num_timesteps=False,
-                callback=ResumableCheckpoint(tmp_path, every=24))
+    again.learn(
+        96 - again.num_timesteps,
+        reset_num_timesteps=False,
+        callback=ResumableCheckpoint(tmp_path, every=24),
+    )
     assert again.num_timesteps == 96
     assert (tmp_path / "progress.csv").exists()
 
@@ -76,15 +80,15 @@ def test_resume_without_a_checkpoint_says_so(tmp_path):
 
 
 def _trained(tmp_path, steps=24):
-    model = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=0,
-                  device="cpu")
+    model = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=0, device="cpu")
     model.set_logger(configure(str(tmp_path / "log"), ["csv"]))
     model.learn(steps)
     return model
 
 
-@pytest.mark.parametrize("part", ["model.zip", "vecnormalize.npz", "state.json",
-                                  "manifest.json", "rename"])
+@pytest.mark.parametrize(
+    "part", ["model.zip", "vecnormalize.npz", "state.json", "manifest.json", "rename"]
+)
 def test_a_kill_at_any_point_of_a_checkpoint_write_leaves_a_resumable_run(tmp_path, part):
     model = _trained(tmp_path)
     first = save_checkpoint(model, tmp_path)  # step 24, complete
@@ -92,8 +96,7 @@ def test_a_kill_at_any_point_of_a_checkpoint_write_leaves_a_resumable_run(tmp_pa
     weights = {k: v.clone() for k, v in model.policy.state_dict().items()}
     with pytest.raises(KeyboardInterrupt):
         save_checkpoint(model, tmp_path, _fail_after=part)
-    fresh = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=1,
-                  device="cpu")
+    fresh = MAPPO("MlpPolicy", _env(), n_steps=6, batch_size=12, n_epochs=1, seed=1, device="cpu")
     if part == "rename":  # the new checkpoint was complete: it is the one resumed
         resume(fresh, tmp_path)
         assert fresh.num_timesteps == 48
@@ -128,8 +131,10 @@ def test_checkpoints_keep_the_newest_two_and_the_users_umask(tmp_path):
     for _ in range(3):
         save_checkpoint(model, tmp_path)
         model.learn(12, reset_num_timesteps=False)
-    steps = [json.loads((f / "state.json").read_text())["num_timesteps"]
-             for f in checkpoint_folders(tmp_path)]
+    steps = [
+        json.loads((f / "state.json").read_text())["num_timesteps"]
+        for f in checkpoint_folders(tmp_path)
+    ]
     assert steps == [48, 36]
     mask = os.umask(0)
     os.umask(mask)

@@ -18,8 +18,16 @@ SOLO = "SynAgent/SoloImitation-v0"
 def _model(dataset):
     kwargs = {"dataset": str(dataset.root), "hands": "none", "action_mode": "residual"}
     env = gym.make(SOLO, **kwargs)
-    model = PPO("MlpPolicy", env, n_steps=16, batch_size=16, n_epochs=1, seed=0,
-                policy_kwargs={"net_arch": [16]}, device="cpu")
+    model = PPO(
+        "MlpPolicy",
+        env,
+        n_steps=16,
+        batch_size=16,
+        n_epochs=1,
+        seed=0,
+        policy_kwargs={"net_arch": [16]},
+        device="cpu",
+    )
     model.set_logger(Logger(None, []))
     return model, kwargs
 
@@ -50,8 +58,9 @@ def test_trial_eval_reports_each_evaluation_and_prunes(agent_dataset):
 
     # a pruner that stops anything below an unreachable return: pruned at the first report
     model, kwargs = _model(agent_dataset)
-    study = optuna.create_study(direction="maximize",
-                                pruner=optuna.pruners.ThresholdPruner(lower=1e9))
+    study = optuna.create_study(
+        direction="maximize", pruner=optuna.pruners.ThresholdPruner(lower=1e9)
+    )
     trial = study.ask()
     callback = TrialEval(trial, SOLO, kwargs, eval_freq=16)
     with pytest.raises(optuna.TrialPruned, match="pruned at 16 steps"):

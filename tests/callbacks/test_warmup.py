@@ -33,8 +33,9 @@ class _Spy(CriticWarmup):
 
 
 def test_actor_frozen_until_the_warmup_steps_then_trained():
-    model = PPO("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=32, n_epochs=2, seed=0,
-                device="cpu")
+    model = PPO(
+        "MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=32, n_epochs=2, seed=0, device="cpu"
+    )
     spy = _Spy(steps=128)  # the updates after rollouts ending at 64 and 128 are critic-only
     model.learn(64 * 4, callback=spy)
     assert spy.updates == [(False, True), (False, True), (True, True)]  # 4th: no next rollout
@@ -42,8 +43,9 @@ def test_actor_frozen_until_the_warmup_steps_then_trained():
 
 
 def test_a_resumed_run_freezes_only_what_is_left():
-    model = PPO("MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=32, n_epochs=2, seed=0,
-                device="cpu")
+    model = PPO(
+        "MlpPolicy", "Pendulum-v1", n_steps=64, batch_size=32, n_epochs=2, seed=0, device="cpu"
+    )
     model.learn(128)
     spy = _Spy(steps=192)  # continuing at 128 steps: only the update after 192 is frozen
     model.learn(64 * 3, callback=spy, reset_num_timesteps=False)

@@ -13,8 +13,24 @@ from ..motion.helpers import intermimic_tensor
 
 def test_synth_info_check(tmp_path, capsys):
     out = tmp_path / "ds"
-    assert main(["data", "synth", "--out", str(out), "--subjects", "subj_tall", "agent",
-                 "--solo-per-subject", "1", "--pairs", "1"]) == 0
+    assert (
+        main(
+            [
+                "data",
+                "synth",
+                "--out",
+                str(out),
+                "--subjects",
+                "subj_tall",
+                "agent",
+                "--solo-per-subject",
+                "1",
+                "--pairs",
+                "1",
+            ]
+        )
+        == 0
+    )
     assert main(["data", "info", str(out), "--json"]) == 0
     capsys.readouterr()
     assert main(["data", "info", str(out), "--json"]) == 0
@@ -26,10 +42,41 @@ def test_synth_info_check(tmp_path, capsys):
     assert json.loads((tmp_path / "q.json").read_text()) == report
     assert main(["data", "check", str(out)]) == 0
     table = capsys.readouterr().out
-    assert main(["data", "synth", "--out", str(out), "--subjects", "agent", "--pairs", "0",
-                 "--solo-per-subject", "1"]) == 2  # refuses to overwrite by default
-    assert main(["data", "synth", "--out", str(out), "--subjects", "agent", "--pairs", "0",
-                 "--solo-per-subject", "1", "--overwrite"]) == 0
+    assert (
+        main(
+            [
+                "data",
+                "synth",
+                "--out",
+                str(out),
+                "--subjects",
+                "agent",
+                "--pairs",
+                "0",
+                "--solo-per-subject",
+                "1",
+            ]
+        )
+        == 2
+    )  # refuses to overwrite by default
+    assert (
+        main(
+            [
+                "data",
+                "synth",
+                "--out",
+                str(out),
+                "--subjects",
+                "agent",
+                "--pairs",
+                "0",
+                "--solo-per-subject",
+                "1",
+                "--overwrite",
+            ]
+        )
+        == 0
+    )
     assert "skate mm/fr" in table and table.strip().splitlines()[-1].startswith("all")
 
 
@@ -41,12 +88,37 @@ def test_import_reports_bad_files_and_strict_fails(synth_dataset, tmp_path, caps
     torch.save(torch.as_tensor(x, dtype=torch.float32), src / "s1_woodchair_000.pt")
     x[3, 10] = np.nan
     torch.save(torch.as_tensor(x, dtype=torch.float32), src / "s1_woodchair_001.pt")
-    assert main(["data", "import", "intermimic", str(src), "--out", str(tmp_path / "o"),
-                 "--catalogue-objects"]) == 0
+    assert (
+        main(
+            [
+                "data",
+                "import",
+                "intermimic",
+                str(src),
+                "--out",
+                str(tmp_path / "o"),
+                "--catalogue-objects",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "imported 1 clip(s), 1 bad file(s)" in out and "s1_woodchair_001.pt" in out
-    assert main(["data", "import", "intermimic", str(src), "--out", str(tmp_path / "o2"),
-                 "--strict", "--catalogue-objects"]) == 2
+    assert (
+        main(
+            [
+                "data",
+                "import",
+                "intermimic",
+                str(src),
+                "--out",
+                str(tmp_path / "o2"),
+                "--strict",
+                "--catalogue-objects",
+            ]
+        )
+        == 2
+    )
     assert "local_rot_expmap" in capsys.readouterr().err
 
 

@@ -14,8 +14,9 @@ def test_product_applies_right_factor_first():
     qz = r.axis_angle_to_quat(np.array([0, 0, np.pi / 2]))
     qx = r.axis_angle_to_quat(np.array([np.pi / 2, 0, 0]))
     # x-turn takes y to z; the z-turn then leaves z alone
-    np.testing.assert_allclose(r.quat_rotate(r.quat_mul(qz, qx), [0, 1.0, 0]), [0, 0, 1],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        r.quat_rotate(r.quat_mul(qz, qx), [0, 1.0, 0]), [0, 0, 1], atol=1e-12
+    )
 
 
 def test_xyzw_reorders():
@@ -41,6 +42,7 @@ def test_euler_xyz_is_intrinsic_hinge_order_and_inverts():
 
 def test_axis_angle_matrix_matches_quaternion():
     aa = np.array([0.4, -0.2, 0.7])
-    np.testing.assert_allclose(r.axis_angle_to_matrix(aa),
-                               r.quat_to_matrix(r.axis_angle_to_quat(aa)), atol=1e-12)
+    np.testing.assert_allclose(
+        r.axis_angle_to_matrix(aa), r.quat_to_matrix(r.axis_angle_to_quat(aa)), atol=1e-12
+    )
     np.testing.assert_allclose(r.axis_angle_to_matrix(np.zeros(3)), np.eye(3))

@@ -13,12 +13,16 @@ def _env(ds, **kw):
         return CoopManipulationEnv(EnvConfig(str(ds.root), **kw))
 
 
-@pytest.mark.parametrize("kw", [
-    dict(n_agents=1),
-    dict(n_agents=2),  # the two-person clip
-    dict(n_agents=2, duplicate=True, duplicate_offset=0.3),  # solo clips duplicated
-    dict(n_agents=2, hands="full", task="trajectory"),
-], ids=["solo", "pair", "duplicated", "trajectory-full-hands"])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        dict(n_agents=1),
+        dict(n_agents=2),  # the two-person clip
+        dict(n_agents=2, duplicate=True, duplicate_offset=0.3),  # solo clips duplicated
+        dict(n_agents=2, hands="full", task="trajectory"),
+    ],
+    ids=["solo", "pair", "duplicated", "trajectory-full-hands"],
+)
 def test_pettingzoo_api_and_seeding_on_synthetic_data(agent_dataset, kw):
     parallel_api_test(_env(agent_dataset, **kw), num_cycles=40)
     parallel_seed_test(lambda: _env(agent_dataset, **kw), num_cycles=20)
@@ -71,14 +75,23 @@ def test_action_modes_map_zero_as_documented(agent_dataset):
         env.step({"agent_0": np.zeros(63, np.float32)})
         slot = env.scene.agents[0]
         ctrl = env.scene.data.ctrl[slot.ctrl]
-        want = (0.5 * (slot.ctrl_low + slot.ctrl_high) if mode == "absolute"
-                else env.ref.joint_angles[1, 0])
+        want = (
+            0.5 * (slot.ctrl_low + slot.ctrl_high)
+            if mode == "absolute"
+            else env.ref.joint_angles[1, 0]
+        )
         np.testing.assert_allclose(ctrl, want)
 
 
-@pytest.mark.parametrize("kw", [{"action_mode": "absolute"}, {"action_mode": "residual"},
-                                {"action_mode": "absolute", "absolute_scale": 0.25}],
-                         ids=["absolute", "residual", "absolute_scaled"])
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"action_mode": "absolute"},
+        {"action_mode": "residual"},
+        {"action_mode": "absolute", "absolute_scale": 0.25},
+    ],
+    ids=["absolute", "residual", "absolute_scaled"],
+)
 def test_reference_action_sets_the_next_reference_angles(agent_dataset, kw):
     env = _env(agent_dataset, n_agents=1, **kw)
     env.reset(seed=0, options={"start": 0})
@@ -92,8 +105,7 @@ def test_reference_action_sets_the_next_reference_angles(agent_dataset, kw):
     if kw.get("absolute_scale"):  # one unit is 0.25 rad everywhere; bounds reach each range
         np.testing.assert_allclose(radians, 0.25)
         space = env.action_space("agent_0")
-        np.testing.assert_allclose(space.high, (slot.ctrl_high - slot.ctrl_low) / 0.5,
-                                   rtol=1e-6)
+        np.testing.assert_allclose(space.high, (slot.ctrl_high - slot.ctrl_low) / 0.5, rtol=1e-6)
         np.testing.assert_allclose(space.low, -space.high)
         env.step({"agent_0": space.high + 10.0})  # clipped to the bound: the top of the range
         np.testing.assert_allclose(env.scene.data.ctrl[slot.ctrl], slot.ctrl_high, atol=1e-5)
@@ -130,7 +142,7 @@ def test_agent_collisions_switch(agent_dataset):
         solo = next(e.name for e in agent_dataset.clips if e.n_agents == 1)
         env.reset(seed=0, options={"clip": solo, "start": 0})  # twins in the same place
         d, sc = env.scene.data, env.scene
-        g1, g2 = d.contact.geom1[:d.ncon], d.contact.geom2[:d.ncon]
+        g1, g2 = d.contact.geom1[: d.ncon], d.contact.geom2[: d.ncon]
         a1, a2 = sc.geom_agent[g1], sc.geom_agent[g2]
         return int(((a1 >= 0) & (a2 >= 0) & (a1 != a2)).sum())
 
@@ -139,8 +151,10 @@ def test_agent_collisions_switch(agent_dataset):
 
 
 def test_render_gives_rgb_frames_headless(agent_dataset):
-    env = CoopManipulationEnv(EnvConfig(str(agent_dataset.root), n_agents=1,
-                                        render_size=(160, 120)), render_mode="rgb_array")
+    env = CoopManipulationEnv(
+        EnvConfig(str(agent_dataset.root), n_agents=1, render_size=(160, 120)),
+        render_mode="rgb_array",
+    )
     env.reset(seed=0)
     frame = env.render()
     assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8 and frame.std() > 5
@@ -162,6 +176,7 @@ def test_a_residual_teacher_hands_absolute_targets_to_a_student(agent_dataset):
         teacher.step({"agent_0": act[0]})
         student.step({"agent_0": handed[0]})
         slot = teacher.scene.agents[0]
-        np.testing.assert_allclose(student.scene.data.ctrl[slot.ctrl],
-                                   teacher.scene.data.ctrl[slot.ctrl], atol=1e-5)
+        np.testing.assert_allclose(
+            student.scene.data.ctrl[slot.ctrl], teacher.scene.data.ctrl[slot.ctrl], atol=1e-5
+        )
         np.testing.assert_allclose(teacher.scene.data.ctrl[slot.ctrl], targets[0])

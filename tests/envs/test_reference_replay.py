@@ -17,11 +17,11 @@ def _penetrating(env, depth=0.0) -> bool:
     return False
 
 
-@pytest.mark.parametrize("n,duplicate", [(1, False), (2, False), (2, True)],
-                         ids=["solo", "pair", "duplicated"])
+@pytest.mark.parametrize(
+    "n,duplicate", [(1, False), (2, False), (2, True)], ids=["solo", "pair", "duplicated"]
+)
 def test_replay_has_zero_deviation_and_unit_factors(agent_dataset, n, duplicate):
-    env = CoopManipulationEnv(EnvConfig(str(agent_dataset.root), n_agents=n,
-                                        duplicate=duplicate))
+    env = CoopManipulationEnv(EnvConfig(str(agent_dataset.root), n_agents=n, duplicate=duplicate))
     checked = clean = 0
     for clip in env.clip_names:
         env.reset(seed=0, options={"clip": clip, "start": 0})

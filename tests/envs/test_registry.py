@@ -29,12 +29,14 @@ def test_ids_carry_their_stage_defaults_and_refuse_other_agent_counts():
 
 
 def test_selfplay_factory(agent_dataset):
-    vec = make_selfplay_env("SynAgent/DuoImitation-v0", 2, {"dataset": str(agent_dataset.root),
-                                                           "hands": "none"}, seed=3)
+    vec = make_selfplay_env(
+        "SynAgent/DuoImitation-v0", 2, {"dataset": str(agent_dataset.root), "hands": "none"}, seed=3
+    )
     obs = vec.reset()
     assert vec.num_envs == 4 and obs["obs"].shape[0] == 4
-    again = make_selfplay_env("SynAgent/DuoImitation-v0", 2,
-                              {"dataset": str(agent_dataset.root), "hands": "none"}, seed=3)
+    again = make_selfplay_env(
+        "SynAgent/DuoImitation-v0", 2, {"dataset": str(agent_dataset.root), "hands": "none"}, seed=3
+    )
     np.testing.assert_array_equal(again.reset()["obs"], obs["obs"])
     vec.close()
     again.close()

@@ -21,10 +21,17 @@ def _state(n=1, b=2):
     z = np.zeros((n, b, 3))
     q = np.zeros((n, b, 4))
     q[..., 0] = 1
-    return {"body_pos": z.copy(), "body_linvel": z.copy(), "body_angvel": z.copy(),
-            "ig": z.copy(), "body_quat": q, "object_pos": np.zeros(3),
-            "object_linvel": np.zeros(3), "object_angvel": np.zeros(3),
-            "object_quat": np.array([1.0, 0, 0, 0])}
+    return {
+        "body_pos": z.copy(),
+        "body_linvel": z.copy(),
+        "body_angvel": z.copy(),
+        "ig": z.copy(),
+        "body_quat": q,
+        "object_pos": np.zeros(3),
+        "object_linvel": np.zeros(3),
+        "object_angvel": np.zeros(3),
+        "object_quat": np.array([1.0, 0, 0, 0]),
+    }
 
 
 def test_deviations_hand_worked():
@@ -81,8 +88,10 @@ def test_body_error_rule():
 
 
 def test_object_error_and_root_height_rules():
-    assert tm.object_error_exceeded(np.zeros(3), np.array([0.3, 0.4, 0.0]), 0.5, 2).tolist() \
-        == [False, False]
+    assert tm.object_error_exceeded(np.zeros(3), np.array([0.3, 0.4, 0.0]), 0.5, 2).tolist() == [
+        False,
+        False,
+    ]
     assert tm.object_error_exceeded(np.zeros(3), np.array([0.3, 0.5, 0.0]), 0.5, 2).all()
     roots = np.array([[0, 0, 0.9], [0, 0, 0.25]])
     np.testing.assert_array_equal(tm.root_too_low(roots, 0.3), [False, True])
@@ -91,7 +100,7 @@ def test_object_error_and_root_height_rules():
 def test_hand_mismatch_needs_more_than_the_limit_consecutive_frames():
     labels = np.array([[1, 1]])
     counter = np.zeros(1, int)
-    for frame in range(10):
+    for _ in range(10):
         fired, counter = tm.hand_mismatch(labels, np.array([[1.0, 0.0]]), counter, 10)
         assert not fired[0]
     fired, counter = tm.hand_mismatch(labels, np.array([[1.0, 0.0]]), counter, 10)
@@ -103,11 +112,23 @@ def test_hand_mismatch_needs_more_than_the_limit_consecutive_frames():
 def test_heading_frame_puts_the_agent_at_origin_facing_x():
     q = axis_angle_to_quat(np.array([0.0, 0.0, np.pi / 2]))  # facing +y
     pos = np.array([[[1.0, 2.0, 0.9], [1.0, 3.0, 0.9]]])  # a body 1 m in front
-    ctx = ob.ObsContext(pos, np.tile(q, (1, 2, 1)), np.zeros((1, 2, 3)), np.zeros((1, 2, 3)),
-                        np.zeros((1, 2)), np.array([1.0, 2.0, 0.5]), np.array([1.0, 0, 0, 0]),
-                        np.zeros(3), np.zeros(3), np.zeros((1, 2, 3)))
-    np.testing.assert_allclose(ob.compose(ctx, ("body_pos",), np.float64).reshape(2, 3),
-                               [[0, 0, 0.9], [1, 0, 0.9]], atol=1e-12)
+    ctx = ob.ObsContext(
+        pos,
+        np.tile(q, (1, 2, 1)),
+        np.zeros((1, 2, 3)),
+        np.zeros((1, 2, 3)),
+        np.zeros((1, 2)),
+        np.array([1.0, 2.0, 0.5]),
+        np.array([1.0, 0, 0, 0]),
+        np.zeros(3),
+        np.zeros(3),
+        np.zeros((1, 2, 3)),
+    )
+    np.testing.assert_allclose(
+        ob.compose(ctx, ("body_pos",), np.float64).reshape(2, 3),
+        [[0, 0, 0.9], [1, 0, 0.9]],
+        atol=1e-12,
+    )
     rot = ob.compose(ctx, ("body_rot",), np.float64).reshape(2, 6)
     np.testing.assert_allclose(rot[0], [1, 0, 0, 0, 1, 0], atol=1e-12)  # identity in its frame
 
@@ -115,9 +136,18 @@ def test_heading_frame_puts_the_agent_at_origin_facing_x():
 def test_ig_encoding_decays_with_distance():
     n = np.array([1.0, 0, 0, 0])
     ig = np.array([[[0.0, 0.0, 0.0], [0.2, 0.0, 0.0]]])
-    ctx = ob.ObsContext(np.zeros((1, 2, 3)), np.tile(n, (1, 2, 1)), np.zeros((1, 2, 3)),
-                        np.zeros((1, 2, 3)), np.zeros((1, 2)), np.zeros(3), n, np.zeros(3),
-                        np.zeros(3), ig)
+    ctx = ob.ObsContext(
+        np.zeros((1, 2, 3)),
+        np.tile(n, (1, 2, 1)),
+        np.zeros((1, 2, 3)),
+        np.zeros((1, 2, 3)),
+        np.zeros((1, 2)),
+        np.zeros(3),
+        n,
+        np.zeros(3),
+        np.zeros(3),
+        ig,
+    )
     enc = ob.compose(ctx, ("ig",), np.float64).reshape(2, 3)
     np.testing.assert_allclose(enc[1], [np.exp(-1.0), 0, 0])  # v/|v| exp(-5 |v|)
     np.testing.assert_allclose(enc[0], 0.0)
@@ -127,11 +157,17 @@ def _random_state(rng, n=2, b=5):
     q = rng.normal(size=(n, b, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
     oq = rng.normal(size=4)
-    return {"body_pos": rng.normal(size=(n, b, 3)), "body_linvel": rng.normal(size=(n, b, 3)),
-            "body_angvel": rng.normal(size=(n, b, 3)), "ig": rng.normal(size=(n, b, 3)) * 0.3,
-            "body_quat": q, "object_pos": rng.normal(size=3),
-            "object_linvel": rng.normal(size=3), "object_angvel": rng.normal(size=3),
-            "object_quat": oq / np.linalg.norm(oq)}
+    return {
+        "body_pos": rng.normal(size=(n, b, 3)),
+        "body_linvel": rng.normal(size=(n, b, 3)),
+        "body_angvel": rng.normal(size=(n, b, 3)),
+        "ig": rng.normal(size=(n, b, 3)) * 0.3,
+        "body_quat": q,
+        "object_pos": rng.normal(size=3),
+        "object_linvel": rng.normal(size=3),
+        "object_angvel": rng.normal(size=3),
+        "object_quat": oq / np.linalg.norm(oq),
+    }
 
 
 def test_compiled_reward_equals_the_product_of_its_factors():
@@ -145,11 +181,13 @@ def test_compiled_reward_equals_the_product_of_its_factors():
     lam = np.array([W.deviation[k] for k in rw.DEVIATION_NAMES])
     keys = ("body_pos", "body_quat", "body_linvel", "body_angvel", "ig")
     okeys = ("object_pos", "object_quat", "object_linvel", "object_angvel")
-    args = [a for k in keys for a in (sim[k], ref[k])] + [a for k in okeys
-                                                           for a in (sim[k], ref[k])]
+    args = [a for k in keys for a in (sim[k], ref[k])] + [
+        a for k in okeys for a in (sim[k], ref[k])
+    ]
     # the kernel's order: (sim, ref) pairs of the body arrays, then of the object's
-    table = kernels.imitation_reward(*args, labels, contact, qdot, forces, lam, W.near_object,
-                                     W.contact, W.joint_vel, W.force)
+    table = kernels.imitation_reward(
+        *args, labels, contact, qdot, forces, lam, W.near_object, W.contact, W.joint_vel, W.force
+    )
     dev = rw.imitation_deviations(sim, ref, W.near_object)
     np.testing.assert_allclose(table[:, 0], rw.imitation_factor(dev, W))
     np.testing.assert_allclose(table[:, 1], rw.contact_factor(labels, contact, W.contact))
@@ -179,9 +217,21 @@ def test_compiled_termination_agrees_with_each_rule(case):
     elif case == "hand":
         touch[1, 0] = 0.0
         counter[1] = th.hand_mismatch_frames
-    code = kernels.first_termination(pos[:, 0, 2], th.root_height, obj, robj, th.object_error,
-                                     pos, ref, th.body_error, labels, touch, counter,
-                                     th.hand_mismatch_frames, True)
+    code = kernels.first_termination(
+        pos[:, 0, 2],
+        th.root_height,
+        obj,
+        robj,
+        th.object_error,
+        pos,
+        ref,
+        th.body_error,
+        labels,
+        touch,
+        counter,
+        th.hand_mismatch_frames,
+        True,
+    )
     want = {"none": 0, "root": 1, "object": 2, "body": 3, "hand": 4}[case]
     assert code == want
     assert tm.root_too_low(pos[:, 0], th.root_height).any() == (case == "root")

@@ -8,18 +8,28 @@ import pytest
 
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
-from sb3_synagent.eval.imitation import (EpisodeResult, evaluate, imitation_table, summarize,
-                                         write_tables)
+from sb3_synagent.eval.imitation import (
+    EpisodeResult,
+    evaluate,
+    imitation_table,
+    summarize,
+    write_tables,
+)
 
 
 def _ep(clip, subset, ok, length, reward, body, obj):
-    return EpisodeResult(clip, subset, ok, length, reward, body, obj,
-                         "clip_end" if ok else "object_error")
+    return EpisodeResult(
+        clip, subset, ok, length, reward, body, obj, "clip_end" if ok else "object_error"
+    )
 
 
 def test_summary_weights_errors_by_success_rate():
-    eps = [_ep("a", "s", True, 100, 80.0, 0.02, 0.04), _ep("b", "s", True, 100, 60.0, 0.04, 0.08),
-           _ep("c", "s", False, 20, 10.0, 0.30, 0.40), _ep("d", "s", False, 40, 30.0, 0.1, 0.1)]
+    eps = [
+        _ep("a", "s", True, 100, 80.0, 0.02, 0.04),
+        _ep("b", "s", True, 100, 60.0, 0.04, 0.08),
+        _ep("c", "s", False, 20, 10.0, 0.30, 0.40),
+        _ep("d", "s", False, 40, 30.0, 0.1, 0.1),
+    ]
     row = summarize(eps)
     assert row["succ_rate"] == 0.5
     assert row["ep_len"] == 65.0 and row["reward"] == 45.0
@@ -44,8 +54,12 @@ def test_nothing_succeeds_gives_inf_and_json_null(tmp_path):
 
 @pytest.mark.parametrize("mode", ["absolute", "residual"])
 def test_reference_pd_targets_are_the_next_reference_angles(agent_dataset, mode):
-    env = make_scene("SynAgent/SoloImitation-v0", dataset=str(agent_dataset.root),
-                     action_mode=mode, random_start=False)
+    env = make_scene(
+        "SynAgent/SoloImitation-v0",
+        dataset=str(agent_dataset.root),
+        action_mode=mode,
+        random_start=False,
+    )
     env.reset(seed=0, options={"start": 5})
     act = ReferencePD()(env, {})["agent_0"]
     env.step({"agent_0": act})
@@ -56,8 +70,12 @@ def test_reference_pd_targets_are_the_next_reference_angles(agent_dataset, mode)
 
 
 def test_evaluate_runs_each_clip_from_frame_zero(agent_dataset):
-    env = make_scene("SynAgent/DuoImitation-v0", dataset=str(agent_dataset.root),
-                     random_start=False, max_episode_steps=None)
+    env = make_scene(
+        "SynAgent/DuoImitation-v0",
+        dataset=str(agent_dataset.root),
+        random_start=False,
+        max_episode_steps=None,
+    )
     solo = [e.name for e in agent_dataset.clips if e.n_agents == 1]
     env.set_clips(solo)
     res = evaluate(env, ReferencePD())

@@ -48,8 +48,7 @@ def test_duplicate_in_place_and_with_offset():
     assert np.allclose(shift[..., 2], 0) and 0 < np.linalg.norm(shift[0, 0]) <= 0.5
     np.testing.assert_allclose(shift, np.broadcast_to(shift[0, 0], shift.shape))  # rigid shift
     assert (moved.agents[1].contact[:, 17] == 0).all()  # old +1 labels are no longer true
-    relabelled = duplicate_agent(clip, offset=np.array([1.5, 0.0]),
-                                 surface_points=np.zeros((1, 3)))
+    relabelled = duplicate_agent(clip, offset=np.array([1.5, 0.0]), surface_points=np.zeros((1, 3)))
     assert (relabelled.agents[1].contact == -1).all()  # 0.64 m from the object: must not touch
     with pytest.raises(ValueError, match="needs 1"):
         duplicate_agent(same)

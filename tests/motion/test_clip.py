@@ -25,15 +25,21 @@ def test_round_trip_is_exact_to_float32(clip, tmp_path):
         assert "header" in z.files
 
 
-@pytest.mark.parametrize("mutate,field", [
-    (lambda c: c.agents[0].body_pos.__setitem__((3, 2, 1), np.nan), "agent0_body_pos"),
-    (lambda c: setattr(c.agents[0], "body_pos", c.agents[0].body_pos[:, :5]), "agent0_body_pos"),
-    (lambda c: c.agents[0].body_quat.__setitem__((0, 0), [2.0, 0, 0, 0]), "agent0_body_quat"),
-    (lambda c: c.object_quat.__setitem__(1, [0.5, 0.5, 0.5, 0.0]), "object_quat"),
-    (lambda c: setattr(c, "fps", 5000.0), "fps"),
-    (lambda c: c.agents[0].contact.__setitem__((0, 0), 3), "agent0_contact"),
-    (lambda c: setattr(c, "object_pos", c.object_pos[:, :2]), "object_pos"),
-])
+@pytest.mark.parametrize(
+    "mutate,field",
+    [
+        (lambda c: c.agents[0].body_pos.__setitem__((3, 2, 1), np.nan), "agent0_body_pos"),
+        (
+            lambda c: setattr(c.agents[0], "body_pos", c.agents[0].body_pos[:, :5]),
+            "agent0_body_pos",
+        ),
+        (lambda c: c.agents[0].body_quat.__setitem__((0, 0), [2.0, 0, 0, 0]), "agent0_body_quat"),
+        (lambda c: c.object_quat.__setitem__(1, [0.5, 0.5, 0.5, 0.0]), "object_quat"),
+        (lambda c: setattr(c, "fps", 5000.0), "fps"),
+        (lambda c: c.agents[0].contact.__setitem__((0, 0), 3), "agent0_contact"),
+        (lambda c: setattr(c, "object_pos", c.object_pos[:, :2]), "object_pos"),
+    ],
+)
 def test_bad_fields_are_named(clip, tmp_path, mutate, field):
     mutate(clip)
     with pytest.raises(MotionFormatError) as err:

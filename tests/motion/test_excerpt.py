@@ -35,8 +35,7 @@ def test_window_moves_back_at_the_clip_end_and_unlifted_clips_are_skipped(agent_
 
 
 def test_excerpt_dataset_writes_a_loadable_dataset(agent_dataset, tmp_path):
-    ds, skipped = excerpt_dataset(agent_dataset.root, tmp_path / "ex", seconds=3.0,
-                                  max_agents=1)
+    ds, skipped = excerpt_dataset(agent_dataset.root, tmp_path / "ex", seconds=3.0, max_agents=1)
     loaded = Dataset.load(tmp_path / "ex")
     assert loaded.names() == ds.names() and len(ds) + len(skipped) == 2
     for entry in loaded.clips:

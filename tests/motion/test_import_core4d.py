@@ -26,9 +26,15 @@ def _write_sequence(folder, clip, world=Y_UP):
         joints[:, :22] = agent.body_pos[:, [BODY_NAMES.index(n) for n in SMPL_BODY_JOINTS]] @ world
         joints[:, 25:40] = agent.body_pos[:, 18:33] @ world
         joints[:, 40:55] = agent.body_pos[:, 37:52] @ world
-        data = {"betas": np.zeros((t, 10)), "global_orient": aa[:, 0], "transl": root,
-                "body_pose": aa[:, 1:], "left_hand_pose": np.zeros((t, 12)),
-                "right_hand_pose": np.zeros((t, 12)), "joints": joints}
+        data = {
+            "betas": np.zeros((t, 10)),
+            "global_orient": aa[:, 0],
+            "transl": root,
+            "body_pose": aa[:, 1:],
+            "left_hand_pose": np.zeros((t, 12)),
+            "right_hand_pose": np.zeros((t, 12)),
+            "joints": joints,
+        }
         np.savez(folder / f"person{i + 1}_poses.npz", arr_0=np.array(data, dtype=object))
     tf = np.tile(np.eye(4), (clip.n_frames, 1, 1))
     tf[:, :3, :3] = world.T @ quat_to_matrix(clip.object_quat)
@@ -45,15 +51,22 @@ def pair_clip(synth_dataset):
 def test_two_people_and_the_y_up_world_convert(pair_clip, tmp_path):
     folder = _write_sequence(tmp_path / "seq001", pair_clip)
     pts = make_object(pair_clip.object_name).surface_points
-    clip = read_core4d_sequence(folder, fps=30.0, up_axis="y", object_name=pair_clip.object_name,
-                                surface_points=pts, allow_pickle=True)
+    clip = read_core4d_sequence(
+        folder,
+        fps=30.0,
+        up_axis="y",
+        object_name=pair_clip.object_name,
+        surface_points=pts,
+        allow_pickle=True,
+    )
     assert clip.n_agents == 2 and clip.meta["up_axis_given"] == "y"
     np.testing.assert_allclose(clip.object_pos, pair_clip.object_pos, atol=1e-9)
     for got, want in zip(clip.agents, pair_clip.agents):
         np.testing.assert_allclose(got.body_pos, want.body_pos, atol=1e-9)
         body = [BODY_NAMES.index(n) for n in SMPL_BODY_JOINTS]
-        np.testing.assert_allclose(np.abs((got.body_quat[:, body] * want.body_quat[:, body])
-                                          .sum(-1)), 1.0, atol=1e-6)
+        np.testing.assert_allclose(
+            np.abs((got.body_quat[:, body] * want.body_quat[:, body]).sum(-1)), 1.0, atol=1e-6
+        )
         assert (got.contact == 1).any()
 
 
@@ -67,9 +80,16 @@ def test_pickle_opt_in_fps_and_up_axis_are_required(pair_clip, tmp_path):
         read_core4d_sequence(folder, 0.5, "y", "table_large", allow_pickle=True)
 
 
-@pytest.mark.parametrize("breakage,field", [
-    ("no_person2", "person2_poses.npz"), ("nan_transl", "transl"),
-    ("few_joints", "joints"), ("bad_object_pose", "poses"), ("no_object", "object_poses.npy")])
+@pytest.mark.parametrize(
+    "breakage,field",
+    [
+        ("no_person2", "person2_poses.npz"),
+        ("nan_transl", "transl"),
+        ("few_joints", "joints"),
+        ("bad_object_pose", "poses"),
+        ("no_object", "object_poses.npy"),
+    ],
+)
 def test_each_kind_of_bad_sequence_is_named(pair_clip, tmp_path, breakage, field):
     folder = _write_sequence(tmp_path / "seq", pair_clip)
     p2 = folder / "person2_poses.npz"
@@ -96,8 +116,15 @@ def test_each_kind_of_bad_sequence_is_named(pair_clip, tmp_path, breakage, field
 def test_unknown_object_is_named(pair_clip, tmp_path):
     _write_sequence(tmp_path / "src" / "a", pair_clip)
     with pytest.raises(KeyError, match="unknown object 'spaceship'"):
-        import_core4d(tmp_path / "src", tmp_path / "out", 30.0, "y", "spaceship",
-                      allow_pickle=True, catalogue=True)
+        import_core4d(
+            tmp_path / "src",
+            tmp_path / "out",
+            30.0,
+            "y",
+            "spaceship",
+            allow_pickle=True,
+            catalogue=True,
+        )
 
 
 def test_folder_of_sequences_skips_bad_ones(pair_clip, tmp_path):
@@ -105,8 +132,14 @@ def test_folder_of_sequences_skips_bad_ones(pair_clip, tmp_path):
     _write_sequence(src / "a", pair_clip)
     _write_sequence(src / "b", pair_clip)
     (src / "b" / "person1_poses.npz").unlink()
-    report = import_core4d(src, tmp_path / "out", fps=30.0, up_axis="y",
-                           object_name=pair_clip.object_name, allow_pickle=True,
-                           catalogue=True)
+    report = import_core4d(
+        src,
+        tmp_path / "out",
+        fps=30.0,
+        up_axis="y",
+        object_name=pair_clip.object_name,
+        allow_pickle=True,
+        catalogue=True,
+    )
     assert [c.name for c in report.clips] == ["a"] and len(report.failures) == 1
     assert Dataset.load(tmp_path / "out").clip("a").n_agents == 2

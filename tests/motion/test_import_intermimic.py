@@ -34,8 +34,9 @@ def test_good_file_reads_back_our_clip(good_tensor, tmp_path):
     body = [i for i, n in enumerate(BODY_NAMES) if n not in FINGER_BODIES]
     np.testing.assert_allclose(a.body_pos[:, body], b.body_pos[:, body], atol=1e-5)
     np.testing.assert_allclose(np.abs((a.body_quat * b.body_quat).sum(-1)), 1.0, atol=1e-5)
-    np.testing.assert_allclose(euler_xyz_to_matrix(a.joint_angles),
-                               euler_xyz_to_matrix(b.joint_angles), atol=1e-4)
+    np.testing.assert_allclose(
+        euler_xyz_to_matrix(a.joint_angles), euler_xyz_to_matrix(b.joint_angles), atol=1e-4
+    )
     np.testing.assert_array_equal(a.contact, b.contact)
 
 
@@ -56,9 +57,17 @@ def _bad(x, kind):
     return x
 
 
-@pytest.mark.parametrize("kind,field", [
-    ("shape", "<tensor>"), ("nan", "body_pos"), ("inf", "root_pos"),
-    ("quat", "root_quat_xyzw"), ("labels", "contact_labels"), ("frames", "<tensor>")])
+@pytest.mark.parametrize(
+    "kind,field",
+    [
+        ("shape", "<tensor>"),
+        ("nan", "body_pos"),
+        ("inf", "root_pos"),
+        ("quat", "root_quat_xyzw"),
+        ("labels", "contact_labels"),
+        ("frames", "<tensor>"),
+    ],
+)
 def test_each_kind_of_bad_input_is_named(good_tensor, tmp_path, kind, field):
     path = _write(tmp_path / "s1_box_000.pt", _bad(good_tensor[0], kind))
     with pytest.raises(MotionFormatError) as err:
@@ -98,8 +107,9 @@ def test_mixed_folder_imports_good_files_and_names_bad_ones(good_tensor, tmp_pat
     report = import_intermimic(src, tmp_path / "out", catalogue=True)
     assert [c.name for c in report.clips] == ["s1_woodchair_000"]
     bad = dict(report.failures)
-    assert set(bad) == {str(src / n) for n in ("s1_box_small_000.pt", "s1_woodchair_001.pt",
-                                                "s1_spaceship_000.pt")}
+    assert set(bad) == {
+        str(src / n) for n in ("s1_box_small_000.pt", "s1_woodchair_001.pt", "s1_spaceship_000.pt")
+    }
     assert "unknown object 'spaceship'" in bad[str(src / "s1_spaceship_000.pt")]
     ds = Dataset.load(tmp_path / "out")
     assert ds.names() == ["s1_woodchair_000"] and "woodchair" in ds.objects
@@ -118,8 +128,9 @@ def test_the_38_real_clips_import(tmp_path):
     stored = quat_from_xyzw(x[:, 383:591].reshape(len(x), 52, 4))
     np.testing.assert_allclose(np.abs((a.body_quat * stored).sum(-1)), 1.0, atol=1e-5)
     body = [i for i, n in enumerate(BODY_NAMES) if n not in FINGER_BODIES]
-    np.testing.assert_allclose(a.body_pos[:, body],
-                               x[:, 162:318].reshape(len(x), 52, 3)[:, body], atol=1e-6)
+    np.testing.assert_allclose(
+        a.body_pos[:, body], x[:, 162:318].reshape(len(x), 52, 3)[:, body], atol=1e-6
+    )
     # recomputed fingers sit at the hands, a few centimetres beyond the wrists
     wrist = a.body_pos[:, BODY_NAMES.index("L_Wrist")]
     tip = a.body_pos[:, BODY_NAMES.index("L_Middle3")]

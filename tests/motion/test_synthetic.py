@@ -31,16 +31,32 @@ def test_clip_belongs_to_the_body_it_was_made_for():
     skel = Skeleton.from_shape(shape, "full")
     pos, rot = skel.forward_angles(a.root_pos, a.root_quat, a.joint_angles)
     # exact away from gimbal lock; within 3 degrees per joint near it (hips in deep squats)
-    local_err = np.degrees(np.arccos(np.clip((np.trace(np.swapaxes(
-        euler_xyz_to_matrix(a.joint_angles), -1, -2) @ skel.local_from_world(
-        quat_to_matrix(a.body_quat)), axis1=-2, axis2=-1) - 1) / 2, -1, 1)))
+    local_err = np.degrees(
+        np.arccos(
+            np.clip(
+                (
+                    np.trace(
+                        np.swapaxes(euler_xyz_to_matrix(a.joint_angles), -1, -2)
+                        @ skel.local_from_world(quat_to_matrix(a.body_quat)),
+                        axis1=-2,
+                        axis2=-1,
+                    )
+                    - 1
+                )
+                / 2,
+                -1,
+                1,
+            )
+        )
+    )
     assert local_err.max() < 3.0 and np.median(local_err) < 1e-3
     err = np.linalg.norm(pos - a.body_pos, axis=-1)
     assert np.median(err) < 1e-5 and err.max() < 0.08
 
 
-@pytest.mark.parametrize("obj,n", [("box_medium", 1), ("monitor", 1), ("table_large", 2),
-                                   ("box_long", 2)])
+@pytest.mark.parametrize(
+    "obj,n", [("box_medium", 1), ("monitor", 1), ("table_large", 2), ("box_long", 2)]
+)
 def test_plausible_enough_to_imitate(obj, n):
     shapes = [SUBJECT_SHAPES["subj_short"], SUBJECT_SHAPES["subj_tall"]][:n]
     clip = make_clip("c", obj, shapes, seed=2)
@@ -70,16 +86,16 @@ def test_dataset_has_solo_and_pair_clips_on_every_subject(tmp_path):
     subsets = ds.subsets()
     assert all(s in subsets for s in SUBJECT_SHAPES)
     assert {e.n_agents for e in ds.clips} == {1, 2}
-    rows = [clip_quality(c, ds.object_asset(c.object_name).surface_points)
-            for c in ds.iter_clips()]
+    rows = [clip_quality(c, ds.object_asset(c.object_name).surface_points) for c in ds.iter_clips()]
     s = summarize(rows)
     assert s["foot_skate_mm"] < 1.0 and s["ground_penetration_mm_max"] == 0.0
 
 
 def test_agent_subject_uses_the_agent_shape(tmp_path):
     shape = [0.5] * 10
-    ds = synthesize(tmp_path / "d", subjects=["agent"], solo_per_subject=1, pairs=0,
-                    agent_shape=shape)
+    ds = synthesize(
+        tmp_path / "d", subjects=["agent"], solo_per_subject=1, pairs=0, agent_shape=shape
+    )
     (clip,) = list(ds.iter_clips())
     np.testing.assert_allclose(clip.agents[0].shape, shape)
     with pytest.raises(KeyError, match="unknown subject"):
@@ -103,8 +119,9 @@ def test_centre_of_mass_over_the_feet_whenever_both_stand():
     sel = [a.body_index(n) for n in BODY_NAMES_NO_HANDS]
     ang = a.joint_angles[:, [i - 1 for i in sel[1:]]].reshape(clip.n_frames, -1)
     feet = [a.body_index(n) for n in ("L_Ankle", "R_Ankle", "L_Toe", "R_Toe")]
-    still = np.r_[False, (np.linalg.norm(np.diff(a.body_pos[:, feet], axis=0), axis=-1)
-                          < 1e-6).all(axis=1)]
+    still = np.r_[
+        False, (np.linalg.norm(np.diff(a.body_pos[:, feet], axis=0), axis=-1) < 1e-6).all(axis=1)
+    ]
     sole = [m.geom(f"{b}_geom0").id for b in ("L_Ankle", "R_Ankle", "L_Toe", "R_Toe")]
     checked = 0
     for t in np.flatnonzero(still)[::5]:
@@ -116,8 +133,10 @@ def test_centre_of_mass_over_the_feet_whenever_both_stand():
             half = m.geom_size[g]
             for sx in (-1, 1):
                 for sy in (-1, 1):
-                    corners.append(d.geom_xpos[g] + d.geom_xmat[g].reshape(3, 3)
-                                   @ (half * np.array([sx, sy, -1])))
+                    corners.append(
+                        d.geom_xpos[g]
+                        + d.geom_xmat[g].reshape(3, 3) @ (half * np.array([sx, sy, -1]))
+                    )
         hull = Delaunay(np.array(corners)[:, :2])
         assert hull.find_simplex(d.subtree_com[1][:2]) >= 0, f"COM off the feet at frame {t}"
         checked += 1

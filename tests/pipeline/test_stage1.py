@@ -13,16 +13,27 @@ from sb3_synagent.training.run import ALGOS, make_env
 from sb3_synagent.training.runs import actor_from_run
 
 NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
-ENTRY = {"n_timesteps": 512, "n_steps": 128, "batch_size": 128, "n_epochs": 1,
-         "normalize": True, "env_kwargs": {"action_mode": "residual",
-                                           "max_episode_steps": 40}}
+ENTRY = {
+    "n_timesteps": 512,
+    "n_steps": 128,
+    "batch_size": 128,
+    "n_epochs": 1,
+    "normalize": True,
+    "env_kwargs": {"action_mode": "residual", "max_episode_steps": 40},
+}
 
 
 def _conf(tmp_path, **stage):
-    conf = {"stage1": {"per_subset": False, "eval_freq": 256, **stage},
-            SOLO: {**ENTRY, "n_envs": 2, "policy": "MlpPolicy", "policy_kwargs": NET},
-            DUO: {**ENTRY, "n_envs": 1, "policy": "CentralValuePolicy",
-                  "policy_kwargs": {**NET, "critic_obs": "global"}}}
+    conf = {
+        "stage1": {"per_subset": False, "eval_freq": 256, **stage},
+        SOLO: {**ENTRY, "n_envs": 2, "policy": "MlpPolicy", "policy_kwargs": NET},
+        DUO: {
+            **ENTRY,
+            "n_envs": 1,
+            "policy": "CentralValuePolicy",
+            "policy_kwargs": {**NET, "critic_obs": "global"},
+        },
+    }
     path = tmp_path / "stage1_test.yml"
     path.write_text(yaml.safe_dump(conf))
     return path
@@ -66,18 +77,30 @@ def test_duo_policy_starts_as_the_solo_policy(stage1_run):
     solo_dir = out / "all" / "solo"
     kwargs = json.loads((out / "all" / "duo" / "config.json").read_text())["env_kwargs"]
     vec = make_env(DUO, 1, kwargs, seed=0, normalize=True)
-    model = ALGOS["mappo"]("CentralValuePolicy", vec, seed=0, device="cpu", n_steps=8,
-                           batch_size=8, policy_kwargs={**NET, "critic_obs": "global"})
+    model = ALGOS["mappo"](
+        "CentralValuePolicy",
+        vec,
+        seed=0,
+        device="cpu",
+        n_steps=8,
+        batch_size=8,
+        policy_kwargs={**NET, "critic_obs": "global"},
+    )
     start_from_solo(solo_dir)(model)
     scene = make_scene(DUO, **{**kwargs, "random_start": False})
     obs, _ = scene.reset(seed=0)
     solo_act = actor_from_run(solo_dir, scene)(scene, obs)
     own = np.stack([obs[a] for a in scene.possible_agents])
-    full = vec.normalize_obs({"obs": np.concatenate([own, np.eye(2, dtype=np.float32)], 1),
-                              "state": np.stack([scene.state()] * 2)})
+    full = vec.normalize_obs(
+        {
+            "obs": np.concatenate([own, np.eye(2, dtype=np.float32)], 1),
+            "state": np.stack([scene.state()] * 2),
+        }
+    )
     duo_act, _ = model.policy.predict(full, deterministic=True)
-    np.testing.assert_allclose(duo_act, np.stack([solo_act[a] for a in scene.possible_agents]),
-                               atol=1e-5)
+    np.testing.assert_allclose(
+        duo_act, np.stack([solo_act[a] for a in scene.possible_agents]), atol=1e-5
+    )
 
 
 def test_train_to_filter_reports_its_rounds(agent_dataset, tmp_path):
@@ -104,9 +127,23 @@ def test_eval_imitation_command_writes_tables_and_a_video(stage1_run, tmp_path, 
     ds, out = stage1_run
     clip = next(e.name for e in ds.clips if e.n_agents == 1)
     prefix = tmp_path / "ev" / "imitation"
-    assert main(["eval", "imitation", "--model", str(out / "all" / "duo" / "final.zip"),
-                 "--intermimic", str(out / "all" / "solo"), "--video", clip,
-                 "--out", str(prefix)]) == 0
+    assert (
+        main(
+            [
+                "eval",
+                "imitation",
+                "--model",
+                str(out / "all" / "duo" / "final.zip"),
+                "--intermimic",
+                str(out / "all" / "solo"),
+                "--video",
+                clip,
+                "--out",
+                str(prefix),
+            ]
+        )
+        == 0
+    )
     printed = capsys.readouterr().out
     assert "| policy | all |" in printed and "| InterMimic-style | all |" in printed
     assert "| reference PD | all |" in printed
@@ -126,8 +163,9 @@ def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_datas
 
     kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": "absolute"}
     vec = make_env(SOLO, 2, kwargs, seed=0, normalize=True)
-    model = ALGOS["ppo"]("MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8,
-                         policy_kwargs=NET)
+    model = ALGOS["ppo"](
+        "MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8, policy_kwargs=NET
+    )
 
     def gap() -> float:  # policy vs reference action on fresh reset states, normalised obs
         obs = vec.venv.reset()
@@ -149,11 +187,16 @@ def test_warm_start_clones_reference_pd_into_an_absolute_solo_policy(agent_datas
 @pytest.mark.parametrize("mode", ["absolute", "residual"])
 def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
 
-    kwargs = {"dataset": str(agent_dataset.root), "hands": "none", "action_mode": mode,
-              "residual_scale": 0.25}
+    kwargs = {
+        "dataset": str(agent_dataset.root),
+        "hands": "none",
+        "action_mode": mode,
+        "residual_scale": 0.25,
+    }
     vec = make_env(SOLO, 1, kwargs, seed=0, normalize=True)
-    model = ALGOS["ppo"]("MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8,
-                         policy_kwargs=NET)
+    model = ALGOS["ppo"](
+        "MlpPolicy", vec, seed=0, device="cpu", n_steps=8, batch_size=8, policy_kwargs=NET
+    )
     noise_in_radians(0.02)(model)
     std = model.policy.log_std.detach().exp().numpy()
     scene = make_scene(SOLO, **kwargs)
@@ -164,16 +207,19 @@ def test_noise_in_radians_sets_each_joints_log_std(agent_dataset, mode):
     np.testing.assert_allclose(std * per_unit, 0.02, rtol=1e-5)
 
 
-@pytest.mark.parametrize("stage, message", [
-    ({"noise_radians": 0}, r"field 'stage1.noise_radians' = 0: .*expected float > 0 or null"),
-    ({"warm_start_samples": -5}, r"field 'stage1.warm_start_samples' = -5: .*int >= 0"),
-    ({"eval_freq": 0.5}, r"field 'stage1.eval_freq' = 0.5: .*expected int > 0"),
-    ({"warm_start_noise": 0.02}, r"field 'stage1.warm_start_noise' = 0.02: .*a list of float"),
-    ({"warm_start_noise": []}, r"field 'stage1.warm_start_noise' needs at least one level"),
-    ({"critic_warmup_steps": "10k"}, r"field 'stage1.critic_warmup_steps' = '10k'"),
-    ({"per_subset": "sometimes"}, r"field 'stage1.per_subset' = 'sometimes'"),
-    ({"warm_up": 3}, r"field 'stage1.warm_up' is unknown"),
-])
+@pytest.mark.parametrize(
+    "stage, message",
+    [
+        ({"noise_radians": 0}, r"field 'stage1.noise_radians' = 0: .*expected float > 0 or null"),
+        ({"warm_start_samples": -5}, r"field 'stage1.warm_start_samples' = -5: .*int >= 0"),
+        ({"eval_freq": 0.5}, r"field 'stage1.eval_freq' = 0.5: .*expected int > 0"),
+        ({"warm_start_noise": 0.02}, r"field 'stage1.warm_start_noise' = 0.02: .*a list of float"),
+        ({"warm_start_noise": []}, r"field 'stage1.warm_start_noise' needs at least one level"),
+        ({"critic_warmup_steps": "10k"}, r"field 'stage1.critic_warmup_steps' = '10k'"),
+        ({"per_subset": "sometimes"}, r"field 'stage1.per_subset' = 'sometimes'"),
+        ({"warm_up": 3}, r"field 'stage1.warm_up' is unknown"),
+    ],
+)
 def test_bad_stage1_settings_name_the_file_and_field(tmp_path, stage, message):
     from sb3_synagent.pipeline.stage1 import Stage1Settings
 

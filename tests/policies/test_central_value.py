@@ -16,16 +16,25 @@ from sb3_synagent.wrappers import SelfPlayVecEnv
 
 @pytest.fixture(scope="module")
 def vec(agent_dataset):
-    fn = functools.partial(CoopManipulationEnv, EnvConfig(str(agent_dataset.root), n_agents=2,
-                                                          hands="none", duplicate=True))
+    fn = functools.partial(
+        CoopManipulationEnv,
+        EnvConfig(str(agent_dataset.root), n_agents=2, hands="none", duplicate=True),
+    )
     env = SelfPlayVecEnv([fn])
     yield env
     env.close()
 
 
 def _model(vec, critic_obs):
-    return PPO(CentralValuePolicy, vec, n_steps=8, batch_size=8, seed=0, device="cpu",
-               policy_kwargs={"critic_obs": critic_obs, "net_arch": {"pi": [32], "vf": [32]}})
+    return PPO(
+        CentralValuePolicy,
+        vec,
+        n_steps=8,
+        batch_size=8,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"critic_obs": critic_obs, "net_arch": {"pi": [32], "vf": [32]}},
+    )
 
 
 @pytest.mark.parametrize("critic_obs", ["local", "global"])
@@ -45,7 +54,8 @@ def test_the_critic_reads_the_state_only_when_global(vec, critic_obs):
     assert (not th.allclose(v0, v1)) == (critic_obs == "global")
     assert policy.vf_features_extractor.features_dim == (
         vec.observation_space["obs"].shape[0]
-        + (vec.observation_space["state"].shape[0] if critic_obs == "global" else 0))
+        + (vec.observation_space["state"].shape[0] if critic_obs == "global" else 0)
+    )
 
 
 def test_agents_of_a_scene_share_the_actor(vec):

@@ -14,8 +14,12 @@ D, N, A = 7, 2, 3
 
 def _spaces():
     own = spaces.Box(-np.inf, np.inf, (D,), np.float32)
-    duo = spaces.Dict({"obs": spaces.Box(-np.inf, np.inf, (D + N,), np.float32),
-                       "state": spaces.Box(-np.inf, np.inf, (N * D,), np.float32)})
+    duo = spaces.Dict(
+        {
+            "obs": spaces.Box(-np.inf, np.inf, (D + N,), np.float32),
+            "state": spaces.Box(-np.inf, np.inf, (N * D,), np.float32),
+        }
+    )
     return own, duo, spaces.Box(-1, 1, (A,), np.float32)
 
 
@@ -34,8 +38,10 @@ def test_duo_policy_acts_and_values_as_the_solo_one(critic_obs):
     onehot = torch.eye(N)[torch.tensor([0, 1, 0, 1, 1])]
     dict_obs = {"obs": torch.cat([x, onehot], 1), "state": torch.randn(5, N * D)}
     with torch.no_grad():
-        torch.testing.assert_close(target.get_distribution(dict_obs).distribution.mean,
-                                   solo.get_distribution(x).distribution.mean)
+        torch.testing.assert_close(
+            target.get_distribution(dict_obs).distribution.mean,
+            solo.get_distribution(x).distribution.mean,
+        )
         torch.testing.assert_close(target.predict_values(dict_obs), solo.predict_values(x))
     torch.testing.assert_close(target.log_std, solo.log_std)
 

@@ -8,8 +8,7 @@ from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import body_names
 from sb3_synagent.common.rotations import axis_angle_to_matrix, euler_xyz_to_matrix
 from sb3_synagent.retarget.bridge import DTYPE, BridgeBody, axis_angle, euler_xyz
-from sb3_synagent.retarget.shape_fit import fit_motion_shape, fit_shape, humanoid_tpose, \
-    mjcf_tpose
+from sb3_synagent.retarget.shape_fit import fit_motion_shape, fit_shape, humanoid_tpose, mjcf_tpose
 from tests.conftest import REF_HUMANOID, need_shared
 
 
@@ -26,8 +25,10 @@ def test_bridge_fk_equals_the_skeleton_fk(hands):
     pos, rot = skel.forward_angles(root, rq, ang)
     body = BridgeBody(skel.names)
     from sb3_synagent.common.rotations import quat_to_matrix
-    bp, br = body.forward_angles(torch.tensor(root), torch.tensor(quat_to_matrix(rq)),
-                                 torch.tensor(ang), torch.tensor(beta))
+
+    bp, br = body.forward_angles(
+        torch.tensor(root), torch.tensor(quat_to_matrix(rq)), torch.tensor(ang), torch.tensor(beta)
+    )
     np.testing.assert_allclose(bp.numpy(), pos, atol=1e-12)
     np.testing.assert_allclose(br.numpy(), rot, atol=1e-12)
 
@@ -35,10 +36,12 @@ def test_bridge_fk_equals_the_skeleton_fk(hands):
 def test_rotation_helpers_match_numpy_and_have_gradients():
     rng = np.random.default_rng(1)
     a = rng.normal(size=(4, 3))
-    np.testing.assert_allclose(euler_xyz(torch.tensor(a)).numpy(), euler_xyz_to_matrix(a),
-                               atol=1e-12)
-    np.testing.assert_allclose(axis_angle(torch.tensor(a)).numpy(), axis_angle_to_matrix(a),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        euler_xyz(torch.tensor(a)).numpy(), euler_xyz_to_matrix(a), atol=1e-12
+    )
+    np.testing.assert_allclose(
+        axis_angle(torch.tensor(a)).numpy(), axis_angle_to_matrix(a), atol=1e-12
+    )
     v = torch.zeros(1, 3, dtype=DTYPE, requires_grad=True)
     assert torch.autograd.gradcheck(lambda x: axis_angle(x), (v + 1e-3,))
     body = BridgeBody(body_names("none"))
@@ -83,7 +86,8 @@ def test_motion_fit_finds_the_subject_shape_from_posed_joints():
 
 def test_mjcf_without_our_bodies_is_refused(tmp_path):
     xml = tmp_path / "robot.xml"
-    xml.write_text("<mujoco><worldbody><body name='base'><geom size='0.1'/></body>"
-                   "</worldbody></mujoco>")
+    xml.write_text(
+        "<mujoco><worldbody><body name='base'><geom size='0.1'/></body></worldbody></mujoco>"
+    )
     with pytest.raises(ValueError, match="robot.xml: body 'Pelvis' not found"):
         mjcf_tpose(xml)

@@ -30,8 +30,9 @@ def test_analytic_jacobian_equals_autograd_through_the_bridge(hands):
         rp, dr, an = x[:3], x[3:6], x[6:].reshape(-1, 3)
         return body.forward_angles(rp[None], (axis_angle(dr) @ r0)[None], an[None], b)[0][0]
 
-    x0 = torch.cat([torch.tensor(root), torch.zeros(3, dtype=DTYPE),
-                    torch.tensor(angles.reshape(-1))])
+    x0 = torch.cat(
+        [torch.tensor(root), torch.zeros(3, dtype=DTYPE), torch.tensor(angles.reshape(-1))]
+    )
     np.testing.assert_allclose(fk(x0).numpy(), pos, atol=1e-12)
     auto = torch.autograd.functional.jacobian(fk, x0).numpy()  # (B, 3, V)
     np.testing.assert_allclose(jac, auto, atol=1e-9)

@@ -20,14 +20,14 @@ def test_edge_form_hand_worked():
     mesh = build_mesh(TET, MOVABLE, "edges")
     assert mesh.n_rows == 3  # the three edges of the movable vertex; fixed-fixed ones dropped
     e = mesh.frame_energy(TET, _moved(), 1)
-    assert e[0] == pytest.approx(3 * (D ** 2).sum())
+    assert e[0] == pytest.approx(3 * (D**2).sum())
 
 
 def test_laplacian_form_hand_worked():
     mesh = build_mesh(TET, MOVABLE, "laplacian", "uniform")
     # the moved vertex's coordinate changes by d, each fixed neighbour's by -d/3
     e = mesh.frame_energy(TET, _moved(), 1)
-    assert e[0] == pytest.approx((1 + 3 / 9) * (D ** 2).sum())
+    assert e[0] == pytest.approx((1 + 3 / 9) * (D**2).sum())
     idw = build_mesh(TET, MOVABLE, "laplacian", "inverse_distance")
     assert idw.frame_energy(TET, _moved(), 1)[0] > 0
 
@@ -53,5 +53,7 @@ def test_farthest_points_spread_and_are_deterministic():
     assert len(set(a.tolist())) == 20
     chosen = pts[a]
     gaps = np.linalg.norm(chosen[:, None] - chosen[None], axis=-1) + 10 * np.eye(20)
-    assert gaps.min() > np.linalg.norm(pts[:20, None] - pts[None, :20], axis=-1)[
-        ~np.eye(20, dtype=bool)].min()
+    assert (
+        gaps.min()
+        > np.linalg.norm(pts[:20, None] - pts[None, :20], axis=-1)[~np.eye(20, dtype=bool)].min()
+    )

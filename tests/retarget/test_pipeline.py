@@ -43,8 +43,9 @@ def test_retargeting_another_body_keeps_its_interaction(short_dataset):
     _check_against_direct(str(short_dataset.root), solo[:2], cfg, skate_tolerance=0.5)
 
 
-def _check_against_direct(root: str, names: list[str], cfg: RetargetConfig,
-                          skate_tolerance: float) -> None:
+def _check_against_direct(
+    root: str, names: list[str], cfg: RetargetConfig, skate_tolerance: float
+) -> None:
     """The acceptance checks: contact error and mesh energy at least halved against direct
     transfer, penetrations and foot skate not higher."""
     rows = []
@@ -65,13 +66,15 @@ def test_two_people_are_solved_jointly_and_both_keep_their_contacts(short_datase
     pair = next(e.name for e in short_dataset.clips if e.n_agents == 2)
     clip = short_dataset.clip(pair)
     assert clip.agents[0].shape is not None and not np.allclose(clip.agents[0].shape, 0)
-    out, rows, failure = retarget_one(str(short_dataset.root), pair, None,
-                                      RetargetConfig(hands="none"), None)
+    out, rows, failure = retarget_one(
+        str(short_dataset.root), pair, None, RetargetConfig(hands="none"), None
+    )
     assert failure is None and out.n_agents == 2
     # per person: the contact error falls by at least half against direct transfer
-    from sb3_synagent.retarget.direct import direct_clip
     from sb3_synagent.body.kinematics import Skeleton
     from sb3_synagent.motion.contacts import surface_distances
+    from sb3_synagent.retarget.direct import direct_clip
+
     pts = short_dataset.object_asset(clip.object_name).surface_points
     direct = direct_clip(clip, [Skeleton.from_shape(None, "none")] * 2)
     for i, src in enumerate(clip.agents):
@@ -85,22 +88,25 @@ def test_two_people_are_solved_jointly_and_both_keep_their_contacts(short_datase
             idx = [a.body_index(h) for h in ("L_Wrist", "R_Wrist")]
             d = surface_distances(a.body_pos[:, idx], clip.object_pos, clip.object_quat, pts)
             return np.abs(d - d_src)[on].mean()
+
         assert err(out) <= 0.5 * err(direct), f"person {i}"
 
 
-def test_the_result_is_on_the_agents_body_and_the_environment_tracks_it(short_dataset,
-                                                                        tmp_path):
+def test_the_result_is_on_the_agents_body_and_the_environment_tracks_it(short_dataset, tmp_path):
     out = tmp_path / "rt"
     name = short_dataset.names()[0]
-    report = retarget_dataset(short_dataset.root, out, None, RetargetConfig(hands="none"),
-                              clips=[name], progress=False)
+    report = retarget_dataset(
+        short_dataset.root, out, None, RetargetConfig(hands="none"), clips=[name], progress=False
+    )
     assert report.written == [name] and not report.failures
     clip = Dataset.load(out).clip(name)
     agent = clip.agents[0]
     assert agent.skeleton == "synagent" and np.allclose(agent.shape, 0)
     assert agent.joint_angles.shape == (clip.n_frames, 21, 3)
-    from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
     import warnings
+
+    from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no "direct transfer" warning: the body matches
         env = CoopManipulationEnv(EnvConfig(str(out), n_agents=1, hands="none"))
@@ -119,13 +125,21 @@ def test_a_bad_clip_file_is_reported_and_skipped(short_dataset, tmp_path):
         ds.add_clip(clip)
     ds.save()
     (src / "clips" / f"{names[1]}.npz").write_bytes(b"not a zip")
-    report = retarget_dataset(src, tmp_path / "out", None, RetargetConfig(hands="none"),
-                              progress=False)
+    report = retarget_dataset(
+        src, tmp_path / "out", None, RetargetConfig(hands="none"), progress=False
+    )
     assert report.written == [names[0]]
     assert report.failures[0][0] == names[1] and names[1] in report.failures[0][1]
     with pytest.raises(ValueError, match="--strict"):
-        retarget_dataset(src, tmp_path / "out2", None, RetargetConfig(hands="none"),
-                         strict=True, progress=False, clips=[names[1]])
+        retarget_dataset(
+            src,
+            tmp_path / "out2",
+            None,
+            RetargetConfig(hands="none"),
+            strict=True,
+            progress=False,
+            clips=[names[1]],
+        )
 
 
 def test_non_finite_source_is_refused_with_its_frame(short_dataset):
@@ -142,16 +156,29 @@ def test_non_finite_source_is_refused_with_its_frame(short_dataset):
 def test_cli_writes_dataset_report_and_figure(short_dataset, tmp_path, capsys):
     out = tmp_path / "cli"
     name = short_dataset.names()[0]
-    rc = main(["retarget", str(short_dataset.root), "--out", str(out), "--hands", "none",
-               "--clips", name, "--smooth"])
+    rc = main(
+        [
+            "retarget",
+            str(short_dataset.root),
+            "--out",
+            str(out),
+            "--hands",
+            "none",
+            "--clips",
+            name,
+            "--smooth",
+        ]
+    )
     assert rc == 0
     text = capsys.readouterr().out
     assert "retargeted" in text and "direct" in text
     report = json.loads((out / "retarget_report.json").read_text())
     assert {r["method"] for r in report["clips"]} == {"direct", "retargeted"}
     assert (out / "retarget_compare.png").stat().st_size > 10_000
-    assert main(["retarget", str(short_dataset.root), "--out", str(tmp_path / "x"),
-                 "--agent", "1,2"]) == 2
+    assert (
+        main(["retarget", str(short_dataset.root), "--out", str(tmp_path / "x"), "--agent", "1,2"])
+        == 2
+    )
 
 
 def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
@@ -161,10 +188,13 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
         if clip.object_name not in ds.objects:
             import shutil
 
-            shutil.copytree(real_dataset.root / "objects" / clip.object_name,
-                            ds.root / "objects" / clip.object_name)
+            shutil.copytree(
+                real_dataset.root / "objects" / clip.object_name,
+                ds.root / "objects" / clip.object_name,
+            )
             ds.add_object(clip.object_name, real_dataset.objects[clip.object_name])
         ds.add_clip(clip.frames(0, 90))
     ds.save()
-    _check_against_direct(str(ds.root), ds.names(), RetargetConfig(hands="none"),
-                          skate_tolerance=0.0)
+    _check_against_direct(
+        str(ds.root), ds.names(), RetargetConfig(hands="none"), skate_tolerance=0.0
+    )

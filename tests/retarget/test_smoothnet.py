@@ -8,8 +8,11 @@ from sb3_synagent.retarget.smoothnet import SmoothNet, SmoothNetConfig, train
 
 def _smooth_sequences(rng, n=12, t=120, c=6):
     time = np.arange(t)[:, None] / 30.0
-    return [np.sin(2 * np.pi * rng.uniform(0.2, 1.0, c) * time + rng.uniform(0, 6, c))
-            * rng.uniform(0.2, 1.0, c) for _ in range(n)]
+    return [
+        np.sin(2 * np.pi * rng.uniform(0.2, 1.0, c) * time + rng.uniform(0, 6, c))
+        * rng.uniform(0.2, 1.0, c)
+        for _ in range(n)
+    ]
 
 
 def test_architecture_is_smoothnets():
@@ -22,8 +25,14 @@ def test_architecture_is_smoothnets():
 
 def test_training_learns_to_remove_jitter_and_weights_round_trip(tmp_path):
     rng = np.random.default_rng(0)
-    net, fig = train(_smooth_sequences(rng), steps=300, batch=128, seed=0, progress=False,
-                     config=SmoothNetConfig(hidden=128, res_hidden=64))
+    net, fig = train(
+        _smooth_sequences(rng),
+        steps=300,
+        batch=128,
+        seed=0,
+        progress=False,
+        config=SmoothNetConfig(hidden=128, res_hidden=64),
+    )
     assert fig["val_output_error"] < 0.7 * fig["val_input_error"]
     assert fig["val_output_accel_error"] < 0.3 * fig["val_input_accel_error"]
     path = tmp_path / "w.pt"
@@ -49,7 +58,22 @@ def test_foreign_files_are_refused(tmp_path):
 
 def test_cli_trains_on_a_dataset(agent_dataset, tmp_path, capsys):
     out = tmp_path / "sn.pt"
-    assert main(["smoothnet", "train", "--dataset", str(agent_dataset.root), "--out", str(out),
-                 "--steps", "30", "--batch", "32"]) == 0
+    assert (
+        main(
+            [
+                "smoothnet",
+                "train",
+                "--dataset",
+                str(agent_dataset.root),
+                "--out",
+                str(out),
+                "--steps",
+                "30",
+                "--batch",
+                "32",
+            ]
+        )
+        == 0
+    )
     assert "held-out windows" in capsys.readouterr().out
     SmoothNet.load(out)

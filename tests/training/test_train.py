@@ -8,8 +8,8 @@ import json
 import pytest
 
 from sb3_synagent.algos import MAPPO
-from sb3_synagent.cli.main import main
 from sb3_synagent.callbacks.checkpoint import latest_checkpoint
+from sb3_synagent.cli.main import main
 from sb3_synagent.training.zoo import load_entry
 
 
@@ -39,8 +39,26 @@ SynAgent/DuoImitation-v0:
 def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     conf = _conf(tmp_path, agent_dataset.root)
     logs = tmp_path / "logs"
-    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
-                 str(conf), "-f", str(logs), "--seed", "3", "--save-freq", "32"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "mappo",
+                "--env",
+                "SynAgent/DuoImitation-v0",
+                "-conf",
+                str(conf),
+                "-f",
+                str(logs),
+                "--seed",
+                "3",
+                "--save-freq",
+                "32",
+            ]
+        )
+        == 0
+    )
     run = logs / "mappo" / "SynAgent_DuoImitation-v0_1"
     assert str(run) in capsys.readouterr().out
     config = json.loads((run / "config.json").read_text())
@@ -65,8 +83,26 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     rows = list(csv.DictReader(open(run / "progress.csv")))
     assert steps == [int(r["time/total_timesteps"]) for r in rows]
     # continue the same run to 128 steps: history kept, steps continue
-    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
-                 str(conf), "-n", "128", "--resume", str(run), "--save-freq", "32"]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "mappo",
+                "--env",
+                "SynAgent/DuoImitation-v0",
+                "-conf",
+                str(conf),
+                "-n",
+                "128",
+                "--resume",
+                str(run),
+                "--save-freq",
+                "32",
+            ]
+        )
+        == 0
+    )
     state = json.loads((latest_checkpoint(run) / "state.json").read_text())
     assert state["num_timesteps"] == 128
     first = list(csv.DictReader(open(run / "progress.0.csv")))
@@ -75,11 +111,16 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     assert int(second[-1]["time/total_timesteps"]) > int(first[-1]["time/total_timesteps"])
 
 
-@pytest.mark.parametrize("extra, message", [
-    ("  gamma_typo: 0.9", "field 'SynAgent/DuoImitation-v0.gamma_typo' = 0.9: unknown "
-     "hyperparameter"),
-    ("  callback: my.module.Callback", "not supported"),
-])
+@pytest.mark.parametrize(
+    "extra, message",
+    [
+        (
+            "  gamma_typo: 0.9",
+            "field 'SynAgent/DuoImitation-v0.gamma_typo' = 0.9: unknown hyperparameter",
+        ),
+        ("  callback: my.module.Callback", "not supported"),
+    ],
+)
 def test_bad_hyperparameters_are_named_with_their_file(agent_dataset, tmp_path, extra, message):
     conf = _conf(tmp_path, agent_dataset.root, extra)
     with pytest.raises(ValueError, match=message) as err:
@@ -92,8 +133,22 @@ def test_python_strings_are_never_evaluated(tmp_path):
     conf.write_text('default:\n  policy_kwargs: "dict(net_arch=[64])"\n')
     with pytest.raises(ValueError, match="not a Python string"):
         load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
-    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
-                 str(conf), "-f", str(tmp_path)]) == 2
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "mappo",
+                "--env",
+                "SynAgent/DuoImitation-v0",
+                "-conf",
+                str(conf),
+                "-f",
+                str(tmp_path),
+            ]
+        )
+        == 2
+    )
 
 
 def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys):
@@ -101,10 +156,37 @@ def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys)
 
     conf = _conf(tmp_path, agent_dataset.root)
     storage = f"sqlite:///{tmp_path / 'study.db'}"
-    assert main(["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf",
-                 str(conf), "-optimize", "--n-trials", "2", "-n", "64", "--sampler", "random",
-                 "--pruner", "median", "--storage", storage, "--study-name", "tiny",
-                 "--n-evaluations", "2", "-f", str(tmp_path)]) == 0
+    assert (
+        main(
+            [
+                "train",
+                "--algo",
+                "mappo",
+                "--env",
+                "SynAgent/DuoImitation-v0",
+                "-conf",
+                str(conf),
+                "-optimize",
+                "--n-trials",
+                "2",
+                "-n",
+                "64",
+                "--sampler",
+                "random",
+                "--pruner",
+                "median",
+                "--storage",
+                storage,
+                "--study-name",
+                "tiny",
+                "--n-evaluations",
+                "2",
+                "-f",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
     assert "2 trial(s)" in capsys.readouterr().out
     study = optuna.load_study(study_name="tiny", storage=storage)
     assert len(study.trials) == 2

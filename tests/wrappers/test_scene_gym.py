@@ -13,8 +13,11 @@ from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 
 
 def _make(root):
-    return CoopManipulationEnv(EnvConfig(str(root), n_agents=2, duplicate=True,
-                                         action_mode="residual", max_episode_steps=12))
+    return CoopManipulationEnv(
+        EnvConfig(
+            str(root), n_agents=2, duplicate=True, action_mode="residual", max_episode_steps=12
+        )
+    )
 
 
 def test_dummy_vecenv_of_scenes_matches_selfplay(agent_dataset):
@@ -41,11 +44,14 @@ def test_dummy_vecenv_of_scenes_matches_selfplay(agent_dataset):
             ended += 1
             for x, y in zip(ia, ib):
                 assert x["episode"]["l"] == y["episode"]["l"]
-                assert x["episode"]["r"] == np.float32(y["episode"]["r"]) or abs(
-                    x["episode"]["r"] - y["episode"]["r"]) < 1e-5
+                assert (
+                    x["episode"]["r"] == np.float32(y["episode"]["r"])
+                    or abs(x["episode"]["r"] - y["episode"]["r"]) < 1e-5
+                )
                 assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
-                np.testing.assert_allclose(x["terminal_observation"]["obs"],
-                                           y["terminal_observation"]["obs"], atol=1e-6)
+                np.testing.assert_allclose(
+                    x["terminal_observation"]["obs"], y["terminal_observation"]["obs"], atol=1e-6
+                )
     assert ended >= 2
     assert theirs.env_method("set_clips", [agent_dataset.names()[0]]) == [None, None]
     assert theirs.get_attr("clip_names") == [[agent_dataset.names()[0]]] * 2

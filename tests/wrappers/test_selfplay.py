@@ -13,8 +13,16 @@ from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 
 
 def _make(root, max_steps=None):
-    return CoopManipulationEnv(EnvConfig(str(root), n_agents=2, hands="none", duplicate=True,
-                                         action_mode="residual", max_episode_steps=max_steps))
+    return CoopManipulationEnv(
+        EnvConfig(
+            str(root),
+            n_agents=2,
+            hands="none",
+            duplicate=True,
+            action_mode="residual",
+            max_episode_steps=max_steps,
+        )
+    )
 
 
 @pytest.fixture()
@@ -33,8 +41,10 @@ def test_slots_spaces_and_ids(vec):
     assert vec.num_envs == 4
     vec.seed(0)
     obs = vec.reset()
-    assert obs["obs"].dtype == np.float32 and obs["obs"].shape == (4,) + \
-        vec.observation_space["obs"].shape
+    assert (
+        obs["obs"].dtype == np.float32
+        and obs["obs"].shape == (4,) + vec.observation_space["obs"].shape
+    )
     assert _inside(vec.observation_space, obs, 4)
     ids = obs["obs"][:, -2:]
     np.testing.assert_array_equal(ids, [[1, 0], [0, 1], [1, 0], [0, 1]])
@@ -53,7 +63,7 @@ def test_a_scene_ends_as_a_whole_with_terminal_observations(agent_dataset):
     vec.seed(1)
     vec.reset()
     total = np.zeros(2)
-    for step in range(3):
+    for _ in range(3):
         obs, rew, done, infos = vec.step(np.zeros((2,) + vec.action_space.shape, np.float32))
         total += rew
     assert done.all()
@@ -84,10 +94,12 @@ def test_seeded_runs_repeat_and_threads_change_nothing(agent_dataset):
 
 
 def test_attributes_and_methods_route_to_scenes(vec):
-    assert vec.get_attr("clip_names", indices=[0, 3]) == [vec.scenes[0].clip_names,
-                                                         vec.scenes[1].clip_names]
+    assert vec.get_attr("clip_names", indices=[0, 3]) == [
+        vec.scenes[0].clip_names,
+        vec.scenes[1].clip_names,
+    ]
     vec.set_attr("marker", 5, indices=[2])
-    assert getattr(vec.scenes[1], "marker") == 5 and not hasattr(vec.scenes[0], "marker")
+    assert vec.scenes[1].marker == 5 and not hasattr(vec.scenes[0], "marker")
     spaces = vec.env_method("action_space", "agent_0", indices=[1, 2])
     assert spaces[0] is vec.scenes[0].action_space("agent_0")
 

@@ -143,16 +143,45 @@ def mean_distance(a, b):
     out = np.zeros(n)
     for i in range(n):
         for j in range(m):
-            out[i] += np.sqrt((a[i, j, 0] - b[i, j, 0]) ** 2 + (a[i, j, 1] - b[i, j, 1]) ** 2
-                              + (a[i, j, 2] - b[i, j, 2]) ** 2)
+            out[i] += np.sqrt(
+                (a[i, j, 0] - b[i, j, 0]) ** 2
+                + (a[i, j, 1] - b[i, j, 1]) ** 2
+                + (a[i, j, 2] - b[i, j, 2]) ** 2
+            )
         out[i] /= m
     return out
 
 
 @njit(cache=True)
-def imitation_reward(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, opos, ropos, oquat,
-                     roquat, olin, rolin, oang, roang, labels, contact, joint_vel, forces,
-                     lam, near_object, w_contact, w_joint_vel, w_force):
+def imitation_reward(
+    pos,
+    rpos,
+    quat,
+    rquat,
+    lin,
+    rlin,
+    ang,
+    rang,
+    ig,
+    rig,
+    opos,
+    ropos,
+    oquat,
+    roquat,
+    olin,
+    rolin,
+    oang,
+    roang,
+    labels,
+    contact,
+    joint_vel,
+    forces,
+    lam,
+    near_object,
+    w_contact,
+    w_joint_vel,
+    w_force,
+):
     """All of the imitation reward in one pass: ``(N, 12)`` rows of ``[imitation, contact,
     energy, D_body_pos, D_body_rot, D_body_vel, D_body_angvel, D_object_pos, D_object_rot,
     D_object_vel, D_object_angvel, D_ig]`` (``lam``: the nine deviation weights in that order).
@@ -164,8 +193,17 @@ def imitation_reward(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, opos
     n = pos.shape[0]
     out = np.empty((n, 12))
     for i in range(n):
-        dev = (body[i, 0], body[i, 1], body[i, 2], body[i, 3], obj[0], obj[1], obj[2], obj[3],
-               body[i, 4])
+        dev = (
+            body[i, 0],
+            body[i, 1],
+            body[i, 2],
+            body[i, 3],
+            obj[0],
+            obj[1],
+            obj[2],
+            obj[3],
+            body[i, 4],
+        )
         total = 0.0
         for k in range(9):
             out[i, 3 + k] = dev[k]
@@ -177,8 +215,21 @@ def imitation_reward(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, opos
 
 
 @njit(cache=True)
-def first_termination(root_z, root_min, opos, ropos, object_limit, pos, rpos, body_limit,
-                      hand_labels, hand_contact, counter, hand_limit, imitation):
+def first_termination(
+    root_z,
+    root_min,
+    opos,
+    ropos,
+    object_limit,
+    pos,
+    rpos,
+    body_limit,
+    hand_labels,
+    hand_contact,
+    counter,
+    hand_limit,
+    imitation,
+):
     """The first rule that fires: 0 none, 1 root height, 2 object error, 3 body error, 4 hand
     contact (imitation task only for 3 and 4). Updates the hand-mismatch ``counter`` in place."""
     n = root_z.shape[0]
@@ -188,8 +239,9 @@ def first_termination(root_z, root_min, opos, ropos, object_limit, pos, rpos, bo
             code = 1
             break
     if code == 0:
-        d = np.sqrt((opos[0] - ropos[0]) ** 2 + (opos[1] - ropos[1]) ** 2
-                    + (opos[2] - ropos[2]) ** 2)
+        d = np.sqrt(
+            (opos[0] - ropos[0]) ** 2 + (opos[1] - ropos[1]) ** 2 + (opos[2] - ropos[2]) ** 2
+        )
         if d > object_limit:
             code = 2
     if not imitation:

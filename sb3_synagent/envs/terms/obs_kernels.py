@@ -14,8 +14,23 @@ import numpy as np
 from numba import njit
 
 # term codes, in the order of observations.OBSERVATION_TERMS
-(BODY_POS, BODY_ROT, BODY_VEL, BODY_ANGVEL, CONTACT, OBJECT, IG, REF_BODY_POS, REF_BODY_ROT,
- REF_OBJECT, REF_IG, DEV_BODY_POS, DEV_OBJECT, DEV_IG, TRAJECTORY) = range(15)
+(
+    BODY_POS,
+    BODY_ROT,
+    BODY_VEL,
+    BODY_ANGVEL,
+    CONTACT,
+    OBJECT,
+    IG,
+    REF_BODY_POS,
+    REF_BODY_ROT,
+    REF_OBJECT,
+    REF_IG,
+    DEV_BODY_POS,
+    DEV_OBJECT,
+    DEV_IG,
+    TRAJECTORY,
+) = range(15)
 
 
 @njit(cache=True)
@@ -48,8 +63,16 @@ def vectors(out, o, a, origin, c, s):
     """``3K`` columns: points ``a`` ``(N, K, 3)`` relative to each agent's origin."""
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
-            _turn(out, i, o + 3 * j, a[i, j, 0] - origin[i, 0], a[i, j, 1] - origin[i, 1],
-                  a[i, j, 2] - origin[i, 2], c[i], s[i])
+            _turn(
+                out,
+                i,
+                o + 3 * j,
+                a[i, j, 0] - origin[i, 0],
+                a[i, j, 1] - origin[i, 1],
+                a[i, j, 2] - origin[i, 2],
+                c[i],
+                s[i],
+            )
 
 
 @njit(cache=True)
@@ -57,8 +80,16 @@ def shared_points(out, o, p, origin, c, s):
     """``3K`` columns: the same points ``p`` ``(K, 3)`` relative to each agent's origin."""
     for i in range(c.shape[0]):
         for j in range(p.shape[0]):
-            _turn(out, i, o + 3 * j, p[j, 0] - origin[i, 0], p[j, 1] - origin[i, 1],
-                  p[j, 2] - origin[i, 2], c[i], s[i])
+            _turn(
+                out,
+                i,
+                o + 3 * j,
+                p[j, 0] - origin[i, 0],
+                p[j, 1] - origin[i, 1],
+                p[j, 2] - origin[i, 2],
+                c[i],
+                s[i],
+            )
 
 
 @njit(cache=True)
@@ -74,8 +105,16 @@ def diff(out, o, a, b, c, s):
     """``3K`` columns: ``a - b`` (both ``(N, K, 3)``)."""
     for i in range(a.shape[0]):
         for j in range(a.shape[1]):
-            _turn(out, i, o + 3 * j, a[i, j, 0] - b[i, j, 0], a[i, j, 1] - b[i, j, 1],
-                  a[i, j, 2] - b[i, j, 2], c[i], s[i])
+            _turn(
+                out,
+                i,
+                o + 3 * j,
+                a[i, j, 0] - b[i, j, 0],
+                a[i, j, 1] - b[i, j, 1],
+                a[i, j, 2] - b[i, j, 2],
+                c[i],
+                s[i],
+            )
 
 
 @njit(cache=True)
@@ -97,8 +136,16 @@ def rot6d(out, o, mats, c, s):
     for i in range(mats.shape[0]):
         for j in range(mats.shape[1]):
             for col in range(2):
-                _turn(out, i, o + 6 * j + 3 * col, mats[i, j, 0, col], mats[i, j, 1, col],
-                      mats[i, j, 2, col], c[i], s[i])
+                _turn(
+                    out,
+                    i,
+                    o + 6 * j + 3 * col,
+                    mats[i, j, 0, col],
+                    mats[i, j, 1, col],
+                    mats[i, j, 2, col],
+                    c[i],
+                    s[i],
+                )
 
 
 @njit(cache=True)
@@ -108,13 +155,24 @@ def _relative(out, i, o, target, current, c, s):
     m = np.empty((3, 3))
     for r in range(3):
         for q in range(3):
-            m[r, q] = (target[r, 0] * current[q, 0] + target[r, 1] * current[q, 1]
-                       + target[r, 2] * current[q, 2])
+            m[r, q] = (
+                target[r, 0] * current[q, 0]
+                + target[r, 1] * current[q, 1]
+                + target[r, 2] * current[q, 2]
+            )
     for col in range(2):  # column col of Y^T M Y: Y^T applied to (M Y)[:, col]
         yc0 = c if col == 0 else -s
         yc1 = s if col == 0 else c
-        _turn(out, i, o + 3 * col, m[0, 0] * yc0 + m[0, 1] * yc1,
-              m[1, 0] * yc0 + m[1, 1] * yc1, m[2, 0] * yc0 + m[2, 1] * yc1, c, s)
+        _turn(
+            out,
+            i,
+            o + 3 * col,
+            m[0, 0] * yc0 + m[0, 1] * yc1,
+            m[1, 0] * yc0 + m[1, 1] * yc1,
+            m[2, 0] * yc0 + m[2, 1] * yc1,
+            c,
+            s,
+        )
 
 
 @njit(cache=True)
@@ -139,8 +197,16 @@ def object_state(out, o, pos, mat, lin, ang, origin, c, s):
     """15 columns: the object's position, first two rotation columns, linear and angular
     velocity (``pos``, ``lin``, ``ang``: ``(3,)``, ``mat``: ``(3, 3)``)."""
     for i in range(c.shape[0]):
-        _turn(out, i, o, pos[0] - origin[i, 0], pos[1] - origin[i, 1], pos[2] - origin[i, 2],
-              c[i], s[i])
+        _turn(
+            out,
+            i,
+            o,
+            pos[0] - origin[i, 0],
+            pos[1] - origin[i, 1],
+            pos[2] - origin[i, 2],
+            c[i],
+            s[i],
+        )
         _turn(out, i, o + 3, mat[0, 0], mat[1, 0], mat[2, 0], c[i], s[i])
         _turn(out, i, o + 6, mat[0, 1], mat[1, 1], mat[2, 1], c[i], s[i])
         _turn(out, i, o + 9, lin[0], lin[1], lin[2], c[i], s[i])
@@ -152,8 +218,16 @@ def ref_object(out, o, next_pos, next_mat, mat, origin, c, s):
     """9 columns: the next reference object position, and the rotation to it from the current
     one."""
     for i in range(c.shape[0]):
-        _turn(out, i, o, next_pos[0] - origin[i, 0], next_pos[1] - origin[i, 1],
-              next_pos[2] - origin[i, 2], c[i], s[i])
+        _turn(
+            out,
+            i,
+            o,
+            next_pos[0] - origin[i, 0],
+            next_pos[1] - origin[i, 1],
+            next_pos[2] - origin[i, 2],
+            c[i],
+            s[i],
+        )
         _relative(out, i, o + 3, next_mat, mat, c[i], s[i])
 
 
@@ -165,9 +239,32 @@ def free_vector(out, o, a, b, c, s):
 
 
 @njit(cache=True)
-def compose(codes, widths, out, pos, quat, mat, lin, ang, touch, opos, omat, olin, oang, ig,
-            ref_pos, ref_opos, ref_ig, next_pos, next_mat, next_opos, next_omat, next_ig,
-            traj, decay):
+def compose(
+    codes,
+    widths,
+    out,
+    pos,
+    quat,
+    mat,
+    lin,
+    ang,
+    touch,
+    opos,
+    omat,
+    olin,
+    oang,
+    ig,
+    ref_pos,
+    ref_opos,
+    ref_ig,
+    next_pos,
+    next_mat,
+    next_opos,
+    next_omat,
+    next_ig,
+    traj,
+    decay,
+):
     """Fill ``out`` ``(N, sum(widths))`` with the terms ``codes`` in order."""
     origin, c, s = heading(pos[:, 0], quat[:, 0])
     o = 0

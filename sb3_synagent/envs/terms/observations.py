@@ -92,53 +92,99 @@ class ObsTerm:
 
 
 OBSERVATION_TERMS: dict[str, ObsTerm] = {
-    "body_pos": ObsTerm(k.BODY_POS, "body positions relative to the agent's root on the "
-                        "ground", per_body=3),
-    "body_rot": ObsTerm(k.BODY_ROT, "body orientations (first two matrix columns)",
-                        per_body=6),
+    "body_pos": ObsTerm(
+        k.BODY_POS, "body positions relative to the agent's root on the ground", per_body=3
+    ),
+    "body_rot": ObsTerm(k.BODY_ROT, "body orientations (first two matrix columns)", per_body=6),
     "body_vel": ObsTerm(k.BODY_VEL, "body linear velocities", per_body=3),
     "body_angvel": ObsTerm(k.BODY_ANGVEL, "body angular velocities", per_body=3),
     "contact": ObsTerm(k.CONTACT, "0/1 contact with the object", per_body=1),
-    "object": ObsTerm(k.OBJECT, "object position, orientation (6), linear and angular "
-                      "velocity", fixed=15),
-    "ig": ObsTerm(k.IG, "encoded vectors from each body to the nearest object surface point",
-                  per_body=3),
-    "ref_body_pos": ObsTerm(k.REF_BODY_POS, "next reference body positions relative to the "
-                            "current simulated root", per_body=3, needs=("next_body_pos",)),
-    "ref_body_rot": ObsTerm(k.REF_BODY_ROT, "rotation from each simulated body to its next "
-                            "reference orientation", per_body=6, needs=("next_body_quat",)),
-    "ref_object": ObsTerm(k.REF_OBJECT, "next reference object position, and the rotation to "
-                          "it from the current", fixed=9,
-                          needs=("next_object_pos", "next_object_quat")),
-    "ref_ig": ObsTerm(k.REF_IG, "the reference interaction graph one step ahead, encoded",
-                      per_body=3, needs=("next_ig",)),
-    "dev_body_pos": ObsTerm(k.DEV_BODY_POS, "simulated minus reference body positions "
-                            "(current step)", per_body=3, needs=("ref_body_pos",)),
-    "dev_object": ObsTerm(k.DEV_OBJECT, "simulated minus reference object position", fixed=3,
-                          needs=("ref_object_pos",)),
-    "dev_ig": ObsTerm(k.DEV_IG, "simulated minus reference interaction graph", per_body=3,
-                      needs=("ref_ig",)),
-    "trajectory": ObsTerm(k.TRAJECTORY, "the next T target object positions relative to each "
-                          "agent", per_point=3, needs=("traj",)),
+    "object": ObsTerm(
+        k.OBJECT, "object position, orientation (6), linear and angular velocity", fixed=15
+    ),
+    "ig": ObsTerm(
+        k.IG, "encoded vectors from each body to the nearest object surface point", per_body=3
+    ),
+    "ref_body_pos": ObsTerm(
+        k.REF_BODY_POS,
+        "next reference body positions relative to the current simulated root",
+        per_body=3,
+        needs=("next_body_pos",),
+    ),
+    "ref_body_rot": ObsTerm(
+        k.REF_BODY_ROT,
+        "rotation from each simulated body to its next reference orientation",
+        per_body=6,
+        needs=("next_body_quat",),
+    ),
+    "ref_object": ObsTerm(
+        k.REF_OBJECT,
+        "next reference object position, and the rotation to it from the current",
+        fixed=9,
+        needs=("next_object_pos", "next_object_quat"),
+    ),
+    "ref_ig": ObsTerm(
+        k.REF_IG,
+        "the reference interaction graph one step ahead, encoded",
+        per_body=3,
+        needs=("next_ig",),
+    ),
+    "dev_body_pos": ObsTerm(
+        k.DEV_BODY_POS,
+        "simulated minus reference body positions (current step)",
+        per_body=3,
+        needs=("ref_body_pos",),
+    ),
+    "dev_object": ObsTerm(
+        k.DEV_OBJECT,
+        "simulated minus reference object position",
+        fixed=3,
+        needs=("ref_object_pos",),
+    ),
+    "dev_ig": ObsTerm(
+        k.DEV_IG, "simulated minus reference interaction graph", per_body=3, needs=("ref_ig",)
+    ),
+    "trajectory": ObsTerm(
+        k.TRAJECTORY,
+        "the next T target object positions relative to each agent",
+        per_point=3,
+        needs=("traj",),
+    ),
 }
 AGENT_TERMS = ("body_pos", "body_rot", "body_vel", "body_angvel", "contact")
 OBJECT_TERMS = ("object", "ig")
-IMITATION_OBS = AGENT_TERMS + OBJECT_TERMS + (
-    "ref_body_pos", "ref_body_rot", "ref_object", "ref_ig", "dev_body_pos", "dev_object",
-    "dev_ig")
+IMITATION_OBS = (
+    AGENT_TERMS
+    + OBJECT_TERMS
+    + (
+        "ref_body_pos",
+        "ref_body_rot",
+        "ref_object",
+        "ref_ig",
+        "dev_body_pos",
+        "dev_object",
+        "dev_ig",
+    )
+)
 TRAJECTORY_OBS = AGENT_TERMS + OBJECT_TERMS + ("trajectory",)
 
 _MATRICES = ("body", "object", "next_body", "next_object")
 # the context arrays of the compiled pass after the simulated state, their ndim, and the
 # terms that read them (an empty stand-in goes where no named term does)
-_OPTIONAL = (("body", 4, (k.BODY_ROT, k.REF_BODY_ROT)), ("object", 2, (k.OBJECT, k.REF_OBJECT)),
-             ("ref_body_pos", 3, (k.DEV_BODY_POS,)), ("ref_object_pos", 1, (k.DEV_OBJECT,)),
-             ("ref_ig", 3, (k.DEV_IG,)), ("next_body_pos", 3, (k.REF_BODY_POS,)),
-             ("next_body", 4, (k.REF_BODY_ROT,)), ("next_object_pos", 1, (k.REF_OBJECT,)),
-             ("next_object", 2, (k.REF_OBJECT,)), ("next_ig", 3, (k.REF_IG,)),
-             ("traj", 2, (k.TRAJECTORY,)))
-_EMPTY = {1: np.zeros(0), 2: np.zeros((0, 3)), 3: np.zeros((0, 0, 3)),
-          4: np.zeros((0, 0, 3, 3))}
+_OPTIONAL = (
+    ("body", 4, (k.BODY_ROT, k.REF_BODY_ROT)),
+    ("object", 2, (k.OBJECT, k.REF_OBJECT)),
+    ("ref_body_pos", 3, (k.DEV_BODY_POS,)),
+    ("ref_object_pos", 1, (k.DEV_OBJECT,)),
+    ("ref_ig", 3, (k.DEV_IG,)),
+    ("next_body_pos", 3, (k.REF_BODY_POS,)),
+    ("next_body", 4, (k.REF_BODY_ROT,)),
+    ("next_object_pos", 1, (k.REF_OBJECT,)),
+    ("next_object", 2, (k.REF_OBJECT,)),
+    ("next_ig", 3, (k.REF_IG,)),
+    ("traj", 2, (k.TRAJECTORY,)),
+)
+_EMPTY = {1: np.zeros(0), 2: np.zeros((0, 3)), 3: np.zeros((0, 0, 3)), 4: np.zeros((0, 0, 3, 3))}
 
 
 @functools.lru_cache(maxsize=64)
@@ -146,8 +192,9 @@ def _plan(names: tuple[str, ...]) -> tuple[list[ObsTerm], np.ndarray, tuple[bool
     """The terms of ``names``, their codes and which optional arrays they read."""
     unknown = [n for n in names if n not in OBSERVATION_TERMS]
     if unknown:
-        raise KeyError(f"unknown observation term '{unknown[0]}'; known: "
-                       f"{', '.join(OBSERVATION_TERMS)}")
+        raise KeyError(
+            f"unknown observation term '{unknown[0]}'; known: {', '.join(OBSERVATION_TERMS)}"
+        )
     terms = [OBSERVATION_TERMS[n] for n in names]
     codes = {t.code for t in terms}
     used = tuple(bool(codes & set(readers)) for _, _, readers in _OPTIONAL)
@@ -165,16 +212,35 @@ def compose(ctx: ObsContext, names: tuple[str, ...], dtype=np.float32) -> np.nda
     terms, codes, used = _plan(tuple(names))
     missing = sorted({f for t in terms for f in t.needs if not _present(ctx, f)})
     if missing:
-        raise ValueError(f"observation terms {list(names)} need '{missing[0]}' in the context "
-                         "(the reference of the imitation task, or the trajectory)")
+        raise ValueError(
+            f"observation terms {list(names)} need '{missing[0]}' in the context "
+            "(the reference of the imitation task, or the trajectory)"
+        )
     n, b = ctx.body_pos.shape[:2]
     n_points = 0 if ctx.traj is None else len(ctx.traj)
     widths = np.array([t.width(b, n_points) for t in terms], np.int64)
     out = np.empty((n, int(widths.sum())), dtype)
-    optional = [(ctx.mat(name) if name in _MATRICES else getattr(ctx, name)) if use
-                else _EMPTY[ndim] for (name, ndim, _), use in zip(_OPTIONAL, used)]
+    optional = [
+        (ctx.mat(name) if name in _MATRICES else getattr(ctx, name)) if use else _EMPTY[ndim]
+        for (name, ndim, _), use in zip(_OPTIONAL, used)
+    ]
     body_mat, object_mat, *rest = optional
-    k.compose(codes, widths, out, ctx.body_pos, ctx.body_quat, body_mat, ctx.body_linvel,
-              ctx.body_angvel, ctx.contact, ctx.object_pos, object_mat, ctx.object_linvel,
-              ctx.object_angvel, ctx.ig, *rest, IG_DECAY)
+    k.compose(
+        codes,
+        widths,
+        out,
+        ctx.body_pos,
+        ctx.body_quat,
+        body_mat,
+        ctx.body_linvel,
+        ctx.body_angvel,
+        ctx.contact,
+        ctx.object_pos,
+        object_mat,
+        ctx.object_linvel,
+        ctx.object_angvel,
+        ctx.ig,
+        *rest,
+        IG_DECAY,
+    )
     return out

@@ -16,14 +16,30 @@ import numpy as np
 from sb3_synagent.common.schema import NonNegativeFloat
 from sb3_synagent.envs.terms import kernels
 
-
 #: The deviations, in the order the compiled reward reports them.
-DEVIATION_NAMES = ("body_pos", "body_rot", "body_vel", "body_angvel", "object_pos",
-                   "object_rot", "object_vel", "object_angvel", "ig")
+DEVIATION_NAMES = (
+    "body_pos",
+    "body_rot",
+    "body_vel",
+    "body_angvel",
+    "object_pos",
+    "object_rot",
+    "object_vel",
+    "object_angvel",
+    "ig",
+)
 #: ``lambda_k`` per deviation when a config names none.
-DEFAULT_DEVIATION = {"body_pos": 20.0, "body_rot": 2.0, "body_vel": 0.05, "body_angvel": 0.005,
-                     "object_pos": 20.0, "object_rot": 2.0, "object_vel": 0.1,
-                     "object_angvel": 0.01, "ig": 20.0}
+DEFAULT_DEVIATION = {
+    "body_pos": 20.0,
+    "body_rot": 2.0,
+    "body_vel": 0.05,
+    "body_angvel": 0.005,
+    "object_pos": 20.0,
+    "object_rot": 2.0,
+    "object_vel": 0.1,
+    "object_angvel": 0.01,
+    "ig": 20.0,
+}
 
 
 @dataclass(frozen=True)
@@ -40,8 +56,7 @@ class RewardWeights:
     :param near_object: bodies near the object weigh more in ``body_pos``: ``exp(-k d)``
     """
 
-    deviation: dict[str, NonNegativeFloat] = field(
-        default_factory=lambda: dict(DEFAULT_DEVIATION))
+    deviation: dict[str, NonNegativeFloat] = field(default_factory=lambda: dict(DEFAULT_DEVIATION))
     contact: NonNegativeFloat = 2.0
     joint_vel: NonNegativeFloat = 0.002
     force: NonNegativeFloat = 1e-4
@@ -51,8 +66,10 @@ class RewardWeights:
     def __post_init__(self):
         unknown = sorted(set(self.deviation) - set(DEVIATION_NAMES))
         if unknown:
-            raise ValueError(f"field 'deviation.{unknown[0]}' is not a deviation (known: "
-                             f"{', '.join(DEVIATION_NAMES)})")
+            raise ValueError(
+                f"field 'deviation.{unknown[0]}' is not a deviation (known: "
+                f"{', '.join(DEVIATION_NAMES)})"
+            )
         object.__setattr__(self, "deviation", {**DEFAULT_DEVIATION, **self.deviation})
 
 
@@ -67,8 +84,9 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 4 * np.arcsin(np.minimum(0.5 * chord, 1.0))
 
 
-def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
-                         near_object: float) -> dict[str, np.ndarray]:
+def imitation_deviations(
+    sim: dict[str, np.ndarray], ref: dict[str, np.ndarray], near_object: float
+) -> dict[str, np.ndarray]:
     """Every deviation ``D_k`` (each ``(N,)``) in one batch.
 
     Squared errors, averaged over bodies; body positions are weighted ``0.5 / B + 0.5 *
@@ -81,16 +99,39 @@ def imitation_deviations(sim: dict[str, np.ndarray], ref: dict[str, np.ndarray],
     """
     n = sim["body_pos"].shape[0]
     body = kernels.body_deviations(
-        sim["body_pos"], ref["body_pos"], sim["body_quat"], ref["body_quat"], sim["body_linvel"],
-        ref["body_linvel"], sim["body_angvel"], ref["body_angvel"], sim["ig"], ref["ig"],
-        near_object)
+        sim["body_pos"],
+        ref["body_pos"],
+        sim["body_quat"],
+        ref["body_quat"],
+        sim["body_linvel"],
+        ref["body_linvel"],
+        sim["body_angvel"],
+        ref["body_angvel"],
+        sim["ig"],
+        ref["ig"],
+        near_object,
+    )
     obj = kernels.object_deviations(
-        sim["object_pos"], ref["object_pos"], sim["object_quat"], ref["object_quat"],
-        sim["object_linvel"], ref["object_linvel"], sim["object_angvel"], ref["object_angvel"])
-    return {"body_pos": body[:, 0], "body_rot": body[:, 1], "body_vel": body[:, 2],
-            "body_angvel": body[:, 3], "object_pos": np.full(n, obj[0]),
-            "object_rot": np.full(n, obj[1]), "object_vel": np.full(n, obj[2]),
-            "object_angvel": np.full(n, obj[3]), "ig": body[:, 4]}
+        sim["object_pos"],
+        ref["object_pos"],
+        sim["object_quat"],
+        ref["object_quat"],
+        sim["object_linvel"],
+        ref["object_linvel"],
+        sim["object_angvel"],
+        ref["object_angvel"],
+    )
+    return {
+        "body_pos": body[:, 0],
+        "body_rot": body[:, 1],
+        "body_vel": body[:, 2],
+        "body_angvel": body[:, 3],
+        "object_pos": np.full(n, obj[0]),
+        "object_rot": np.full(n, obj[1]),
+        "object_vel": np.full(n, obj[2]),
+        "object_angvel": np.full(n, obj[3]),
+        "ig": body[:, 4],
+    }
 
 
 def imitation_factor(dev: dict[str, np.ndarray], weights: RewardWeights) -> np.ndarray:
@@ -108,15 +149,15 @@ def contact_factor(labels: np.ndarray, contact: np.ndarray, weight: float) -> np
     return np.exp(-weight * kernels.contact_mismatch(labels, contact))
 
 
-def energy_factor(joint_vel: np.ndarray, forces: np.ndarray, weights: RewardWeights
-                  ) -> np.ndarray:
+def energy_factor(joint_vel: np.ndarray, forces: np.ndarray, weights: RewardWeights) -> np.ndarray:
     """``exp(-lambda_v mean|qdot| - lambda_f max f)``; ``joint_vel`` ``(N, J)``, ``forces``
     ``(N, B)`` newtons."""
     mean, peak = kernels.effort(joint_vel, forces)
     return np.exp(-weights.joint_vel * mean - weights.force * peak)
 
 
-def trajectory_factor(object_pos: np.ndarray, target: np.ndarray, weight: float, n: int
-                      ) -> np.ndarray:
+def trajectory_factor(
+    object_pos: np.ndarray, target: np.ndarray, weight: float, n: int
+) -> np.ndarray:
     """``exp(-lambda |p_o - p_target|)``, the same for all ``n`` agents."""
     return np.full(n, np.exp(-weight * np.linalg.norm(object_pos - target)))

@@ -45,8 +45,9 @@ def root_too_low(root_pos: np.ndarray, limit: float) -> np.ndarray:
     return root_pos[:, 2] < limit
 
 
-def hand_mismatch(labels: np.ndarray, contact: np.ndarray, counter: np.ndarray, limit: int
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def hand_mismatch(
+    labels: np.ndarray, contact: np.ndarray, counter: np.ndarray, limit: int
+) -> tuple[np.ndarray, np.ndarray]:
     """Count consecutive frames where some hand labelled +1 is not in contact.
 
     :param labels: ``(N, H)`` reference labels of the hand bodies; ``contact``: ``(N, H)`` 0/1

@@ -24,23 +24,35 @@ from sb3_synagent.motion.units import UNITS, check_plausible, scale_clip
 from sb3_synagent.objects.catalogue import CATALOGUE
 
 __all__ = [
-    "ImportReport", "NothingImported", "PickleNotAllowedError", "import_core4d", "import_intermimic",
-    "import_omomo_raw", "read_core4d_sequence", "read_intermimic", "read_omomo_raw",
+    "ImportReport",
+    "NothingImported",
+    "PickleNotAllowedError",
+    "import_core4d",
+    "import_intermimic",
+    "import_omomo_raw",
+    "read_core4d_sequence",
+    "read_intermimic",
+    "read_omomo_raw",
 ]
 
 _MESH_SUFFIXES = (".obj", ".stl", ".ply")
 
 
 def _find_mesh(objects_dir: Path, name: str) -> Path | None:
-    for cand in (objects_dir / name / f"{name}.obj", objects_dir / f"{name}.obj",
-                 objects_dir / f"{name}_cleaned_simplified.obj", objects_dir / f"{name}_m.obj"):
+    for cand in (
+        objects_dir / name / f"{name}.obj",
+        objects_dir / f"{name}.obj",
+        objects_dir / f"{name}_cleaned_simplified.obj",
+        objects_dir / f"{name}_m.obj",
+    ):
         if cand.exists():
             return cand
     return None
 
 
-def _copy_object(ds: Dataset, objects_dir: Path | None, name: str, scale: float = 1.0,
-                 catalogue: bool = False) -> bool:
+def _copy_object(
+    ds: Dataset, objects_dir: Path | None, name: str, scale: float = 1.0, catalogue: bool = False
+) -> bool:
     """Put object ``name`` in the dataset's table (copying its mesh/points from
     ``objects_dir``, or, only with ``catalogue``, the procedural catalogue object of that
     name); False if it is found in neither."""
@@ -83,10 +95,12 @@ def _objects_folder(objects_dir: str | Path | None, catalogue: bool) -> Path | N
     ``catalogue``) real clips would have no object to bind to."""
     if objects_dir is None:
         if not catalogue:
-            raise ValueError("no --objects folder: real clips need their own object meshes "
-                             "(give --objects FOLDER), or pass --catalogue-objects to bind "
-                             "each object name to the procedural catalogue object of that "
-                             "name (a different shape than the real one)")
+            raise ValueError(
+                "no --objects folder: real clips need their own object meshes "
+                "(give --objects FOLDER), or pass --catalogue-objects to bind "
+                "each object name to the procedural catalogue object of that "
+                "name (a different shape than the real one)"
+            )
         return None
     folder = Path(objects_dir)
     if not folder.is_dir():
@@ -98,16 +112,19 @@ def _object_names(objects_dir: Path | None, catalogue: bool = False) -> set[str]
     names = set(CATALOGUE) if catalogue else set()
     if objects_dir is not None and objects_dir.is_dir():
         for p in objects_dir.iterdir():
-            if p.is_dir() and (any((p / f"{p.name}{s}").exists() for s in _MESH_SUFFIXES)
-                               or (p / "sample_points.npy").exists()):
+            if p.is_dir() and (
+                any((p / f"{p.name}{s}").exists() for s in _MESH_SUFFIXES)
+                or (p / "sample_points.npy").exists()
+            ):
                 names.add(p.name)
             elif p.suffix in _MESH_SUFFIXES:
                 names.add(p.stem.removesuffix("_cleaned_simplified").removesuffix("_m"))
     return names
 
 
-def _finish(ds: Dataset, report: ImportReport, objects_dir: Path | None,
-            catalogue: bool = False) -> ImportReport:
+def _finish(
+    ds: Dataset, report: ImportReport, objects_dir: Path | None, catalogue: bool = False
+) -> ImportReport:
     kept = []
     for clip in report.clips:
         if _copy_object(ds, objects_dir, clip.object_name, catalogue=catalogue):
@@ -115,8 +132,9 @@ def _finish(ds: Dataset, report: ImportReport, objects_dir: Path | None,
             kept.append(clip)
             report.objects[clip.name] = _object_source(ds.objects[clip.object_name])
         else:
-            report.failures.append((clip.name, f"field 'object': unknown object "
-                                    f"'{clip.object_name}'"))
+            report.failures.append(
+                (clip.name, f"field 'object': unknown object '{clip.object_name}'")
+            )
     report.clips = kept
     if not kept:
         raise NothingImported(report)
@@ -160,10 +178,17 @@ def _checked(read: Callable[[Any], list[Clip]], unit: str) -> Callable[[Any], li
     return wrapped
 
 
-def import_intermimic(src: str | Path, out: str | Path, objects_dir: str | Path | None = None,
-                      fps: float = 30.0, strict: bool = False, progress: bool = False,
-                      catalogue: bool = False, overwrite: bool = False, unit: str = "m"
-                      ) -> ImportReport:
+def import_intermimic(
+    src: str | Path,
+    out: str | Path,
+    objects_dir: str | Path | None = None,
+    fps: float = 30.0,
+    strict: bool = False,
+    progress: bool = False,
+    catalogue: bool = False,
+    overwrite: bool = False,
+    unit: str = "m",
+) -> ImportReport:
     """InterMimic ``.pt`` clips (a file or a folder) into a new dataset at ``out``.
 
     :param objects_dir: the objects' meshes (required unless ``catalogue``)
@@ -176,26 +201,50 @@ def import_intermimic(src: str | Path, out: str | Path, objects_dir: str | Path 
     files = _sources(src, "*.pt")
     read = _checked(lambda p: [read_intermimic(p, known, fps)], unit)
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(root, name=Path(out).name, created_by=provenance(
-            importer="intermimic", source=str(src.resolve()), fps=fps, strict=strict,
-            unit=unit, catalogue_objects=catalogue))
+        ds = Dataset.create(
+            root,
+            name=Path(out).name,
+            created_by=provenance(
+                importer="intermimic",
+                source=str(src.resolve()),
+                fps=fps,
+                strict=strict,
+                unit=unit,
+                catalogue_objects=catalogue,
+            ),
+        )
         report = _finish(ds, import_many(files, read, strict, progress), objects, catalogue)
     return report
 
 
-def import_omomo_raw(src: str | Path, out: str | Path, objects_dir: str | Path | None = None,
-                     allow_pickle: bool = False, strict: bool = False, progress: bool = False,
-                     catalogue: bool = False, overwrite: bool = False, unit: str = "m"
-                     ) -> ImportReport:
+def import_omomo_raw(
+    src: str | Path,
+    out: str | Path,
+    objects_dir: str | Path | None = None,
+    allow_pickle: bool = False,
+    strict: bool = False,
+    progress: bool = False,
+    catalogue: bool = False,
+    overwrite: bool = False,
+    unit: str = "m",
+) -> ImportReport:
     """OMOMO joblib file(s) into a new dataset; object meshes are stored scaled."""
     src = Path(src)
     objects = _objects_folder(objects_dir, catalogue)
     known = _object_names(objects, catalogue)
     files = _sources(src, "*.p")
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(root, name=Path(out).name, created_by=provenance(
-            importer="omomo_raw", source=str(src.resolve()), strict=strict, unit=unit,
-            catalogue_objects=catalogue))
+        ds = Dataset.create(
+            root,
+            name=Path(out).name,
+            created_by=provenance(
+                importer="omomo_raw",
+                source=str(src.resolve()),
+                strict=strict,
+                unit=unit,
+                catalogue_objects=catalogue,
+            ),
+        )
 
         def points(name: str, scale: float) -> np.ndarray:
             _copy_object(ds, objects, name, scale, catalogue)
@@ -214,28 +263,54 @@ def import_omomo_raw(src: str | Path, out: str | Path, objects_dir: str | Path |
     return report
 
 
-def import_core4d(src: str | Path, out: str | Path, fps: float, up_axis: str,
-                  object_name: str, objects_dir: str | Path | None = None,
-                  allow_pickle: bool = False, strict: bool = False, progress: bool = False,
-                  catalogue: bool = False, overwrite: bool = False, unit: str = "m"
-                  ) -> ImportReport:
+def import_core4d(
+    src: str | Path,
+    out: str | Path,
+    fps: float,
+    up_axis: str,
+    object_name: str,
+    objects_dir: str | Path | None = None,
+    allow_pickle: bool = False,
+    strict: bool = False,
+    progress: bool = False,
+    catalogue: bool = False,
+    overwrite: bool = False,
+    unit: str = "m",
+) -> ImportReport:
     """CORE4D sequence folder(s) (a folder of them, or one) into a new dataset."""
     src = Path(src)
     objects = _objects_folder(objects_dir, catalogue)
     if not src.is_dir():
         raise FileNotFoundError(f"{src}: no such folder of CORE4D sequences")
-    folders = [src] if (src / "person1_poses.npz").exists() else sorted(
-        p for p in src.iterdir() if p.is_dir())
+    folders = (
+        [src]
+        if (src / "person1_poses.npz").exists()
+        else sorted(p for p in src.iterdir() if p.is_dir())
+    )
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(root, name=Path(out).name, created_by=provenance(
-            importer="core4d", source=str(src.resolve()), fps=fps, up_axis=up_axis,
-            object=object_name, strict=strict, unit=unit, catalogue_objects=catalogue))
+        ds = Dataset.create(
+            root,
+            name=Path(out).name,
+            created_by=provenance(
+                importer="core4d",
+                source=str(src.resolve()),
+                fps=fps,
+                up_axis=up_axis,
+                object=object_name,
+                strict=strict,
+                unit=unit,
+                catalogue_objects=catalogue,
+            ),
+        )
         if not _copy_object(ds, objects, object_name, catalogue=catalogue):
-            raise KeyError(f"unknown object '{object_name}': not found in {objects} (give "
-                           "--objects with its mesh, or --catalogue-objects for a catalogue "
-                           "name)")
+            raise KeyError(
+                f"unknown object '{object_name}': not found in {objects} (give "
+                "--objects with its mesh, or --catalogue-objects for a catalogue "
+                "name)"
+            )
         pts = ds.object_asset(object_name).surface_points
-        read = _checked(lambda f: [read_core4d_sequence(f, fps, up_axis, object_name, pts,
-                                                        allow_pickle)], unit)
+        read = _checked(
+            lambda f: [read_core4d_sequence(f, fps, up_axis, object_name, pts, allow_pickle)], unit
+        )
         report = _finish(ds, import_many(folders, read, strict, progress), objects, catalogue)
     return report

@@ -29,7 +29,8 @@ def require_pickle_opt_in(path: Path, allow_pickle: bool, what: str) -> None:
         raise PickleNotAllowedError(
             f"{path}: {what} files are Python pickles, and unpickling runs code from the file. "
             "Pass allow_pickle=True (CLI: --allow-pickle) only for files from a source you "
-            "trust.")
+            "trust."
+        )
 
 
 @dataclass
@@ -50,14 +51,20 @@ class ImportReport:
         by_source: dict[str, list[str]] = {}
         for clip, source in self.objects.items():
             by_source.setdefault(source, []).append(clip)
-        lines += [f"  object {source}: {len(names)} clip(s)"
-                  for source, names in sorted(by_source.items())]
+        lines += [
+            f"  object {source}: {len(names)} clip(s)"
+            for source, names in sorted(by_source.items())
+        ]
         lines += [f"  skipped {src}: {why}" for src, why in self.failures]
         return "\n".join(lines)
 
 
-def import_many(sources: Iterable[Any], read: Callable[[Any], list[Clip]],
-                strict: bool = False, progress: bool = False) -> ImportReport:
+def import_many(
+    sources: Iterable[Any],
+    read: Callable[[Any], list[Clip]],
+    strict: bool = False,
+    progress: bool = False,
+) -> ImportReport:
     """Apply ``read`` to each source, collecting clips and the reason for each failure."""
     report = ImportReport()
     items = list(sources)
@@ -78,8 +85,7 @@ def import_many(sources: Iterable[Any], read: Callable[[Any], list[Clip]],
     return report
 
 
-def field_array(source: Any, data: dict, key: str, shape: tuple, dtype=np.float64
-                ) -> np.ndarray:
+def field_array(source: Any, data: dict, key: str, shape: tuple, dtype=np.float64) -> np.ndarray:
     """``data[key]`` as an array of ``shape`` (None = any size), finite, or a clear error."""
     if key not in data:
         raise MotionFormatError(source, key, "missing")

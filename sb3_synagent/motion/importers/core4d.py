@@ -51,13 +51,15 @@ def _load_person(path: Path, allow_pickle: bool) -> dict[str, Any]:
     return data
 
 
-def _person(path: Path, data: dict, n: int | None, world: np.ndarray
-            ) -> tuple[np.ndarray, np.ndarray]:
+def _person(
+    path: Path, data: dict, n: int | None, world: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     transl = field_array(path, data, "transl", (n, 3))
     n = transl.shape[0]
     orient = field_array(path, data, "global_orient", (n, 3))
-    body = field_array(path, data, "body_pose", (n, None) if np.ndim(data.get("body_pose")) == 2
-                       else (n, 21, 3)).reshape(n, -1)
+    body = field_array(
+        path, data, "body_pose", (n, None) if np.ndim(data.get("body_pose")) == 2 else (n, 21, 3)
+    ).reshape(n, -1)
     if body.shape[1] != 63:
         raise MotionFormatError(path, "body_pose", f"expected 21 x 3 values, got {body.shape[1]}")
     joints = field_array(path, data, "joints", (n, None, 3))
@@ -72,9 +74,15 @@ def _person(path: Path, data: dict, n: int | None, world: np.ndarray
     return pos, rot
 
 
-def read_core4d_sequence(folder: str | Path, fps: float, up_axis: str, object_name: str,
-                         surface_points: np.ndarray | None = None, allow_pickle: bool = False,
-                         object_pose_file: str = "object_poses.npy") -> Clip:
+def read_core4d_sequence(
+    folder: str | Path,
+    fps: float,
+    up_axis: str,
+    object_name: str,
+    surface_points: np.ndarray | None = None,
+    allow_pickle: bool = False,
+    object_pose_file: str = "object_poses.npy",
+) -> Clip:
     """One CORE4D sequence folder as a two-person clip.
 
     :param fps: the recording's frame rate (CORE4D does not document it)
@@ -111,12 +119,30 @@ def read_core4d_sequence(folder: str | Path, fps: float, up_axis: str, object_na
         if surface_points is None:
             labels = np.zeros(pos.shape[:2], np.int8)
         else:
-            labels = labels_from_distance(surface_distances(pos, obj_pos, obj_quat,
-                                                            surface_points))
-        agents.append(AgentMotion(BODY_NAMES, pos, matrix_to_quat(brot), labels,
-                                  local_angles(brot), skeleton="smplx_subject"))
-    return Clip(folder.name, float(fps), agents, object_name, obj_pos, obj_quat,
-                subset=object_name,
-                meta={"source": "core4d", "folder": str(folder), "fps_given": fps,
-                      "up_axis_given": up_axis,
-                      "contact_labels": "derived" if surface_points is not None else "none"})
+            labels = labels_from_distance(surface_distances(pos, obj_pos, obj_quat, surface_points))
+        agents.append(
+            AgentMotion(
+                BODY_NAMES,
+                pos,
+                matrix_to_quat(brot),
+                labels,
+                local_angles(brot),
+                skeleton="smplx_subject",
+            )
+        )
+    return Clip(
+        folder.name,
+        float(fps),
+        agents,
+        object_name,
+        obj_pos,
+        obj_quat,
+        subset=object_name,
+        meta={
+            "source": "core4d",
+            "folder": str(folder),
+            "fps_given": fps,
+            "up_axis_given": up_axis,
+            "contact_labels": "derived" if surface_points is not None else "none",
+        },
+    )

@@ -48,8 +48,9 @@ def _load_joblib(path: Path, allow_pickle: bool) -> Any:
         raise MotionFormatError(path, "<file>", f"not a readable joblib file ({exc})") from exc
 
 
-def convert_sequence(src: str, seq: dict, object_points: PointsLookup | None,
-                     fps: float = 30.0) -> tuple[Clip, float]:
+def convert_sequence(
+    src: str, seq: dict, object_points: PointsLookup | None, fps: float = 30.0
+) -> tuple[Clip, float]:
     """One OMOMO sequence as a clip; returns the clip and the object's scale."""
     if not isinstance(seq, dict):
         raise MotionFormatError(src, "<sequence>", f"expected a dict, got {type(seq).__name__}")
@@ -75,8 +76,9 @@ def convert_sequence(src: str, seq: dict, object_points: PointsLookup | None,
     ortho = np.abs(obj_rot @ np.swapaxes(obj_rot, -1, -2) - np.eye(3)).max()
     if ortho > 1e-3 or np.any(np.linalg.det(obj_rot) < 0):
         raise MotionFormatError(where, "obj_rot", f"not rotation matrices (error {ortho:.3g})")
-    local = axis_angle_to_matrix(np.concatenate([root_orient[:, None], pose_body.reshape(t, 21, 3)],
-                                                axis=1))
+    local = axis_angle_to_matrix(
+        np.concatenate([root_orient[:, None], pose_body.reshape(t, 21, 3)], axis=1)
+    )
     rot_smpl = smpl_global_rotations(local)
     pos22 = smpl_fk(trans, rot_smpl, rest[:22])
     pos, rot = to_our_bodies(pos22, rot_smpl, world_to_z_up("z"))
@@ -87,19 +89,35 @@ def convert_sequence(src: str, seq: dict, object_points: PointsLookup | None,
     else:
         dist = surface_distances(pos, obj_trans, object_quat, object_points(obj, float(scale[0])))
         labels = labels_from_distance(dist)
-    agent = AgentMotion(BODY_NAMES, pos, matrix_to_quat(rot), labels, local_angles(rot),
-                        skeleton="smpl_subject", shape=None)
+    agent = AgentMotion(
+        BODY_NAMES,
+        pos,
+        matrix_to_quat(rot),
+        labels,
+        local_angles(rot),
+        skeleton="smpl_subject",
+        shape=None,
+    )
     betas = np.asarray(seq.get("betas", np.zeros((1, 16))), np.float64).reshape(-1).tolist()
-    meta = {"source": "omomo_raw", "file": Path(src).name, "subject": subject,
-            "gender": str(seq.get("gender", "")), "betas": betas,
-            "contact_labels": "derived" if object_points is not None else "none"}
+    meta = {
+        "source": "omomo_raw",
+        "file": Path(src).name,
+        "subject": subject,
+        "gender": str(seq.get("gender", "")),
+        "betas": betas,
+        "contact_labels": "derived" if object_points is not None else "none",
+    }
     return Clip(name, fps, [agent], obj, obj_trans, object_quat, subject, meta), float(scale[0])
 
 
-def read_omomo_raw(path: str | Path, allow_pickle: bool = False,
-                   known_objects: set[str] | None = None,
-                   object_points: PointsLookup | None = None, strict: bool = False,
-                   fps: float = 30.0) -> tuple[ImportReport, dict[str, float]]:
+def read_omomo_raw(
+    path: str | Path,
+    allow_pickle: bool = False,
+    known_objects: set[str] | None = None,
+    object_points: PointsLookup | None = None,
+    strict: bool = False,
+    fps: float = 30.0,
+) -> tuple[ImportReport, dict[str, float]]:
     """All sequences of one OMOMO joblib file.
 
     :param allow_pickle: required opt-in: the file is a pickle
@@ -111,8 +129,9 @@ def read_omomo_raw(path: str | Path, allow_pickle: bool = False,
     check_fps(path, fps)
     data = _load_joblib(path, allow_pickle)
     if not isinstance(data, dict):
-        raise MotionFormatError(path, "<file>", f"expected a dict of sequences, got "
-                                f"{type(data).__name__}")
+        raise MotionFormatError(
+            path, "<file>", f"expected a dict of sequences, got {type(data).__name__}"
+        )
     report = ImportReport()
     scales: dict[str, float] = {}
     for key, seq in data.items():
@@ -120,8 +139,7 @@ def read_omomo_raw(path: str | Path, allow_pickle: bool = False,
             name = seq.get("seq_name", "") if isinstance(seq, dict) else ""
             obj = name.split("_")[1] if name.count("_") >= 2 else ""
             if known_objects is not None and obj and obj not in known_objects:
-                raise MotionFormatError(f"{path}[{name}]", "seq_name",
-                                        f"unknown object '{obj}'")
+                raise MotionFormatError(f"{path}[{name}]", "seq_name", f"unknown object '{obj}'")
             clip, scale = convert_sequence(str(path), seq, object_points, fps)
             scales[clip.object_name] = scale
             report.clips.append(clip)

@@ -9,19 +9,37 @@ from __future__ import annotations
 
 import numpy as np
 
+from sb3_synagent.body.kinematics import hinge_angles
 from sb3_synagent.body.shape import template_offsets
 from sb3_synagent.body.skeleton import BODY_NAMES, FINGER_BODIES, parent_indices
-from sb3_synagent.body.kinematics import hinge_angles
 from sb3_synagent.common.rotations import matrix_to_quat, rot_x
 
 #: SMPL/SMPL-X body joints 0-21 in their file order, with our names.
 SMPL_BODY_JOINTS: tuple[str, ...] = (
-    "Pelvis", "L_Hip", "R_Hip", "Torso", "L_Knee", "R_Knee", "Spine", "L_Ankle", "R_Ankle",
-    "Chest", "L_Toe", "R_Toe", "Neck", "L_Thorax", "R_Thorax", "Head", "L_Shoulder",
-    "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist",
+    "Pelvis",
+    "L_Hip",
+    "R_Hip",
+    "Torso",
+    "L_Knee",
+    "R_Knee",
+    "Spine",
+    "L_Ankle",
+    "R_Ankle",
+    "Chest",
+    "L_Toe",
+    "R_Toe",
+    "Neck",
+    "L_Thorax",
+    "R_Thorax",
+    "Head",
+    "L_Shoulder",
+    "R_Shoulder",
+    "L_Elbow",
+    "R_Elbow",
+    "L_Wrist",
+    "R_Wrist",
 )
-SMPL_PARENTS = np.array([-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17,
-                         18, 19])
+SMPL_PARENTS = np.array([-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19])
 #: SMPL-X joints 25-39 / 40-54: the 15 finger joints per hand, same order as ours.
 SMPLX_LEFT_HAND = slice(25, 40)
 SMPLX_RIGHT_HAND = slice(40, 55)
@@ -49,8 +67,7 @@ def smpl_global_rotations(local: np.ndarray) -> np.ndarray:
     return out
 
 
-def smpl_fk(root_pos: np.ndarray, world_rot: np.ndarray, rest_offsets: np.ndarray
-            ) -> np.ndarray:
+def smpl_fk(root_pos: np.ndarray, world_rot: np.ndarray, rest_offsets: np.ndarray) -> np.ndarray:
     """``(T, 22, 3)`` joint positions from world rotations and rest offsets (SMPL frame)."""
     pos = np.empty(world_rot.shape[:2] + (3,))
     pos[:, 0] = root_pos
@@ -60,8 +77,9 @@ def smpl_fk(root_pos: np.ndarray, world_rot: np.ndarray, rest_offsets: np.ndarra
     return pos
 
 
-def to_our_bodies(pos22: np.ndarray, rot22_smpl: np.ndarray, world: np.ndarray
-                  ) -> tuple[np.ndarray, np.ndarray]:
+def to_our_bodies(
+    pos22: np.ndarray, rot22_smpl: np.ndarray, world: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Re-order SMPL joints into our 52-body layout and convert frames.
 
     :return: positions ``(T, 52, 3)`` (fingers NaN until :func:`pose_fingers`) and world
@@ -80,8 +98,7 @@ def to_our_bodies(pos22: np.ndarray, rot22_smpl: np.ndarray, world: np.ndarray
     return pos, rot
 
 
-def pose_fingers(pos: np.ndarray, rot: np.ndarray, known: np.ndarray | None = None
-                 ) -> np.ndarray:
+def pose_fingers(pos: np.ndarray, rot: np.ndarray, known: np.ndarray | None = None) -> np.ndarray:
     """Fill finger positions by FK of our template hand from the recorded wrist pose.
 
     :param known: ``(52,)`` bool, bodies whose positions are trusted (others are recomputed)

@@ -38,25 +38,58 @@ SUBJECT_SHAPES: dict[str, tuple[float, ...]] = {
 AGENT_SUBJECT = "agent"
 
 SOLO_OBJECTS: tuple[str, ...] = (
-    "box_small", "box_medium", "box_flat", "plasticbox", "bucket_small", "bucket_large",
-    "trashcan", "woodchair", "stool", "monitor", "suitcase",
+    "box_small",
+    "box_medium",
+    "box_flat",
+    "plasticbox",
+    "bucket_small",
+    "bucket_large",
+    "trashcan",
+    "woodchair",
+    "stool",
+    "monitor",
+    "suitcase",
 )
 PAIR_OBJECTS: tuple[str, ...] = (
-    "table_large", "table_coffee", "box_long", "table_small", "box_large", "table_round",
+    "table_large",
+    "table_coffee",
+    "box_long",
+    "table_small",
+    "box_large",
+    "table_round",
 )
 DEFAULT_FPS = 30.0
 
 
-def _agent(skel: Skeleton, pos: np.ndarray, rot: np.ndarray, shape: np.ndarray,
-           obj_pos: np.ndarray, obj_quat: np.ndarray, points: np.ndarray) -> AgentMotion:
+def _agent(
+    skel: Skeleton,
+    pos: np.ndarray,
+    rot: np.ndarray,
+    shape: np.ndarray,
+    obj_pos: np.ndarray,
+    obj_quat: np.ndarray,
+    points: np.ndarray,
+) -> AgentMotion:
     labels = labels_from_distance(surface_distances(pos, obj_pos, obj_quat, points))
-    return AgentMotion(BODY_NAMES, pos, matrix_to_quat(rot), labels,
-                       angles_from_world(skel, rot), "synagent",
-                       np.asarray(shape, float))
+    return AgentMotion(
+        BODY_NAMES,
+        pos,
+        matrix_to_quat(rot),
+        labels,
+        angles_from_world(skel, rot),
+        "synagent",
+        np.asarray(shape, float),
+    )
 
 
-def make_clip(name: str, object_name: str, shapes: Sequence[Sequence[float]], seed: int,
-              fps: float = DEFAULT_FPS, subset: str = "default") -> Clip:
+def make_clip(
+    name: str,
+    object_name: str,
+    shapes: Sequence[Sequence[float]],
+    seed: int,
+    fps: float = DEFAULT_FPS,
+    subset: str = "default",
+) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
@@ -72,17 +105,39 @@ def make_clip(name: str, object_name: str, shapes: Sequence[Sequence[float]], se
         raise ValueError(f"synthetic clips have 1 or 2 people, got {len(skels)}")
     bodies, obj_pos, obj_rot, _ = play(skels, tl, grasps, fps)
     obj_quat = matrix_to_quat(obj_rot)
-    agents = [_agent(s, p, r, s.shape, obj_pos, obj_quat, asset.surface_points)
-              for s, (p, r) in zip(skels, bodies)]
-    return Clip(name, fps, agents, object_name, obj_pos, obj_quat, subset,
-                {"source": "synthetic", "seed": int(seed), "generator": __version__,
-                 "script": "solo_carry" if len(skels) == 1 else "pair_carry"})
+    agents = [
+        _agent(s, p, r, s.shape, obj_pos, obj_quat, asset.surface_points)
+        for s, (p, r) in zip(skels, bodies)
+    ]
+    return Clip(
+        name,
+        fps,
+        agents,
+        object_name,
+        obj_pos,
+        obj_quat,
+        subset,
+        {
+            "source": "synthetic",
+            "seed": int(seed),
+            "generator": __version__,
+            "script": "solo_carry" if len(skels) == 1 else "pair_carry",
+        },
+    )
 
 
-def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = None,
-               solo_per_subject: int = 3, pairs: int = 4, agent_shape: Sequence[float] | None
-               = None, fps: float = DEFAULT_FPS, progress: bool = False,
-               solo_objects: Sequence[str] | None = None, overwrite: bool = False) -> Dataset:
+def synthesize(
+    out: str | Path,
+    seed: int = 0,
+    subjects: Sequence[str] | None = None,
+    solo_per_subject: int = 3,
+    pairs: int = 4,
+    agent_shape: Sequence[float] | None = None,
+    fps: float = DEFAULT_FPS,
+    progress: bool = False,
+    solo_objects: Sequence[str] | None = None,
+    overwrite: bool = False,
+) -> Dataset:
     """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
     :func:`~sb3_synagent.motion.dataset.dataset_writer`).
 
@@ -105,8 +160,9 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
     solo_pool = tuple(solo_objects) if solo_objects else SOLO_OBJECTS
     unknown = sorted(set(solo_pool) - set(SOLO_OBJECTS))
     if unknown:
-        raise KeyError(f"'{unknown[0]}' is not a solo carry object; known: "
-                       f"{', '.join(SOLO_OBJECTS)}")
+        raise KeyError(
+            f"'{unknown[0]}' is not a solo carry object; known: {', '.join(SOLO_OBJECTS)}"
+        )
     rng = np.random.default_rng(seed)
     # per job: candidate (object, seed) pairs, tried in turn until one can be played
     jobs: list[tuple[str, list, str, list[tuple[str, int]]]] = []
@@ -120,15 +176,29 @@ def synthesize(out: str | Path, seed: int = 0, subjects: Sequence[str] | None = 
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(PAIR_OBJECTS), -k)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
-        jobs.append((f"pair_{a}_{b}_{{obj}}_{k:03d}", [shapes[a], shapes[b]], "pair",
-                     [(str(o), int(sd)) for o, sd in zip(order, seeds)]))
+        jobs.append(
+            (
+                f"pair_{a}_{b}_{{obj}}_{k:03d}",
+                [shapes[a], shapes[b]],
+                "pair",
+                [(str(o), int(sd)) for o, sd in zip(order, seeds)],
+            )
+        )
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(root, name=Path(out).name, description="synthetic carry clips",
-                            created_by=provenance(
-                                generator="sb3_synagent.motion.synthetic", seed=seed,
-                                subjects={s: list(v) for s, v in shapes.items()},
-                                solo_per_subject=solo_per_subject, pairs=pairs, fps=fps,
-                                solo_objects=list(solo_pool)))
+        ds = Dataset.create(
+            root,
+            name=Path(out).name,
+            description="synthetic carry clips",
+            created_by=provenance(
+                generator="sb3_synagent.motion.synthetic",
+                seed=seed,
+                subjects={s: list(v) for s, v in shapes.items()},
+                solo_per_subject=solo_per_subject,
+                pairs=pairs,
+                fps=fps,
+                solo_objects=list(solo_pool),
+            ),
+        )
         _play_jobs(ds, jobs, fps, progress)
         ds.save()
     return Dataset.load(out)

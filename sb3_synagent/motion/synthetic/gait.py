@@ -43,8 +43,9 @@ def _wrap(a: np.ndarray | float) -> np.ndarray | float:
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def plan_feet(root_xy: np.ndarray, heading: np.ndarray, fps: float,
-              params: GaitParams | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def plan_feet(
+    root_xy: np.ndarray, heading: np.ndarray, fps: float, params: GaitParams | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Ankle trajectories for a root path.
 
     :param root_xy: ``(T, 2)`` locomotion root on the ground plane
@@ -84,8 +85,15 @@ def plan_feet(root_xy: np.ndarray, heading: np.ndarray, fps: float,
             score = [max(err[f] / threshold, yerr[f] / p.yaw_trigger) for f in range(2)]
             f = int(np.argmax(score))
             if score[f] > 1.0:
-                swing = (f, t, t + n_swing, planted[f], nominal(look, f), planted_yaw[f],
-                         planted_yaw[f] + _wrap(heading[look] - planted_yaw[f]))
+                swing = (
+                    f,
+                    t,
+                    t + n_swing,
+                    planted[f],
+                    nominal(look, f),
+                    planted_yaw[f],
+                    planted_yaw[f] + _wrap(heading[look] - planted_yaw[f]),
+                )
         for f in range(2):
             if swing is not None and swing[0] == f:
                 _, t0, _, from_xy, to_xy, from_yaw, to_yaw = swing

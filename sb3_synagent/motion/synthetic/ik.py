@@ -35,8 +35,14 @@ def align(rest_primary, rest_secondary, target_primary, target_secondary) -> np.
     return b @ np.swapaxes(np.broadcast_to(a, b.shape), -1, -2)
 
 
-def two_bone(root: np.ndarray, target: np.ndarray, len1: float, len2: float,
-             pole: np.ndarray, max_reach: float = 0.999) -> tuple[np.ndarray, np.ndarray]:
+def two_bone(
+    root: np.ndarray,
+    target: np.ndarray,
+    len1: float,
+    len2: float,
+    pole: np.ndarray,
+    max_reach: float = 0.999,
+) -> tuple[np.ndarray, np.ndarray]:
     """Middle-joint position of a two-segment chain from ``root`` to ``target``.
 
     The chain bends towards ``pole``. A target beyond ``max_reach * (len1 + len2)`` is pulled in
@@ -55,8 +61,9 @@ def two_bone(root: np.ndarray, target: np.ndarray, len1: float, len2: float,
     return middle, root + dist * dn
 
 
-def reach_ok(root: np.ndarray, target: np.ndarray, len1: float, len2: float,
-             margin: float) -> np.ndarray:
+def reach_ok(
+    root: np.ndarray, target: np.ndarray, len1: float, len2: float, margin: float
+) -> np.ndarray:
     """``(T,)`` bool: the target lies within ``margin * (len1 + len2)`` of the root."""
     return np.linalg.norm(target - root, axis=-1) <= margin * (len1 + len2)
 
@@ -72,22 +79,24 @@ def smooth_upper(x: np.ndarray, width: int) -> np.ndarray:
     whose support fits inside that window."""
     if width < 2:
         return x.copy()
-    return gaussian_filter1d(maximum_filter1d(x, width, mode="nearest"), width / 6.0,
-                             mode="nearest", truncate=2.9)
+    return gaussian_filter1d(
+        maximum_filter1d(x, width, mode="nearest"), width / 6.0, mode="nearest", truncate=2.9
+    )
 
 
 def smooth_lower(x: np.ndarray, width: int) -> np.ndarray:
     """A smooth curve never above ``x`` (the mirror of :func:`smooth_upper`)."""
     if width < 2:
         return x.copy()
-    return gaussian_filter1d(minimum_filter1d(x, width, mode="nearest"), width / 6.0,
-                             mode="nearest", truncate=2.9)
+    return gaussian_filter1d(
+        minimum_filter1d(x, width, mode="nearest"), width / 6.0, mode="nearest", truncate=2.9
+    )
 
 
 def yaw_matrix(yaw: np.ndarray) -> np.ndarray:
     """``(T, 3, 3)`` rotations about world z."""
     c, s = np.cos(yaw), np.sin(yaw)
     o, z = np.ones_like(yaw), np.zeros_like(yaw)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)
-
+    return np.stack(
+        [np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2
+    )

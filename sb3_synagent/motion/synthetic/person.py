@@ -86,8 +86,9 @@ def _hand_targets(skel, track, obj_pos, obj_rot, shoulders_rest, rh):
     fingers = np.zeros((n, 2, 3))
     palms = np.zeros((n, 2, 3))
     fwd, left = rh[..., 0], rh[..., 1]
-    arm = (np.linalg.norm(skel.offsets[skel.index("L_Elbow")])
-           + np.linalg.norm(skel.offsets[skel.index("L_Wrist")]))
+    arm = np.linalg.norm(skel.offsets[skel.index("L_Elbow")]) + np.linalg.norm(
+        skel.offsets[skel.index("L_Wrist")]
+    )
     for k, (_, sign) in enumerate(SIDES):
         g = track.grasps[k]
         point = obj_pos + obj_rot @ g.point
@@ -106,9 +107,15 @@ def _hand_targets(skel, track, obj_pos, obj_rot, shoulders_rest, rh):
     return wrists, fingers, palms
 
 
-def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np.ndarray,
-            fps: float, gait: GaitParams | None = None, posture: Posture | None = None
-            ) -> tuple[np.ndarray, np.ndarray]:
+def realize(
+    skel: Skeleton,
+    track: PersonTrack,
+    obj_pos: np.ndarray,
+    obj_rot: np.ndarray,
+    fps: float,
+    gait: GaitParams | None = None,
+    posture: Posture | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
     """Body positions ``(T, B, 3)`` and world rotations ``(T, B, 3, 3)`` for a track."""
     posture = posture or Posture()
     n = len(track.heading)
@@ -116,8 +123,9 @@ def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np
     ankles, foot_yaw, _ = plan_feet(track.loco_xy, track.heading, fps, gait)
     rh = yaw_matrix(track.heading)
     loco = np.concatenate([track.loco_xy, np.full((n, 1), z_stand)], axis=1)
-    leg = (np.linalg.norm(skel.offsets[skel.index("L_Knee")])
-           + np.linalg.norm(skel.offsets[skel.index("L_Ankle")]))
+    leg = np.linalg.norm(skel.offsets[skel.index("L_Knee")]) + np.linalg.norm(
+        skel.offsets[skel.index("L_Ankle")]
+    )
     hip_drop = -skel.offsets[skel.index("L_Hip")][2]
 
     def leg_cap(pelvis_xy: np.ndarray) -> np.ndarray:
@@ -125,16 +133,20 @@ def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np
         for k, (s, _) in enumerate(SIDES):
             hip_xy = pelvis_xy + (rh @ skel.offsets[skel.index(f"{s}_Hip")])[:, :2]
             rho = np.linalg.norm(hip_xy - ankles[:, k, :2], axis=1)
-            caps.append(ankles[:, k, 2] + np.sqrt(np.maximum((LEG_MARGIN * leg) ** 2 - rho**2,
-                                                             0.0)) + hip_drop)
+            caps.append(
+                ankles[:, k, 2]
+                + np.sqrt(np.maximum((LEG_MARGIN * leg) ** 2 - rho**2, 0.0))
+                + hip_drop
+            )
         return np.minimum(*caps)
 
     zero = np.zeros(n)
     _, pos_rest = upper_body(skel, loco, track.heading, zero, zero)
     shoulders_rest = (pos_rest["L_Shoulder"], pos_rest["R_Shoulder"])
     wrists, fingers, palms = _hand_targets(skel, track, obj_pos, obj_rot, shoulders_rest, rh)
-    arm = (np.linalg.norm(skel.offsets[skel.index("L_Elbow")])
-           + np.linalg.norm(skel.offsets[skel.index("L_Wrist")]))
+    arm = np.linalg.norm(skel.offsets[skel.index("L_Elbow")]) + np.linalg.norm(
+        skel.offsets[skel.index("L_Wrist")]
+    )
     cap0 = leg_cap(track.loco_xy)
 
     leg_ratio = leg / 0.775  # the posture path is written for the template's legs
@@ -166,15 +178,27 @@ def realize(skel: Skeleton, track: PersonTrack, obj_pos: np.ndarray, obj_rot: np
     pelvis, pitch, lean = pelvis_for(lam)
     pelvis[:, 2] = smooth_lower(np.minimum(pelvis[:, 2], leg_cap(pelvis[:, :2])), int(0.3 * fps))
     curl = 0.15 * track.hold + 0.35 * (1 - track.hold)
-    targets = BodyTargets(pelvis, track.heading, lean, pitch, ankles, foot_yaw, wrists,
-                          fingers, palms, np.stack([curl, curl], axis=1), track.elbow_pole)
+    targets = BodyTargets(
+        pelvis,
+        track.heading,
+        lean,
+        pitch,
+        ankles,
+        foot_yaw,
+        wrists,
+        fingers,
+        palms,
+        np.stack([curl, curl], axis=1),
+        track.elbow_pole,
+    )
     pos, rot = pose(skel, targets)
     held = track.hold > 0.999
     hands = [skel.index("L_Wrist"), skel.index("R_Wrist")]
     miss = np.linalg.norm(pos[:, hands] - wrists, axis=-1)[held]
     if miss.size and miss.max() > REACH_TOLERANCE:
-        raise ValueError(f"the hands stay {miss.max():.2f} m short of their grasps: out of reach "
-                         "for this body")
+        raise ValueError(
+            f"the hands stay {miss.max():.2f} m short of their grasps: out of reach for this body"
+        )
     return pos, rot
 
 
@@ -184,8 +208,9 @@ def _grasp_at(query: np.ndarray, closest, forward: np.ndarray) -> Grasp:
     return Grasp(point[0], normal[0], fingers)
 
 
-def side_grasps(points: np.ndarray, closest, lateral: np.ndarray, forward: np.ndarray
-                ) -> tuple[Grasp, Grasp]:
+def side_grasps(
+    points: np.ndarray, closest, lateral: np.ndarray, forward: np.ndarray
+) -> tuple[Grasp, Grasp]:
     """Left and right hands on the faces farthest along ``+lateral`` and ``-lateral``.
 
     :param points: ``(P, 3)`` surface samples, object frame
@@ -204,13 +229,16 @@ def side_grasps(points: np.ndarray, closest, lateral: np.ndarray, forward: np.nd
     return out[0], out[1]
 
 
-def end_grasps(points: np.ndarray, closest, lateral: np.ndarray, forward: np.ndarray,
-               spread: float) -> tuple[Grasp, Grasp]:
+def end_grasps(
+    points: np.ndarray, closest, lateral: np.ndarray, forward: np.ndarray, spread: float
+) -> tuple[Grasp, Grasp]:
     """Both hands on the face nearest the person (the end of a long object), ``spread`` apart
     to each side of its centre."""
     proj = points @ (-forward)
     face = points[proj >= proj.max() - 0.02]
     centre = face.mean(axis=0)
     half = min(spread, 0.45 * float(np.ptp(face @ lateral)) if len(face) > 1 else spread)
-    return tuple(_grasp_at(centre + sign * half * lateral - 0.1 * forward, closest, forward)
-                 for sign in (1.0, -1.0))
+    return tuple(
+        _grasp_at(centre + sign * half * lateral - 0.1 * forward, closest, forward)
+        for sign in (1.0, -1.0)
+    )

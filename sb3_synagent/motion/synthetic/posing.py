@@ -58,8 +58,13 @@ def _rest_dir(skel: Skeleton, name: str) -> np.ndarray:
     return normalize(skel.offsets[skel.index(name)])
 
 
-def upper_body(skel: Skeleton, pelvis: np.ndarray, heading: np.ndarray, lean: np.ndarray,
-               pelvis_pitch: np.ndarray) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+def upper_body(
+    skel: Skeleton,
+    pelvis: np.ndarray,
+    heading: np.ndarray,
+    lean: np.ndarray,
+    pelvis_pitch: np.ndarray,
+) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """World rotations and positions of the pelvis, spine, neck, head and clavicles."""
     rot: dict[str, np.ndarray] = {"Pelvis": yaw_matrix(heading) @ rot_y(pelvis_pitch)}
     pos: dict[str, np.ndarray] = {"Pelvis": pelvis}
@@ -67,8 +72,17 @@ def upper_body(skel: Skeleton, pelvis: np.ndarray, heading: np.ndarray, lean: np
     local["Neck"] = rot_y(-0.45 * lean - 0.5 * pelvis_pitch)
     local["Head"] = rot_y(-0.3 * lean)
     eye = np.broadcast_to(np.eye(3), rot["Pelvis"].shape)
-    for name in (*_SPINE, "Neck", "Head", "L_Thorax", "R_Thorax", "L_Shoulder", "R_Shoulder",
-                 "L_Hip", "R_Hip"):
+    for name in (
+        *_SPINE,
+        "Neck",
+        "Head",
+        "L_Thorax",
+        "R_Thorax",
+        "L_Shoulder",
+        "R_Shoulder",
+        "L_Hip",
+        "R_Hip",
+    ):
         parent = skel.names[skel.parents[skel.index(name)]]
         pos[name] = pos[parent] + rot[parent] @ skel.offsets[skel.index(name)]
         rot[name] = rot[parent] @ local.get(name, eye)
@@ -88,11 +102,13 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
     fwd, left = rh[..., 0], rh[..., 1]
     for k, (s, sign) in enumerate(SIDES):
         # leg: knee over the toes
-        pole = np.stack([np.cos(tg.foot_yaw[:, k]), np.sin(tg.foot_yaw[:, k]),
-                         np.zeros(len(tg.foot_yaw))], -1)
+        pole = np.stack(
+            [np.cos(tg.foot_yaw[:, k]), np.sin(tg.foot_yaw[:, k]), np.zeros(len(tg.foot_yaw))], -1
+        )
         hip = pos[f"{s}_Hip"]
-        knee, ankle = two_bone(hip, tg.ankles[:, k], _length(skel, f"{s}_Knee"),
-                               _length(skel, f"{s}_Ankle"), pole)
+        knee, ankle = two_bone(
+            hip, tg.ankles[:, k], _length(skel, f"{s}_Knee"), _length(skel, f"{s}_Ankle"), pole
+        )
         rot[f"{s}_Hip"] = align(_rest_dir(skel, f"{s}_Knee"), X, knee - hip, pole)
         rot[f"{s}_Knee"] = align(_rest_dir(skel, f"{s}_Ankle"), X, ankle - knee, pole)
         rot[f"{s}_Ankle"] = yaw_matrix(tg.foot_yaw[:, k])
@@ -102,8 +118,13 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
         out, back = tg.elbow_pole
         # the pole must stay across the limb: hanging arms with a downward pole flip their roll
         apole = normalize(-0.3 * Z + out * sign * left - back * fwd)
-        elbow, wrist = two_bone(shoulder, tg.wrists[:, k], _length(skel, f"{s}_Elbow"),
-                                _length(skel, f"{s}_Wrist"), apole)
+        elbow, wrist = two_bone(
+            shoulder,
+            tg.wrists[:, k],
+            _length(skel, f"{s}_Elbow"),
+            _length(skel, f"{s}_Wrist"),
+            apole,
+        )
         u1, u2 = normalize(elbow - shoulder), normalize(wrist - elbow)
         bend = orthogonal_part(u2, u1) + 0.1 * orthogonal_part(-apole, u1)
         r_sh = align(_rest_dir(skel, f"{s}_Elbow"), X, u1, bend)
@@ -127,7 +148,7 @@ def pose(skel: Skeleton, tg: BodyTargets) -> tuple[np.ndarray, np.ndarray]:
             curl = tg.finger_curl[:, k]
             local = rot_z(-sign * 0.5 * curl) if "Thumb" in name else rot_x(-sign * curl)
             world[:, i] = parent @ local
-    positions, _ = skel.forward(tg.pelvis, matrix_to_quat(world[:, 0]),
-                                skel.local_from_world(world))
+    positions, _ = skel.forward(
+        tg.pelvis, matrix_to_quat(world[:, 0]), skel.local_from_world(world)
+    )
     return positions, world
-

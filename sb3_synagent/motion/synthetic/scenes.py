@@ -40,12 +40,14 @@ class ScriptError(ValueError):
 
 def closest_on(mesh: trimesh.Trimesh):
     """Query function: points ``(Q, 3)`` -> closest surface points and outward normals."""
+
     def query(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         pts, _, tri = trimesh.proximity.closest_point(mesh, q)
         normal = mesh.face_normals[tri]
         flip = np.sum((q - pts) * normal, axis=1) < 0
         normal[flip] *= -1
         return pts, normal
+
     return query
 
 
@@ -100,13 +102,22 @@ class Timeline:
         self.obj_yaw.append(np.broadcast_to(obj_yaw, (n,)).copy())
 
     def last(self):
-        return ([x[-1][-1] for x in self.xy], [h[-1][-1] for h in self.heading],
-                self.obj_pos[-1][-1], self.obj_yaw[-1][-1])
+        return (
+            [x[-1][-1] for x in self.xy],
+            [h[-1][-1] for h in self.heading],
+            self.obj_pos[-1][-1],
+            self.obj_yaw[-1][-1],
+        )
 
     def arrays(self):
         cat = np.concatenate
-        return ([cat(x) for x in self.xy], [np.unwrap(cat(h)) for h in self.heading],
-                cat(self.hold), cat(self.obj_pos), np.unwrap(cat(self.obj_yaw)))
+        return (
+            [cat(x) for x in self.xy],
+            [np.unwrap(cat(h)) for h in self.heading],
+            cat(self.hold),
+            cat(self.obj_pos),
+            np.unwrap(cat(self.obj_yaw)),
+        )
 
 
 def _frames(seconds: float, fps: float) -> int:
@@ -119,8 +130,9 @@ def carry_height(skel: Skeleton, grasps_person: list[np.ndarray]) -> float:
     z_walk = standing_height(skel) - 0.07
     zero = np.zeros(1)
     _, p = upper_body(skel, np.array([[0.0, 0.0, z_walk]]), zero, zero, zero)
-    arm = (np.linalg.norm(skel.offsets[skel.index("L_Elbow")])
-           + np.linalg.norm(skel.offsets[skel.index("L_Wrist")]))
+    arm = np.linalg.norm(skel.offsets[skel.index("L_Elbow")]) + np.linalg.norm(
+        skel.offsets[skel.index("L_Wrist")]
+    )
     reach = 0.9 * ARM_MARGIN * arm
     wanted = []
     for k, s in enumerate("LR"):
@@ -169,8 +181,19 @@ def solo_script(skel: Skeleton, asset: ObjectAsset, rng: np.random.Generator, fp
     return tl, [grasps]
 
 
-def _hold_lift_carry(tl: Timeline, fps, rng, stances, headings, c0, psi_o, offset, yaw_rel,
-                     solo: bool, pair_offsets=None) -> None:
+def _hold_lift_carry(
+    tl: Timeline,
+    fps,
+    rng,
+    stances,
+    headings,
+    c0,
+    psi_o,
+    offset,
+    yaw_rel,
+    solo: bool,
+    pair_offsets=None,
+) -> None:
     """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
@@ -194,7 +217,8 @@ def _hold_lift_carry(tl: Timeline, fps, rng, stances, headings, c0, psi_o, offse
     xy, hd = walk(hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length), CARRY_SPEED, fps)
     if solo:
         obj = np.concatenate([xy, np.zeros((len(xy), 1))], 1) + np.einsum(
-            "tij,j->ti", yaw_matrix(hd), offset)
+            "tij,j->ti", yaw_matrix(hd), offset
+        )
         tl.add([xy], [hd], np.ones(len(xy)), obj, hd - (headings[0] - psi_o))
     else:
         yaw = psi_o + (hd - hd[0])
@@ -212,8 +236,9 @@ def _hold_lift_carry(tl: Timeline, fps, rng, stances, headings, c0, psi_o, offse
     tl.add(people, heads, np.zeros(_frames(1.5, fps)), ground, yaw_end)
 
 
-def pair_script(skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.random.Generator,
-                fps: float):
+def pair_script(
+    skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.random.Generator, fps: float
+):
     """Two people walk to the ends of a long object, lift it together, carry it, put it down."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
@@ -225,7 +250,7 @@ def pair_script(skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.ra
     tl = Timeline(2)
     stances, headings, grasps, offsets_local = [], [], [], []
     walks = []
-    for i, side in enumerate((1.0, -1.0)):
+    for side in (1.0, -1.0):
         fwd_angle = long_angle + (np.pi if side > 0 else 0.0)  # face the object centre
         fwd_local = np.array([np.cos(fwd_angle), np.sin(fwd_angle), 0.0])
         lat_local = np.array([-fwd_local[1], fwd_local[0], 0.0])
@@ -239,22 +264,37 @@ def pair_script(skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.ra
         start = stance + _dir(psi_p + np.pi + rng.uniform(-1.5, 1.5)) * rng.uniform(1.5, 2.8)
         head0 = np.arctan2(*(stance - start)[::-1]) + rng.uniform(-0.5, 0.5)
         dist = np.linalg.norm(stance - start)
-        walks.append(walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist),
-                          WALK_SPEED, fps))
+        walks.append(
+            walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist), WALK_SPEED, fps)
+        )
     heights = []
     for i in range(2):
         yaw_rel = -(headings[i] - psi_o)
         person_frame_obj = np.r_[half, 0.0, 0.0]
-        heights.append(carry_height(skels[i], [_grasp_in_person(g, person_frame_obj, yaw_rel)
-                                               for g in grasps[i]]))
+        heights.append(
+            carry_height(
+                skels[i], [_grasp_in_person(g, person_frame_obj, yaw_rel) for g in grasps[i]]
+            )
+        )
     lift = float(np.mean(heights))
     n = max(len(w[0]) for w in walks)
     xy = [np.concatenate([w[0], np.repeat(w[0][-1:], n - len(w[0]), 0)]) for w in walks]
     hd = [np.concatenate([w[1], np.repeat(w[1][-1:], n - len(w[1]), 0)]) for w in walks]
     tl.add(xy, hd, np.zeros(n), c0, psi_o)
     heads = [h[-1] for h in hd]
-    _hold_lift_carry(tl, fps, rng, stances, heads, c0, psi_o, np.r_[0.0, 0.0, lift],
-                     0.0, solo=False, pair_offsets=offsets_local)
+    _hold_lift_carry(
+        tl,
+        fps,
+        rng,
+        stances,
+        heads,
+        c0,
+        psi_o,
+        np.r_[0.0, 0.0, lift],
+        0.0,
+        solo=False,
+        pair_offsets=offsets_local,
+    )
     return tl, grasps
 
 
@@ -271,4 +311,3 @@ def play(skels: list[Skeleton], tl: Timeline, grasps, fps: float):
         except ValueError as exc:
             raise ScriptError(str(exc)) from exc
     return bodies, obj_pos, obj_rot, hold
-
