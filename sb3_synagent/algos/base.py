@@ -1,9 +1,13 @@
 """Our on-policy base: SB3's ``OnPolicyAlgorithm`` with one ``train()`` and small loss hooks.
 
-Every minibatch's loss is the sum of named terms: ``policy_loss`` (the algorithm's surrogate),
-``vf_coef * value_loss``, ``ent_coef * entropy_loss`` and whatever ``auxiliary_losses`` returns
-(DAgger's imitation loss, the cVAE's KL later). Each term is logged as ``train/<name>_loss``.
-MAPPO here, and the distillation algorithms later, override hooks, never ``train()``.
+Every minibatch's loss is ``policy_loss`` (the algorithm's surrogate) ``+ ent_coef *
+entropy_loss + vf_coef * value_loss`` plus whatever ``auxiliary_losses`` returns (DAgger's
+imitation loss, the cVAE's KL later). The logs keep SB3's PPO names and meanings, so a PPO run
+and a MAPPO run read the same: ``train/policy_gradient_loss``, ``train/value_loss`` (before
+``vf_coef``), ``train/entropy_loss`` (minus the mean entropy, before ``ent_coef``),
+``train/approx_kl``, ``train/clip_fraction``, ``train/loss`` (the total), and each auxiliary
+term as ``train/<name>_loss``. MAPPO here, and the distillation algorithms later, override
+hooks, never ``train()``.
 """
 
 from __future__ import annotations
@@ -98,7 +102,10 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         return th.nn.functional.mse_loss(batch.returns, values)
 
     def auxiliary_losses(
-        self, batch: RolloutBufferSamples, out: dict[str, th.Tensor], logs: dict[str, list]
+        self,
+        batch: RolloutBufferSamples,
+        out: dict[str, th.Tensor | None],
+        logs: dict[str, list],
     ) -> dict[str, th.Tensor]:
         """Extra weighted terms by name (default: none)."""
         return {}
@@ -128,15 +135,21 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
                 out = {"values": values, "log_prob": log_prob, "entropy": entropy}
                 ent = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-                terms = {
-                    "policy": self.policy_loss(batch, advantages, log_prob, logs),
-                    "value": self.vf_coef * self.value_loss(batch, values, logs),
-                    "entropy": self.ent_coef * ent,
+                pg = self.policy_loss(batch, advantages, log_prob, logs)
+                vl = self.value_loss(batch, values, logs)
+                aux = self.auxiliary_losses(batch, out, logs)
+                loss = pg + self.ent_coef * ent + self.vf_coef * vl
+                for term in aux.values():
+                    loss = loss + term
+                named = {
+                    "policy_gradient_loss": pg,
+                    "value_loss": vl,
+                    "entropy_loss": ent,
+                    "loss": loss,
+                    **{f"{k}_loss": v for k, v in aux.items()},
                 }
-                terms.update(self.auxiliary_losses(batch, out, logs))
-                loss = sum(terms.values())
-                for name, term in terms.items():
-                    logs.setdefault(f"{name}_loss", []).append(float(term.detach()))
+                for name, term in named.items():
+                    logs.setdefault(name, []).append(float(term.detach()))
                 with th.no_grad():
                     log_ratio = log_prob - batch.old_log_prob
                     kls.append(float(th.mean((th.exp(log_ratio) - 1) - log_ratio)))
@@ -151,9 +164,9 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             self._n_updates += 1
             if not continue_training:
                 break
-        for name, values in logs.items():
-            if values:
-                self.logger.record(f"train/{name}", float(np.mean(values)))
+        for name, logged in logs.items():
+            if logged:
+                self.logger.record(f"train/{name}", float(np.mean(logged)))
         self.logger.record(
             "train/explained_variance",
             float(

@@ -34,7 +34,8 @@ def reference_samples(
         raise ValueError(f"noise must be >= 0 radians, got {noise}")
     rng = np.random.default_rng(seed)
     scale = noise / np.stack(venv.env_method("action_radians")).reshape(venv.num_envs, -1)
-    obs_rows, act_rows = [], []
+    obs_rows: list[np.ndarray] = []
+    act_rows: list[np.ndarray] = []
     obs = venv.reset()
     while len(obs_rows) * venv.num_envs < n:
         actions = np.stack(venv.env_method("reference_action")).astype(np.float32)
@@ -72,7 +73,7 @@ def fit_actor(
         order, total = th.randperm(len(x), generator=gen), 0.0
         for start in range(0, len(x), batch_size):
             idx = order[start : start + batch_size]
-            mean = policy.get_distribution(x[idx]).distribution.mean
+            mean = policy.get_distribution(x[idx]).distribution.mean  # type: ignore[union-attr]
             loss = th.nn.functional.mse_loss(mean, y[idx])
             optimiser.zero_grad()
             loss.backward()

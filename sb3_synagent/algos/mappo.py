@@ -23,6 +23,10 @@ from sb3_synagent.policies import CentralValuePolicy
 class DenormalizedValue(nn.Module):
     """A value head whose output ``v`` is read as ``v * std + mean`` of the returns."""
 
+    mean: th.Tensor
+    var: th.Tensor
+    count: th.Tensor
+
     def __init__(self, head: nn.Module):
         super().__init__()
         self.head = head
@@ -80,23 +84,32 @@ class MAPPO(HookedOnPolicy):
     def _setup_model(self) -> None:
         super()._setup_model()
         if self.normalize_value:
-            self.policy.value_net = DenormalizedValue(self.policy.value_net).to(self.device)
+            head = DenormalizedValue(self.policy.value_net).to(self.device)
+            self.policy.value_net = head  # type: ignore[assignment]
             # the optimiser already holds the head's parameters (the wrapper adds buffers only)
-        self.clip_range = FloatSchedule(self.clip_range)
-        if self.clip_range_vf is not None:
-            self.clip_range_vf = FloatSchedule(self.clip_range_vf)
+        self._clip_schedule = FloatSchedule(self.clip_range)
+        self._clip_vf_schedule = (
+            None if self.clip_range_vf is None else FloatSchedule(self.clip_range_vf)
+        )
+
+    def _value_head(self) -> DenormalizedValue:
+        head = self.policy.value_net
+        assert isinstance(head, DenormalizedValue)
+        return head
 
     def begin_update(self) -> None:
         if self.normalize_value:
-            self.policy.value_net.update(
+            self._value_head().update(
                 th.as_tensor(self.rollout_buffer.returns, device=self.device).flatten()
             )
-        self._clip = self.clip_range(self._current_progress_remaining)
+        self._clip = self._clip_schedule(self._current_progress_remaining)
         self._clip_vf = (
             None
-            if self.clip_range_vf is None
-            else self.clip_range_vf(self._current_progress_remaining)
+            if self._clip_vf_schedule is None
+            else self._clip_vf_schedule(self._current_progress_remaining)
         )
+        if self._clip_vf is not None:
+            self.logger.record("train/clip_range_vf", self._clip_vf)
         self.logger.record("train/clip_range", self._clip)
 
     def policy_loss(
@@ -118,7 +131,7 @@ class MAPPO(HookedOnPolicy):
     ) -> th.Tensor:
         old, returns = batch.old_values, batch.returns
         if self.normalize_value:  # the loss on the standardised scale the head learns
-            norm = self.policy.value_net.normalize
+            norm = self._value_head().normalize
             values, old, returns = norm(values), norm(old), norm(returns)
         if self._clip_vf is not None:
             values = old + th.clamp(values - old, -self._clip_vf, self._clip_vf)

@@ -165,7 +165,8 @@ def joint_names(hands: HandsMode) -> tuple[str, ...]:
 def parent_indices(names: tuple[str, ...]) -> np.ndarray:
     """Parent index of each body within ``names`` (-1 for the root)."""
     index = {n: i for i, n in enumerate(names)}
-    return np.array([-1 if PARENT[n] is None else index[PARENT[n]] for n in names], dtype=np.int64)
+    parents = [PARENT[n] for n in names]
+    return np.array([-1 if p is None else index[p] for p in parents], dtype=np.int64)
 
 
 def mirror_name(name: str) -> str:

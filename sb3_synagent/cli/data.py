@@ -7,6 +7,7 @@ import json
 import sys
 from collections import defaultdict
 from pathlib import Path
+from typing import Any
 
 from sb3_synagent.cli.options import nonnegative_int, positive_float, positive_int
 from sb3_synagent.common.io import atomic_write_json
@@ -280,7 +281,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         disable=args.json,
     ):
         rows.append(clip_quality(clip, ds.object_asset(clip.object_name).surface_points))
-    report = {
+    report: dict[str, Any] = {
         "dataset": str(args.dataset),
         "summary": summarize(rows),
         "clips": [r.as_dict() for r in rows],

@@ -89,7 +89,7 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
             env, actors["policy"], args.video, frame_hook=lambda e: frames.append(e.render())
         )
         path = Path(f"{out}_{args.video}.mp4")
-        write_video(frames, path, env.config.control_hz)
+        write_video(frames, path, env.config.control_hz)  # type: ignore[arg-type]
         print(f"video: {path} ({len(frames)} frames)")
     env.close()
     return 0

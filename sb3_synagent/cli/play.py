@@ -109,9 +109,9 @@ def cmd_play(args: argparse.Namespace) -> int:
             break
     env.close()
     fps = config.control_hz / args.every
-    write_video(frames, args.out, fps)
+    write_video(frames, args.out, fps)  # type: ignore[arg-type]
     sheet = args.sheet or args.out.with_suffix(".png")
-    contact_sheet(frames, sheet)
+    contact_sheet(frames, sheet)  # type: ignore[arg-type]
     note = f" (ended at step {t}: {ended})" if ended and ended != "clip_end" else ""
     print(f"{name}: {len(frames)} frames -> {args.out}, contact sheet {sheet}{note}")
     return 0

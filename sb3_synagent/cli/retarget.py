@@ -81,9 +81,11 @@ def parse_agent(spec: str):
         values = []
     if len(values) != 10:
         raise ValueError(f"--agent: expected 'default' or 10 comma-separated numbers, got {spec!r}")
+    import numpy as np
+
     from sb3_synagent.body.shape import check_shape
 
-    return check_shape(values)
+    return check_shape(np.asarray(values))
 
 
 def cmd_retarget(args: argparse.Namespace) -> int:

@@ -45,7 +45,7 @@ def remove_stale_temporaries(folder: str | os.PathLike) -> list[Path]:
     ``folder`` (only those: names we make); returns what was removed."""
     import shutil
 
-    removed = []
+    removed: list[Path] = []
     folder = Path(folder)
     if not folder.is_dir():
         return removed
@@ -93,7 +93,7 @@ def atomic_save_npz(path: str | os.PathLike, **arrays: np.ndarray) -> None:
     fd, tmp = _atomic_target(path)
     try:
         with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(f, **arrays)
+            np.savez_compressed(f, **arrays)  # type: ignore[arg-type]
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)

@@ -152,7 +152,9 @@ def build_dataclass(cls: type, values: Mapping[str, Any], source: str, prefix: s
         raise ConfigValueError(f"{source}: {msg}") from None
 
 
-def signature_types(*callables: Callable, skip: set[str] = frozenset()) -> dict[str, Any]:
+def signature_types(
+    *callables: Callable, skip: frozenset[str] | set[str] = frozenset()
+) -> dict[str, Any]:
     """Parameter name -> type over ``callables`` (the first that names a parameter wins).
 
     Annotations are resolved in each function's module; one that cannot be resolved there

@@ -290,8 +290,8 @@ class CoopManipulationEnv(ParallelEnv):
             return None
         from sb3_synagent.envs.render import render_scene
 
-        self._renderer = render_scene(self.scene, self._renderer, self.config.render_size)
-        return self._renderer.frame
+        self._renderer = render_scene(self.scene, self._renderer, self.config.render_size)  # type: ignore[assignment]
+        return self._renderer.frame  # type: ignore[attr-defined]
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -407,7 +407,7 @@ class CoopManipulationEnv(ParallelEnv):
                 f"clip '{clip.name}' was not made on our humanoid, so "
                 "agent_shape='clip' has no shape to take; retarget it first"
             )
-        return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)
+        return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)  # type: ignore[union-attr]
 
     def set_reference_state(self, t: int) -> None:
         """Put every agent and the object in the reference state of step ``t``."""
@@ -478,8 +478,8 @@ class CoopManipulationEnv(ParallelEnv):
             ref.object_pos[horizon],
             state.body_mat,
             state.object_mat,
-            ref.body_mat[nxt],
-            ref.object_mat[nxt],
+            ref.body_mat[nxt],  # type: ignore[index]
+            ref.object_mat[nxt],  # type: ignore[index]
         )
         return obs_terms.compose(ctx, self.obs_names), ctx
 

@@ -127,7 +127,7 @@ def agent_reference(
     angles = None if agent.joint_angles is None else agent.joint_angles[:, [i - 1 for i in sel[1:]]]
     labels = agent.contact[:, sel]
     if _same_body(agent, skel):
-        return agent.body_pos[:, sel], agent.body_quat[:, sel], angles, labels
+        return agent.body_pos[:, sel], agent.body_quat[:, sel], angles, labels  # type: ignore[return-value]
     if transfer != "direct":
         raise ValueError(
             f"clip '{clip_name}' was made for skeleton '{agent.skeleton}' with another shape "
@@ -141,6 +141,7 @@ def agent_reference(
         stacklevel=3,
     )
     moved = direct_transfer(agent, skel)
+    assert moved.joint_angles is not None  # direct transfer always sets them
     return moved.body_pos, moved.body_quat, moved.joint_angles, moved.contact
 
 

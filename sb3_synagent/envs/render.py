@@ -71,7 +71,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: float) -> None:
     tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
     with imageio.get_writer(tmp, fps=fps, codec="libx264", quality=7, macro_block_size=8) as writer:
         for f in frames:
-            writer.append_data(f)
+            writer.append_data(f)  # type: ignore[attr-defined]
     tmp.replace(path)
 
 

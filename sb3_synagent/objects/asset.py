@@ -144,7 +144,7 @@ def sample_surface(
 
 def union_mesh(parts: list[ConvexPart]) -> trimesh.Trimesh:
     """The parts' meshes concatenated (overlaps kept: good enough for drawing and sampling)."""
-    return trimesh.util.concatenate([p.mesh() for p in parts])
+    return trimesh.util.concatenate([p.mesh() for p in parts])  # type: ignore[return-value]
 
 
 def object_model_xml(asset: ObjectAsset, timestep: float = 1.0 / 120.0) -> str:

@@ -34,12 +34,15 @@ CATEGORIES: tuple[str, ...] = (
 
 
 def _box(c, half) -> ConvexPart:
-    return ConvexPart("box", tuple(map(float, half)), tuple(map(float, c)))
+    return ConvexPart("box", tuple(map(float, half)), tuple(map(float, c)))  # type: ignore[arg-type]
 
 
 def _cyl(c, radius, half_h, quat=(1.0, 0.0, 0.0, 0.0)) -> ConvexPart:
     return ConvexPart(
-        "cylinder", (float(radius), float(half_h)), tuple(map(float, c)), tuple(map(float, quat))
+        "cylinder",
+        (float(radius), float(half_h)),
+        tuple(map(float, c)),  # type: ignore[arg-type]
+        tuple(map(float, quat)),  # type: ignore[arg-type]
     )
 
 

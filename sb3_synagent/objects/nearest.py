@@ -87,7 +87,8 @@ class SurfaceIndex:
         if leaf < 1:
             raise ValueError(f"leaf must be at least 1, got {leaf}")
         self.points = points
-        order, bounds = [], []
+        order: list[np.ndarray] = []
+        bounds: list[np.ndarray] = []
         self._split(np.arange(len(points)), leaf, order, bounds)
         self.order = np.array(order)
         self._pts = points[self.order]

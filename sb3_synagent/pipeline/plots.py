@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from collections.abc import Mapping
 from pathlib import Path
 
 PANELS = (
@@ -29,7 +30,7 @@ def last_timesteps(path: str | Path) -> int:
 
 
 def plot_curves(
-    runs: dict[str, str | Path], out: str | Path, offsets: dict[str, int] | None = None
+    runs: Mapping[str, str | Path], out: str | Path, offsets: dict[str, int] | None = None
 ) -> Path | None:
     """One panel per metric, a line per run, the PD-tracking bar dashed; runs without an
     ``evaluations.csv`` are left out (None when no run has one). ``offsets`` shifts a run's

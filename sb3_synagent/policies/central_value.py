@@ -93,9 +93,10 @@ class CentralValuePolicy(ActorCriticPolicy):
 
     def _build_mlp_extractor(self) -> None:
         self.vf_features_extractor = KeysExtractor(
-            self.observation_space, CRITIC_OBS[self.critic_obs]
+            self.observation_space,  # type: ignore[arg-type]
+            CRITIC_OBS[self.critic_obs],
         )
-        self.mlp_extractor = SplitMlpExtractor(
+        self.mlp_extractor = SplitMlpExtractor(  # type: ignore[assignment]
             self.pi_features_extractor.features_dim,
             self.vf_features_extractor.features_dim,
             self.net_arch,

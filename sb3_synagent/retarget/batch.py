@@ -205,7 +205,7 @@ def _retarget_all(
         pool = multiprocessing.get_context("spawn").Pool(workers)
         results = pool.imap(_star, jobs)
     else:
-        results = map(_star, jobs)
+        results = map(_star, jobs)  # type: ignore[assignment]
     try:
         for name, (clip, rows, failure) in zip(names, results):
             report.rows += rows

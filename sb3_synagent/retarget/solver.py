@@ -16,7 +16,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from sb3_synagent.body.kinematics import Skeleton
-from sb3_synagent.body.skeleton import joint_range_deg
+from sb3_synagent.body.skeleton import HandsMode, joint_range_deg
 from sb3_synagent.common.rotations import axis_angle_to_matrix
 from sb3_synagent.retarget.jacobian import FrameKinematics
 from sb3_synagent.retarget.mesh import InteractMesh
@@ -131,7 +131,7 @@ def solve(problem: Problem, config: SolverConfig | None = None, progress=None) -
 def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
     p, w = problem, config.weights
     t_total, n_people = p.init_root_pos.shape[:2]
-    variant = "full" if len(p.names) == 52 else "none"
+    variant: HandsMode = "full" if len(p.names) == 52 else "none"
     kin = [FrameKinematics(Skeleton.from_shape(b, variant)) for b in p.beta]
     n_bodies, n_vars = kin[0].n_bodies, kin[0].n_vars
     ranges = np.deg2rad(np.stack([joint_range_deg(n) for n in p.names[1:]])).reshape(-1, 2)
@@ -162,7 +162,12 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
         )
         still = p.foot_still[t] if t > 0 else np.zeros_like(p.foot_still[0])
         touch = None
-        if p.hand_index is not None and w.contact > 0 and p.hand_contact[t].any():
+        if (
+            p.hand_index is not None
+            and p.hand_contact is not None
+            and w.contact > 0
+            and p.hand_contact[t].any()
+        ):
             touch = p.hand_contact[t]
             src_hands = p.source[t, : n_people * n_bodies].reshape(n_people, n_bodies, 3)[
                 :, p.hand_index

@@ -137,7 +137,8 @@ def _scene_xml(config: SceneConfig, obj: ObjectAsset) -> tuple[str, list[Humanoi
             rgba=AGENT_COLOURS[i % len(AGENT_COLOURS)],
         )
         parts = build_humanoid(hc)
-        parts.root.set("pos", f"{3.0 * (i + 1):.3f} 0 {parts.root.get('pos').split()[2]}")
+        height = (parts.root.get("pos") or "0 0 1").split()[2]
+        parts.root.set("pos", f"{3.0 * (i + 1):.3f} 0 {height}")
         world.append(parts.root)
         actuators.extend(parts.actuators)
         configs.append(hc)

@@ -147,7 +147,7 @@ def build_policy(
     model_zip: str | Path | None = None,
 ) -> BasePolicy:
     """The run's policy for these spaces with its trained weights."""
-    algo = ALGOS[info.algo]
+    algo: Any = ALGOS[info.algo]
     alias = info.entry.get("policy", "MlpPolicy")
     if alias not in algo.policy_aliases:
         raise KeyError(

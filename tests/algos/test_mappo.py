@@ -61,10 +61,10 @@ def test_value_loss_matches_hand_worked_gae_on_a_constant_value(tmp_path):
 
     rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
     value_loss = float(rows[-1]["train/value_loss"])
-    assert value_loss == pytest.approx(0.5 * np.mean(np.square([a0, a1, a2])), rel=1e-5)
+    assert value_loss == pytest.approx(np.mean(np.square([a0, a1, a2])), rel=1e-5)  # unweighted
     # at the first epoch the ratio is 1: the clipped surrogate is minus the mean normalised
     # advantage, zero
-    assert abs(float(rows[-1]["train/policy_loss"])) < 1e-6
+    assert abs(float(rows[-1]["train/policy_gradient_loss"])) < 1e-6
 
 
 def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset, tmp_path):
@@ -98,7 +98,7 @@ def test_mappo_trains_the_central_value_policy_on_the_selfplay_env(agent_dataset
     assert any(not th.equal(a, b) for a, b in zip(before, after))
     model.save(tmp_path / "mappo.zip")
     again = MAPPO.load(tmp_path / "mappo.zip", env=vec, device="cpu")
-    assert again.policy.critic_obs == "global" and again.clip_range(1.0) == 0.2
+    assert again.policy.critic_obs == "global" and again._clip_schedule(1.0) == 0.2
     vec.close()
 
 
@@ -135,7 +135,7 @@ def test_value_normalisation_learns_standardised_returns(tmp_path):
     )
     std = np.sqrt(var + 1e-8)
     # the first update reads values b * std + mean, i.e. b on the standardised scale
-    want = 0.5 * np.mean((b - (returns - mean) / std) ** 2)
+    want = np.mean((b - (returns - mean) / std) ** 2)  # unweighted (before vf_coef)
     import csv
 
     rows = list(csv.DictReader(open(tmp_path / "progress.csv")))

@@ -225,7 +225,7 @@ def compose(ctx: ObsContext, names: tuple[str, ...], dtype=np.float32) -> np.nda
         for (name, ndim, _), use in zip(_OPTIONAL, used)
     ]
     body_mat, object_mat, *rest = optional
-    k.compose(
+    k.compose(  # type: ignore[call-arg]
         codes,
         widths,
         out,

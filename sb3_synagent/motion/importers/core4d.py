@@ -58,7 +58,10 @@ def _person(
     n = transl.shape[0]
     orient = field_array(path, data, "global_orient", (n, 3))
     body = field_array(
-        path, data, "body_pose", (n, None) if np.ndim(data.get("body_pose")) == 2 else (n, 21, 3)
+        path,
+        data,
+        "body_pose",
+        (n, None) if np.ndim(data.get("body_pose", ())) == 2 else (n, 21, 3),
     ).reshape(n, -1)
     if body.shape[1] != 63:
         raise MotionFormatError(path, "body_pose", f"expected 21 x 3 values, got {body.shape[1]}")

@@ -82,7 +82,8 @@ def plan_feet(
             err = [np.linalg.norm(planted[f] - nominal(look, f)) for f in range(2)]
             yerr = [abs(_wrap(planted_yaw[f] - heading[look])) for f in range(2)]
             threshold = p.trigger if max(speed[t], speed[look]) > 0.05 else p.settle
-            score = [max(err[f] / threshold, yerr[f] / p.yaw_trigger) for f in range(2)]
+            trigger = (threshold, p.yaw_trigger)
+            score = [max(err[f] / trigger[0], yerr[f] / trigger[1]) for f in range(2)]  # type: ignore[operator]
             f = int(np.argmax(score))
             if score[f] > 1.0:
                 swing = (

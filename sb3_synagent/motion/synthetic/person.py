@@ -238,7 +238,8 @@ def end_grasps(
     face = points[proj >= proj.max() - 0.02]
     centre = face.mean(axis=0)
     half = min(spread, 0.45 * float(np.ptp(face @ lateral)) if len(face) > 1 else spread)
-    return tuple(
+    left, right = (
         _grasp_at(centre + sign * half * lateral - 0.1 * forward, closest, forward)
         for sign in (1.0, -1.0)
     )
+    return left, right
