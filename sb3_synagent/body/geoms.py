@@ -118,3 +118,22 @@ def body_geoms(
         r = (0.011 if "Thumb" in name else 0.0095) * g
         return [_capsule(zero, tip * 0.9, r)]
     raise KeyError(f"no geoms defined for body '{name}'")
+
+
+def sole_corners(shape: np.ndarray | None) -> dict[str, np.ndarray]:
+    """The bottom corners of each foot box, ``(4, 3)`` in its body's frame, per foot body
+    (ankles and toes) of the humanoid with ``shape``: where the agent's soles really are."""
+    from sb3_synagent.body.shape import girth_scale, offsets_for_shape
+    from sb3_synagent.body.skeleton import BODY_NAMES
+
+    offsets = dict(zip(BODY_NAMES, offsets_for_shape(shape)))
+    g = girth_scale(shape)
+    out = {}
+    for name in ("L_Ankle", "R_Ankle", "L_Toe", "R_Toe"):
+        (box,) = body_geoms(name, offsets, g, hand_geoms=False)
+        hx, hy, hz = box.size
+        cx, cy, cz = box.pos
+        out[name] = np.array(
+            [[cx + sx * hx, cy + sy * hy, cz - hz] for sx in (-1, 1) for sy in (-1, 1)]
+        )
+    return out

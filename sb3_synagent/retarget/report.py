@@ -7,6 +7,8 @@ Per clip (all people of it):
   frames where that wrist is labelled +1 (the source's gap is the truth: a hand's thickness);
 - ``object_penetration_mm``: deepest joint inside the object's convex collision parts;
 - ``ground_penetration_mm``: deepest joint below the floor;
+- ``sole_penetration_mm``: deepest corner of the agent's own foot boxes below the floor (the
+  agent's geometry: a joint can clear the floor while its sole is under it);
 - ``foot_skate_mm``: horizontal foot-joint displacement per stance frame (as ``data check``);
 - ``limit_violation_pct``: hinge angles more than ``LIMIT_TOLERANCE_DEG`` outside the joint
   ranges, % of all hinge values (the solver's limits are penalties: a solution may rest a
@@ -20,9 +22,10 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.spatial import ConvexHull
 
+from sb3_synagent.body.geoms import sole_corners
 from sb3_synagent.body.skeleton import FOOT_BODIES, HAND_BODIES, joint_range_deg
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
-from sb3_synagent.motion.clip import Clip
+from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import surface_distances
 from sb3_synagent.motion.quality import foot_skate
 from sb3_synagent.objects.asset import ObjectAsset
@@ -41,6 +44,7 @@ class RetargetQuality:
     contact_frames: int
     object_penetration_mm: float
     ground_penetration_mm: float
+    sole_penetration_mm: float
     foot_skate_mm: float
     stance_frames: int
     limit_violation_pct: float
@@ -49,6 +53,19 @@ class RetargetQuality:
 
     def as_dict(self) -> dict:
         return asdict(self)
+
+
+def sole_lowest(agent: AgentMotion) -> float:
+    """The lowest point of the soles of ``agent``'s motion on our humanoid (its foot boxes
+    posed by the foot bodies' rotations), metres; ``+inf`` for a motion on another body."""
+    if agent.skeleton != "synagent" or not all(n in agent.body_names for n in FOOT_BODIES):
+        return float("inf")
+    lowest = float("inf")
+    for name, corners in sole_corners(agent.shape).items():
+        k = agent.body_index(name)
+        world = agent.body_pos[:, k, None] + quat_rotate(agent.body_quat[:, k, None], corners)
+        lowest = min(lowest, float(world[..., 2].min()))
+    return lowest
 
 
 def part_planes(asset: ObjectAsset) -> list[np.ndarray]:
@@ -101,6 +118,7 @@ def evaluate(
         err += float(np.abs(d_tgt - d_src)[on].sum())
         n_on += int(on.sum())
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
+    sole_depth = 0.0
     excess_max = 0.0
     for a in candidate.agents:
         rel = quat_rotate(
@@ -108,6 +126,7 @@ def evaluate(
         )
         obj_depth = max(obj_depth, float(penetration_depth(rel, planes).max()))
         ground_depth = max(ground_depth, float(max(0.0, -a.body_pos[..., 2].min())))
+        sole_depth = max(sole_depth, float(max(0.0, -sole_lowest(a))))
         s, n = foot_skate(a.body_pos, [a.body_index(f) for f in FOOT_BODIES])
         skate += s * n
         stance += n
@@ -128,6 +147,7 @@ def evaluate(
         n_on,
         1000 * obj_depth,
         1000 * ground_depth,
+        1000 * sole_depth,
         1000 * skate / max(stance, 1),
         stance,
         100 * outside / max(total, 1),
@@ -157,6 +177,7 @@ def summarize(rows: list[RetargetQuality]) -> dict:
             "object_penetration_mm_max": max(r.object_penetration_mm for r in rs),
             "object_penetration_mm_mean": mean("object_penetration_mm"),
             "ground_penetration_mm_max": max(r.ground_penetration_mm for r in rs),
+            "sole_penetration_mm_max": max(r.sole_penetration_mm for r in rs),
             "foot_skate_mm": mean("foot_skate_mm", "stance_frames"),
             "limit_violation_pct": mean("limit_violation_pct"),
             "limit_excess_deg_max": max(r.limit_excess_deg for r in rs),
@@ -171,6 +192,7 @@ _COLUMNS = (
     ("object_penetration_mm_max", "obj pen mm (max)", "{:.1f}"),
     ("object_penetration_mm_mean", "obj pen mm (mean)", "{:.1f}"),
     ("ground_penetration_mm_max", "gnd pen mm", "{:.1f}"),
+    ("sole_penetration_mm_max", "sole pen mm", "{:.1f}"),
     ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
     ("limit_violation_pct", "limits %", "{:.2f}"),
     ("limit_excess_deg_max", "limit excess deg", "{:.1f}"),

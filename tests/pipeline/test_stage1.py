@@ -227,3 +227,54 @@ def test_bad_stage1_settings_name_the_file_and_field(tmp_path, stage, message):
     with pytest.raises(ValueError, match=message) as err:
         Stage1Settings.from_file(path)
     assert str(path) in str(err.value)
+
+
+def test_a_rerun_with_other_settings_is_refused_and_overwrite_keeps_the_users_files(
+    agent_dataset, tmp_path
+):
+    from sb3_synagent.common.folders import FolderSettingsError
+
+    conf, out = _conf(tmp_path), tmp_path / "out"
+    run_stage1(agent_dataset.root, conf, out, seed=0, progress=False, steps=(128, 128))
+    (out / "my_notes.txt").write_text("mine")
+    before = (out / "imitation.json").read_text()
+    with pytest.raises(FolderSettingsError, match=r"steps\.0: 128 -> 256") as err:
+        run_stage1(agent_dataset.root, conf, out, seed=0, progress=False, steps=(256, 128))
+    assert "--overwrite" in str(err.value)
+    with pytest.raises(FolderSettingsError, match="env_overrides.residual_scale"):
+        run_stage1(agent_dataset.root, conf, out, 0, {"residual_scale": 0.1}, False, (128, 128))
+    assert (out / "imitation.json").read_text() == before  # nothing answered from old results
+    run_stage1(
+        agent_dataset.root, conf, out, seed=0, progress=False, steps=(256, 128), overwrite=True
+    )
+    assert (out / "my_notes.txt").read_text() == "mine"
+    assert json.loads((out / "stage1.json").read_text())["steps"] == [256, 128]
+
+
+def test_stage1_refuses_a_folder_it_did_not_make_and_checks_values_first(agent_dataset, tmp_path):
+    (tmp_path / "busy").mkdir()
+    (tmp_path / "busy" / "thesis.tex").write_text("x")
+    with pytest.raises(FileExistsError, match="not made by this command"):
+        run_stage1(agent_dataset.root, _conf(tmp_path), tmp_path / "busy", progress=False)
+    bad = _conf(tmp_path)
+    bad.write_text(bad.read_text().replace("action_mode: residual", "action_mode: Residual"))
+    with pytest.raises(ValueError, match=r"action_mode' = 'Residual'.*'absolute', 'residual'"):
+        run_stage1(agent_dataset.root, bad, tmp_path / "new", progress=False)
+    assert not (tmp_path / "new").exists()  # checked before any folder is made
+
+
+def test_eval_refuses_a_bad_zip_and_missing_statistics(stage1_run, tmp_path, capsys):
+    import shutil
+
+    from sb3_synagent.cli.main import main
+
+    _, out = stage1_run
+    run = tmp_path / "duo"
+    shutil.copytree(out / "all" / "duo", run)
+    ckpt = sorted((run / "checkpoints").glob("step_*"))[-1] / "model.zip"
+    ckpt.write_bytes(b"not a zip")
+    assert main(["eval", "imitation", "--model", str(ckpt), "--no-pd"]) == 2
+    assert f"{ckpt}: not a readable model zip" in capsys.readouterr().err
+    (run / "vecnormalize.npz").unlink()  # a normalize: true run without its statistics
+    assert main(["eval", "imitation", "--model", str(run), "--no-pd"]) == 2
+    assert f"{run / 'vecnormalize.npz'}: missing" in capsys.readouterr().err
