@@ -1,0 +1,121 @@
+"""The environment refuses bad input and a seed fixes an episode exactly (the env checkers)."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+
+
+def _env(ds, **kw):
+    return CoopManipulationEnv(EnvConfig(str(ds.root), **kw))
+
+
+@pytest.mark.parametrize(
+    "action, message",
+    [
+        (np.full(63, np.nan), r"'agent_1' \(shape \(63,\)\) is not finite at index 0"),
+        (np.r_[np.zeros(40), np.inf, np.zeros(22)], "not finite at index 40: inf"),
+        (np.zeros(1), r"'agent_1' has shape \(1,\), expected \(63,\)"),
+        (np.zeros((2, 63)), r"has shape \(2, 63\), expected \(63,\)"),
+    ],
+)
+def test_step_rejects_bad_actions_naming_agent_shape_and_index(agent_dataset, action, message):
+    env = _env(agent_dataset, n_agents=2)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=message):
+        env.step({"agent_0": np.zeros(63), "agent_1": action})
+    with pytest.raises(ValueError, match="no action for 'agent_1'"):
+        env.step({"agent_0": np.zeros(63)})
+
+
+def test_a_seed_fixes_the_episode_even_after_other_episodes(agent_dataset):
+    env = _env(agent_dataset, n_agents=1)
+    fresh = _env(agent_dataset, n_agents=1)
+    act = {"agent_0": np.full(63, 0.3, np.float32)}
+    for _ in range(5):  # an earlier episode leaves contacts and the solver's warm start
+        env.reset(seed=7)
+        for _ in range(10):
+            env.step(act)
+    for e in (env, fresh):
+        e.reset(seed=123)
+    for _ in range(5):
+        a, b = env.step(act), fresh.step(act)
+        assert a[1] == b[1]  # rewards bit-identical
+        np.testing.assert_array_equal(a[0]["agent_0"], b[0]["agent_0"])
+
+
+def test_gymnasium_and_sb3_env_checkers_pass_on_the_one_agent_env(agent_dataset):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    import sb3_synagent.envs  # noqa: F401 - registers the ids
+
+    env = gym.make("SynAgent/SoloImitation-v0", dataset=str(agent_dataset.root))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # unbounded observations: by design
+        check_env(env.unwrapped, skip_render_check=True)  # its determinism check asserts
+    sb3_check_env(env.unwrapped, warn=True)
+
+
+def test_clips_without_fingers_are_refused_at_construction(agent_dataset, tmp_path):
+    from sb3_synagent.motion.dataset import Dataset
+
+    ds = Dataset.create(tmp_path / "nohands")
+    clip = next(agent_dataset.iter_clips())
+    keep = [
+        i
+        for i, n in enumerate(clip.agents[0].body_names)
+        if "Index" not in n
+        and "Middle" not in n
+        and "Pinky" not in n
+        and "Ring" not in n
+        and "Thumb" not in n
+    ]
+    agents = [
+        a.__class__(
+            tuple(a.body_names[i] for i in keep),
+            a.body_pos[:, keep],
+            a.body_quat[:, keep],
+            a.contact[:, keep],
+            None,
+            a.skeleton,
+            a.shape,
+        )
+        for a in clip.agents
+    ]
+    ds.add_object(clip.object_name, agent_dataset.objects[clip.object_name])
+    ds.add_clip(clip.with_agents(agents))
+    ds.save()
+    with pytest.raises(ValueError, match=r"has no 'L_Index1' body .* hands='none'.*--hands full"):
+        CoopManipulationEnv(EnvConfig(str(ds.root), n_agents=clip.n_agents, hands="full"))
+
+
+@pytest.mark.parametrize(
+    "values, message",
+    [
+        ({"task": "imitaton"}, r"field 'task' = 'imitaton'.*'imitation' or 'trajectory'"),
+        ({"action_mode": "Residual"}, r"field 'action_mode' = 'Residual'"),
+        ({"substeps": "four"}, r"field 'substeps' = 'four'"),
+        ({"start_at_zero_prob": 1.5}, r"field 'start_at_zero_prob' = 1.5.*<= 1"),
+        ({"reward": {"deviation": {"bodypos": 1.0}}}, r"'reward.deviation.bodypos' is not"),
+        ({"termination": {"root_heigh": 0.2}}, r"'termination.root_heigh' is unknown"),
+    ],
+)
+def test_every_env_value_is_checked_against_its_type(values, message):
+    with pytest.raises(ValueError, match=message) as err:
+        EnvConfig.from_dict({"dataset": "x", **values}, "my.yml")
+    assert str(err.value).startswith("my.yml: ")
+
+
+def test_a_partial_reward_override_keeps_the_other_weights_and_numbers_are_numbers():
+    c = EnvConfig.from_dict(
+        {"dataset": "x", "reward": {"deviation": {"body_pos": "1e1"}}, "residual_scale": "2.5e-1"},
+        "my.yml",
+    )
+    assert c.reward.deviation["body_pos"] == 10.0 and c.reward.deviation["ig"] == 20.0
+    assert c.residual_scale == 0.25

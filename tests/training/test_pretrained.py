@@ -1,0 +1,39 @@
+"""The shipped tiny Stage I model, used by name, carries the objects it was trained on."""
+
+from __future__ import annotations
+
+import pytest
+
+from sb3_synagent.training import pretrained
+
+
+@pytest.mark.slow
+def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.imitation import eval_kwargs, evaluate
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    card = pretrained.card("stage1-tiny")
+    full = synthesize(
+        tmp_path / "full",
+        seed=0,
+        subjects=["agent"],
+        solo_objects=["woodchair", "suitcase", "monitor"],
+        solo_per_subject=3,
+        pairs=0,
+    )
+    carry, _ = excerpt_dataset(full.root, tmp_path / "carry", 2.0, lead=-1.5)
+    assert sorted(carry.names()) == sorted(card["clips"])
+    info = RunInfo.read("pretrained:stage1-tiny")
+    kwargs = eval_kwargs({**info.env_kwargs, "dataset": str(carry.root)})
+    env = make_scene(info.env_id, **kwargs)
+    episodes = evaluate(env, actor_from_run("pretrained:stage1-tiny", env))
+    done = sorted(e.clip for e in episodes if e.success)
+    assert done == sorted(card["completes"])
+
+
+def test_unknown_names_list_what_is_shipped():
+    with pytest.raises(KeyError, match="shipped: stage1-tiny"):
+        pretrained.resolve("pretrained:stage9")
