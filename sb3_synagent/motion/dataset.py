@@ -241,6 +241,8 @@ def dataset_writer(
     replaced last, in one rename, so a folder with a manifest always lists complete clips.
     """
     out = check_output(out, overwrite)
+    for stale in out.resolve().parent.glob(f".{out.name}.*.tmp"):  # left by a killed write
+        shutil.rmtree(stale, ignore_errors=True)
     tmp = temporary_dir(out.resolve().parent, out.name)
     try:
         yield tmp
