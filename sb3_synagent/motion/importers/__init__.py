@@ -164,6 +164,15 @@ def _sources(src: Path, pattern: str) -> list[Path]:
     return sorted(src.glob(pattern))
 
 
+def _new_dataset(root: Path, out: str | Path, importer: str, src: Path, **made: Any) -> Dataset:
+    """The dataset being built in ``root`` for ``out``, with how it was made."""
+    return Dataset.create(
+        root,
+        name=Path(out).name,
+        created_by=provenance(importer=importer, source=str(src.resolve()), **made),
+    )
+
+
 def _checked(read: Callable[[Any], list[Clip]], unit: str) -> Callable[[Any], list[Clip]]:
     """``read`` whose clips are scaled from ``unit`` to metres and checked for plausibility."""
     if unit not in UNITS:
@@ -201,17 +210,15 @@ def import_intermimic(
     files = _sources(src, "*.pt")
     read = _checked(lambda p: [read_intermimic(p, known, fps)], unit)
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(
+        ds = _new_dataset(
             root,
-            name=Path(out).name,
-            created_by=provenance(
-                importer="intermimic",
-                source=str(src.resolve()),
-                fps=fps,
-                strict=strict,
-                unit=unit,
-                catalogue_objects=catalogue,
-            ),
+            out,
+            "intermimic",
+            src,
+            fps=fps,
+            strict=strict,
+            unit=unit,
+            catalogue_objects=catalogue,
         )
         report = _finish(ds, import_many(files, read, strict, progress), objects, catalogue)
     return report
@@ -234,16 +241,8 @@ def import_omomo_raw(
     known = _object_names(objects, catalogue)
     files = _sources(src, "*.p")
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(
-            root,
-            name=Path(out).name,
-            created_by=provenance(
-                importer="omomo_raw",
-                source=str(src.resolve()),
-                strict=strict,
-                unit=unit,
-                catalogue_objects=catalogue,
-            ),
+        ds = _new_dataset(
+            root, out, "omomo_raw", src, strict=strict, unit=unit, catalogue_objects=catalogue
         )
 
         def points(name: str, scale: float) -> np.ndarray:
@@ -288,19 +287,17 @@ def import_core4d(
         else sorted(p for p in src.iterdir() if p.is_dir())
     )
     with dataset_writer(out, overwrite) as root:
-        ds = Dataset.create(
+        ds = _new_dataset(
             root,
-            name=Path(out).name,
-            created_by=provenance(
-                importer="core4d",
-                source=str(src.resolve()),
-                fps=fps,
-                up_axis=up_axis,
-                object=object_name,
-                strict=strict,
-                unit=unit,
-                catalogue_objects=catalogue,
-            ),
+            out,
+            "core4d",
+            src,
+            fps=fps,
+            up_axis=up_axis,
+            object=object_name,
+            strict=strict,
+            unit=unit,
+            catalogue_objects=catalogue,
         )
         if not _copy_object(ds, objects, object_name, catalogue=catalogue):
             raise KeyError(
