@@ -20,6 +20,7 @@ from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
 from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
 from sb3_synagent.retarget.smoothing import SmoothConfig, smooth_motion
+from sb3_synagent.retarget.soles import level_toes
 from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
 
 
@@ -185,9 +186,9 @@ def retarget_clip(
     agents = []
     for i, (person, beta) in enumerate(zip(clip.agents, shapes)):
         skel = Skeleton.from_shape(beta, config.hands)
-        pos, rot = skel.forward_angles(
-            sol.root_pos[:, i], world_quats(sol.root_rot[:, i]), sol.angles[:, i]
-        )
+        root_quat = world_quats(sol.root_rot[:, i])
+        sol.angles[:, i] = level_toes(skel, sol.root_pos[:, i], root_quat, sol.angles[:, i])
+        pos, rot = skel.forward_angles(sol.root_pos[:, i], root_quat, sol.angles[:, i])
         labels = person.contact[:, [person.body_index(n) for n in skel.names]]
         agents.append(
             AgentMotion(

@@ -27,3 +27,37 @@ def test_sole_penetration_reads_the_agents_foot_boxes():
         )
         assert sole_lowest(agent) == pytest.approx(lowest, abs=1e-9)
         assert motion[0, :, 2].min() > 0.0  # the joints alone show nothing
+
+
+def test_level_toes_lifts_a_sinking_toe_box_and_moves_no_joint():
+    """The foot pitched toe-down with the toe joint 3 cm above the floor: the toe box's front
+    corners are under it; leveling the toe's pitch clears them and every joint stays put."""
+    from sb3_synagent.body.kinematics import Skeleton
+    from sb3_synagent.retarget.soles import level_toes
+
+    skel = Skeleton.from_shape(None, "none")
+    angles = np.zeros((2, len(skel.names) - 1, 3))
+    ankle = skel.names.index("L_Ankle") - 1
+    angles[:, ankle, 1] = np.deg2rad(30.0)  # toe down
+    root_quat = np.tile([1.0, 0.0, 0.0, 0.0], (2, 1))
+    pos, _ = skel.forward_angles(np.zeros((2, 3)), root_quat, angles)
+    toe = skel.names.index("L_Toe")
+    root = np.array([[0.0, 0.0, 0.03 - pos[0, toe, 2]]] * 2)  # toe joint 3 cm up
+    low = lambda a: _lowest(skel, root, root_quat, a, "L_Toe")  # noqa: E731
+    assert low(angles) < -0.005
+    fixed = level_toes(skel, root, root_quat, angles)
+    assert low(fixed) >= 0.0
+    before, _ = skel.forward_angles(root, root_quat, angles)
+    after, _ = skel.forward_angles(root, root_quat, fixed)
+    np.testing.assert_array_equal(before, after)  # joints untouched
+    changed = np.flatnonzero(np.abs(fixed - angles).sum(axis=(0, 2)))
+    assert list(changed) == [toe - 1]
+
+
+def _lowest(skel, root, root_quat, angles, body):
+    from sb3_synagent.body.geoms import sole_corners
+
+    pos, rot = skel.forward_angles(root, root_quat, angles)
+    k = skel.names.index(body)
+    corners = sole_corners(skel.shape)[body]
+    return float((pos[:, k, None, 2] + np.einsum("tij,cj->tci", rot[:, k], corners)[..., 2]).min())
