@@ -238,7 +238,7 @@ def test_a_rerun_with_other_settings_is_refused_and_overwrite_keeps_the_users_fi
     run_stage1(agent_dataset.root, conf, out, seed=0, progress=False, steps=(128, 128))
     (out / "my_notes.txt").write_text("mine")
     before = (out / "imitation.json").read_text()
-    with pytest.raises(FolderSettingsError, match=r"steps\.0: 128 -> 256") as err:
+    with pytest.raises(FolderSettingsError, match=r"steps: \[128, 128\] -> \[256, 128\]") as err:
         run_stage1(agent_dataset.root, conf, out, seed=0, progress=False, steps=(256, 128))
     assert "--overwrite" in str(err.value)
     with pytest.raises(FolderSettingsError, match="env_overrides.residual_scale"):
