@@ -61,3 +61,18 @@ def _lowest(skel, root, root_quat, angles, body):
     k = skel.names.index(body)
     corners = sole_corners(skel.shape)[body]
     return float((pos[:, k, None, 2] + np.einsum("tij,cj->tci", rot[:, k], corners)[..., 2]).min())
+
+
+def test_when_every_clip_fails_nothing_is_written_and_the_summary_says_so(
+    agent_dataset, tmp_path, monkeypatch, capsys
+):
+    from sb3_synagent.cli.main import main
+    from sb3_synagent.retarget import batch
+    from sb3_synagent.retarget.report import format_summary
+
+    assert format_summary({}) == "no clip was retargeted: nothing to report"
+    monkeypatch.setattr(batch, "retarget_one", lambda *a: (None, [], "solver failed"))
+    out = tmp_path / "rt"
+    assert main(["retarget", str(agent_dataset.root), "--out", str(out)]) == 2
+    assert "no clip could be retargeted" in capsys.readouterr().err
+    assert not out.exists() and not list(tmp_path.iterdir())
