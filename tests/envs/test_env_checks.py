@@ -33,29 +33,52 @@ def test_step_rejects_bad_actions_naming_agent_shape_and_index(agent_dataset, ac
         env.step({"agent_0": np.zeros(63)})
 
 
-def test_a_seed_fixes_the_episode_even_after_other_episodes(agent_dataset):
-    env = _env(agent_dataset, n_agents=1)
-    fresh = _env(agent_dataset, n_agents=1)
-    act = {"agent_0": np.full(63, 0.3, np.float32)}
-    for _ in range(5):  # an earlier episode leaves contacts and the solver's warm start
-        env.reset(seed=7)
-        for _ in range(10):
-            env.step(act)
+@pytest.fixture(scope="module")
+def carry_dataset(tmp_path_factory):
+    """Two-second carries (the object held from the first frame): contacts from the start,
+    where state left over from an earlier episode changes the next step."""
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+
+    tmp = tmp_path_factory.mktemp("carry")
+    full = synthesize(
+        tmp / "full",
+        seed=0,
+        subjects=["agent"],
+        solo_objects=["woodchair", "suitcase", "monitor"],
+        solo_per_subject=3,
+        pairs=0,
+    )
+    return excerpt_dataset(full.root, tmp / "carry", 2.0, lead=-1.5)[0]
+
+
+def test_a_seed_fixes_the_episode_even_after_other_episodes(carry_dataset):
+    """Gymnasium's check, by hand: the same seed and actions give bit-identical steps on a
+    fresh env and on one that has just run (contacts, the solver's warm start)."""
+    env = _env(carry_dataset, n_agents=1)
+    fresh = _env(carry_dataset, n_agents=1)
+    rng = np.random.default_rng(123)
+    acts = [{"agent_0": rng.uniform(-1, 1, 63)} for _ in range(5)]
+    env.reset(seed=123)
+    for act in acts:
+        env.step(act)
     for e in (env, fresh):
         e.reset(seed=123)
-    for _ in range(5):
+    for act in acts:
         a, b = env.step(act), fresh.step(act)
         assert a[1] == b[1]  # rewards bit-identical
         np.testing.assert_array_equal(a[0]["agent_0"], b[0]["agent_0"])
+        if not env.agents:
+            break
 
 
-def test_gymnasium_and_sb3_env_checkers_pass_on_the_one_agent_env(agent_dataset):
+def test_gymnasium_and_sb3_env_checkers_pass_on_the_one_agent_env(carry_dataset):
     from gymnasium.utils.env_checker import check_env
     from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
     import sb3_synagent.envs  # noqa: F401 - registers the ids
 
-    env = gym.make("SynAgent/SoloImitation-v0", dataset=str(agent_dataset.root))
+    env = gym.make("SynAgent/SoloImitation-v0", dataset=str(carry_dataset.root))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)  # unbounded observations: by design
         check_env(env.unwrapped, skip_render_check=True)  # its determinism check asserts
