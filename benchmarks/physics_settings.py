@@ -50,9 +50,14 @@ VARIANTS: dict[str, tuple[int, dict]] = {
 
 def carry_clips(root: Path) -> Path:
     """The README's tiny carry excerpts (the clips the shipped model was trained on)."""
-    full = synthesize(root / "full", seed=0, subjects=["agent"],
-                      solo_objects=["woodchair", "suitcase", "monitor"], solo_per_subject=3,
-                      pairs=0)
+    full = synthesize(
+        root / "full",
+        seed=0,
+        subjects=["agent"],
+        solo_objects=["woodchair", "suitcase", "monitor"],
+        solo_per_subject=3,
+        pairs=0,
+    )
     return excerpt_dataset(full.root, root / "carry", 2.0, lead=-1.5)[0].root
 
 
@@ -87,8 +92,13 @@ def training_states(env, steps: int, seed: int) -> dict:
             obs, _ = env.reset()
     wall = time.perf_counter() - start
     physics = sum(sc.physics_seconds for sc in env._scenes.values())
-    return {"physics_steps_s": steps / physics, "env_steps_s": steps / wall,
-            "physics_share": physics / wall, "iterations": iters / n, "contacts": contacts / n}
+    return {
+        "physics_steps_s": steps / physics,
+        "env_steps_s": steps / wall,
+        "physics_share": physics / wall,
+        "iterations": iters / n,
+        "contacts": contacts / n,
+    }
 
 
 def tracking(env) -> tuple[float, int]:
@@ -97,12 +107,20 @@ def tracking(env) -> tuple[float, int]:
     return float(np.mean([e.length for e in episodes])), sum(e.success for e in episodes)
 
 
-def random_stability(dataset: Path, substeps: int, options: dict, steps: int, seed: int
-                     ) -> int:
+def random_stability(dataset: Path, substeps: int, options: dict, steps: int, seed: int) -> int:
     """Blow-ups under uniformly random absolute targets (resets every 200 steps)."""
-    env = scene(dataset, substeps, options, action_mode="absolute", termination={
-        "body_error": 1e9, "object_error": 1e9, "root_height": -1e9,
-        "hand_mismatch_frames": 10**9})
+    env = scene(
+        dataset,
+        substeps,
+        options,
+        action_mode="absolute",
+        termination={
+            "body_error": 1e9,
+            "object_error": 1e9,
+            "root_height": -1e9,
+            "hand_mismatch_frames": 10**9,
+        },
+    )
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     blowups = 0
@@ -127,24 +145,26 @@ def main() -> None:
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as tmp:
         dataset = carry_clips(Path(tmp))
-        print("| variant | physics control steps/s | env steps/s | physics share | solver "
-              "iterations | contacts | policy ep. len. | carries done | blow-ups |")
+        print(
+            "| variant | physics control steps/s | env steps/s | physics share | solver "
+            "iterations | contacts | policy ep. len. | carries done | blow-ups |"
+        )
         print("|---|---|---|---|---|---|---|---|---|")
         for name in args.variants:
             substeps, options = VARIANTS[name]
             env = scene(dataset, substeps, options)
             s = training_states(env, args.steps, args.seed)
             env.close()
-            env = scene(dataset, substeps, options, **{
-                k: v for k, v in eval_kwargs({}).items()})
+            env = scene(dataset, substeps, options, **{k: v for k, v in eval_kwargs({}).items()})
             length, done = tracking(env)
             env.close()
-            blowups = random_stability(dataset, substeps, options, args.random_steps,
-                                       args.seed)
-            print(f"| {name} | {s['physics_steps_s']:,.0f} | {s['env_steps_s']:,.0f} | "
-                  f"{100 * s['physics_share']:.1f} % | {s['iterations']:.2f} | "
-                  f"{s['contacts']:.1f} | {length:.1f} | {done} of 3 | {blowups} |",
-                  flush=True)
+            blowups = random_stability(dataset, substeps, options, args.random_steps, args.seed)
+            print(
+                f"| {name} | {s['physics_steps_s']:,.0f} | {s['env_steps_s']:,.0f} | "
+                f"{100 * s['physics_share']:.1f} % | {s['iterations']:.2f} | "
+                f"{s['contacts']:.1f} | {length:.1f} | {done} of 3 | {blowups} |",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

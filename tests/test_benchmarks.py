@@ -1,0 +1,30 @@
+"""The benchmark scripts run (a few steps each; their figures are measured by hand)."""
+
+from __future__ import annotations
+
+import runpy
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_physics_settings_prints_a_row_per_variant(monkeypatch, capsys):
+    argv = [
+        "physics_settings.py",
+        "--steps",
+        "20",
+        "--random-steps",
+        "20",
+        "--variants",
+        "today",
+        "60x2",
+    ]
+    monkeypatch.setattr(sys, "argv", argv)
+    runpy.run_path(str(ROOT / "benchmarks" / "physics_settings.py"), run_name="__main__")
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
+    assert [r.split(" | ")[0] for r in rows[1:]] == ["| today", "| 60x2"]
+    assert all(r.count("|") == 10 for r in rows)
