@@ -36,7 +36,8 @@ from sb3_synagent.motion.synthetic import synthesize
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 
 MODEL = "pretrained:stage1-tiny"
-#: name -> (substeps at 30 Hz, MuJoCo option overrides)
+#: name -> (substeps at 30 Hz, MuJoCo option overrides; ``armature_min`` raises every hinge's
+#: armature to at least that, kg m^2)
 VARIANTS: dict[str, tuple[int, dict]] = {
     "today": (4, {}),
     "90x3": (3, {}),
@@ -45,6 +46,9 @@ VARIANTS: dict[str, tuple[int, dict]] = {
     "60x2-iter10": (2, {"iterations": 10, "ls_iterations": 10}),
     "120x4-pyramidal": (4, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     "60x2-pyramidal": (2, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
+    "60x2-armature0.05": (2, {"armature_min": 0.05}),
+    "60x2-armature0.1": (2, {"armature_min": 0.1}),
+    "90x3-armature0.05": (3, {"armature_min": 0.05}),
 }
 
 
@@ -70,7 +74,11 @@ def scene(dataset: Path, substeps: int, options: dict, **extra):
         env.reset(options={"clip": name})
     for sc in env._scenes.values():
         for key, value in options.items():
-            setattr(sc.model.opt, key, value)
+            if key == "armature_min":  # every humanoid hinge at least this armature
+                hinges = sc.model.jnt_dofadr[sc.model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+                sc.model.dof_armature[hinges] = np.maximum(sc.model.dof_armature[hinges], value)
+            else:
+                setattr(sc.model.opt, key, value)
     return env
 
 
