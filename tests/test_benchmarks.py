@@ -28,3 +28,11 @@ def test_physics_settings_prints_a_row_per_variant(monkeypatch, capsys):
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
     assert [r.split(" | ")[0] for r in rows[1:]] == ["| today", "| 60x2"]
     assert all(r.count("|") == 10 for r in rows)
+
+
+def test_humanoid_stability_prints_a_row_per_setting(monkeypatch, capsys):
+    argv = ["humanoid_stability.py", "--steps", "5", "--settings", "1/120 s x 4 (today)"]
+    monkeypatch.setattr(sys, "argv", argv)
+    runpy.run_path(str(ROOT / "benchmarks" / "humanoid_stability.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "| 1/120 s x 4 (today) | 0 of 4 |" in out
