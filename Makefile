@@ -55,6 +55,8 @@ demo: install
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py
 	$(BIN)/python benchmarks/training_throughput.py
+	$(BIN)/python benchmarks/physics_settings.py
+	$(BIN)/python benchmarks/humanoid_stability.py
 
 check: install
 	$(BIN)/ruff check sb3_synagent wrappers callbacks tests benchmarks examples
