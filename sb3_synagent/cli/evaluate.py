@@ -71,6 +71,11 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         kwargs.pop("clips", None)
     if args.clips:
         kwargs["clips"] = args.clips
+    if "dataset" not in kwargs:
+        raise ValueError(
+            f"{args.model}: the model records no dataset (a shipped model acts on "
+            "your clips): give --dataset FOLDER"
+        )
     env = make_scene(env_id, render_mode="rgb_array" if args.video else None, **kwargs)
     actors = {"policy": actor_from_run(args.model, env)}
     if args.intermimic is not None:

@@ -37,3 +37,10 @@ def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
 def test_unknown_names_list_what_is_shipped():
     with pytest.raises(KeyError, match="shipped: stage1-tiny"):
         pretrained.resolve("pretrained:stage9")
+
+
+def test_a_shipped_model_without_dataset_says_what_to_give(capsys):
+    from sb3_synagent.cli.main import main
+
+    assert main(["eval", "imitation", "--model", "pretrained:stage1-tiny"]) == 2
+    assert "give --dataset FOLDER" in capsys.readouterr().err
