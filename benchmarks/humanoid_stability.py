@@ -44,6 +44,12 @@ def contact_timeconst(value: float) -> Callable[[mujoco.MjModel], None]:
     return apply
 
 
+def gains(m: mujoco.MjModel, factor: float) -> None:
+    """Every position actuator's stiffness times ``factor`` (a diagnosis, not a setting)."""
+    m.actuator_gainprm[:, 0] *= factor
+    m.actuator_biasprm[:, 1] *= factor
+
+
 #: name -> (substeps at 30 Hz, model tweak)
 SETTINGS: dict[str, tuple[int, Callable[[mujoco.MjModel], None]]] = {
     "1/120 s x 4 (today)": (4, lambda m: None),
@@ -53,6 +59,11 @@ SETTINGS: dict[str, tuple[int, Callable[[mujoco.MjModel], None]]] = {
     "1/60 s x 2, contact time constant 0.04 s": (2, contact_timeconst(0.04)),
     "1/60 s x 2, 100 iterations": (2, option("iterations", 100)),
     "1/60 s x 2, impratio 1": (2, option("impratio", 1.0)),
+    "1/60 s x 2, kp x 0.5": (2, lambda m: gains(m, 0.5)),
+    "1/60 s x 2, implicit integrator": (
+        2,
+        option("integrator", mujoco.mjtIntegrator.mjINT_IMPLICIT),
+    ),
     "1/90 s x 3, armature >= 0.05": (3, armature(0.05)),
 }
 

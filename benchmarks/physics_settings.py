@@ -46,6 +46,7 @@ VARIANTS: dict[str, tuple[int, dict]] = {
     "60x2-iter10": (2, {"iterations": 10, "ls_iterations": 10}),
     "120x4-pyramidal": (4, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     "60x2-pyramidal": (2, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
+    "60x2-implicit": (2, {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICIT}),
     "60x2-armature0.05": (2, {"armature_min": 0.05}),
     "60x2-armature0.1": (2, {"armature_min": 0.1}),
     "90x3-armature0.05": (3, {"armature_min": 0.05}),
