@@ -331,9 +331,9 @@ class CoopManipulationEnv(ParallelEnv):
         """Every clip has the bodies of this env's humanoid (``hands``): checked from the clip
         headers at construction, not at the first reset that picks a bad clip."""
         needed = body_names(self.config.hands)
+        files = {e.name: e.file for e in self.dataset.clips}
         for name in names:
-            entry = next(e for e in self.dataset.clips if e.name == name)
-            header = Clip.read_header(self.dataset.root / entry.file)
+            header = Clip.read_header(self.dataset.root / files[name])
             for agent in header.get("agents", []):
                 missing = [b for b in needed if b not in agent["body_names"]]
                 if missing:

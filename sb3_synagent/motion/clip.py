@@ -8,6 +8,7 @@ not touch, 0 don't care). Native storage is one ``.npz`` per clip, never pickled
 
 from __future__ import annotations
 
+import functools
 import json
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -161,15 +162,14 @@ class Clip:
 
     @staticmethod
     def read_header(path: str | Path) -> dict[str, Any]:
-        """Only the clip's JSON header (names, skeletons, bodies), without its arrays."""
+        """Only the clip's JSON header (names, skeletons, bodies), without its arrays; read
+        once per file version (every scene of a VecEnv checks the same clips)."""
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
-                return json.loads(str(z["header"]))
-        except KeyError:
-            raise MotionFormatError(path, "header", "missing") from None
-        except Exception as exc:
+            st = path.stat()
+        except OSError as exc:
             raise MotionFormatError(path, "<file>", f"not a readable clip ({exc})") from exc
+        return json.loads(_header_text(str(path), st.st_mtime_ns, st.st_size))
 
     @classmethod
     def load(cls, path: str | Path) -> Clip:
@@ -227,6 +227,18 @@ class Clip:
         )
         validate_clip(clip, path)
         return clip
+
+
+@functools.lru_cache(maxsize=4096)
+def _header_text(path: str, mtime_ns: int, size: int) -> str:
+    """A clip file's header JSON, cached by path and version (mtime and size in the key)."""
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            return str(z["header"])
+    except KeyError:
+        raise MotionFormatError(path, "header", "missing") from None
+    except Exception as exc:
+        raise MotionFormatError(path, "<file>", f"not a readable clip ({exc})") from exc
 
 
 def check_array(source, name: str, arr: np.ndarray | None, shape: tuple) -> None:

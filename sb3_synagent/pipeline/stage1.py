@@ -167,13 +167,11 @@ def solo_callbacks(settings: Stage1Settings) -> list:
 
 
 def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
-    """A finished run as it is, a started one resumed (with the options it was started with:
-    the stage folder's fingerprint already holds them equal), else a new one."""
+    """A finished run as it is, a started one resumed, else a new one."""
     if (run_dir / "final.zip").exists():
         return run_dir
     if latest_checkpoint(run_dir, warn=False) is not None:
-        again = {k: v for k, v in kwargs.items() if k not in ("init", "env_overrides")}
-        return train(resume_run=run_dir, **again)
+        return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
     if run_dir.exists() and any(run_dir.iterdir()):
         shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
     return train(run_dir=run_dir, **kwargs)

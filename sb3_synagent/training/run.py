@@ -170,8 +170,8 @@ def train(
 ) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
-    :param env_overrides: environment options over the file's ``env_kwargs`` (refused with
-        ``resume_run``: a resumed run keeps the ones it was started with)
+    :param env_overrides: environment options over the file's ``env_kwargs`` (with
+        ``resume_run`` they must be the ones the run was started with, or none)
     :param run_dir: the run folder (default: a new numbered one under ``log_folder``)
     :param eval_freq: evaluate every clip from frame 0 this often (``evaluations.csv``)
     :param init: called with the new model before training (e.g. to load weights)
@@ -183,18 +183,17 @@ def train(
     total = int(n_timesteps or entry.n_timesteps)
     if total < 1:
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
+    given = resolve_paths({**entry.env_kwargs, **(env_overrides or {})})
     if resume_run is not None:
-        if env_overrides:
+        env_kwargs = _stored_entry(Path(resume_run), entry, conf)["env_kwargs"]
+        if env_overrides and json.loads(json.dumps(given)) != env_kwargs:
             raise ValueError(
                 f"environment options {sorted(env_overrides)} given with "
-                f"--resume: {resume_run} keeps the options it was started with "
-                "(start a new run to change them)"
+                f"--resume differ from those {resume_run} was started with (it keeps them; "
+                "start a new run to change them)"
             )
-        stored = _stored_entry(Path(resume_run), entry, conf)
-        env_kwargs = stored["env_kwargs"]
     else:
-        given = {**entry.env_kwargs, **(env_overrides or {})}
-        env_kwargs = resolve_paths(given)
+        env_kwargs = given
     scene_config(env_id, **env_kwargs)  # every option checked before anything is made
     env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize)
     model = cls(entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs())

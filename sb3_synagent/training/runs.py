@@ -31,7 +31,7 @@ class RunInfo:
     """A run folder's ``config.json``, read and checked.
 
     :param model: the model zip asked for (``--model RUN/checkpoints/step_.../model.zip``), or
-        None for the run's own choice (:meth:`model_path`)
+        None for the run's own choice (:meth:`model_path` fills it in once resolved)
     """
 
     root: Path
@@ -98,7 +98,8 @@ class RunInfo:
                 f"{self.root}: neither final.zip nor a complete "
                 "checkpoint (the run has not saved a model yet)"
             )
-        return folder / MODEL
+        self.model = folder / MODEL  # verified once (hashing the files): keep the answer
+        return self.model
 
     def normalizer_path(self) -> Path | None:
         """The observation statistics that go with :meth:`model_path` (the ``vecnormalize.npz``

@@ -73,11 +73,6 @@ def algorithm_types(algo: type) -> dict[str, Any]:
     return signature_types(*_inits(algo), skip=_NOT_FROM_FILES)
 
 
-def algorithm_arguments(algo: type) -> set[str]:
-    """Keyword arguments the algorithm's constructors accept (through its bases)."""
-    return set(algorithm_types(algo))
-
-
 def _schedule(value: Any, where: str):
     if isinstance(value, str) and value.startswith("lin_"):
         try:
