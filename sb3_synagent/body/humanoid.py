@@ -156,25 +156,32 @@ def build_humanoid(config: HumanoidConfig) -> HumanoidParts:
     return HumanoidParts(elements[skel.names[0]], actuators, skel, joint_names)
 
 
-def physics_options(timestep: float = 1.0 / 120.0) -> ET.Element:
-    """The ``<option>`` every scene uses: implicit damping; elliptic friction cones with
-    ``impratio`` 10, as MuJoCo's documentation advises for grasping (with the default soft
-    pyramidal cones a squeezed object slid slowly out of the hands: a policy trained to carry
-    lost the object after 45-52 of 60 steps where it carried it to the end with these)."""
-    return ET.Element(
-        "option",
-        {
-            "timestep": _fmt(timestep),
-            "integrator": "implicitfast",
-            "cone": "elliptic",
-            "impratio": "10",
-            "iterations": "50",
-            "ls_iterations": "20",
-        },
-    )
+#: The physics step, seconds: 1/60 s, two steps per 30 Hz control step (InterMimic's rate).
+#: Settled in issue 12 (docs/results/physics_settings.md): 1.4-1.7x the physics throughput of
+#: the former 1/120 s x 4 in training states, stable under random targets in every variant.
+TIMESTEP = 1.0 / 60.0
+#: MuJoCo options of every scene. ``implicit``: at 1/60 s the PD stiffness blew the humanoid
+#: up under ``implicitfast`` (4 of 4 variants in 3,000 random-target steps; more armature,
+#: solver iterations or softer contacts did not help), the full implicit integrator (velocity
+#: derivatives of Coriolis and centrifugal forces too) does not. Elliptic cones with
+#: ``impratio`` 10, as MuJoCo's documentation advises for grasping: with the default soft
+#: pyramidal cones a squeezed object slid slowly out of the hands (a policy trained to carry
+#: lost the object after 45-52 of 60 steps where it carried it to the end with these).
+PHYSICS: dict[str, str] = {
+    "integrator": "implicit",
+    "cone": "elliptic",
+    "impratio": "10",
+    "iterations": "50",
+    "ls_iterations": "20",
+}
 
 
-def humanoid_model_xml(config: HumanoidConfig, timestep: float = 1.0 / 120.0) -> str:
+def physics_options(timestep: float = TIMESTEP) -> ET.Element:
+    """The ``<option>`` every scene uses (:data:`PHYSICS` at ``timestep``)."""
+    return ET.Element("option", {"timestep": _fmt(timestep), **PHYSICS})
+
+
+def humanoid_model_xml(config: HumanoidConfig, timestep: float = TIMESTEP) -> str:
     """A complete model: one humanoid on a floor (for tests, demos and the shape fitter)."""
     root = ET.Element("mujoco", {"model": "synagent_humanoid"})
     ET.SubElement(root, "compiler", {"angle": "radian", "autolimits": "true"})

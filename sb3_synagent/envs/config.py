@@ -18,6 +18,7 @@ from sb3_synagent.common.schema import (
 )
 from sb3_synagent.envs.terms.rewards import RewardWeights
 from sb3_synagent.envs.terms.terminations import TerminationThresholds
+from sb3_synagent.sim.scene import physics_record
 
 Task = Literal["imitation", "trajectory"]
 ActionMode = Literal["absolute", "residual"]
@@ -75,7 +76,7 @@ class EnvConfig:
     task: Task = "imitation"
     trajectory_horizon: PositiveInt = 10
     control_hz: PositiveFloat = 30.0
-    substeps: PositiveInt = 4
+    substeps: PositiveInt = 2
     agent_collisions: bool = False
     action_mode: ActionMode = "absolute"
     residual_scale: PositiveFloat = 0.25
@@ -97,6 +98,11 @@ class EnvConfig:
         type and choices (:mod:`~sb3_synagent.common.schema`); an unknown key or a bad value is
         an error naming the source, the field, the value and what is allowed."""
         return build_dataclass(cls, values, source)
+
+    def physics(self) -> dict[str, Any]:
+        """What this config simulates (:func:`~sb3_synagent.sim.scene.physics_record`): saved
+        with a run, and a policy is only run where it matches."""
+        return physics_record(self.control_hz, self.substeps)
 
     @classmethod
     def check_values(cls, values: dict[str, Any], source: str, prefix: str = "") -> dict:

@@ -10,11 +10,18 @@ from __future__ import annotations
 import time
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
+from typing import Any
 
 import mujoco
 import numpy as np
 
-from sb3_synagent.body.humanoid import HumanoidConfig, build_humanoid, physics_options
+from sb3_synagent.body.humanoid import (
+    PHYSICS,
+    TIMESTEP,
+    HumanoidConfig,
+    build_humanoid,
+    physics_options,
+)
 from sb3_synagent.body.kinematics import Skeleton
 from sb3_synagent.body.skeleton import HandsMode
 from sb3_synagent.objects.asset import ObjectAsset
@@ -33,6 +40,21 @@ AGENT_COLOURS = (
     (0.9, 0.5, 0.35, 1.0),
     (0.75, 0.45, 0.85, 1.0),
 )
+
+
+def physics_record(control_hz: float, substeps: int) -> dict[str, Any]:
+    """The physics a scene stepped at ``control_hz`` with ``substeps`` simulates: the step,
+    the substeps and every MuJoCo option of :data:`~sb3_synagent.body.humanoid.PHYSICS`.
+    A policy trained under one record meets other dynamics under another."""
+    return {"timestep": round(1.0 / (control_hz * substeps), 9), "substeps": substeps, **PHYSICS}
+
+
+#: What releases before 0.3.0 simulated (their runs have no ``physics`` record): 1/120 s x 4
+#: substeps at 30 Hz with ``implicitfast``.
+LEGACY_PHYSICS = {
+    **physics_record(30.0, 4),
+    "integrator": "implicitfast",
+}
 
 
 def agent_bit(i: int) -> int:
@@ -56,7 +78,7 @@ class SceneConfig:
     hands: HandsMode = "none"
     shapes: tuple[tuple[float, ...] | None, ...] | None = None
     agent_collisions: bool = False
-    timestep: float = 1.0 / 120.0
+    timestep: float = TIMESTEP
 
     def shape_of(self, i: int) -> tuple[float, ...] | None:
         return None if self.shapes is None else self.shapes[i]

@@ -38,6 +38,7 @@ from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import SCENES
 from sb3_synagent.envs.registry import GYM_IDS, scene_config
+from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.zoo import ZooEntry, load_entry
 from sb3_synagent.wrappers import make_selfplay_env
 
@@ -136,10 +137,29 @@ def new_run_dir(log_folder: Path, algo: str, env_id: str) -> Path:
             n += 1
 
 
+def check_physics(conf_path: Path, config: dict[str, Any]) -> None:
+    """Refuse a run (its ``config.json`` read into ``config``) trained under other physics
+    than this version simulates for its settings: its policy would meet other dynamics and
+    act on them without a word. A run without a record was made before 0.3.0."""
+    stored = config.get("physics", LEGACY_PHYSICS)
+    kwargs = {"dataset": "", **config.get("env_kwargs", {})}  # a shipped model names none
+    now = scene_config(config["env_id"], **kwargs).physics()
+    if stored != now:
+        diff = sorted(k for k in set(stored) | set(now) if stored.get(k) != now.get(k))
+        shown = "; ".join(f"{k}: {stored.get(k)!r} here, {now.get(k)!r} now" for k in diff)
+        raise ValueError(
+            f"{conf_path}: field 'physics': this run was trained under other physics than "
+            f"this version of sb3-synagent simulates ({shown}); a policy does not carry over "
+            "to another physics step. Retrain it with this version, or use the version that "
+            "made it"
+        )
+
+
 def _stored_entry(run_dir: Path, entry: ZooEntry, conf: str | Path) -> dict:
     """The run's ``config.json``, refusing a ``conf`` whose entry differs from the one the run
     was started with (the run keeps its settings)."""
     config = json.loads((run_dir / "config.json").read_text())
+    check_physics(run_dir / "config.json", config)
     if config.get("entry") != entry.raw:
         old, new = config.get("entry", {}), entry.raw
         diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
@@ -194,7 +214,7 @@ def train(
             )
     else:
         env_kwargs = given
-    scene_config(env_id, **env_kwargs)  # every option checked before anything is made
+    physics = scene_config(env_id, **env_kwargs).physics()  # every option checked first
     env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize)
     model = cls(entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs())
     if resume_run is not None:
@@ -219,6 +239,7 @@ def train(
                 "n_envs": entry.n_envs,
                 "n_timesteps": total,
                 "env_kwargs": env_kwargs,
+                "physics": physics,
                 "normalize": bool(entry.normalize),
                 "dataset_as_written": (env_overrides or {}).get(
                     "dataset", entry.env_kwargs.get("dataset")

@@ -22,7 +22,7 @@ from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.callbacks.checkpoint import MODEL, STATS, latest_checkpoint
 from sb3_synagent.training import pretrained
-from sb3_synagent.training.run import ALGOS
+from sb3_synagent.training.run import ALGOS, check_physics
 from sb3_synagent.training.zoo import policy_kwargs
 
 
@@ -66,6 +66,7 @@ class RunInfo:
         for key in ("algo", "env_id", "entry"):
             if key not in raw:
                 raise KeyError(f"{conf}: field '{key}' missing")
+        check_physics(conf, raw)
         if raw["algo"] not in ALGOS:
             raise ValueError(
                 f"{conf}: field 'algo' is '{raw['algo']}', not one of {', '.join(ALGOS)}"

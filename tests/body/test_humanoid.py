@@ -51,14 +51,15 @@ def test_masses_from_geometry_are_human(hands, shape):
 
 @pytest.mark.parametrize("hands,shape", VARIANTS)
 def test_uniformly_random_targets_never_destabilise(hands, shape):
-    """3,000 control steps at 30 Hz of uniformly random PD targets (4 substeps each)."""
+    """3,000 control steps at 30 Hz of uniformly random PD targets (at the release's
+    physics step: 1/60 s, 2 substeps)."""
     m = _model(hands, shape)
     d = mujoco.MjData(m)
     rng = np.random.default_rng(0)
     lo, hi = m.actuator_ctrlrange.T
     for _ in range(3000):
         d.ctrl[:] = rng.uniform(lo, hi)
-        for _ in range(4):
+        for _ in range(round(1.0 / (30.0 * m.opt.timestep))):
             mujoco.mj_step(m, d)
         assert np.all(np.isfinite(d.qacc))
     assert d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
@@ -69,7 +70,7 @@ def test_uniformly_random_targets_never_destabilise(hands, shape):
 def test_stands_ten_seconds_under_standing_targets(hands):
     m = _model(hands)
     d = mujoco.MjData(m)
-    for _ in range(1200):
+    for _ in range(round(10.0 / m.opt.timestep)):
         mujoco.mj_step(m, d)
     skel = Skeleton.from_shape(None, hands)
     assert abs(d.qpos[2] - standing_height(skel)) < 0.03
