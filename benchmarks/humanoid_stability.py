@@ -50,30 +50,38 @@ def gains(m: mujoco.MjModel, factor: float) -> None:
     m.actuator_biasprm[:, 1] *= factor
 
 
-#: name -> (substeps at 30 Hz, model tweak)
+def fast(tweak: Callable[[mujoco.MjModel], None] | None = None):
+    """``implicitfast`` (0.2.0's integrator), then ``tweak``."""
+
+    def apply(m: mujoco.MjModel) -> None:
+        m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        if tweak is not None:
+            tweak(m)
+
+    return apply
+
+
+#: name -> (substeps at 30 Hz, model tweak over this release's options)
 SETTINGS: dict[str, tuple[int, Callable[[mujoco.MjModel], None]]] = {
-    "1/120 s x 4 (today)": (4, lambda m: None),
-    "1/60 s x 2": (2, lambda m: None),
-    "1/60 s x 2, armature >= 0.05": (2, armature(0.05)),
-    "1/60 s x 2, armature >= 0.1": (2, armature(0.1)),
-    "1/60 s x 2, contact time constant 0.04 s": (2, contact_timeconst(0.04)),
-    "1/60 s x 2, 100 iterations": (2, option("iterations", 100)),
-    "1/60 s x 2, impratio 1": (2, option("impratio", 1.0)),
-    "1/60 s x 2, kp x 0.5": (2, lambda m: gains(m, 0.5)),
-    "1/60 s x 2, implicit integrator": (
-        2,
-        option("integrator", mujoco.mjtIntegrator.mjINT_IMPLICIT),
-    ),
-    "1/90 s x 3, armature >= 0.05": (3, armature(0.05)),
+    "1/60 s x 2, implicit (this release)": (2, lambda m: None),
+    "1/120 s x 4, implicitfast (0.2.0)": (4, fast()),
+    "1/60 s x 2, implicitfast": (2, fast()),
+    "1/60 s x 2, implicitfast, armature >= 0.05": (2, fast(armature(0.05))),
+    "1/60 s x 2, implicitfast, armature >= 0.1": (2, fast(armature(0.1))),
+    "1/60 s x 2, implicitfast, contact time constant 0.04 s": (2, fast(contact_timeconst(0.04))),
+    "1/60 s x 2, implicitfast, 100 iterations": (2, fast(option("iterations", 100))),
+    "1/60 s x 2, implicitfast, impratio 1": (2, fast(option("impratio", 1.0))),
+    "1/60 s x 2, implicitfast, kp x 0.5": (2, fast(lambda m: gains(m, 0.5))),
+    "1/90 s x 3, implicitfast, armature >= 0.05": (3, fast(armature(0.05))),
 }
 
 
-def blows_up(hands: str, shape, substeps: int, tweak, steps: int) -> bool:
+def blows_up(hands: str, shape, substeps: int, tweak, steps: int, seed: int = 0) -> bool:
     xml = humanoid_model_xml(HumanoidConfig(hands, shape), timestep=1.0 / (30 * substeps))
     m = mujoco.MjModel.from_xml_string(xml)
     tweak(m)
     d = mujoco.MjData(m)
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(seed)
     lo, hi = m.actuator_ctrlrange.T
     for _ in range(steps):
         d.ctrl[:] = rng.uniform(lo, hi)
@@ -86,6 +94,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    parser.add_argument("--seed", type=int, default=0, help="of the random targets (the test: 0)")
     args = parser.parse_args()
     print("| setting | variants that blow up |\n|---|---|")
     for name in args.settings:
@@ -93,7 +102,7 @@ def main() -> None:
         bad = [
             f"{h}{'' if s is None else ' + shape'}"
             for h, s in VARIANTS
-            if blows_up(h, s, substeps, tweak, args.steps)
+            if blows_up(h, s, substeps, tweak, args.steps, args.seed)
         ]
         print(
             f"| {name} | {len(bad)} of {len(VARIANTS)}{': ' if bad else ''}{', '.join(bad)} |",

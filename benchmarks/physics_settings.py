@@ -10,12 +10,13 @@ and run 2-3x faster). Per variant it prints:
   the whole environment step;
 - mean solver iterations and contacts per physics step;
 - the policy's mean episode length and completed carries from frame 0 (the model was trained
-  at 1/120 s x 4: a drop says the setting changes what a policy meets, not that it is unusable);
+  at this release's physics: a drop says a setting changes what a policy meets, not that it
+  is unusable);
 - stability: uniformly random absolute targets for ``--random-steps`` control steps, resets
   every 200 steps, counting simulator blow-ups (MuJoCo's own warnings).
 
     python benchmarks/physics_settings.py [--steps 1500] [--random-steps 3000]
-        [--variants today 60x2 90x3 ...]
+        [--variants 60x2 120x4-implicitfast ...]
 """
 
 from __future__ import annotations
@@ -36,20 +37,22 @@ from sb3_synagent.motion.synthetic import synthesize
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 
 MODEL = "pretrained:stage1-tiny"
-#: name -> (substeps at 30 Hz, MuJoCo option overrides; ``armature_min`` raises every hinge's
-#: armature to at least that, kg m^2)
+_FAST = {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
+#: name -> (substeps at 30 Hz, MuJoCo option overrides of this release's physics; the key
+#: ``armature_min`` raises every hinge's armature to at least that, kg m^2). This release:
+#: ``60x2`` (1/60 s x 2, ``implicit``); 0.2.0 simulated ``120x4-implicitfast``.
 VARIANTS: dict[str, tuple[int, dict]] = {
-    "today": (4, {}),
-    "90x3": (3, {}),
     "60x2": (2, {}),
+    "120x4-implicitfast": (4, _FAST),
+    "90x3-implicitfast": (3, _FAST),
+    "60x2-implicitfast": (2, _FAST),
     "60x2-tol1e-6": (2, {"tolerance": 1e-6}),
     "60x2-iter10": (2, {"iterations": 10, "ls_iterations": 10}),
-    "120x4-pyramidal": (4, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
+    "120x4-implicitfast-pyramidal": (4, {**_FAST, "cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     "60x2-pyramidal": (2, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
-    "60x2-implicit": (2, {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICIT}),
-    "60x2-armature0.05": (2, {"armature_min": 0.05}),
-    "60x2-armature0.1": (2, {"armature_min": 0.1}),
-    "90x3-armature0.05": (3, {"armature_min": 0.05}),
+    "60x2-implicitfast-armature0.05": (2, {**_FAST, "armature_min": 0.05}),
+    "60x2-implicitfast-armature0.1": (2, {**_FAST, "armature_min": 0.1}),
+    "90x3-implicitfast-armature0.05": (3, {**_FAST, "armature_min": 0.05}),
 }
 
 

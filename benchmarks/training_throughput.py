@@ -1,34 +1,40 @@
-"""MAPPO training throughput on the 2-agent scene with each way of stepping the scenes.
+"""MAPPO training throughput of this checkout against another commit, in one run.
 
-Same scenes (duplicated-agent imitation, no fingers), same policy and hyperparameters, this
-machine, one run each: the self-play VecEnv (a loop, and a 2-thread pool) against SB3's
-``DummyVecEnv`` and ``SubprocVecEnv`` of the same scenes (through ``SlotsVecEnv``). For the
-self-play loop it also splits wall time into physics (``mj_step``), observation + reward,
-the rest of the environment step, policy inference (rollout time outside the environment)
-and the PPO update.
+The same scenes (4 duplicated-agent imitation scenes x 2 agents, no fingers), the same policy
+and PPO settings (below), this machine: each measurement is a fresh process timing
+``--updates`` PPO updates after a one-rollout warm-up (compiled kernels, first resets), run
+alternately for the baseline commit (checked out in a temporary git worktree, the package
+imported from there) and for this checkout, ``--runs`` times each. Per measurement it prints
+agent-steps/s and where the wall time went:
 
-    python benchmarks/training_throughput.py [--scenes 4] [--updates 3]
+- physics: seconds inside ``Scene.step`` (``mj_step`` x substeps and the body kinematics),
+  summed over the threads that ran it, as a share of wall time (over 100 % only if physics
+  ran on several cores at once);
+- observation + reward: ``CoopManipulationEnv.evaluate``;
+- the rest of the environment step (VecEnv bookkeeping, actions, resets);
+- policy inference and the rollout buffer: the rollout outside the environment step;
+- the PPO update.
+
+    python benchmarks/training_throughput.py [--baseline a549784] [--runs 3] [--updates 3]
+        [--threads N]   # this checkout's physics threads (default: its own default)
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import json
+import os
+import subprocess
+import sys
 import tempfile
 import time
 import warnings
+from pathlib import Path
 
-import torch
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-from sb3_synagent.algos import MAPPO
-from sb3_synagent.envs import CoopManipulationEnv, make_scene
-from sb3_synagent.motion.synthetic import synthesize
-from sb3_synagent.sim.scene import Scene
-from sb3_synagent.wrappers import make_selfplay_env
-from sb3_synagent.wrappers.scene_gym import SceneGymEnv, SlotsVecEnv
-
+ROOT = Path(__file__).resolve().parents[1]
 ENV = "SynAgent/DuoImitation-v0"
+SCENES = 4
 HP = {
     "n_steps": 256,
     "batch_size": 1024,
@@ -36,10 +42,12 @@ HP = {
     "learning_rate": 1e-4,
     "policy_kwargs": {"net_arch": {"pi": [256, 256], "vf": [256, 256]}, "log_std_init": -1.6},
 }
+#: ``main`` before issue 12 (1/120 s x 4 substeps, the scenes stepped one after another)
+BASELINE = "a549784"
 
 
 class Timer:
-    """Wraps methods to add up the seconds spent in them."""
+    """Wraps methods to add up the seconds spent in them (thread-safe enough: a float add)."""
 
     def __init__(self):
         self.total: dict[str, float] = {}
@@ -66,90 +74,132 @@ class Timer:
         self._undo.clear()
 
 
-def _scene(root: str):
-    return make_scene(ENV, dataset=root, action_mode="residual")
+def measure(root: str, updates: int, threads: int | None) -> dict:
+    """One measurement in this process, with whichever ``sb3_synagent`` it imports."""
+    import torch
 
+    import sb3_synagent
+    from sb3_synagent.algos import MAPPO
+    from sb3_synagent.envs import CoopManipulationEnv
+    from sb3_synagent.sim.scene import Scene
+    from sb3_synagent.wrappers import make_selfplay_env
 
-def make_vec(kind: str, root: str, k: int):
-    if kind == "selfplay loop":
-        return make_selfplay_env(ENV, k, {"dataset": root, "action_mode": "residual"}, 0)
-    if kind == "selfplay 2 threads":
-        return make_selfplay_env(ENV, k, {"dataset": root, "action_mode": "residual"}, 0, 2)
-    fns = [functools.partial(SceneGymEnv, functools.partial(_scene, root))] * k
-    vec = DummyVecEnv(fns) if kind == "DummyVecEnv" else SubprocVecEnv(fns, "spawn")
-    vec = SlotsVecEnv(vec)
-    vec.seed(0)
-    return vec
-
-
-def run(
-    kind: str,
-    root: str,
-    k: int,
-    updates: int,
-    timer: Timer | None = None,
-    torch_threads: int | None = None,
-) -> float:
-    default_threads = torch.get_num_threads()
-    if torch_threads:
-        torch.set_num_threads(torch_threads)
+    kwargs = {"dataset": root, "action_mode": "residual"}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        vec = make_vec(kind, root, k)
+        if threads is None:
+            vec = make_selfplay_env(ENV, SCENES, kwargs, 0)
+        else:
+            vec = make_selfplay_env(ENV, SCENES, kwargs, 0, threads)
     model = MAPPO("CentralValuePolicy", vec, seed=0, device="cpu", **HP)
-    model.learn(model.n_steps * vec.num_envs)  # warm-up: compiled kernels, first resets
-    if timer is not None:
-        timer.wrap(Scene, "step", "physics")
-        timer.wrap(CoopManipulationEnv, "evaluate", "observation + reward")
-        timer.wrap(vec, "step_wait", "environment step")
-        timer.wrap(model, "collect_rollouts", "rollout")
-        timer.wrap(model, "train", "update")
+    model.learn(model.n_steps * vec.num_envs)
+    timer = Timer()
+    timer.wrap(Scene, "step", "physics")
+    timer.wrap(CoopManipulationEnv, "evaluate", "observation + reward")
+    timer.wrap(vec, "step_wait", "environment step")
+    timer.wrap(model, "collect_rollouts", "rollout")
+    timer.wrap(model, "train", "update")
     steps = updates * model.n_steps * vec.num_envs
     start = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     wall = time.perf_counter() - start
-    if timer is not None:
-        timer.total["wall"] = wall
-        timer.undo()
+    timer.undo()
     vec.close()
-    torch.set_num_threads(default_threads)
-    return steps / wall
+    t = timer.total
+    physics_inside = min(t["physics"], t["environment step"])  # threads may overlap others
+    return {
+        "package": str(Path(sb3_synagent.__file__).parent),
+        "torch_threads": torch.get_num_threads(),
+        "agent_steps_per_s": steps / wall,
+        "shares": {
+            "physics": t["physics"] / wall,
+            "observation + reward": t["observation + reward"] / wall,
+            "rest of env step": max(
+                t["environment step"] - physics_inside - t["observation + reward"], 0.0
+            )
+            / wall,
+            "policy inference + buffer": (t["rollout"] - t["environment step"]) / wall,
+            "PPO update": t["update"] / wall,
+        },
+    }
+
+
+def _worktree(rev: str, where: Path) -> Path:
+    path = where / f"baseline-{rev}"
+    subprocess.run(
+        ["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), rev],
+        check=True,
+        capture_output=True,
+    )
+    return path
+
+
+def _measure_in(tree: Path, root: str, updates: int, threads: int | None) -> dict:
+    """A fresh process measuring the package of ``tree``."""
+    cmd = [sys.executable, str(Path(__file__).resolve()), "--_measure", root]
+    cmd += ["--updates", str(updates)]
+    if threads is not None:
+        cmd += ["--threads", str(threads)]
+    env = {**os.environ, "PYTHONPATH": str(tree)}
+    done = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+    if done.returncode:
+        raise RuntimeError(f"measurement in {tree} failed:\n{done.stderr[-3000:]}")
+    result = json.loads(done.stdout.strip().splitlines()[-1])
+    if Path(result["package"]).resolve() != (tree / "sb3_synagent").resolve():
+        raise RuntimeError(f"measured {result['package']}, not the package of {tree}")
+    return result
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenes", type=int, default=4)
+    parser.add_argument("--baseline", default=BASELINE, help="the commit to compare against")
+    parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--updates", type=int, default=3)
+    parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument("--_measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    root = f"{tempfile.mkdtemp()}/bench"
-    synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)
-    print(
-        f"MAPPO, {args.scenes} scenes x 2 agents, {HP['n_steps']} steps per rollout, "
-        f"{args.updates} updates"
-    )
-    print(f"{'stepping':<20} {'agent-steps/s':>14}")
-    timer = Timer()
-    base = None
-    print(f"(torch uses {torch.get_num_threads()} threads unless said)")
-    for kind in ("selfplay loop", "selfplay 2 threads", "DummyVecEnv", "SubprocVecEnv"):
-        rate = run(
-            kind, root, args.scenes, args.updates, timer if kind == "selfplay loop" else None
+    if args._measure:
+        print(json.dumps(measure(args._measure, args.updates, args.threads)))
+        return
+    from sb3_synagent.motion.synthetic import synthesize
+
+    with tempfile.TemporaryDirectory() as tmp:
+        root = f"{tmp}/bench"
+        synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)
+        base = _worktree(args.baseline, Path(tmp))
+        print(
+            f"MAPPO, {SCENES} scenes x 2 agents, {HP['n_steps']} steps per rollout, "
+            f"{args.updates} updates; baseline {args.baseline} against this checkout"
         )
-        base = base or rate
-        print(f"{kind:<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
-    rate = run("selfplay loop", root, args.scenes, args.updates, torch_threads=1)
-    print(f"{'loop, torch 1 thread':<20} {rate:>14.0f}   ({rate / base:.2f}x the loop)")
-    t = timer.total
-    parts = {
-        "physics (mj_step)": t["physics"],
-        "observation + reward": t["observation + reward"],
-        "rest of env step": t["environment step"] - t["physics"] - t["observation + reward"],
-        "policy inference + buffer": t["rollout"] - t["environment step"],
-        "PPO update": t["update"],
-    }
-    print("\nwhere the self-play loop's wall time goes")
-    for name, secs in parts.items():
-        print(f"  {name:<26} {100 * secs / t['wall']:5.1f} %")
+        print(
+            "| run | code | agent-steps/s | physics | observation + reward | rest of env step "
+            "| policy + buffer | PPO update |\n|---|---|---|---|---|---|---|---|"
+        )
+        rates: dict[str, list[float]] = {"baseline": [], "this checkout": []}
+        try:
+            for run in range(1, args.runs + 1):
+                for name, tree, threads in (
+                    ("baseline", base, None),
+                    ("this checkout", ROOT, args.threads),
+                ):
+                    r = _measure_in(tree, root, args.updates, threads)
+                    rates[name].append(r["agent_steps_per_s"])
+                    shares = " | ".join(f"{100 * v:.1f} %" for v in r["shares"].values())
+                    print(
+                        f"| {run} | {name} | {r['agent_steps_per_s']:,.0f} | {shares} |",
+                        flush=True,
+                    )
+        finally:
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(base)],
+                capture_output=True,
+            )
+        old, new = rates["baseline"], rates["this checkout"]
+        print(
+            f"\nmean agent-steps/s: baseline {sum(old) / len(old):,.0f}, this checkout "
+            f"{sum(new) / len(new):,.0f} ({sum(new) / sum(old):.2f}x); slowest new / fastest "
+            f"old {min(new) / max(old):.2f}x"
+        )
 
 
 if __name__ == "__main__":

@@ -20,19 +20,25 @@ def test_physics_settings_prints_a_row_per_variant(monkeypatch, capsys):
         "--random-steps",
         "20",
         "--variants",
-        "today",
         "60x2",
+        "120x4-implicitfast",
     ]
     monkeypatch.setattr(sys, "argv", argv)
     runpy.run_path(str(ROOT / "benchmarks" / "physics_settings.py"), run_name="__main__")
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
-    assert [r.split(" | ")[0] for r in rows[1:]] == ["| today", "| 60x2"]
+    assert [r.split(" | ")[0] for r in rows[1:]] == ["| 60x2", "| 120x4-implicitfast"]
     assert all(r.count("|") == 10 for r in rows)
 
 
 def test_humanoid_stability_prints_a_row_per_setting(monkeypatch, capsys):
-    argv = ["humanoid_stability.py", "--steps", "5", "--settings", "1/120 s x 4 (today)"]
+    argv = [
+        "humanoid_stability.py",
+        "--steps",
+        "5",
+        "--settings",
+        "1/120 s x 4, implicitfast (0.2.0)",
+    ]
     monkeypatch.setattr(sys, "argv", argv)
     runpy.run_path(str(ROOT / "benchmarks" / "humanoid_stability.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert "| 1/120 s x 4 (today) | 0 of 4 |" in out
+    assert "| 1/120 s x 4, implicitfast (0.2.0) | 0 of 4 |" in out

@@ -25,6 +25,8 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from sb3_synagent.envs.coop_env import CoopManipulationEnv
+
 
 def slot_space(scene: ParallelEnv) -> spaces.Dict:
     """What one slot of ``scene`` observes: ``"obs"`` (own observation + one-hot agent id)
@@ -57,9 +59,18 @@ def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[st
 class SelfPlayVecEnv(VecEnv):
     """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
         agents, spaces and a ``state()``
-    :param threads: threads stepping the scenes (0 or 1: a loop, the default)"""
+    :param threads: threads stepping the scenes' physics (0 or 1: the calling thread)
+    :param batched: step scenes of :class:`CoopManipulationEnv` in arrays, their physics on
+        the threads (:meth:`_step_batched`); False steps every scene through its PettingZoo
+        ``step`` (the reference path; whole scenes on the threads), as other envs always are.
+        Both give the same observations, rewards and terminations."""
 
-    def __init__(self, env_fns: Sequence[Callable[[], ParallelEnv]], threads: int = 0):
+    def __init__(
+        self,
+        env_fns: Sequence[Callable[[], ParallelEnv]],
+        threads: int = 0,
+        batched: bool = True,
+    ):
         self.scenes = [fn() for fn in env_fns]
         if not self.scenes:
             raise ValueError("SelfPlayVecEnv needs at least one scene")
@@ -80,6 +91,9 @@ class SelfPlayVecEnv(VecEnv):
             len(self.scenes) * self.n_agents, slot_space(first), first.action_space(self.agents[0])
         )
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        self._batched = batched and all(isinstance(e, CoopManipulationEnv) for e in self.scenes)
+        self._eye = np.eye(self.n_agents, dtype=np.float32)
+        self._state_dim = int(np.prod(first.state_space.shape))
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
         self._lengths = np.zeros(self.num_envs, int)
@@ -120,6 +134,8 @@ class SelfPlayVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def _step_scene(self, k: int):
+        """Scene ``k``'s step through the PettingZoo API (the reference path, and the path of
+        scenes that are not :class:`CoopManipulationEnv`)."""
         env = self.scenes[k]
         acts = self._actions[k * self.n_agents : (k + 1) * self.n_agents]
         obs, rew, term, trunc, infos = env.step({a: acts[i] for i, a in enumerate(self.agents)})
@@ -131,8 +147,38 @@ class SelfPlayVecEnv(VecEnv):
         slot_infos = [dict(infos.get(a, {})) for a in self.agents]
         return out, rewards, done, truncated, slot_infos
 
+    def _step_batched(self) -> list[tuple]:
+        """Every scene's step in arrays (:meth:`CoopManipulationEnv.step_array` in its three
+        parts): the actions checked and set scene after scene, the physics of all scenes on
+        the thread pool (``mj_step`` releases the GIL), and each scene concluded as soon as
+        its physics is done, while the others' still runs."""
+        n = self.n_agents
+        acts = np.asarray(self._actions, np.float64)
+        for k, env in enumerate(self.scenes):
+            env.apply_actions(env.check_action_array(acts[k * n : (k + 1) * n]))
+        if self._pool is None:
+            stable = [env.scene.step(env.config.substeps) for env in self.scenes]
+            ends = [env.conclude(ok) for env, ok in zip(self.scenes, stable)]
+        else:
+            jobs = [self._pool.submit(env.scene.step, env.config.substeps) for env in self.scenes]
+            ends = [env.conclude(job.result()) for env, job in zip(self.scenes, jobs)]
+        out = []
+        for env, r in zip(self.scenes, ends):
+            obs = {
+                "obs": np.concatenate([r.obs.astype(np.float32), self._eye], 1),
+                "state": np.broadcast_to(env.state(), (n, self._state_dim)),
+            }
+            done = r.terminated or r.truncated
+            if done:
+                env.agents = []
+            out.append((obs, r.rewards, done, r.truncated and not r.terminated, r.infos))
+        return out
+
     def step_wait(self):
-        results = self._map(self._step_scene, range(len(self.scenes)))
+        if self._batched:
+            results = self._step_batched()
+        else:
+            results = self._map(self._step_scene, range(len(self.scenes)))
         per_scene, rewards, dones, infos = [], [], [], []
         for k, (obs, rew, done, truncated, slot_infos) in enumerate(results):
             s = slice(k * self.n_agents, (k + 1) * self.n_agents)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import warnings
 import zlib
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,6 +39,19 @@ _INFO_KEYS = (
     "reward/energy",
     *(f"dev/{k}" for k in rw.DEVIATION_NAMES),
 )
+
+
+@dataclass
+class StepResult:
+    """One step of every agent of a scene, in arrays: observations ``(N, D)``, rewards
+    ``(N,)``, whether the episode ended by a rule or the clip's end (``terminated``) or by
+    the time limit (``truncated``), and one info dict per agent."""
+
+    obs: np.ndarray
+    rewards: np.ndarray
+    terminated: bool
+    truncated: bool
+    infos: list[dict[str, Any]]
 
 
 class CoopManipulationEnv(ParallelEnv):
@@ -117,14 +131,39 @@ class CoopManipulationEnv(ParallelEnv):
         return {a: obs[i] for i, a in enumerate(self.agents)}, infos
 
     def step(self, actions: dict[str, np.ndarray]):
+        result = self.step_array(self._check_actions(actions))
+        agents = self.possible_agents
+        done = result.terminated or result.truncated
+        if done:
+            self.agents = []
+        return (
+            {a: result.obs[i] for i, a in enumerate(agents)},
+            {a: float(result.rewards[i]) for i, a in enumerate(agents)},
+            {a: result.terminated for a in agents},
+            {a: result.truncated for a in agents},
+            {a: result.infos[i] for i, a in enumerate(agents)},
+        )
+
+    def step_array(self, actions: np.ndarray) -> StepResult:
+        """:meth:`step` on an ``(N, A)`` array of checked actions (:meth:`check_action_array`),
+        answered in arrays: the three parts below in a row. The agents list is left as it
+        was (:meth:`step` empties it when the episode ends)."""
+        self.apply_actions(actions)
+        return self.conclude(self.scene.step(self.config.substeps))
+
+    def apply_actions(self, actions: np.ndarray) -> None:
+        """A step's first part: ``actions`` ``(N, A)`` (checked) set as the PD targets. Then
+        ``scene.step(config.substeps)`` (which releases the GIL: the physics of several
+        scenes may run on threads), then :meth:`conclude` with what it returned."""
+        sc = self.scene
+        sc.data.ctrl[sc.ctrl_index] = self.pd_targets(actions).reshape(-1)
+
+    def conclude(self, stable: bool) -> StepResult:
+        """A step's last part, after the physics: advance the reference, evaluate the new
+        state (observation, rewards, terminations) and say whether the episode ended."""
         c, ref = self.config, self.ref
         n = c.n_agents
-        act = self._check_actions(actions)
-        nxt = min(self.t + 1, ref.n_steps - 1)
-        sc = self.scene
-        sc.data.ctrl[sc.ctrl_index] = self.pd_targets(act).reshape(-1)
-        stable = self.scene.step(c.substeps)
-        self.t, self.steps = nxt, self.steps + 1
+        self.t, self.steps = min(self.t + 1, ref.n_steps - 1), self.steps + 1
         if not stable:
             return self._finish(
                 self._last_obs, np.zeros(n), "unstable", success=False, extra={"unstable": True}
@@ -138,23 +177,15 @@ class CoopManipulationEnv(ParallelEnv):
             and self.steps >= c.max_episode_steps
         )
         if reason is None and not success and not truncated:
-            infos = {a: dict(factors[i]) for i, a in enumerate(self.agents)}
-            zeros = {a: False for a in self.agents}
-            return (
-                {a: obs[i] for i, a in enumerate(self.agents)},
-                {a: float(rewards[i]) for i, a in enumerate(self.agents)},
-                zeros,
-                dict(zeros),
-                infos,
-            )
+            return StepResult(obs, rewards, False, False, [dict(f) for f in factors])
         label = "clip_end" if success else ("time_limit" if truncated else reason)
         return self._finish(
             obs, rewards, label, success=success, truncated=truncated, factors=factors
         )
 
     def _check_actions(self, actions: dict[str, np.ndarray]) -> np.ndarray:
-        """``(N, A)`` float64 actions, or a ValueError naming the agent, the expected shape
-        and the first bad index (MuJoCo would zero every control for a NaN and go on)."""
+        """``(N, A)`` float64 actions from one per agent, or a ValueError naming the agent,
+        the expected shape and the first bad index."""
         shape = self._action_space.shape
         rows = []
         for a in self.possible_agents:
@@ -169,12 +200,20 @@ class CoopManipulationEnv(ParallelEnv):
                     f"step(): the action of '{a}' has shape {x.shape}, expected {shape}"
                 )
             rows.append(x)
-        act = np.stack(rows)
+        return self.check_action_array(np.stack(rows))
+
+    def check_action_array(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` ``(N, A)`` as float64, or a ValueError naming the agent and the first
+        index that is not finite (MuJoCo would zero every control for a NaN and go on)."""
+        act = np.asarray(actions, np.float64)
+        expected = (len(self.possible_agents), *self._action_space.shape)
+        if act.shape != expected:
+            raise ValueError(f"step(): actions of shape {act.shape}, expected {expected}")
         if not np.isfinite(act).all():
             i, j = np.argwhere(~np.isfinite(act))[0]
             raise ValueError(
                 f"step(): the action of '{self.possible_agents[i]}' (shape "
-                f"{shape}) is not finite at index {j}: {act[i, j]}"
+                f"{self._action_space.shape}) is not finite at index {j}: {act[i, j]}"
             )
         return act
 
@@ -557,10 +596,9 @@ class CoopManipulationEnv(ParallelEnv):
         truncated: bool = False,
         factors=None,
         extra=None,
-    ):
-        agents = list(self.agents)
-        infos = {}
-        for i, a in enumerate(agents):
+    ) -> StepResult:
+        infos = []
+        for i in range(self.config.n_agents):
             info = dict(factors[i]) if factors else {}
             info.update(
                 {
@@ -572,13 +610,7 @@ class CoopManipulationEnv(ParallelEnv):
                     **(extra or {}),
                 }
             )
-            infos[a] = info
-        out = (
-            {a: obs[i] for i, a in enumerate(agents)},
-            {a: float(rewards[i]) for i, a in enumerate(agents)},
-            {a: not truncated for a in agents},
-            {a: bool(truncated) for a in agents},
-            infos,
+            infos.append(info)
+        return StepResult(
+            obs, np.asarray(rewards, np.float64), not truncated, bool(truncated), infos
         )
-        self.agents = []
-        return out

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _scan(pts, start, end, x, y, z, best, best_i):
     for p in range(start, end):
         dx, dy, dz = pts[p, 0] - x, pts[p, 1] - y, pts[p, 2] - z
@@ -23,7 +23,7 @@ def _scan(pts, start, end, x, y, z, best, best_i):
     return best, best_i
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _nearest(q, pts, starts, ends, lo, hi, lb):
     """Squared distance and (reordered) index of the nearest of ``pts`` to each row of ``q``."""
     m, n_leaves = q.shape[0], starts.shape[0]
@@ -47,7 +47,7 @@ def _nearest(q, pts, starts, ends, lo, hi, lb):
     return dist2, idx
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gaps(body_pos, opos, omat, pts, starts, ends, lo, hi, lb):
     """World vectors ``(N, B, 3)`` from each body to its nearest surface point and their
     lengths ``(N, B)``; the points are in the object frame (pose ``opos``, ``omat``)."""

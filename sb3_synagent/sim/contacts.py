@@ -9,7 +9,7 @@ from numba import njit
 from sb3_synagent.sim.scene import Scene
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _object_normal_forces(
     geom1,
     geom2,

@@ -189,3 +189,35 @@ def test_verbose_shows_the_traceback_and_corrupt_models_get_one_line(tmp_path, c
         == 2
     )
     assert "Traceback" in capsys.readouterr().err
+
+
+def test_a_run_made_under_other_physics_is_refused(agent_dataset, tmp_path):
+    """A run records the physics it was trained under; one from before the record (0.2.0:
+    1/120 s x 4, implicitfast) or with another record is refused for evaluation and resume,
+    naming the file, the field and what differs."""
+    from sb3_synagent.training.runs import RunInfo
+
+    conf = _conf(tmp_path, agent_dataset.root)
+    run = run_module.train("mappo", DUO, conf, log_folder=tmp_path / "logs", progress=False)
+    config = json.loads((run / "config.json").read_text())
+    assert config["physics"]["timestep"] == pytest.approx(1 / 60)
+    assert config["physics"]["substeps"] == 2 and config["physics"]["integrator"] == "implicit"
+    assert RunInfo.read(run).env_id == DUO  # its own physics: accepted
+    del config["physics"]
+    (run / "config.json").write_text(json.dumps(config))
+    message = r"config.json: field 'physics'.*integrator: 'implicitfast' here, 'implicit' now"
+    with pytest.raises(ValueError, match=message):
+        RunInfo.read(run)
+    with pytest.raises(ValueError, match=r"substeps: 4 here, 2 now"):
+        run_module.train("mappo", DUO, conf, resume_run=run, progress=False)
+    # a run that asked for 4 substeps itself is run with them, and accepted
+    config["env_kwargs"]["substeps"] = 4
+    config["physics"] = {**config.get("physics", {}), **_physics(4)}
+    (run / "config.json").write_text(json.dumps(config))
+    assert RunInfo.read(run).env_kwargs["substeps"] == 4
+
+
+def _physics(substeps):
+    from sb3_synagent.sim.scene import physics_record
+
+    return physics_record(30.0, substeps)

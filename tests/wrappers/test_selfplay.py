@@ -127,3 +127,56 @@ def test_reset_options_and_vecmonitor(agent_dataset):
         _, _, done, infos = mon.step(np.zeros((4,) + vec.action_space.shape, np.float32))
     assert done.all() and all(i["episode"]["l"] == 2 for i in infos)
     mon.close()
+
+
+def _rollout(root, steps, **vec_kwargs):
+    """Observations, rewards, dones and infos of ``steps`` steps of seeded random actions
+    (large enough that episodes end by the rules, short time limits for resets too)."""
+    fns = [functools.partial(_make, root, max_steps=m) for m in (12, None, 25)]
+    env = SelfPlayVecEnv(fns, **vec_kwargs)
+    env.seed(3)
+    rng = np.random.default_rng(0)
+    out = [env.reset()]
+    for _ in range(steps):
+        act = rng.uniform(-1.5, 1.5, (env.num_envs, *env.action_space.shape))
+        out.append(env.step(act.astype(np.float32)))
+    env.close()
+    return out
+
+
+def test_batched_path_equals_the_pettingzoo_reference_path(agent_dataset):
+    """The array path with its physics on two threads gives, for the same actions, exactly
+    the observations, rewards, terminations, terminal observations and episode records of
+    the per-scene PettingZoo path."""
+    ref = _rollout(agent_dataset.root, 80, batched=False)
+    fast = _rollout(agent_dataset.root, 80, batched=True, threads=2)
+    for key in ("obs", "state"):
+        np.testing.assert_array_equal(ref[0][key], fast[0][key])
+    ended = set()
+    for (o1, r1, d1, i1), (o2, r2, d2, i2) in zip(ref[1:], fast[1:]):
+        for key in ("obs", "state"):
+            np.testing.assert_array_equal(o1[key], o2[key])
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        assert r1.dtype == r2.dtype == np.float32
+        for a, b in zip(i1, i2):
+            assert a.keys() == b.keys()
+            for key in a:
+                if key == "terminal_observation":
+                    for part in ("obs", "state"):
+                        np.testing.assert_array_equal(a[key][part], b[key][part])
+                elif key == "episode":
+                    assert (a[key]["r"], a[key]["l"]) == (b[key]["r"], b[key]["l"])
+                else:
+                    assert a[key] == b[key], key
+            if "termination" in a:
+                ended.add(a["termination"])
+    assert "time_limit" in ended and len(ended) >= 2, ended  # resets by both kinds of end
+
+
+def test_batched_path_names_a_bad_action(vec):
+    vec.reset()
+    act = np.zeros((vec.num_envs, *vec.action_space.shape), np.float32)
+    act[3, 5] = np.nan
+    with pytest.raises(ValueError, match=r"'agent_1'.*not finite at index 5"):
+        vec.step(act)

@@ -2,7 +2,8 @@
 
 The terms run every control step on arrays of a few hundred numbers, where numpy spends more
 time dispatching its calls than computing: one of these loops replaces ten to thirty numpy
-calls. Each is a pure function of arrays; ``cache=True`` keeps the compiled code on disk.
+calls. Each is a pure function of arrays; ``cache=True`` keeps the compiled code on disk and
+``nogil=True`` lets other threads (another scene's physics) run meanwhile.
 Shapes: ``N`` agents, ``K`` vectors or bodies.
 """
 
@@ -12,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _quat_angle(a, b):
     dot = a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
     sign = -1.0 if dot < 0 else 1.0
@@ -23,7 +24,7 @@ def _quat_angle(a, b):
     return 4.0 * np.arcsin(min(0.5 * np.sqrt(chord), 1.0))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def body_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, near_object):
     """``(N, 5)``: weighted squared position error, mean squared rotation angle, linear and
     angular velocity and interaction-graph errors, over the ``B`` bodies of each agent.
@@ -60,7 +61,7 @@ def body_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang, ig, rig, near_
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def object_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang):
     """``(4,)``: squared object position, rotation angle, linear and angular velocity errors."""
     out = np.zeros(4)
@@ -72,7 +73,7 @@ def object_deviations(pos, rpos, quat, rquat, lin, rlin, ang, rang):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def gather_bodies(ids, root_of, xpos, xquat, xmat, cvel, subtree_com):
     """Per-agent body arrays out of MuJoCo's: positions ``(N, B, 3)``, quaternions
     ``(N, B, 4)``, rotation matrices ``(N, B, 3, 3)``, linear and angular velocities of the body
@@ -105,7 +106,7 @@ def gather_bodies(ids, root_of, xpos, xquat, xmat, cvel, subtree_com):
     return pos, quat, mat, lin, ang
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def contact_mismatch(labels, contact):
     """``(N,)`` mean of ``|[label == +1] - contact|`` over the bodies labelled +1 or -1."""
     n, b = labels.shape
@@ -122,7 +123,7 @@ def contact_mismatch(labels, contact):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def effort(joint_vel, forces):
     """``(N,)`` mean absolute hinge velocity and ``(N,)`` largest contact force."""
     n = joint_vel.shape[0]
@@ -136,7 +137,7 @@ def effort(joint_vel, forces):
     return mean, peak
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def mean_distance(a, b):
     """``(N,)`` mean over bodies of ``|a - b|`` for ``(N, B, 3)`` arrays."""
     n, m = a.shape[0], a.shape[1]
@@ -152,7 +153,7 @@ def mean_distance(a, b):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def imitation_reward(
     pos,
     rpos,
@@ -214,7 +215,7 @@ def imitation_reward(
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def first_termination(
     root_z,
     root_min,

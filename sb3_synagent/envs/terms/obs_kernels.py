@@ -33,7 +33,7 @@ from numba import njit
 ) = range(15)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _turn(out, i, o, x, y, z, c, s):
     """Write ``(x, y, z)`` turned by minus the heading ``(c, s)`` into ``out[i, o:o + 3]``."""
     out[i, o] = c * x + s * y
@@ -41,7 +41,7 @@ def _turn(out, i, o, x, y, z, c, s):
     out[i, o + 2] = z
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def heading(root_pos, root_quat):
     """Ground-plane origin ``(N, 3)`` and heading cosine, sine ``(N,)`` of each root."""
     n = root_pos.shape[0]
@@ -58,7 +58,7 @@ def heading(root_pos, root_quat):
     return origin, c, s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def vectors(out, o, a, origin, c, s):
     """``3K`` columns: points ``a`` ``(N, K, 3)`` relative to each agent's origin."""
     for i in range(a.shape[0]):
@@ -75,7 +75,7 @@ def vectors(out, o, a, origin, c, s):
             )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def shared_points(out, o, p, origin, c, s):
     """``3K`` columns: the same points ``p`` ``(K, 3)`` relative to each agent's origin."""
     for i in range(c.shape[0]):
@@ -92,7 +92,7 @@ def shared_points(out, o, p, origin, c, s):
             )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def free(out, o, a, c, s):
     """``3K`` columns: free vectors (velocities) ``a`` ``(N, K, 3)``."""
     for i in range(a.shape[0]):
@@ -100,7 +100,7 @@ def free(out, o, a, c, s):
             _turn(out, i, o + 3 * j, a[i, j, 0], a[i, j, 1], a[i, j, 2], c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def diff(out, o, a, b, c, s):
     """``3K`` columns: ``a - b`` (both ``(N, K, 3)``)."""
     for i in range(a.shape[0]):
@@ -117,7 +117,7 @@ def diff(out, o, a, b, c, s):
             )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def encoded_ig(out, o, a, c, s, decay):
     """``3K`` columns: interaction-graph vectors ``a`` ``(N, K, 3)`` encoded as
     ``v / |v| * exp(-decay |v|)``."""
@@ -129,7 +129,7 @@ def encoded_ig(out, o, a, c, s, decay):
             _turn(out, i, o + 3 * j, x * g, y * g, z * g, c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rot6d(out, o, mats, c, s):
     """``6K`` columns: the first two columns of each rotation ``(N, K, 3, 3)`` (columns turn
     like vectors)."""
@@ -148,7 +148,7 @@ def rot6d(out, o, mats, c, s):
                 )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _relative(out, i, o, target, current, c, s):
     """Columns ``o : o + 6`` of row ``i``: ``Y^T T C^T Y`` (first two columns), ``Y`` the
     heading of agent ``i``, ``T``, ``C`` ``(3, 3)``."""
@@ -175,7 +175,7 @@ def _relative(out, i, o, target, current, c, s):
         )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def relative_rot6d(out, o, target, current, c, s):
     """``6K`` columns: the rotation from each current orientation to its target (both
     ``(N, K, 3, 3)``), so that the code does not change when the whole scene turns."""
@@ -184,7 +184,7 @@ def relative_rot6d(out, o, target, current, c, s):
             _relative(out, i, o + 6 * j, target[i, j], current[i, j], c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def contact(out, o, touch):
     """``K`` columns: 0/1 contact indicators ``(N, K)``."""
     for i in range(touch.shape[0]):
@@ -192,7 +192,7 @@ def contact(out, o, touch):
             out[i, o + j] = touch[i, j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def object_state(out, o, pos, mat, lin, ang, origin, c, s):
     """15 columns: the object's position, first two rotation columns, linear and angular
     velocity (``pos``, ``lin``, ``ang``: ``(3,)``, ``mat``: ``(3, 3)``)."""
@@ -213,7 +213,7 @@ def object_state(out, o, pos, mat, lin, ang, origin, c, s):
         _turn(out, i, o + 12, ang[0], ang[1], ang[2], c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ref_object(out, o, next_pos, next_mat, mat, origin, c, s):
     """9 columns: the next reference object position, and the rotation to it from the current
     one."""
@@ -231,14 +231,14 @@ def ref_object(out, o, next_pos, next_mat, mat, origin, c, s):
         _relative(out, i, o + 3, next_mat, mat, c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def free_vector(out, o, a, b, c, s):
     """3 columns: the world vector ``a - b`` (both ``(3,)``)."""
     for i in range(c.shape[0]):
         _turn(out, i, o, a[0] - b[0], a[1] - b[1], a[2] - b[2], c[i], s[i])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def compose(
     codes,
     widths,
