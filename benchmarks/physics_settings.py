@@ -37,6 +37,7 @@ from sb3_synagent.motion.synthetic import synthesize
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 
 MODEL = "pretrained:stage1-tiny"
+_model = MODEL  # the policy measured (--model)
 _FAST = {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 #: name -> (substeps at 30 Hz, MuJoCo option overrides of this release's physics; the key
 #: ``armature_min`` raises every hinge's armature to at least that, kg m^2). This release:
@@ -53,6 +54,9 @@ VARIANTS: dict[str, tuple[int, dict]] = {
     "60x2-implicitfast-armature0.05": (2, {**_FAST, "armature_min": 0.05}),
     "60x2-implicitfast-armature0.1": (2, {**_FAST, "armature_min": 0.1}),
     "90x3-implicitfast-armature0.05": (3, {**_FAST, "armature_min": 0.05}),
+    "90x3": (3, {}),
+    "60x2-noslip3": (2, {"noslip_iterations": 3}),
+    "60x2-impratio30": (2, {"impratio": 30.0}),
 }
 
 
@@ -71,7 +75,7 @@ def carry_clips(root: Path) -> Path:
 
 def scene(dataset: Path, substeps: int, options: dict, **extra):
     """The duo scene with every clip's MuJoCo model built and ``options`` applied to it."""
-    info = RunInfo.read(MODEL)
+    info = RunInfo.read(_model)
     kwargs = {**info.env_kwargs, "dataset": str(dataset), "substeps": substeps, **extra}
     env = make_scene(info.env_id, **kwargs)
     for name in env.clip_names:
@@ -88,7 +92,7 @@ def scene(dataset: Path, substeps: int, options: dict, **extra):
 
 def training_states(env, steps: int, seed: int) -> dict:
     """The policy acting from random frames for ``steps`` control steps."""
-    actor = actor_from_run(MODEL, env)
+    actor = actor_from_run(_model, env)
     obs, _ = env.reset(seed=seed)
     for sc in env._scenes.values():
         sc.physics_seconds = 0.0
@@ -115,7 +119,7 @@ def training_states(env, steps: int, seed: int) -> dict:
 
 def tracking(env) -> tuple[float, int]:
     """Mean episode length and completed carries of the policy from frame 0."""
-    episodes = evaluate(env, actor_from_run(MODEL, env))
+    episodes = evaluate(env, actor_from_run(_model, env))
     return float(np.mean([e.length for e in episodes])), sum(e.success for e in episodes)
 
 
@@ -153,7 +157,10 @@ def main() -> None:
     parser.add_argument("--random-steps", type=int, default=3000)
     parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS))
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--model", default=MODEL, help="the duo policy acting (a run folder)")
     args = parser.parse_args()
+    global _model
+    _model = args.model
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as tmp:
         dataset = carry_clips(Path(tmp))

@@ -25,7 +25,12 @@ from stable_baselines3.common.utils import explained_variance
 
 class HookedOnPolicy(OnPolicyAlgorithm):
     """:param batch_size: minibatch size; ``n_epochs``: passes over each rollout;
-    ``normalize_advantage``: per minibatch; ``target_kl``: stop an update early past it."""
+    ``normalize_advantage``: per minibatch; ``target_kl``: stop an update early past it;
+    ``rollout_threads``: torch threads while collecting rollouts (None: as set). Policy
+    inference on a few observations gains nothing from more, and torch's idle threads spin on
+    the cores the scenes' physics threads need (measured: a 2-thread physics pool with torch
+    on 2 threads ran at 0.74x the loop; with 1 thread in the rollout at 1.2x); the update
+    keeps every thread."""
 
     def __init__(
         self,
@@ -42,6 +47,7 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         max_grad_norm: float = 0.5,
         normalize_advantage: bool = True,
         target_kl: float | None = None,
+        rollout_threads: int | None = 1,
         use_sde: bool = False,
         sde_sample_freq: int = -1,
         stats_window_size: int = 100,
@@ -81,8 +87,21 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         self.n_epochs = n_epochs
         self.normalize_advantage = normalize_advantage
         self.target_kl = target_kl
+        if rollout_threads is not None and rollout_threads < 1:
+            raise ValueError(f"rollout_threads must be at least 1 or None, got {rollout_threads}")
+        self.rollout_threads = rollout_threads
         if _init_setup_model:
             self._setup_model()
+
+    def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
+        if self.rollout_threads is None:
+            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        before = th.get_num_threads()
+        th.set_num_threads(min(self.rollout_threads, before))
+        try:
+            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+        finally:
+            th.set_num_threads(before)
 
     # -- hooks -----------------------------------------------------------------------------
     def policy_loss(

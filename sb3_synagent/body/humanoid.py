@@ -25,13 +25,14 @@ from sb3_synagent.body.skeleton import (
     joint_range_deg,
 )
 
-#: Armature (reflected rotor inertia, kg m^2) per gain group. Light finger and wrist segments
-#: need proportionally more so that their PD loops stay stable at the default 1/120 s step.
+#: Armature (reflected rotor inertia, kg m^2) per gain group: 0.05 on every hinge keeps the PD
+#: loops stable at the 1/90 s step (0.2.0 had 0.02 on legs, toes, spine and arms at 1/120 s;
+#: with it 1/90 s and 1/60 s blew up, see ``benchmarks/humanoid_stability.py``).
 ARMATURE: dict[str, float] = {
-    "leg": 0.02,
-    "toe": 0.02,
-    "spine": 0.02,
-    "arm": 0.02,
+    "leg": 0.05,
+    "toe": 0.05,
+    "spine": 0.05,
+    "arm": 0.05,
     "wrist": 0.05,
     "finger": 0.05,
 }
@@ -156,19 +157,20 @@ def build_humanoid(config: HumanoidConfig) -> HumanoidParts:
     return HumanoidParts(elements[skel.names[0]], actuators, skel, joint_names)
 
 
-#: The physics step, seconds: 1/60 s, two steps per 30 Hz control step (InterMimic's rate).
-#: Settled in issue 12 (docs/results/physics_settings.md): 1.4-1.7x the physics throughput of
-#: the former 1/120 s x 4 in training states, stable under random targets in every variant.
-TIMESTEP = 1.0 / 60.0
-#: MuJoCo options of every scene. ``implicit``: at 1/60 s the PD stiffness blew the humanoid
-#: up under ``implicitfast`` (4 of 4 variants in 3,000 random-target steps; more armature,
-#: solver iterations or softer contacts did not help), the full implicit integrator (velocity
-#: derivatives of Coriolis and centrifugal forces too) does not. Elliptic cones with
-#: ``impratio`` 10, as MuJoCo's documentation advises for grasping: with the default soft
-#: pyramidal cones a squeezed object slid slowly out of the hands (a policy trained to carry
-#: lost the object after 45-52 of 60 steps where it carried it to the end with these).
+#: The physics step, seconds: 1/90 s, three steps per 30 Hz control step. Settled in issue 12
+#: (docs/results/physics_settings.md): 1/60 s (InterMimic's rate) blew the humanoid up under
+#: ``implicitfast`` whatever the armature, solver or contact settings, and MuJoCo's full
+#: ``implicit`` integrator, which fixed that, cost nearly all the gain (its velocity
+#: derivatives of a 144-dof scene) and let carried objects slip out of the hands: a tiny
+#: Stage I trained at 1/60 s ``implicit`` completed no carry where 0.2.0's did two of three.
+TIMESTEP = 1.0 / 90.0
+#: MuJoCo options of every scene: ``implicitfast`` integrates the joint damping implicitly.
+#: Elliptic cones with ``impratio`` 10, as MuJoCo's documentation advises for grasping: with
+#: the default soft pyramidal cones a squeezed object slid slowly out of the hands (a policy
+#: trained to carry lost the object after 45-52 of 60 steps where it carried it to the end
+#: with these).
 PHYSICS: dict[str, str] = {
-    "integrator": "implicit",
+    "integrator": "implicitfast",
     "cone": "elliptic",
     "impratio": "10",
     "iterations": "50",

@@ -76,7 +76,7 @@ class EnvConfig:
     task: Task = "imitation"
     trajectory_horizon: PositiveInt = 10
     control_hz: PositiveFloat = 30.0
-    substeps: PositiveInt = 2
+    substeps: PositiveInt = 3
     agent_collisions: bool = False
     action_mode: ActionMode = "absolute"
     residual_scale: PositiveFloat = 0.25

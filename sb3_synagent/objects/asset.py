@@ -147,10 +147,10 @@ def union_mesh(parts: list[ConvexPart]) -> trimesh.Trimesh:
     return trimesh.util.concatenate([p.mesh() for p in parts])  # type: ignore[return-value]
 
 
-def object_model_xml(asset: ObjectAsset, timestep: float = 1.0 / 60.0) -> str:
+def object_model_xml(asset: ObjectAsset, timestep: float = 1.0 / 90.0) -> str:
     """A complete model with the object on a floor (compile-and-step tests, previews)."""
     root = ET.Element("mujoco", {"model": f"object_{asset.name}"})
-    ET.SubElement(root, "option", {"timestep": f"{timestep:.6g}", "integrator": "implicit"})
+    ET.SubElement(root, "option", {"timestep": f"{timestep:.6g}", "integrator": "implicitfast"})
     body, meshes = asset.mjcf_body()
     if meshes:
         ET.SubElement(root, "asset").extend(meshes)

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from sb3_synagent.body.humanoid import (
+    ARMATURE,
     PHYSICS,
     TIMESTEP,
     HumanoidConfig,
@@ -46,14 +47,19 @@ def physics_record(control_hz: float, substeps: int) -> dict[str, Any]:
     """The physics a scene stepped at ``control_hz`` with ``substeps`` simulates: the step,
     the substeps and every MuJoCo option of :data:`~sb3_synagent.body.humanoid.PHYSICS`.
     A policy trained under one record meets other dynamics under another."""
-    return {"timestep": round(1.0 / (control_hz * substeps), 9), "substeps": substeps, **PHYSICS}
+    return {
+        "timestep": round(1.0 / (control_hz * substeps), 9),
+        "substeps": substeps,
+        "armature": dict(ARMATURE),
+        **PHYSICS,
+    }
 
 
 #: What releases before 0.3.0 simulated (their runs have no ``physics`` record): 1/120 s x 4
-#: substeps at 30 Hz with ``implicitfast``.
+#: substeps at 30 Hz, armature 0.02 but on wrists and fingers.
 LEGACY_PHYSICS = {
     **physics_record(30.0, 4),
-    "integrator": "implicitfast",
+    "armature": {**ARMATURE, "leg": 0.02, "toe": 0.02, "spine": 0.02, "arm": 0.02},
 }
 
 

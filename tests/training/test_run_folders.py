@@ -200,15 +200,15 @@ def test_a_run_made_under_other_physics_is_refused(agent_dataset, tmp_path):
     conf = _conf(tmp_path, agent_dataset.root)
     run = run_module.train("mappo", DUO, conf, log_folder=tmp_path / "logs", progress=False)
     config = json.loads((run / "config.json").read_text())
-    assert config["physics"]["timestep"] == pytest.approx(1 / 60)
-    assert config["physics"]["substeps"] == 2 and config["physics"]["integrator"] == "implicit"
+    assert config["physics"]["timestep"] == pytest.approx(1 / 90)
+    assert config["physics"]["substeps"] == 3 and config["physics"]["integrator"] == "implicitfast"
     assert RunInfo.read(run).env_id == DUO  # its own physics: accepted
     del config["physics"]
     (run / "config.json").write_text(json.dumps(config))
-    message = r"config.json: field 'physics'.*integrator: 'implicitfast' here, 'implicit' now"
+    message = r"config.json: field .physics.: .*armature: .*substeps: 4 here, 3 now"
     with pytest.raises(ValueError, match=message):
         RunInfo.read(run)
-    with pytest.raises(ValueError, match=r"substeps: 4 here, 2 now"):
+    with pytest.raises(ValueError, match=r"substeps: 4 here, 3 now"):
         run_module.train("mappo", DUO, conf, resume_run=run, progress=False)
     # a run that asked for 4 substeps itself is run with them, and accepted
     config["env_kwargs"]["substeps"] = 4
