@@ -16,6 +16,8 @@ import mujoco
 import numpy as np
 
 from sb3_synagent.body import HumanoidConfig, humanoid_model_xml
+from sb3_synagent.body.humanoid import set_armature
+from sb3_synagent.sim.scene import LEGACY_PHYSICS
 
 VARIANTS = [
     ("none", None),
@@ -50,29 +52,27 @@ def gains(m: mujoco.MjModel, factor: float) -> None:
     m.actuator_biasprm[:, 1] *= factor
 
 
-def fast(tweak: Callable[[mujoco.MjModel], None] | None = None):
-    """``implicitfast`` (0.2.0's integrator), then ``tweak``."""
-
-    def apply(m: mujoco.MjModel) -> None:
-        m.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-        if tweak is not None:
-            tweak(m)
-
-    return apply
+def armature_0_2(m: mujoco.MjModel) -> None:
+    """0.2.0's armature: 0.02, 0.05 on wrists and fingers."""
+    set_armature(m, LEGACY_PHYSICS["armature"])
 
 
-#: name -> (substeps at 30 Hz, model tweak over this release's options)
+#: name -> (substeps at 30 Hz, model tweak over this release's options: implicitfast,
+#: armature 0.05 on every hinge)
 SETTINGS: dict[str, tuple[int, Callable[[mujoco.MjModel], None]]] = {
-    "1/60 s x 2, implicit (this release)": (2, lambda m: None),
-    "1/120 s x 4, implicitfast (0.2.0)": (4, fast()),
-    "1/60 s x 2, implicitfast": (2, fast()),
-    "1/60 s x 2, implicitfast, armature >= 0.05": (2, fast(armature(0.05))),
-    "1/60 s x 2, implicitfast, armature >= 0.1": (2, fast(armature(0.1))),
-    "1/60 s x 2, implicitfast, contact time constant 0.04 s": (2, fast(contact_timeconst(0.04))),
-    "1/60 s x 2, implicitfast, 100 iterations": (2, fast(option("iterations", 100))),
-    "1/60 s x 2, implicitfast, impratio 1": (2, fast(option("impratio", 1.0))),
-    "1/60 s x 2, implicitfast, kp x 0.5": (2, fast(lambda m: gains(m, 0.5))),
-    "1/90 s x 3, implicitfast, armature >= 0.05": (3, fast(armature(0.05))),
+    "1/90 s x 3 (this release)": (3, lambda m: None),
+    "1/120 s x 4, armature 0.02 (0.2.0)": (4, armature_0_2),
+    "1/90 s x 3, armature 0.02": (3, armature_0_2),
+    "1/60 s x 2": (2, lambda m: None),
+    "1/60 s x 2, armature >= 0.1": (2, armature(0.1)),
+    "1/60 s x 2, contact time constant 0.04 s": (2, contact_timeconst(0.04)),
+    "1/60 s x 2, 100 iterations": (2, option("iterations", 100)),
+    "1/60 s x 2, impratio 1": (2, option("impratio", 1.0)),
+    "1/60 s x 2, kp x 0.5": (2, lambda m: gains(m, 0.5)),
+    "1/60 s x 2, implicit integrator": (
+        2,
+        option("integrator", mujoco.mjtIntegrator.mjINT_IMPLICIT),
+    ),
 }
 
 

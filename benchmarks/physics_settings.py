@@ -16,7 +16,7 @@ and run 2-3x faster). Per variant it prints:
   every 200 steps, counting simulator blow-ups (MuJoCo's own warnings).
 
     python benchmarks/physics_settings.py [--steps 1500] [--random-steps 3000]
-        [--variants 60x2 120x4-implicitfast ...]
+        [--variants 90x3 120x4-0.2.0 ...]
 """
 
 from __future__ import annotations
@@ -30,33 +30,30 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from sb3_synagent.body.humanoid import set_armature
 from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate
 from sb3_synagent.motion.excerpt import excerpt_dataset
 from sb3_synagent.motion.synthetic import synthesize
+from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 
 MODEL = "pretrained:stage1-tiny"
 _model = MODEL  # the policy measured (--model)
-_FAST = {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICITFAST}
 #: name -> (substeps at 30 Hz, MuJoCo option overrides of this release's physics; the key
-#: ``armature_min`` raises every hinge's armature to at least that, kg m^2). This release:
-#: ``60x2`` (1/60 s x 2, ``implicit``); 0.2.0 simulated ``120x4-implicitfast``.
+#: ``armature_min`` raises every hinge's armature to at least that, kg m^2, and
+#: ``armature_0.2`` puts back 0.2.0's, 0.02 but on wrists and fingers). This release: ``90x3``
+#: (1/90 s x 3, implicitfast, armature 0.05); 0.2.0 simulated ``120x4-0.2.0``.
 VARIANTS: dict[str, tuple[int, dict]] = {
-    "60x2": (2, {}),
-    "120x4-implicitfast": (4, _FAST),
-    "90x3-implicitfast": (3, _FAST),
-    "60x2-implicitfast": (2, _FAST),
-    "60x2-tol1e-6": (2, {"tolerance": 1e-6}),
-    "60x2-iter10": (2, {"iterations": 10, "ls_iterations": 10}),
-    "120x4-implicitfast-pyramidal": (4, {**_FAST, "cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
-    "60x2-pyramidal": (2, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
-    "60x2-implicitfast-armature0.05": (2, {**_FAST, "armature_min": 0.05}),
-    "60x2-implicitfast-armature0.1": (2, {**_FAST, "armature_min": 0.1}),
-    "90x3-implicitfast-armature0.05": (3, {**_FAST, "armature_min": 0.05}),
     "90x3": (3, {}),
-    "60x2-noslip3": (2, {"noslip_iterations": 3}),
-    "60x2-impratio30": (2, {"impratio": 30.0}),
+    "120x4-0.2.0": (4, {"armature_0.2": True}),
+    "90x3-armature0.02": (3, {"armature_0.2": True}),
+    "60x2": (2, {}),
+    "60x2-armature0.1": (2, {"armature_min": 0.1}),
+    "60x2-implicit": (2, {"integrator": mujoco.mjtIntegrator.mjINT_IMPLICIT}),
+    "90x3-pyramidal": (3, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
+    "90x3-tol1e-6": (3, {"tolerance": 1e-6}),
+    "90x3-iter10": (3, {"iterations": 10, "ls_iterations": 10}),
 }
 
 
@@ -82,7 +79,9 @@ def scene(dataset: Path, substeps: int, options: dict, **extra):
         env.reset(options={"clip": name})
     for sc in env._scenes.values():
         for key, value in options.items():
-            if key == "armature_min":  # every humanoid hinge at least this armature
+            if key == "armature_0.2":
+                set_armature(sc.model, LEGACY_PHYSICS["armature"])
+            elif key == "armature_min":  # every humanoid hinge at least this armature
                 hinges = sc.model.jnt_dofadr[sc.model.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
                 sc.model.dof_armature[hinges] = np.maximum(sc.model.dof_armature[hinges], value)
             else:

@@ -20,13 +20,13 @@ def test_physics_settings_prints_a_row_per_variant(monkeypatch, capsys):
         "--random-steps",
         "20",
         "--variants",
-        "60x2",
-        "120x4-implicitfast",
+        "90x3",
+        "120x4-0.2.0",
     ]
     monkeypatch.setattr(sys, "argv", argv)
     runpy.run_path(str(ROOT / "benchmarks" / "physics_settings.py"), run_name="__main__")
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith("| ")]
-    assert [r.split(" | ")[0] for r in rows[1:]] == ["| 60x2", "| 120x4-implicitfast"]
+    assert [r.split(" | ")[0] for r in rows[1:]] == ["| 90x3", "| 120x4-0.2.0"]
     assert all(r.count("|") == 10 for r in rows)
 
 
@@ -36,9 +36,9 @@ def test_humanoid_stability_prints_a_row_per_setting(monkeypatch, capsys):
         "--steps",
         "5",
         "--settings",
-        "1/120 s x 4, implicitfast (0.2.0)",
+        "1/120 s x 4, armature 0.02 (0.2.0)",
     ]
     monkeypatch.setattr(sys, "argv", argv)
     runpy.run_path(str(ROOT / "benchmarks" / "humanoid_stability.py"), run_name="__main__")
     out = capsys.readouterr().out
-    assert "| 1/120 s x 4, implicitfast (0.2.0) | 0 of 4 |" in out
+    assert "| 1/120 s x 4, armature 0.02 (0.2.0) | 0 of 4 |" in out

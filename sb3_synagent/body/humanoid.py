@@ -11,6 +11,7 @@ from __future__ import annotations
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
+import mujoco
 import numpy as np
 
 from sb3_synagent.body.geoms import DENSITY, body_geoms
@@ -176,6 +177,18 @@ PHYSICS: dict[str, str] = {
     "iterations": "50",
     "ls_iterations": "20",
 }
+
+
+def set_armature(model, groups: dict[str, float]) -> None:
+    """Give every humanoid hinge of a compiled ``model`` the armature of its gain group in
+    ``groups`` (to measure other settings on a built scene; names ``[prefix]<body>_<axis>``)."""
+    for j in range(model.njnt):
+        if model.jnt_type[j] != mujoco.mjtJoint.mjJNT_HINGE:
+            continue
+        name = model.joint(j).name.rsplit("/", 1)[-1]
+        body, axis = name.rsplit("_", 1) if "_" in name else (name, "")
+        if axis in HINGE_AXES and body in BODY_NAMES:
+            model.dof_armature[model.jnt_dofadr[j]] = groups[gain_group(body)]
 
 
 def physics_options(timestep: float = TIMESTEP) -> ET.Element:

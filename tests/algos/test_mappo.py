@@ -165,3 +165,38 @@ def test_normalised_model_saves_and_loads(tmp_path):
     with th.no_grad():
         assert th.allclose(model.policy.predict_values(obs), again.policy.predict_values(obs))
     assert float(again.policy.value_net.count) == pytest.approx(12.0, abs=1e-3)
+
+
+class ThreadsSeen(LastStepReward):
+    """Records torch's thread count at every step (during rollout collection)."""
+
+    seen: list[int] = []
+
+    def step(self, action):
+        ThreadsSeen.seen.append(th.get_num_threads())
+        return super().step(action)
+
+
+@pytest.mark.parametrize("rollout_threads, during", [(1, 1), (None, 2)])
+def test_rollouts_run_torch_on_rollout_threads_and_updates_on_all(rollout_threads, during):
+    before = th.get_num_threads()
+    th.set_num_threads(2)
+    try:
+        ThreadsSeen.seen = []
+        model = MAPPO(
+            "MlpPolicy",
+            DummyVecEnv([ThreadsSeen]),
+            n_steps=3,
+            batch_size=3,
+            n_epochs=1,
+            rollout_threads=rollout_threads,
+            seed=0,
+            device="cpu",
+        )
+        model.learn(6)
+        assert ThreadsSeen.seen == [during] * 6
+        assert th.get_num_threads() == 2  # given back for the update and after
+    finally:
+        th.set_num_threads(before)
+    with pytest.raises(ValueError, match="rollout_threads must be at least 1"):
+        MAPPO("MlpPolicy", DummyVecEnv([LastStepReward]), rollout_threads=0, device="cpu")

@@ -74,3 +74,23 @@ def test_stands_ten_seconds_under_standing_targets(hands):
         mujoco.mj_step(m, d)
     skel = Skeleton.from_shape(None, hands)
     assert abs(d.qpos[2] - standing_height(skel)) < 0.03
+
+
+def test_set_armature_sets_each_hinge_by_its_gain_group():
+    from sb3_synagent.body.humanoid import set_armature
+
+    m = _model("full")
+    hinges = m.jnt_dofadr[m.jnt_type == mujoco.mjtJoint.mjJNT_HINGE]
+    assert np.all(m.dof_armature[hinges] == 0.05)
+    groups = {"leg": 1.0, "toe": 2.0, "spine": 3.0, "arm": 4.0, "wrist": 5.0, "finger": 6.0}
+    set_armature(m, groups)
+    # 6 leg + 2 toe + 3 spine + 8 arm/neck/head + 2 wrist + 30 finger bodies, 3 hinges each
+    values, counts = np.unique(m.dof_armature[hinges], return_counts=True)
+    assert dict(zip(values.tolist(), counts.tolist())) == {
+        1.0: 18,
+        2.0: 6,
+        3.0: 9,
+        4.0: 24,
+        5.0: 6,
+        6.0: 90,
+    }
