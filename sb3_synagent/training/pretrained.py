@@ -76,6 +76,7 @@ def export(run_dir: str | Path, out: str | Path, card_fields: dict) -> Path:
             "env_id": config["env_id"],
             "entry": config["entry"],
             "env_kwargs": kwargs,
+            "physics": config["physics"],  # RunInfo.read refused a run without it
             "normalize": stats is not None,
             "seed": config.get("seed"),
         },

@@ -44,3 +44,26 @@ def test_a_shipped_model_without_dataset_says_what_to_give(capsys):
 
     assert main(["eval", "imitation", "--model", "pretrained:stage1-tiny"]) == 2
     assert "give --dataset FOLDER" in capsys.readouterr().err
+
+
+def test_an_exported_model_keeps_its_physics_and_acts_like_its_run(agent_dataset, tmp_path):
+    import numpy as np
+
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.training import run as run_module
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    from .test_train import _conf
+
+    duo = "SynAgent/DuoImitation-v0"
+    conf = _conf(tmp_path, agent_dataset.root)
+    run = run_module.train("mappo", duo, conf, log_folder=tmp_path / "logs", progress=False)
+    out = pretrained.export(run, tmp_path / "shipped", {"name": "test"})
+    shipped = RunInfo.read(out)
+    assert shipped.env_kwargs.get("dataset") is None
+    env = make_scene(duo, **RunInfo.read(run).env_kwargs)
+    obs, _ = env.reset(seed=0)
+    a = actor_from_run(run, env)(env, obs)
+    b = actor_from_run(out, env)(env, obs)
+    for agent in a:
+        np.testing.assert_allclose(a[agent], b[agent], atol=1e-6)
