@@ -107,8 +107,14 @@ def measure(root: str, updates: int, threads: int | None) -> dict:
     vec.close()
     t = timer.total
     physics_inside = min(t["physics"], t["environment step"])  # threads may overlap others
+    import sb3_synagent.wrappers.selfplay as selfplay
+
     return {
-        "package": str(Path(sb3_synagent.__file__).parent),
+        "modules": [
+            sb3_synagent.__file__,
+            selfplay.__file__,
+            sys.modules[MAPPO.__module__].__file__,
+        ],
         "torch_threads": torch.get_num_threads(),
         "agent_steps_per_s": steps / wall,
         "shares": {
@@ -134,19 +140,35 @@ def _worktree(rev: str, where: Path) -> Path:
     return path
 
 
+def _overlay(tree: Path, where: Path) -> Path:
+    """A folder to put on ``PYTHONPATH`` that imports ``sb3_synagent`` wholly from ``tree``:
+    its package with ``wrappers/`` and ``callbacks/`` linked in where ``setup.cfg``'s
+    ``package_dir`` puts them (the editable install would map those two to this checkout)."""
+    pkg = where / "sb3_synagent"
+    pkg.mkdir(parents=True)
+    for entry in (tree / "sb3_synagent").iterdir():
+        if entry.name != "__pycache__":
+            (pkg / entry.name).symlink_to(entry)
+    for sub in ("wrappers", "callbacks"):
+        (pkg / sub).symlink_to(tree / sub)
+    return where
+
+
 def _measure_in(tree: Path, root: str, updates: int, threads: int | None) -> dict:
     """A fresh process measuring the package of ``tree``."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--_measure", root]
     cmd += ["--updates", str(updates)]
     if threads is not None:
         cmd += ["--threads", str(threads)]
-    env = {**os.environ, "PYTHONPATH": str(tree)}
-    done = subprocess.run(cmd, cwd=tree, env=env, capture_output=True, text=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "PYTHONPATH": str(_overlay(tree, Path(tmp)))}
+        done = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
     if done.returncode:
         raise RuntimeError(f"measurement in {tree} failed:\n{done.stderr[-3000:]}")
     result = json.loads(done.stdout.strip().splitlines()[-1])
-    if Path(result["package"]).resolve() != (tree / "sb3_synagent").resolve():
-        raise RuntimeError(f"measured {result['package']}, not the package of {tree}")
+    for module in result["modules"]:
+        if not Path(module).resolve().is_relative_to(tree.resolve()):
+            raise RuntimeError(f"measured {module}, not a file of {tree}")
     return result
 
 

@@ -8,5 +8,6 @@ top-level ``wrappers`` package.
 
 from sb3_synagent.wrappers.factory import make_selfplay_env
 from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
+from sb3_synagent.wrappers.sharded import ShardedVecEnv
 
-__all__ = ["SelfPlayVecEnv", "make_selfplay_env"]
+__all__ = ["SelfPlayVecEnv", "ShardedVecEnv", "make_selfplay_env"]

@@ -27,6 +27,17 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
+_PHYSICS_THREADS = 1
+
+
+def set_physics_threads(n: int) -> None:
+    """The threads of every later :class:`SelfPlayVecEnv` made without ``threads`` (the CLI's
+    ``--physics-threads``)."""
+    global _PHYSICS_THREADS
+    if n < 1:
+        raise ValueError(f"physics threads must be at least 1, got {n}")
+    _PHYSICS_THREADS = int(n)
+
 
 def slot_space(scene: ParallelEnv) -> spaces.Dict:
     """What one slot of ``scene`` observes: ``"obs"`` (own observation + one-hot agent id)
@@ -59,7 +70,8 @@ def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[st
 class SelfPlayVecEnv(VecEnv):
     """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
         agents, spaces and a ``state()``
-    :param threads: threads stepping the scenes' physics (0 or 1: the calling thread)
+    :param threads: threads stepping the scenes' physics (0 or 1: the calling thread; None:
+        :func:`set_physics_threads`'s, 1 unless set)
     :param batched: step scenes of :class:`CoopManipulationEnv` in arrays, their physics on
         the threads (:meth:`_step_batched`); False steps every scene through its PettingZoo
         ``step`` (the reference path; whole scenes on the threads), as other envs always are.
@@ -68,7 +80,7 @@ class SelfPlayVecEnv(VecEnv):
     def __init__(
         self,
         env_fns: Sequence[Callable[[], ParallelEnv]],
-        threads: int = 0,
+        threads: int | None = None,
         batched: bool = True,
     ):
         self.scenes = [fn() for fn in env_fns]
@@ -90,6 +102,7 @@ class SelfPlayVecEnv(VecEnv):
         super().__init__(
             len(self.scenes) * self.n_agents, slot_space(first), first.action_space(self.agents[0])
         )
+        threads = _PHYSICS_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._batched = batched and all(isinstance(e, CoopManipulationEnv) for e in self.scenes)
         self._eye = np.eye(self.n_agents, dtype=np.float32)

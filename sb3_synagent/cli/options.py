@@ -47,6 +47,22 @@ def add_torch_threads(parser) -> None:
         help="threads torch may use (default: torch's choice; on 2 cores, 1 "
         "was faster: the environment then keeps a core)",
     )
+    parser.add_argument(
+        "--physics-threads",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="threads stepping the multi-agent scenes' physics (default 1; see "
+        "docs/results/throughput.md for what 2 gave on 2 cores)",
+    )
+    parser.add_argument(
+        "--scene-processes",
+        type=positive_int,
+        default=None,
+        metavar="N",
+        help="processes the multi-agent scenes are split across (default 1: all in this "
+        "one; the same results with any number)",
+    )
 
 
 def apply_torch_threads(args) -> None:
@@ -54,3 +70,11 @@ def apply_torch_threads(args) -> None:
         import torch
 
         torch.set_num_threads(args.torch_threads)
+    if getattr(args, "physics_threads", None) is not None:
+        from sb3_synagent.wrappers.selfplay import set_physics_threads
+
+        set_physics_threads(args.physics_threads)
+    if getattr(args, "scene_processes", None) is not None:
+        from sb3_synagent.wrappers.factory import set_scene_processes
+
+        set_scene_processes(args.scene_processes)

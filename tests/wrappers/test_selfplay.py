@@ -180,3 +180,38 @@ def test_batched_path_names_a_bad_action(vec):
     act[3, 5] = np.nan
     with pytest.raises(ValueError, match=r"'agent_1'.*not finite at index 5"):
         vec.step(act)
+
+
+def test_sharded_processes_give_the_reference_paths_steps(agent_dataset):
+    """Three scenes in two processes: the same steps as one VecEnv on the PettingZoo path."""
+    from sb3_synagent.wrappers.sharded import ShardedVecEnv
+
+    ref = _rollout(agent_dataset.root, 40, batched=False)
+    fns = [functools.partial(_make, agent_dataset.root, max_steps=m) for m in (12, None, 25)]
+    env = ShardedVecEnv(fns, processes=2)
+    try:
+        env.seed(3)
+        rng = np.random.default_rng(0)
+        got = [env.reset()]
+        for _ in range(40):
+            act = rng.uniform(-1.5, 1.5, (env.num_envs, *env.action_space.shape))
+            got.append(env.step(act.astype(np.float32)))
+        for key in ("obs", "state"):
+            np.testing.assert_array_equal(ref[0][key], got[0][key])
+        for (o1, r1, d1, i1), (o2, r2, d2, i2) in zip(ref[1:], got[1:]):
+            np.testing.assert_array_equal(o1["obs"], o2["obs"])
+            np.testing.assert_array_equal(r1, r2)
+            np.testing.assert_array_equal(d1, d2)
+            assert [i.get("termination") for i in i1] == [i.get("termination") for i in i2]
+        # attributes and methods reach the scenes holding the slots, answers in slot order
+        clips = env.get_attr("clip_names")
+        assert len(clips) == 6 and clips[0] == clips[5]
+        env.env_method("set_clips", clips[0][:1], indices=[4, 5])
+        assert [len(c) for c in env.get_attr("clip_names")] == [len(clips[0])] * 4 + [1, 1]
+        # a worker's error is raised here, with its message
+        act = np.zeros((env.num_envs, *env.action_space.shape), np.float32)
+        act[5, 2] = np.inf
+        with pytest.raises(ValueError, match=r"'agent_1'.*not finite at index 2"):
+            env.step(act)
+    finally:
+        env.close()

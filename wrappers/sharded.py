@@ -1,0 +1,190 @@
+"""The self-play VecEnv split across processes: K scenes in P contiguous shards.
+
+Shard 0 runs in the calling process, every other shard in a worker process of its own, each a
+:class:`SelfPlayVecEnv` of its scenes; a step sends every worker its slots' actions, steps
+shard 0 meanwhile and gathers the answers in slot order. Python's GIL then no longer makes
+the scenes take turns: each process runs its scenes' physics *and* their observations and
+rewards on its own core. Slot ``k * N + i`` is still agent ``i`` of scene ``k``, seeds and
+options go to the same scenes as without shards, and a scene's step is the same code, so the
+observations, rewards and terminations are those of one :class:`SelfPlayVecEnv` (a test).
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+from pettingzoo import ParallelEnv
+from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper, VecEnv, VecEnvIndices
+
+from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
+
+
+def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
+    """A worker: one shard, answering (command, data) messages until ``close``."""
+    parent.close()
+    vec = SelfPlayVecEnv(fns.var, threads=1)
+    while True:
+        try:
+            cmd, data = remote.recv()
+        except (EOFError, KeyboardInterrupt):
+            break
+        try:
+            if cmd == "step":
+                remote.send(("ok", vec.step(data)))
+            elif cmd == "reset":
+                vec._seeds, vec._options = data
+                obs = vec.reset()
+                remote.send(("ok", (obs, vec.reset_infos)))
+            elif cmd == "call":
+                name, args, kwargs = data
+                remote.send(("ok", getattr(vec, name)(*args, **kwargs)))
+            elif cmd == "close":
+                vec.close()
+                remote.send(("ok", None))
+                break
+        except Exception as exc:  # noqa: BLE001 - sent back and raised in the caller
+            remote.send(("error", exc))
+    remote.close()
+
+
+class ShardedVecEnv(VecEnv):
+    """:param env_fns: one callable per scene (picklable: each shard's are sent to its worker)
+    :param processes: shards, the calling process's included (at most one per scene)
+    :param start_method: multiprocessing's (default ``spawn``: safe with torch's threads)"""
+
+    def __init__(
+        self,
+        env_fns: Sequence[Callable[[], ParallelEnv]],
+        processes: int = 2,
+        start_method: str = "spawn",
+    ):
+        if processes < 1:
+            raise ValueError(f"processes must be at least 1, got {processes}")
+        shards = [list(s) for s in np.array_split(np.arange(len(env_fns)), processes) if len(s)]
+        ctx = mp.get_context(start_method)
+        self._remotes, self._workers = [], []
+        for scenes in shards[1:]:
+            remote, child = ctx.Pipe()
+            fns = CloudpickleWrapper([env_fns[k] for k in scenes])
+            worker = ctx.Process(target=_serve, args=(child, remote, fns), daemon=True)
+            worker.start()
+            child.close()
+            self._remotes.append(remote)
+            self._workers.append(worker)
+        self.local = SelfPlayVecEnv([env_fns[k] for k in shards[0]], threads=1)
+        self.n_agents = self.local.n_agents
+        n = self.n_agents
+        #: each shard's first slot and slot count
+        self._slots = [(s[0] * n, len(s) * n) for s in shards]
+        self._closed = False
+        super().__init__(len(env_fns) * n, self.local.observation_space, self.local.action_space)
+
+    # -- messages ----------------------------------------------------------------------
+    @staticmethod
+    def _answer(remote):
+        status, value = remote.recv()
+        if status == "error":
+            raise value
+        return value
+
+    def _call_all(self, cmd: str, per_remote: list) -> list:
+        for remote, data in zip(self._remotes, per_remote):
+            remote.send((cmd, data))
+        return [self._answer(r) for r in self._remotes]
+
+    def _part(self, values: Sequence, shard: int) -> list:
+        start, count = self._slots[shard]
+        return list(values[start : start + count])
+
+    # -- VecEnv API --------------------------------------------------------------------
+    def reset(self):
+        for i, remote in enumerate(self._remotes, 1):
+            remote.send(("reset", (self._part(self._seeds, i), self._part(self._options, i))))
+        self.local._seeds = self._part(self._seeds, 0)
+        self.local._options = self._part(self._options, 0)
+        parts = [(self.local.reset(), self.local.reset_infos)]
+        parts += [self._answer(r) for r in self._remotes]
+        self.reset_infos = [info for _, infos in parts for info in infos]
+        self._reset_seeds()
+        self._reset_options()
+        return {key: np.concatenate([obs[key] for obs, _ in parts]) for key in ("obs", "state")}
+
+    def step_async(self, actions: np.ndarray) -> None:
+        actions = np.asarray(actions)
+        for i, remote in enumerate(self._remotes, 1):
+            start, count = self._slots[i]
+            remote.send(("step", actions[start : start + count]))
+        start, count = self._slots[0]
+        self.local.step_async(actions[start : start + count])
+
+    def step_wait(self):
+        parts = [self.local.step_wait()] + [self._answer(r) for r in self._remotes]
+        obs = {key: np.concatenate([p[0][key] for p in parts]) for key in ("obs", "state")}
+        rewards = np.concatenate([p[1] for p in parts])
+        dones = np.concatenate([p[2] for p in parts])
+        return obs, rewards, dones, [info for p in parts for info in p[3]]
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        for remote in self._remotes:
+            try:
+                remote.send(("close", None))
+                self._answer(remote)
+            except (EOFError, BrokenPipeError, OSError):
+                pass
+        for worker in self._workers:
+            worker.join(timeout=10)
+            if worker.is_alive():
+                worker.terminate()
+        self.local.close()
+
+    # -- attributes and methods, routed to the shards holding the slots ----------------
+    def _routed(self, name: str, args: tuple, kwargs: dict, indices: VecEnvIndices) -> list:
+        """``name(*args, indices=..., **kwargs)`` of every shard holding some of ``indices``,
+        their answers in the order of ``indices``."""
+        wanted = list(self._get_indices(indices))
+        calls: dict[int, list[int]] = {}
+        for slot in wanted:
+            shard = next(i for i, (s, c) in enumerate(self._slots) if s <= slot < s + c)
+            calls.setdefault(shard, []).append(slot - self._slots[shard][0])
+        answers: dict[tuple[int, int], Any] = {}
+        for shard, local in calls.items():
+            if shard:
+                self._remotes[shard - 1].send(("call", (name, args, {**kwargs, "indices": local})))
+        for shard, local in calls.items():
+            if shard:
+                values = self._answer(self._remotes[shard - 1])
+            else:
+                values = getattr(self.local, name)(*args, indices=local, **kwargs)
+            answers.update({(shard, j): v for j, v in zip(local, values or [None] * len(local))})
+        out = []
+        for slot in wanted:
+            shard = next(i for i, (s, c) in enumerate(self._slots) if s <= slot < s + c)
+            out.append(answers[(shard, slot - self._slots[shard][0])])
+        return out
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return self._routed("get_attr", (attr_name,), {}, indices)
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        self._routed("set_attr", (attr_name, value), {}, indices)
+
+    def env_method(
+        self, method_name: str, *method_args, indices: VecEnvIndices = None, **method_kwargs
+    ) -> list[Any]:
+        return self._routed("env_method", (method_name, *method_args), method_kwargs, indices)
+
+    def env_is_wrapped(self, wrapper_class, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        images = list(self.local.get_images())
+        for remote in self._remotes:
+            remote.send(("call", ("get_images", (), {})))
+            images += self._answer(remote)
+        return images
