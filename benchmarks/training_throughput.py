@@ -16,7 +16,11 @@ agent-steps/s and where the wall time went:
 - the PPO update.
 
     python benchmarks/training_throughput.py [--baseline a549784] [--runs 3] [--updates 3]
-        [--threads N]   # this checkout's physics threads (default: its own default)
+        [--threads N] [--processes P]   # this checkout's physics threads, scene processes
+                                        # (default: its own defaults)
+
+With ``--processes`` the time split covers the scenes of this process only (the others step
+in their own processes, at the same time).
 """
 
 from __future__ import annotations
@@ -74,7 +78,7 @@ class Timer:
         self._undo.clear()
 
 
-def measure(root: str, updates: int, threads: int | None) -> dict:
+def measure(root: str, updates: int, threads: int | None, processes: int | None = None) -> dict:
     """One measurement in this process, with whichever ``sb3_synagent`` it imports."""
     import torch
 
@@ -87,10 +91,12 @@ def measure(root: str, updates: int, threads: int | None) -> dict:
     kwargs = {"dataset": root, "action_mode": "residual"}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        if threads is None:
-            vec = make_selfplay_env(ENV, SCENES, kwargs, 0)
-        else:
+        if processes is not None:
+            vec = make_selfplay_env(ENV, SCENES, kwargs, 0, threads, processes)
+        elif threads is not None:
             vec = make_selfplay_env(ENV, SCENES, kwargs, 0, threads)
+        else:
+            vec = make_selfplay_env(ENV, SCENES, kwargs, 0)
     model = MAPPO("CentralValuePolicy", vec, seed=0, device="cpu", **HP)
     model.learn(model.n_steps * vec.num_envs)
     timer = Timer()
@@ -154,12 +160,16 @@ def _overlay(tree: Path, where: Path) -> Path:
     return where
 
 
-def _measure_in(tree: Path, root: str, updates: int, threads: int | None) -> dict:
+def _measure_in(
+    tree: Path, root: str, updates: int, threads: int | None, processes: int | None
+) -> dict:
     """A fresh process measuring the package of ``tree``."""
     cmd = [sys.executable, str(Path(__file__).resolve()), "--_measure", root]
     cmd += ["--updates", str(updates)]
     if threads is not None:
         cmd += ["--threads", str(threads)]
+    if processes is not None:
+        cmd += ["--processes", str(processes)]
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "PYTHONPATH": str(_overlay(tree, Path(tmp)))}
         done = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
@@ -178,10 +188,13 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=3)
     parser.add_argument("--updates", type=int, default=3)
     parser.add_argument("--threads", type=int, default=None)
+    parser.add_argument(
+        "--processes", type=int, default=None, help="this checkout's scene processes"
+    )
     parser.add_argument("--_measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args._measure:
-        print(json.dumps(measure(args._measure, args.updates, args.threads)))
+        print(json.dumps(measure(args._measure, args.updates, args.threads, args.processes)))
         return
     from sb3_synagent.motion.synthetic import synthesize
 
@@ -200,11 +213,11 @@ def main() -> None:
         rates: dict[str, list[float]] = {"baseline": [], "this checkout": []}
         try:
             for run in range(1, args.runs + 1):
-                for name, tree, threads in (
-                    ("baseline", base, None),
-                    ("this checkout", ROOT, args.threads),
+                for name, tree, threads, processes in (
+                    ("baseline", base, None, None),
+                    ("this checkout", ROOT, args.threads, args.processes),
                 ):
-                    r = _measure_in(tree, root, args.updates, threads)
+                    r = _measure_in(tree, root, args.updates, threads, processes)
                     rates[name].append(r["agent_steps_per_s"])
                     shares = " | ".join(f"{100 * v:.1f} %" for v in r["shares"].values())
                     print(

@@ -42,3 +42,29 @@ def test_humanoid_stability_prints_a_row_per_setting(monkeypatch, capsys):
     runpy.run_path(str(ROOT / "benchmarks" / "humanoid_stability.py"), run_name="__main__")
     out = capsys.readouterr().out
     assert "| 1/120 s x 4, armature 0.02 (0.2.0) | 0 of 4 |" in out
+
+
+def test_the_throughput_benchmark_imports_a_tree_wholly_from_that_tree(tmp_path):
+    """The baseline commit is measured with its own package, wrappers and callbacks included
+    (the editable install would map those two folders to this checkout)."""
+    import subprocess
+
+    bench = runpy.run_path(str(ROOT / "benchmarks" / "training_throughput.py"))
+    tree = tmp_path / "tree"
+    for sub in ("sb3_synagent", "wrappers", "callbacks"):
+        (tree / sub).mkdir(parents=True)
+        (tree / sub / "__init__.py").write_text(f"WHERE = {sub!r}\n")
+    path = bench["_overlay"](tree, tmp_path / "overlay")
+    code = "import sb3_synagent.wrappers as w, sb3_synagent.callbacks as c; print(w.__file__, c.__file__)"
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        cwd=tmp_path,
+        env={"PYTHONPATH": str(path), "PATH": ""},
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.split()
+    assert [str(Path(f).resolve()) for f in out] == [
+        str((tree / "wrappers" / "__init__.py").resolve()),
+        str((tree / "callbacks" / "__init__.py").resolve()),
+    ]
