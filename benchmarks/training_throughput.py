@@ -173,12 +173,12 @@ def _measure_in(
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "PYTHONPATH": str(_overlay(tree, Path(tmp)))}
         done = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
-    if done.returncode:
-        raise RuntimeError(f"measurement in {tree} failed:\n{done.stderr[-3000:]}")
-    result = json.loads(done.stdout.strip().splitlines()[-1])
-    for module in result["modules"]:
-        if not Path(module).resolve().is_relative_to(tree.resolve()):
-            raise RuntimeError(f"measured {module}, not a file of {tree}")
+        if done.returncode:
+            raise RuntimeError(f"measurement in {tree} failed:\n{done.stderr[-3000:]}")
+        result = json.loads(done.stdout.strip().splitlines()[-1])
+        for module in result["modules"]:  # resolved through the overlay's links
+            if not Path(module).resolve().is_relative_to(tree.resolve()):
+                raise RuntimeError(f"measured {module}, not a file of {tree}")
     return result
 
 

@@ -7,10 +7,13 @@ ends as a whole: when its episode ends every one of its slots is done, gets its
 ``terminal_observation`` (and ``TimeLimit.truncated`` when cut by a time limit) and an
 ``episode`` record (``r``, ``l``, ``t``) that SB3's logger reads, and the scene resets.
 
-``threads=n`` steps the scenes on a thread pool (MuJoCo releases the GIL inside ``mj_step``).
-Measured here (``benchmarks/selfplay_throughput.py``, 2 cores) it is not faster: 0.9x the loop
-with 2 or 4 scenes without fingers, 1.0x with: too much of a step is Python holding the GIL. So
-the default is the loop; batching the scenes' physics in one C call is the next step.
+Scenes of :class:`CoopManipulationEnv` are stepped in arrays (the batched path: actions set
+scene after scene, the physics of all scenes, then each scene's observation, rewards and
+terminations), the PettingZoo ``step`` of each scene being the reference path (``batched=
+False``; the same numbers, a test). ``threads=n`` runs the scenes' physics on a thread pool
+(``mj_step`` and the compiled terms release the GIL); :class:`~sb3_synagent.wrappers.sharded.
+ShardedVecEnv` splits the scenes across processes. On this 2-core machine neither beat the
+loop in training (``docs/results/throughput.md``), so the loop is the default.
 """
 
 from __future__ import annotations
