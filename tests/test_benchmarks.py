@@ -55,7 +55,10 @@ def test_the_throughput_benchmark_imports_a_tree_wholly_from_that_tree(tmp_path)
         (tree / sub).mkdir(parents=True)
         (tree / sub / "__init__.py").write_text(f"WHERE = {sub!r}\n")
     path = bench["_overlay"](tree, tmp_path / "overlay")
-    code = "import sb3_synagent.wrappers as w, sb3_synagent.callbacks as c; print(w.__file__, c.__file__)"
+    code = (
+        "import sb3_synagent.wrappers as w, sb3_synagent.callbacks as c; "
+        "print(w.__file__, c.__file__)"
+    )
     out = subprocess.run(
         [sys.executable, "-c", code],
         cwd=tmp_path,
