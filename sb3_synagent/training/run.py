@@ -147,11 +147,12 @@ def check_physics(conf_path: Path, config: dict[str, Any]) -> None:
     if stored != now:
         diff = sorted(k for k in set(stored) | set(now) if stored.get(k) != now.get(k))
         shown = "; ".join(f"{k}: {stored.get(k)!r} here, {now.get(k)!r} now" for k in diff)
+        made = "" if "physics" in config else " (it has no record: it was made before 0.3.0)"
         raise ValueError(
             f"{conf_path}: field 'physics': this run was trained under other physics than "
-            f"this version of sb3-synagent simulates ({shown}); a policy does not carry over "
-            "to another physics step. Retrain it with this version, or use the version that "
-            "made it"
+            f"this version of sb3-synagent simulates{made} ({shown}); a policy does not carry "
+            "over to another physics step. Retrain it with this version, or use the version "
+            "that made it"
         )
 
 

@@ -205,7 +205,9 @@ def test_a_run_made_under_other_physics_is_refused(agent_dataset, tmp_path):
     assert RunInfo.read(run).env_id == DUO  # its own physics: accepted
     del config["physics"]
     (run / "config.json").write_text(json.dumps(config))
-    message = r"config.json: field .physics.: .*armature: .*substeps: 4 here, 3 now"
+    message = (
+        r"config.json: field .physics.: .*before 0.3.0\) \(armature: .*substeps: 4 here, 3 now"
+    )
     with pytest.raises(ValueError, match=message):
         RunInfo.read(run)
     with pytest.raises(ValueError, match=r"substeps: 4 here, 3 now"):
