@@ -7,6 +7,11 @@ the scenes take turns: each process runs its scenes' physics *and* their observa
 rewards on its own core. Slot ``k * N + i`` is still agent ``i`` of scene ``k``, seeds and
 options go to the same scenes as without shards, and a scene's step is the same code, so the
 observations, rewards and terminations are those of one :class:`SelfPlayVecEnv` (a test).
+
+Workers start with ``spawn``, as SB3's ``SubprocVecEnv`` may: a script that makes one must
+guard its entry point with ``if __name__ == "__main__":``. On this 2-core machine two shards
+trained no faster than one (``docs/results/throughput.md``): it is for machines with more
+cores than scenes need.
 """
 
 from __future__ import annotations
