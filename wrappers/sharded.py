@@ -30,7 +30,13 @@ from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
     """A worker: one shard, answering (command, data) messages until ``close``."""
     parent.close()
-    vec = SelfPlayVecEnv(fns.var, threads=1)
+    try:
+        vec = SelfPlayVecEnv(fns.var, threads=1)
+    except Exception as exc:  # noqa: BLE001 - the caller raises it (a bad dataset, option...)
+        remote.send(("error", exc))
+        remote.close()
+        return
+    remote.send(("ok", None))
     while True:
         try:
             cmd, data = remote.recv()
@@ -68,6 +74,8 @@ class ShardedVecEnv(VecEnv):
     ):
         if processes < 1:
             raise ValueError(f"processes must be at least 1, got {processes}")
+        if not env_fns:
+            raise ValueError("ShardedVecEnv needs at least one scene")
         shards = [list(s) for s in np.array_split(np.arange(len(env_fns)), processes) if len(s)]
         ctx = mp.get_context(start_method)
         self._remotes, self._workers = [], []
@@ -79,12 +87,18 @@ class ShardedVecEnv(VecEnv):
             child.close()
             self._remotes.append(remote)
             self._workers.append(worker)
-        self.local = SelfPlayVecEnv([env_fns[k] for k in shards[0]], threads=1)
+        self._closed = False
+        try:  # shard 0 is made while the workers make theirs; each says whether it could
+            self.local = SelfPlayVecEnv([env_fns[k] for k in shards[0]], threads=1)
+            for remote in self._remotes:
+                self._answer(remote)
+        except Exception:
+            self._shut_down()
+            raise
         self.n_agents = self.local.n_agents
         n = self.n_agents
         #: each shard's first slot and slot count
         self._slots = [(s[0] * n, len(s) * n) for s in shards]
-        self._closed = False
         super().__init__(len(env_fns) * n, self.local.observation_space, self.local.action_space)
 
     # -- messages ----------------------------------------------------------------------
@@ -135,6 +149,11 @@ class ShardedVecEnv(VecEnv):
     def close(self) -> None:
         if self._closed:
             return
+        self._shut_down()
+        self.local.close()
+
+    def _shut_down(self) -> None:
+        """Close every worker (those already gone included)."""
         self._closed = True
         for remote in self._remotes:
             try:
@@ -146,7 +165,6 @@ class ShardedVecEnv(VecEnv):
             worker.join(timeout=10)
             if worker.is_alive():
                 worker.terminate()
-        self.local.close()
 
     # -- attributes and methods, routed to the shards holding the slots ----------------
     def _routed(self, name: str, args: tuple, kwargs: dict, indices: VecEnvIndices) -> list:

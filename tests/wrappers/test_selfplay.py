@@ -215,3 +215,12 @@ def test_sharded_processes_give_the_reference_paths_steps(agent_dataset):
             env.step(act)
     finally:
         env.close()
+
+
+def test_a_worker_that_cannot_make_its_scenes_says_why(agent_dataset, tmp_path):
+    from sb3_synagent.wrappers.sharded import ShardedVecEnv
+
+    good = functools.partial(_make, agent_dataset.root)
+    bad = functools.partial(_make, tmp_path / "no_such_dataset")
+    with pytest.raises(FileNotFoundError, match="no_such_dataset"):
+        ShardedVecEnv([good, bad], processes=2)
