@@ -39,7 +39,6 @@ from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 
 MODEL = "pretrained:stage1-tiny"
-_model = MODEL  # the policy measured (--model)
 #: name -> (substeps at 30 Hz, MuJoCo option overrides of this release's physics; the key
 #: ``armature_min`` raises every hinge's armature to at least that, kg m^2, and
 #: ``armature_0.2`` puts back 0.2.0's, 0.02 but on wrists and fingers). This release: ``90x3``
@@ -70,9 +69,9 @@ def carry_clips(root: Path) -> Path:
     return excerpt_dataset(full.root, root / "carry", 2.0, lead=-1.5)[0].root
 
 
-def scene(dataset: Path, substeps: int, options: dict, **extra):
+def scene(model: str, dataset: Path, substeps: int, options: dict, **extra):
     """The duo scene with every clip's MuJoCo model built and ``options`` applied to it."""
-    info = RunInfo.read(_model)
+    info = RunInfo.read(model)
     kwargs = {**info.env_kwargs, "dataset": str(dataset), "substeps": substeps, **extra}
     env = make_scene(info.env_id, **kwargs)
     for name in env.clip_names:
@@ -89,9 +88,9 @@ def scene(dataset: Path, substeps: int, options: dict, **extra):
     return env
 
 
-def training_states(env, steps: int, seed: int) -> dict:
+def training_states(model: str, env, steps: int, seed: int) -> dict:
     """The policy acting from random frames for ``steps`` control steps."""
-    actor = actor_from_run(_model, env)
+    actor = actor_from_run(model, env)
     obs, _ = env.reset(seed=seed)
     for sc in env._scenes.values():
         sc.physics_seconds = 0.0
@@ -116,15 +115,18 @@ def training_states(env, steps: int, seed: int) -> dict:
     }
 
 
-def tracking(env) -> tuple[float, int]:
+def tracking(model: str, env) -> tuple[float, int]:
     """Mean episode length and completed carries of the policy from frame 0."""
-    episodes = evaluate(env, actor_from_run(_model, env))
+    episodes = evaluate(env, actor_from_run(model, env))
     return float(np.mean([e.length for e in episodes])), sum(e.success for e in episodes)
 
 
-def random_stability(dataset: Path, substeps: int, options: dict, steps: int, seed: int) -> int:
+def random_stability(
+    model: str, dataset: Path, substeps: int, options: dict, steps: int, seed: int
+) -> int:
     """Blow-ups under uniformly random absolute targets (resets every 200 steps)."""
     env = scene(
+        model,
         dataset,
         substeps,
         options,
@@ -158,8 +160,6 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--model", default=MODEL, help="the duo policy acting (a run folder)")
     args = parser.parse_args()
-    global _model
-    _model = args.model
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as tmp:
         dataset = carry_clips(Path(tmp))
@@ -170,13 +170,15 @@ def main() -> None:
         print("|---|---|---|---|---|---|---|---|---|")
         for name in args.variants:
             substeps, options = VARIANTS[name]
-            env = scene(dataset, substeps, options)
-            s = training_states(env, args.steps, args.seed)
+            env = scene(args.model, dataset, substeps, options)
+            s = training_states(args.model, env, args.steps, args.seed)
             env.close()
-            env = scene(dataset, substeps, options, **{k: v for k, v in eval_kwargs({}).items()})
-            length, done = tracking(env)
+            env = scene(args.model, dataset, substeps, options, **eval_kwargs({}))
+            length, done = tracking(args.model, env)
             env.close()
-            blowups = random_stability(dataset, substeps, options, args.random_steps, args.seed)
+            blowups = random_stability(
+                args.model, dataset, substeps, options, args.random_steps, args.seed
+            )
             print(
                 f"| {name} | {s['physics_steps_s']:,.0f} | {s['env_steps_s']:,.0f} | "
                 f"{100 * s['physics_share']:.1f} % | {s['iterations']:.2f} | "

@@ -58,14 +58,19 @@ def slot_space(scene: ParallelEnv) -> spaces.Dict:
 
 
 def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """Every slot's observation of ``scene`` stacked: ``"obs"`` ``(N, D + N)``, ``"state"``
-    ``(N, S)`` (a broadcast view: one state for all slots)."""
-    agents = scene.possible_agents
-    own = np.stack([np.asarray(obs[a], np.float32) for a in agents])
-    state = np.asarray(scene.state(), np.float32)
-    n = len(agents)
+    """Every slot's observation of ``scene`` stacked (see :func:`slot_arrays`)."""
+    own = np.stack([np.asarray(obs[a], np.float32) for a in scene.possible_agents])
+    return slot_arrays(own, scene.state())
+
+
+def slot_arrays(own: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+    """The slots of one scene from its agents' observations ``(N, D)`` and its state ``(S,)``:
+    ``"obs"`` ``(N, D + N)`` (with the one-hot ids), ``"state"`` ``(N, S)`` (a broadcast view:
+    one state for all slots)."""
+    n = len(own)
+    state = np.asarray(state, np.float32)
     return {
-        "obs": np.concatenate([own, np.eye(n, dtype=np.float32)], 1),
+        "obs": np.concatenate([np.asarray(own, np.float32), np.eye(n, dtype=np.float32)], 1),
         "state": np.broadcast_to(state, (n,) + state.shape),
     }
 
@@ -108,8 +113,6 @@ class SelfPlayVecEnv(VecEnv):
         threads = _PHYSICS_THREADS if threads is None else threads
         self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
         self._batched = batched and all(isinstance(e, CoopManipulationEnv) for e in self.scenes)
-        self._eye = np.eye(self.n_agents, dtype=np.float32)
-        self._state_dim = int(np.prod(first.state_space.shape))
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
         self._lengths = np.zeros(self.num_envs, int)
@@ -178,17 +181,16 @@ class SelfPlayVecEnv(VecEnv):
         else:
             jobs = [self._pool.submit(env.scene.step, env.config.substeps) for env in self.scenes]
             ends = [env.conclude(job.result()) for env, job in zip(self.scenes, jobs)]
-        out = []
-        for env, r in zip(self.scenes, ends):
-            obs = {
-                "obs": np.concatenate([r.obs.astype(np.float32), self._eye], 1),
-                "state": np.broadcast_to(env.state(), (n, self._state_dim)),
-            }
-            done = r.terminated or r.truncated
-            if done:
-                env.agents = []
-            out.append((obs, r.rewards, done, r.truncated and not r.terminated, r.infos))
-        return out
+        return [
+            (
+                slot_arrays(r.obs, env.state()),
+                r.rewards,
+                r.terminated or r.truncated,
+                r.truncated,
+                r.infos,
+            )
+            for env, r in zip(self.scenes, ends)
+        ]
 
     def step_wait(self):
         if self._batched:

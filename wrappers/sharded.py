@@ -171,25 +171,22 @@ class ShardedVecEnv(VecEnv):
         """``name(*args, indices=..., **kwargs)`` of every shard holding some of ``indices``,
         their answers in the order of ``indices``."""
         wanted = list(self._get_indices(indices))
-        calls: dict[int, list[int]] = {}
+        calls: dict[int, list[int]] = {}  # shard -> its own slot numbers
         for slot in wanted:
             shard = next(i for i, (s, c) in enumerate(self._slots) if s <= slot < s + c)
             calls.setdefault(shard, []).append(slot - self._slots[shard][0])
-        answers: dict[tuple[int, int], Any] = {}
         for shard, local in calls.items():
             if shard:
                 self._remotes[shard - 1].send(("call", (name, args, {**kwargs, "indices": local})))
+        answers: dict[int, Any] = {}  # global slot -> answer
         for shard, local in calls.items():
             if shard:
                 values = self._answer(self._remotes[shard - 1])
             else:
                 values = getattr(self.local, name)(*args, indices=local, **kwargs)
-            answers.update({(shard, j): v for j, v in zip(local, values or [None] * len(local))})
-        out = []
-        for slot in wanted:
-            shard = next(i for i, (s, c) in enumerate(self._slots) if s <= slot < s + c)
-            out.append(answers[(shard, slot - self._slots[shard][0])])
-        return out
+            start = self._slots[shard][0]
+            answers.update(zip((start + j for j in local), values or [None] * len(local)))
+        return [answers[slot] for slot in wanted]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
         return self._routed("get_attr", (attr_name,), {}, indices)

@@ -133,9 +133,6 @@ class CoopManipulationEnv(ParallelEnv):
     def step(self, actions: dict[str, np.ndarray]):
         result = self.step_array(self._check_actions(actions))
         agents = self.possible_agents
-        done = result.terminated or result.truncated
-        if done:
-            self.agents = []
         return (
             {a: result.obs[i] for i, a in enumerate(agents)},
             {a: float(result.rewards[i]) for i, a in enumerate(agents)},
@@ -146,8 +143,8 @@ class CoopManipulationEnv(ParallelEnv):
 
     def step_array(self, actions: np.ndarray) -> StepResult:
         """:meth:`step` on an ``(N, A)`` array of checked actions (:meth:`check_action_array`),
-        answered in arrays: the three parts below in a row. The agents list is left as it
-        was (:meth:`step` empties it when the episode ends)."""
+        answered in arrays: the three parts below in a row. When the episode ends the agents
+        list is emptied, as PettingZoo's ``step`` does."""
         self.apply_actions(actions)
         return self.conclude(self.scene.step(self.config.substeps))
 
@@ -177,7 +174,7 @@ class CoopManipulationEnv(ParallelEnv):
             and self.steps >= c.max_episode_steps
         )
         if reason is None and not success and not truncated:
-            return StepResult(obs, rewards, False, False, [dict(f) for f in factors])
+            return StepResult(obs, rewards, False, False, factors)  # fresh dicts each step
         label = "clip_end" if success else ("time_limit" if truncated else reason)
         return self._finish(
             obs, rewards, label, success=success, truncated=truncated, factors=factors
@@ -597,9 +594,10 @@ class CoopManipulationEnv(ParallelEnv):
         factors=None,
         extra=None,
     ) -> StepResult:
+        self.agents = []
         infos = []
         for i in range(self.config.n_agents):
-            info = dict(factors[i]) if factors else {}
+            info = factors[i] if factors else {}  # fresh dicts each step: no copy
             info.update(
                 {
                     "success": bool(success),
