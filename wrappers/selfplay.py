@@ -10,14 +10,16 @@ ends as a whole: when its episode ends every one of its slots is done, gets its
 Scenes of :class:`CoopManipulationEnv` are stepped in arrays (the batched path: actions set
 scene after scene, the physics of all scenes, then each scene's observation, rewards and
 terminations), the PettingZoo ``step`` of each scene being the reference path (``batched=
-False``; the same numbers, a test). ``threads=n`` runs the scenes' physics on a thread pool
-(``mj_step`` and the compiled terms release the GIL); :class:`~sb3_synagent.wrappers.sharded.
-ShardedVecEnv` splits the scenes across processes. On this 2-core machine neither beat the
-loop in training (``docs/results/throughput.md``), so the loop is the default.
+False``; the same numbers, a test). ``threads=n`` splits the scenes' physics between the
+calling thread and ``n - 1`` others (``mj_step`` releases the GIL), by default 2 where the
+process may use 2 cores: 1.40x over 0.2.0 in training on this 2-core machine against the
+loop's 1.30x (``docs/results/throughput.md``). :class:`~sb3_synagent.wrappers.sharded.
+ShardedVecEnv` splits the scenes across processes instead.
 """
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -30,7 +32,17 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
-_PHYSICS_THREADS = 1
+_PHYSICS_THREADS: int | None = None
+
+
+def default_physics_threads() -> int:
+    """2 where this process may run on 2 or more cores, else 1 (more than 2 threads were not
+    measured to help: the GIL-holding rest of the step stays on one)."""
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return min(2, cores)
 
 
 def set_physics_threads(n: int) -> None:
@@ -79,7 +91,7 @@ class SelfPlayVecEnv(VecEnv):
     """:param env_fns: one callable per scene, each making a ``ParallelEnv`` with the same
         agents, spaces and a ``state()``
     :param threads: threads stepping the scenes' physics (0 or 1: the calling thread; None:
-        :func:`set_physics_threads`'s, 1 unless set)
+        :func:`set_physics_threads`'s, else :func:`default_physics_threads`)
     :param batched: step scenes of :class:`CoopManipulationEnv` in arrays, their physics on
         the threads (:meth:`_step_batched`); False steps every scene through its PettingZoo
         ``step`` (the reference path; whole scenes on the threads), as other envs always are.
@@ -110,8 +122,10 @@ class SelfPlayVecEnv(VecEnv):
         super().__init__(
             len(self.scenes) * self.n_agents, slot_space(first), first.action_space(self.agents[0])
         )
-        threads = _PHYSICS_THREADS if threads is None else threads
-        self._pool = ThreadPoolExecutor(threads) if threads > 1 else None
+        if threads is None:
+            threads = _PHYSICS_THREADS or default_physics_threads()
+        self._threads = max(1, min(threads, len(self.scenes)))
+        self._pool = ThreadPoolExecutor(self._threads - 1) if self._threads > 1 else None
         self._batched = batched and all(isinstance(e, CoopManipulationEnv) for e in self.scenes)
         self._actions: np.ndarray | None = None
         self._returns = np.zeros(self.num_envs)
@@ -125,8 +139,18 @@ class SelfPlayVecEnv(VecEnv):
     def _stack(self, per_scene: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
         return {key: np.concatenate([o[key] for o in per_scene]) for key in ("obs", "state")}
 
-    def _map(self, fn, items):
-        return list(self._pool.map(fn, items)) if self._pool else [fn(x) for x in items]
+    def _map(self, fn, items: Sequence) -> list:
+        """``[fn(x) for x in items]``; with threads, item ``i`` on thread ``i % threads``, the
+        calling thread taking the first share (one hand-off per thread, not per item)."""
+        if self._pool is None:
+            return [fn(x) for x in items]
+        t = self._threads
+        jobs = [self._pool.submit(lambda j: [fn(x) for x in items[j::t]], j) for j in range(1, t)]
+        shares = [[fn(x) for x in items[0::t]]] + [job.result() for job in jobs]
+        out = [None] * len(items)
+        for j, share in enumerate(shares):
+            out[j::t] = share
+        return out
 
     # -- VecEnv API ------------------------------------------------------------------------
     def _reset_scene(self, k: int, seed: int | None, options: dict | None):
@@ -168,19 +192,17 @@ class SelfPlayVecEnv(VecEnv):
 
     def _step_batched(self) -> list[tuple]:
         """Every scene's step in arrays (:meth:`CoopManipulationEnv.step_array` in its three
-        parts): the actions checked and set scene after scene, the physics of all scenes on
-        the thread pool (``mj_step`` releases the GIL), and each scene concluded as soon as
-        its physics is done, while the others' still runs."""
+        parts): the actions checked and set scene after scene, the physics of all scenes (with
+        threads: a share of the scenes per thread, :meth:`_map`; ``mj_step`` releases the
+        GIL), then each scene concluded. The Python work of concluding is kept
+        out of the physics phase: a thread returning from ``mj_step`` while another runs
+        Python would wait for the GIL (measured: slower than the loop)."""
         n = self.n_agents
         acts = np.asarray(self._actions, np.float64)
         for k, env in enumerate(self.scenes):
             env.apply_actions(env.check_action_array(acts[k * n : (k + 1) * n]))
-        if self._pool is None:
-            stable = [env.scene.step(env.config.substeps) for env in self.scenes]
-            ends = [env.conclude(ok) for env, ok in zip(self.scenes, stable)]
-        else:
-            jobs = [self._pool.submit(env.scene.step, env.config.substeps) for env in self.scenes]
-            ends = [env.conclude(job.result()) for env, job in zip(self.scenes, jobs)]
+        stable = self._map(lambda env: env.scene.step(env.config.substeps), self.scenes)
+        ends = [env.conclude(ok) for env, ok in zip(self.scenes, stable)]
         return [
             (
                 slot_arrays(r.obs, env.state()),

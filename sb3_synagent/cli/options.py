@@ -52,8 +52,8 @@ def add_torch_threads(parser) -> None:
         type=positive_int,
         default=None,
         metavar="N",
-        help="threads stepping the multi-agent scenes' physics (default 1; see "
-        "docs/results/throughput.md for what 2 gave on 2 cores)",
+        help="threads stepping the multi-agent scenes' physics (default 2 where 2 "
+        "cores are free to this process, else 1; give 1 to each of two trainings run at once)",
     )
     parser.add_argument(
         "--scene-processes",

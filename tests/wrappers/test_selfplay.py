@@ -148,7 +148,7 @@ def test_batched_path_equals_the_pettingzoo_reference_path(agent_dataset):
     """The array path with its physics on two threads gives, for the same actions, exactly
     the observations, rewards, terminations, terminal observations and episode records of
     the per-scene PettingZoo path."""
-    ref = _rollout(agent_dataset.root, 80, batched=False)
+    ref = _rollout(agent_dataset.root, 80, batched=False, threads=1)
     fast = _rollout(agent_dataset.root, 80, batched=True, threads=2)
     for key in ("obs", "state"):
         np.testing.assert_array_equal(ref[0][key], fast[0][key])
@@ -224,3 +224,11 @@ def test_a_worker_that_cannot_make_its_scenes_says_why(agent_dataset, tmp_path):
     bad = functools.partial(_make, tmp_path / "no_such_dataset")
     with pytest.raises(FileNotFoundError, match="no_such_dataset"):
         ShardedVecEnv([good, bad], processes=2)
+
+
+def test_default_physics_threads_follow_the_cores(monkeypatch):
+    from sb3_synagent.wrappers import selfplay
+
+    for cores, want in ((1, 1), (2, 2), (16, 2)):
+        monkeypatch.setattr(selfplay.os, "sched_getaffinity", lambda _, c=cores: set(range(c)))
+        assert selfplay.default_physics_threads() == want
