@@ -1,26 +1,63 @@
-"""Our on-policy base: SB3's ``OnPolicyAlgorithm`` with one ``train()`` and small loss hooks.
+"""Our on-policy base: SB3's ``OnPolicyAlgorithm`` with one rollout, one ``train()`` and hooks.
 
-Every minibatch's loss is ``policy_loss`` (the algorithm's surrogate) ``+ ent_coef *
-entropy_loss + vf_coef * value_loss`` plus whatever ``auxiliary_losses`` returns (DAgger's
-imitation loss, the cVAE's KL later). The logs keep SB3's PPO names and meanings, so a PPO run
-and a MAPPO run read the same: ``train/policy_gradient_loss``, ``train/value_loss`` (before
-``vf_coef``), ``train/entropy_loss`` (minus the mean entropy, before ``ent_coef``),
-``train/approx_kl``, ``train/clip_fraction``, ``train/loss`` (the total), and each auxiliary
-term as ``train/<name>_loss``. MAPPO here, and the distillation algorithms later, override
-hooks, never ``train()``.
+Rollout hooks: ``rollout_action`` chooses the action executed in each slot (default: a sample
+of the policy; DAgger executes its teacher's where its draw says so) and returns per-sample
+extras, stored in the rollout buffer under the names ``rollout_extras`` declares
+(:mod:`~sb3_synagent.algos.buffers`; the samples' ``extras``). So no algorithm copies SB3's
+``collect_rollouts``, which this one follows step for step (same actions for the same seed, a
+test), with the time-limit bootstraps of a step in one batched value call.
+
+Loss hooks: every minibatch's loss is ``w_policy * (policy_loss + ent_coef * entropy_loss) +
+w_value * vf_coef * value_loss`` plus whatever ``auxiliary_losses`` returns (DAgger's
+imitation loss, the cVAE's KL later), the weights from ``loss_weights`` (default 1 and 1),
+and each hook gets the minibatch's action distribution in ``out``. The logs keep SB3's PPO
+names and meanings, so a PPO run and a MAPPO run read the same:
+``train/policy_gradient_loss``, ``train/value_loss`` (before ``vf_coef``),
+``train/entropy_loss`` (minus the mean entropy, before ``ent_coef``), ``train/approx_kl``,
+``train/clip_fraction``, ``train/loss`` (the total), and each auxiliary term as
+``train/<name>_loss``. MAPPO and the distillation algorithms override hooks, never
+``train()`` nor the rollout.
 """
 
 from __future__ import annotations
 
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.buffers import RolloutBufferSamples
+from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.type_aliases import Schedule
-from stable_baselines3.common.utils import explained_variance
+from stable_baselines3.common.utils import explained_variance, obs_as_tensor
+
+from sb3_synagent.algos.buffers import ExtrasDictRolloutBuffer, ExtrasRolloutBuffer, HookedSamples
+
+
+@dataclass
+class RolloutAction:
+    """What a rollout step executes: ``actions`` (before clipping to the action space), the
+    policy's ``log_prob`` of those very actions (the PPO ratio's denominator), and one array
+    per declared extra, each ``(n_envs, *shape)``."""
+
+    actions: th.Tensor
+    log_prob: th.Tensor
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def distribution_and_values(policy: ActorCriticPolicy, obs: Any) -> tuple[Distribution, th.Tensor]:
+    """The action distribution and values of an SB3 actor-critic policy, computed as its own
+    ``forward`` and ``evaluate_actions`` do (one pass, the distribution kept)."""
+    features = policy.extract_features(obs)
+    if policy.share_features_extractor:
+        latent_pi, latent_vf = policy.mlp_extractor(features)
+    else:
+        pi_features, vf_features = features
+        latent_pi = policy.mlp_extractor.forward_actor(pi_features)
+        latent_vf = policy.mlp_extractor.forward_critic(vf_features)
+    return policy._get_action_dist_from_latent(latent_pi), policy.value_net(latent_vf)
 
 
 class HookedOnPolicy(OnPolicyAlgorithm):
@@ -93,41 +130,151 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         if _init_setup_model:
             self._setup_model()
 
+    def _setup_model(self) -> None:
+        extras = self.rollout_extras()
+        if self.rollout_buffer_class is None:
+            dict_obs = isinstance(self.observation_space, spaces.Dict)
+            self.rollout_buffer_class = ExtrasDictRolloutBuffer if dict_obs else ExtrasRolloutBuffer
+        if issubclass(self.rollout_buffer_class, (ExtrasRolloutBuffer, ExtrasDictRolloutBuffer)):
+            self.rollout_buffer_kwargs = {**self.rollout_buffer_kwargs, "extras": extras}
+        elif extras:
+            raise TypeError(
+                f"{type(self).__name__} stores rollout extras {sorted(extras)}: its "
+                f"rollout_buffer_class must be an extras buffer, not "
+                f"{self.rollout_buffer_class.__name__}"
+            )
+        super()._setup_model()
+
+    # -- rollout hooks ---------------------------------------------------------------------
+    def rollout_extras(self) -> dict[str, tuple[int, ...]]:
+        """Names and per-sample shapes of the extras ``rollout_action`` returns (default:
+        none). Called once, when the model is set up."""
+        return {}
+
+    def rollout_action(self, obs: Any, distribution: Distribution) -> RolloutAction:
+        """The actions to execute for the policy's ``distribution`` on ``obs`` (tensors of the
+        whole VecEnv; default: a sample, as SB3's PPO)."""
+        actions = distribution.get_actions(deterministic=False)
+        return RolloutAction(actions, distribution.log_prob(actions))
+
+    # -- the one rollout -------------------------------------------------------------------
     def collect_rollouts(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
         if self.rollout_threads is None:
-            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+            return self._collect(env, callback, rollout_buffer, n_rollout_steps)
         before = th.get_num_threads()
         th.set_num_threads(min(self.rollout_threads, before))
         try:
-            return super().collect_rollouts(env, callback, rollout_buffer, n_rollout_steps)
+            return self._collect(env, callback, rollout_buffer, n_rollout_steps)
         finally:
             th.set_num_threads(before)
 
-    # -- hooks -----------------------------------------------------------------------------
+    def _collect(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
+        """SB3's ``OnPolicyAlgorithm.collect_rollouts`` with :meth:`rollout_action` choosing
+        the executed actions (the callbacks see SB3's local names)."""
+        assert self._last_obs is not None, "No previous observation was provided"
+        self.policy.set_training_mode(False)
+        n_steps = 0
+        rollout_buffer.reset()
+        if self.use_sde:
+            self.policy.reset_noise(env.num_envs)
+        callback.on_rollout_start()
+        keeps_extras = isinstance(rollout_buffer, (ExtrasRolloutBuffer, ExtrasDictRolloutBuffer))
+        while n_steps < n_rollout_steps:
+            if self.use_sde and self.sde_sample_freq > 0 and n_steps % self.sde_sample_freq == 0:
+                self.policy.reset_noise(env.num_envs)
+            with th.no_grad():
+                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                distribution, values = distribution_and_values(self.policy, obs_tensor)
+                chosen = self.rollout_action(obs_tensor, distribution)
+            actions = chosen.actions.reshape((-1, *(self.action_space.shape or ()))).cpu().numpy()
+            log_probs = chosen.log_prob
+            clipped_actions = actions
+            if isinstance(self.action_space, spaces.Box):
+                if self.policy.squash_output:
+                    clipped_actions = self.policy.unscale_action(clipped_actions)
+                else:
+                    clipped_actions = np.clip(
+                        actions, self.action_space.low, self.action_space.high
+                    )
+            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            self.num_timesteps += env.num_envs
+            callback.update_locals(locals())
+            if not callback.on_step():
+                return False
+            self._update_info_buffer(infos, dones)
+            n_steps += 1
+            if isinstance(self.action_space, spaces.Discrete):
+                actions = actions.reshape(-1, 1)
+            self._bootstrap_time_limits(rewards, dones, infos)
+            extra = {"extras": chosen.extras} if keeps_extras else {}
+            rollout_buffer.add(
+                self._last_obs,  # type: ignore[arg-type]
+                actions,
+                rewards,
+                self._last_episode_starts,  # type: ignore[arg-type]
+                values,
+                log_probs,
+                **extra,
+            )
+            self._last_obs = new_obs  # type: ignore[assignment]
+            self._last_episode_starts = dones
+        with th.no_grad():
+            values = self.policy.predict_values(obs_as_tensor(new_obs, self.device))  # type: ignore[arg-type]
+        rollout_buffer.compute_returns_and_advantage(last_values=values, dones=dones)
+        callback.update_locals(locals())
+        callback.on_rollout_end()
+        return True
+
+    def _bootstrap_time_limits(self, rewards: np.ndarray, dones, infos) -> None:
+        """Add ``gamma * V(terminal observation)`` to the reward of every slot cut by a time
+        limit (SB3's rule), all such slots of the step in one value call."""
+        cut = [
+            i
+            for i, done in enumerate(dones)
+            if done
+            and infos[i].get("terminal_observation") is not None
+            and infos[i].get("TimeLimit.truncated", False)
+        ]
+        if not cut:
+            return
+        terminal = [infos[i]["terminal_observation"] for i in cut]
+        if isinstance(terminal[0], dict):
+            batch: Any = {k: np.stack([t[k] for t in terminal]) for k in terminal[0]}
+        else:
+            batch = np.stack(terminal)
+        obs_tensor, _ = self.policy.obs_to_tensor(batch)
+        with th.no_grad():
+            value = self.policy.predict_values(obs_tensor).flatten().cpu().numpy()  # type: ignore[arg-type]
+        rewards[cut] += self.gamma * value
+
+    # -- loss hooks ------------------------------------------------------------------------
     def policy_loss(
         self,
-        batch: RolloutBufferSamples,
+        batch: HookedSamples,
         advantages: th.Tensor,
-        log_prob: th.Tensor,
+        out: dict[str, Any],
         logs: dict[str, list],
     ) -> th.Tensor:
-        """The policy surrogate to minimise (default: the plain policy gradient)."""
-        return -(advantages * log_prob).mean()
+        """The policy surrogate to minimise (default: the plain policy gradient). ``out``:
+        ``values``, ``log_prob``, ``entropy``, ``distribution`` of the minibatch."""
+        return -(advantages * out["log_prob"]).mean()
 
     def value_loss(
-        self, batch: RolloutBufferSamples, values: th.Tensor, logs: dict[str, list]
+        self, batch: HookedSamples, values: th.Tensor, logs: dict[str, list]
     ) -> th.Tensor:
         """The critic's loss (default: mean squared error to the GAE returns)."""
         return th.nn.functional.mse_loss(batch.returns, values)
 
     def auxiliary_losses(
-        self,
-        batch: RolloutBufferSamples,
-        out: dict[str, th.Tensor | None],
-        logs: dict[str, list],
+        self, batch: HookedSamples, out: dict[str, Any], logs: dict[str, list]
     ) -> dict[str, th.Tensor]:
-        """Extra weighted terms by name (default: none)."""
+        """Extra weighted terms by name (default: none); ``out`` as for :meth:`policy_loss`."""
         return {}
+
+    def loss_weights(self) -> tuple[float, float]:
+        """This update's weights of the PPO actor terms (surrogate and entropy) and of the
+        critic's loss (default 1, 1; DAgger's schedules move them)."""
+        return 1.0, 1.0
 
     def begin_update(self) -> None:
         """Called at the start of every ``train()`` (schedules: clip ranges and the like)."""
@@ -137,27 +284,34 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         self.policy.set_training_mode(True)
         self._update_learning_rate(self.policy.optimizer)
         self.begin_update()
+        w_policy, w_value = self.loss_weights()
         logs: dict[str, list] = {}
         continue_training = True
         for _ in range(self.n_epochs):
             kls = []
-            for batch in self.rollout_buffer.get(self.batch_size):
+            for samples in self.rollout_buffer.get(self.batch_size):
+                batch = cast(HookedSamples, samples)  # plain buffers: no extras
                 actions = batch.actions
                 if isinstance(self.action_space, spaces.Discrete):
                     actions = actions.long().flatten()
-                values, log_prob, entropy = self.policy.evaluate_actions(
-                    batch.observations, actions
-                )
+                distribution, values = distribution_and_values(self.policy, batch.observations)
                 values = values.flatten()
+                log_prob = distribution.log_prob(actions)
+                entropy = distribution.entropy()
                 advantages = batch.advantages
                 if self.normalize_advantage and len(advantages) > 1:
                     advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
-                out = {"values": values, "log_prob": log_prob, "entropy": entropy}
+                out = {
+                    "values": values,
+                    "log_prob": log_prob,
+                    "entropy": entropy,
+                    "distribution": distribution,
+                }
                 ent = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
-                pg = self.policy_loss(batch, advantages, log_prob, logs)
+                pg = self.policy_loss(batch, advantages, out, logs)
                 vl = self.value_loss(batch, values, logs)
                 aux = self.auxiliary_losses(batch, out, logs)
-                loss = pg + self.ent_coef * ent + self.vf_coef * vl
+                loss = w_policy * (pg + self.ent_coef * ent) + w_value * self.vf_coef * vl
                 for term in aux.values():
                     loss = loss + term
                 named = {

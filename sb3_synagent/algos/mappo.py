@@ -9,14 +9,16 @@ wherever SB3 reads values (rollouts, bootstrapping), so advantages stay in rewar
 
 from __future__ import annotations
 
+from typing import Any
+
 import torch as th
-from stable_baselines3.common.buffers import RolloutBufferSamples
 from stable_baselines3.common.policies import ActorCriticPolicy, MultiInputActorCriticPolicy
 from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import FloatSchedule
 from torch import nn
 
 from sb3_synagent.algos.base import HookedOnPolicy
+from sb3_synagent.algos.buffers import HookedSamples
 from sb3_synagent.policies import CentralValuePolicy
 
 
@@ -114,12 +116,12 @@ class MAPPO(HookedOnPolicy):
 
     def policy_loss(
         self,
-        batch: RolloutBufferSamples,
+        batch: HookedSamples,
         advantages: th.Tensor,
-        log_prob: th.Tensor,
+        out: dict[str, Any],
         logs: dict[str, list],
     ) -> th.Tensor:
-        ratio = th.exp(log_prob - batch.old_log_prob)
+        ratio = th.exp(out["log_prob"] - batch.old_log_prob)
         clipped = th.clamp(ratio, 1 - self._clip, 1 + self._clip)
         logs.setdefault("clip_fraction", []).append(
             float(((ratio - 1).abs() > self._clip).float().mean())
@@ -127,7 +129,7 @@ class MAPPO(HookedOnPolicy):
         return -th.min(advantages * ratio, advantages * clipped).mean()
 
     def value_loss(
-        self, batch: RolloutBufferSamples, values: th.Tensor, logs: dict[str, list]
+        self, batch: HookedSamples, values: th.Tensor, logs: dict[str, list]
     ) -> th.Tensor:
         old, returns = batch.old_values, batch.returns
         if self.normalize_value:  # the loss on the standardised scale the head learns
