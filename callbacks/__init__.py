@@ -1,8 +1,9 @@
 """``sb3_synagent.callbacks``: SB3 callbacks. ``ResumableCheckpoint`` and ``resume``
 (``checkpoint.py``); ``ImitationEval`` and Optuna's ``TrialEval`` (``evaluation.py``);
 ``TrainToFilter`` (``filtering.py``); ``CriticWarmup`` (``warmup.py``); ``EpisodeTerms``
-(``logging.py``: every reward factor and deviation per episode). The DAgger schedule
-and reward switch arrive with the later stages.
+(``logging.py``: every reward factor and deviation per episode); ``DAggerSchedule``
+(``dagger.py``: DAgger's teacher probability and loss weights per round). The reward switch
+arrives with Stage III.
 
 Installed as ``sb3_synagent.callbacks`` through ``package_dir`` in ``setup.cfg``.
 """

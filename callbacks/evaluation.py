@@ -16,8 +16,9 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from sb3_synagent.callbacks.checkpoint import find_vecnormalize
 from sb3_synagent.envs import make_scene
-from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor, ReferencePD
+from sb3_synagent.eval.actors import PolicyActor, ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, summarize
+from sb3_synagent.policies.frozen import ObsNormalizer
 
 FIELDS = ("timesteps", "actor", "succ_rate", "ep_len", "reward", "e_h_cm", "e_o_cm")
 

@@ -427,6 +427,7 @@ class CoopManipulationEnv(ParallelEnv):
             self._renderer.close()
             self._renderer = None
         self.scene, self.reader, self.ref = self._scenes[key], self._readers[key], self._refs[name]
+        self.clip_name = name  #: the current clip (teachers are routed by it)
         self._surface = self._surfaces[key]
         self._n_bodies = len(self.scene.agents[0].body_ids)
         names = self.scene.agents[0].skeleton.names

@@ -1,7 +1,7 @@
 """Evaluation: the paper's imitation metrics and tables, and what acts in them (trained
 policies, the InterMimic-style solo-per-agent baseline, open-loop PD tracking)."""
 
-from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor, ReferencePD
+from sb3_synagent.eval.actors import PolicyActor, ReferencePD
 from sb3_synagent.eval.imitation import (
     EpisodeResult,
     evaluate,
@@ -10,6 +10,7 @@ from sb3_synagent.eval.imitation import (
     summarize,
     write_tables,
 )
+from sb3_synagent.policies.frozen import ObsNormalizer
 
 __all__ = [
     "EpisodeResult",

@@ -9,15 +9,13 @@ An actor maps a scene and its per-agent observations ``{agent: (D,)}`` to action
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from pathlib import Path
-
 import numpy as np
 import torch
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
+from sb3_synagent.policies.frozen import ObsNormalizer
 from sb3_synagent.wrappers.selfplay import slot_observations
 
 
@@ -31,33 +29,6 @@ class ReferencePD:
     ) -> dict[str, np.ndarray]:
         act = env.reference_action()
         return {a: act[i] for i, a in enumerate(env.possible_agents)}
-
-
-@dataclass
-class ObsNormalizer:
-    """``VecNormalize``'s observation transform with saved statistics (one key)."""
-
-    mean: np.ndarray
-    var: np.ndarray
-    clip: float = 10.0
-    epsilon: float = 1e-8
-
-    @classmethod
-    def load(cls, path: str | Path, key: str = "", clip: float = 10.0) -> ObsNormalizer:
-        """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box)."""
-        with np.load(path, allow_pickle=False) as z:
-            field = f"obs_mean__{key}"
-            if field not in z:
-                raise KeyError(
-                    f"{path}: field '{field}' missing (statistics saved for "
-                    f"{sorted(k for k in z if k.startswith('obs_mean'))})"
-                )
-            return cls(z[field].copy(), z[f"obs_var__{key}"].copy(), clip)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        return np.clip(
-            (x - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip, self.clip
-        ).astype(np.float32)
 
 
 class PolicyActor:

@@ -172,7 +172,8 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
     one-agent run (applied to each agent on its own when the scene has more)."""
     from sb3_synagent.envs.registry import GYM_IDS
-    from sb3_synagent.eval.actors import ObsNormalizer, PolicyActor
+    from sb3_synagent.eval.actors import PolicyActor
+    from sb3_synagent.policies.frozen import ObsNormalizer
     from sb3_synagent.wrappers.selfplay import slot_space
 
     info = RunInfo.read(run)

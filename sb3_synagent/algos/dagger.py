@@ -1,0 +1,156 @@
+"""DAgger-PPO: a student distilled from frozen teachers, mixed with PPO, on the hook base.
+
+Per slot and step the teacher of the slot's clip (:class:`~sb3_synagent.policies.teachers.
+TeacherBank`) acts with probability beta(l) (l: the rollout round,
+:mod:`~sb3_synagent.algos.schedules`), its executed action drawn around its mean with
+``teacher_std``; otherwise the student's own sample acts. Every sample stores the teacher's
+mean (the label) and whether the teacher acted. The BC term, ``sum over action dims of
+(student mean - label)^2``, batch mean, is on every sample whoever acted.
+
+PPO on teacher-executed samples: the buffer keeps the student's log-prob of the action actually
+executed (not of its own sample, InterMimic's flaw), so the ratio starts at 1 for every sample
+and the clipped surrogate is PPO's on the executed actions (a test). Rounds are counted from
+``num_timesteps``, so a resumed run continues the schedule; the teacher draws of a round come
+from a generator seeded by (seed, round).
+
+Hyperparameters: MAPPO's (PPO's names) plus ``teachers``, ``teacher_std`` (InterMimic:
+exp(-2.9) = 0.055) and the schedule's (:class:`~sb3_synagent.algos.schedules.DAggerSettings`):
+``schedule`` (``"prose"`` | ``"intermimic"``), ``kappa``, ``eps``, ``bc_coef``, ``bc_rounds``,
+``critic_rounds``, ``ev_decay``, ``ev_threshold``, ``actor_steps``, ``bc_floor``. The
+round's beta and weights are set at each rollout's start by :meth:`DAggerPPO.begin_round`
+(the ``DAggerSchedule`` callback logs them); logs add ``train/bc_mse`` (unweighted) and
+``train/bc_loss`` (weighted).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch as th
+from stable_baselines3.common.distributions import Distribution
+from stable_baselines3.common.utils import explained_variance
+
+from sb3_synagent.algos.base import RolloutAction
+from sb3_synagent.algos.buffers import HookedSamples
+from sb3_synagent.algos.mappo import MAPPO
+from sb3_synagent.algos.schedules import DAggerSettings, GateState, LossWeights, loss_weights
+from sb3_synagent.policies.teachers import TeacherBank
+
+
+class DAggerPPO(MAPPO):
+    """:param teachers: the frozen teachers (may be set after ``load``: ``model.teachers``)
+    :param teacher_std: std of the Gaussian around a teacher's mean when it acts
+    Other arguments: MAPPO's and :class:`~sb3_synagent.algos.schedules.DAggerSettings`'."""
+
+    def __init__(
+        self,
+        policy,
+        env,
+        teachers: TeacherBank | None = None,
+        teacher_std: float = 0.055,
+        schedule: str = "prose",
+        kappa: float = 500.0,
+        eps: float = 5000.0,
+        bc_coef: float = 1.0,
+        bc_rounds: int = 5000,
+        critic_rounds: int = 1000,
+        ev_decay: float = 0.99,
+        ev_threshold: float = 0.6,
+        actor_steps: int = 4000,
+        bc_floor: float = 0.1,
+        **kwargs: Any,
+    ):
+        if teacher_std < 0:
+            raise ValueError(f"teacher_std must be >= 0, got {teacher_std}")
+        self.teachers = teachers
+        self.teacher_std = teacher_std
+        self.dagger = DAggerSettings(
+            schedule,  # type: ignore[arg-type]
+            kappa,
+            eps,
+            bc_coef,
+            bc_rounds,
+            critic_rounds,
+            ev_decay,
+            ev_threshold,
+            actor_steps,
+            bc_floor,
+        )
+        self.gate = GateState()
+        self.grad_steps = 0
+        self.round = 0
+        self.weights = loss_weights(self.dagger, 0, 0, self.gate)
+        self._dagger_rng = np.random.default_rng(0)
+        super().__init__(policy, env, **kwargs)
+
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "teachers", "_dagger_rng"]
+
+    # -- the schedule ----------------------------------------------------------------------
+    def begin_round(self) -> LossWeights:
+        """This rollout's round (rollouts collected so far), its beta and weights, and its
+        teacher draws' generator. Idempotent within a round."""
+        self.round = self.num_timesteps // (self.n_steps * self.n_envs)
+        self.weights = loss_weights(self.dagger, self.round, self.grad_steps, self.gate)
+        self._dagger_rng = np.random.default_rng([self.seed or 0, self.round])
+        return self.weights
+
+    def _collect(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
+        self.begin_round()
+        return super()._collect(env, callback, rollout_buffer, n_rollout_steps)
+
+    def begin_update(self) -> None:
+        super().begin_update()
+        buf = self.rollout_buffer
+        ev = explained_variance(buf.values.flatten(), buf.returns.flatten())
+        self.gate.update(self.dagger, self.round, float(ev), self.grad_steps)
+        self.weights = loss_weights(self.dagger, self.round, self.grad_steps, self.gate)
+
+    def loss_weights(self) -> tuple[float, float]:
+        return self.weights.policy, self.weights.value
+
+    # -- rollout ---------------------------------------------------------------------------
+    def rollout_extras(self) -> dict[str, tuple[int, ...]]:
+        return {"label": tuple(self.action_space.shape or ()), "teacher_acted": ()}
+
+    def _raw_observations(self) -> Any:
+        """The VecEnv's last observations before any ``VecNormalize`` (teachers normalise
+        with their own statistics)."""
+        norm = self._vec_normalize_env
+        return norm.get_original_obs() if norm is not None else self._last_obs
+
+    def rollout_action(self, obs: Any, distribution: Distribution) -> RolloutAction:
+        if self.teachers is None:
+            raise RuntimeError(
+                "DAggerPPO has no teachers: pass teachers=TeacherBank(...) (after load: "
+                "model.teachers = ...)"
+            )
+        assert self.env is not None
+        student = distribution.get_actions(deterministic=False)
+        raw = self._raw_observations()
+        own, state = (raw["obs"], raw.get("state")) if isinstance(raw, dict) else (raw, None)
+        route = self.teachers.teacher_of(self.env.get_attr("clip_name"))
+        labels = self.teachers.labels(np.asarray(own), route, state)
+        acted = self._dagger_rng.random(self.n_envs) < self.weights.beta
+        noisy = labels + self.teacher_std * self._dagger_rng.standard_normal(labels.shape)
+        executed = th.where(
+            th.as_tensor(acted, device=student.device)[:, None],
+            th.as_tensor(noisy, dtype=student.dtype, device=student.device),
+            student,
+        )
+        return RolloutAction(
+            executed,
+            distribution.log_prob(executed),
+            {"label": labels, "teacher_acted": acted.astype(np.float32)},
+        )
+
+    # -- losses ----------------------------------------------------------------------------
+    def auxiliary_losses(
+        self, batch: HookedSamples, out: dict[str, Any], logs: dict[str, list]
+    ) -> dict[str, th.Tensor]:
+        mean = out["distribution"].mode()
+        err = ((mean - batch.extras["label"]) ** 2).sum(dim=1).mean()
+        self.grad_steps += 1
+        logs.setdefault("bc_mse", []).append(float(err.detach()))
+        return {"bc": self.weights.bc * err}

@@ -1,0 +1,94 @@
+"""A trained policy frozen for acting beside another: its weights fixed, its observations
+normalised with its own saved statistics.
+
+Teachers (Stage II, III) and evaluation actors both need this: a policy trained under
+``VecNormalize`` must see observations transformed with the statistics saved with it, not with
+those of the run that uses it. :class:`ObsNormalizer` is that transform (``VecNormalize``'s,
+from a ``vecnormalize.npz``); :class:`FrozenPolicy` its pairing with a policy, answering mean
+actions for batches of raw observations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+
+@dataclass
+class ObsNormalizer:
+    """``VecNormalize``'s observation transform with saved statistics (one key)."""
+
+    mean: np.ndarray
+    var: np.ndarray
+    clip: float = 10.0
+    epsilon: float = 1e-8
+
+    @classmethod
+    def load(cls, path: str | Path, key: str = "", clip: float = 10.0) -> ObsNormalizer:
+        """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box)."""
+        with np.load(path, allow_pickle=False) as z:
+            field = f"obs_mean__{key}"
+            if field not in z:
+                raise KeyError(
+                    f"{path}: field '{field}' missing (statistics saved for "
+                    f"{sorted(k for k in z if k.startswith('obs_mean'))})"
+                )
+            return cls(z[field].copy(), z[f"obs_var__{key}"].copy(), clip)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        return np.clip(
+            (x - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip, self.clip
+        ).astype(np.float32)
+
+
+class FrozenPolicy:
+    """A policy that acts but never learns: eval mode, no gradients, its own normaliser.
+
+    :param policy: an SB3 actor-critic policy on Box or Dict (``{"obs", ...}``) observations
+    :param normalizer: applied to the ``"obs"`` rows (or the Box observation) before acting
+    :param name: for messages and logs
+    """
+
+    def __init__(
+        self, policy: ActorCriticPolicy, normalizer: ObsNormalizer | None = None, name: str = ""
+    ):
+        self.policy = policy.eval()
+        for p in self.policy.parameters():
+            p.requires_grad_(False)
+        self.normalizer = normalizer
+        self.name = name or type(policy).__name__
+        space = policy.observation_space
+        self.dict_obs = isinstance(space, spaces.Dict)
+        box = space["obs"] if self.dict_obs else space  # type: ignore[index]
+        self.obs_dim = int(np.prod(box.shape or ()))
+
+    def _inputs(self, obs: np.ndarray, state: np.ndarray | None) -> Any:
+        own = np.asarray(obs, np.float32)
+        if own.shape[1] < self.obs_dim:
+            raise ValueError(
+                f"{self.name}: observations of width {own.shape[1]}, the policy reads "
+                f"{self.obs_dim}"
+            )
+        if self.dict_obs:
+            own = own[:, : self.obs_dim]  # a slot's own observation and one-hot id
+            x = own if self.normalizer is None else self.normalizer(own)
+            out = {"obs": th.as_tensor(x)}  # an actor reads "obs" only
+            if state is not None:
+                out["state"] = th.as_tensor(np.asarray(state, np.float32))
+            return out
+        own = own[:, : self.obs_dim]  # a solo policy: the own observation without the id
+        return th.as_tensor(own if self.normalizer is None else self.normalizer(own))
+
+    def mean_actions(self, obs: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
+        """``(B, A)`` deterministic actions (the Gaussian's mean) for raw ``obs`` ``(B, D)``
+        (a self-play slot's ``"obs"``, or a one-agent observation; wider rows are cut to the
+        policy's width, so a solo policy reads a slot's own observation without its id)."""
+        with th.no_grad():
+            dist = self.policy.get_distribution(self._inputs(obs, state))
+            return dist.get_actions(deterministic=True).cpu().numpy()

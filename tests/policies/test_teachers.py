@@ -1,0 +1,95 @@
+"""Frozen policies and the teacher bank's routing."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch as th
+from gymnasium import spaces
+from stable_baselines3.common.policies import ActorCriticPolicy
+
+from sb3_synagent.policies import CentralValuePolicy
+from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
+from sb3_synagent.policies.teachers import TeacherBank
+
+ACT = spaces.Box(-1, 1, (3,), np.float32)
+
+
+def constant_policy(value: float, obs_space=None) -> ActorCriticPolicy:
+    """A policy whose mean action is ``value`` on every dimension, whatever it observes."""
+    obs_space = obs_space or spaces.Box(-np.inf, np.inf, (4,), np.float32)
+    cls = CentralValuePolicy if isinstance(obs_space, spaces.Dict) else ActorCriticPolicy
+    policy = cls(obs_space, ACT, lambda _: 0.0, net_arch=[8])
+    with th.no_grad():
+        policy.action_net.weight.zero_()
+        policy.action_net.bias.fill_(value)
+    return policy
+
+
+def test_frozen_policy_normalises_with_its_own_statistics_and_cuts_slot_ids():
+    policy = ActorCriticPolicy(
+        spaces.Box(-np.inf, np.inf, (2,), np.float32), ACT, lambda _: 0.0, net_arch=[]
+    )
+    with th.no_grad():  # mean action = first input, on every dimension
+        policy.action_net.weight.zero_()
+        policy.action_net.weight[:, 0] = 1.0
+        policy.action_net.bias.zero_()
+    frozen = FrozenPolicy(policy, ObsNormalizer(np.array([1.0, 0.0]), np.array([4.0, 1.0])))
+    assert not any(p.requires_grad for p in frozen.policy.parameters())
+    # a slot row: own observation (2) + one-hot id (2); the solo policy reads the first 2
+    rows = np.array([[5.0, 0.0, 1.0, 0.0], [-3.0, 9.0, 0.0, 1.0]], np.float32)
+    np.testing.assert_allclose(frozen.mean_actions(rows), [[2.0] * 3, [-2.0] * 3], rtol=1e-6)
+    with pytest.raises(ValueError, match="width 1"):
+        frozen.mean_actions(rows[:, :1])
+
+
+def test_each_row_gets_its_own_groups_teacher_and_teachers_run_on_their_rows_only():
+    calls = []
+
+    class Counting(FrozenPolicy):
+        def mean_actions(self, obs, state=None):
+            calls.append((self.name, len(obs)))
+            return super().mean_actions(obs, state)
+
+    bank = TeacherBank(
+        {
+            "a": Counting(constant_policy(0.3), name="a"),
+            "b": Counting(constant_policy(-0.7), name="b"),
+        },
+        {"a": ["clip1", "clip2"], "b": ["clip3"]},
+    )
+    route = bank.teacher_of(["clip3", "clip1", "clip3", "clip2"])
+    np.testing.assert_array_equal(route, [1, 0, 1, 0])
+    labels = bank.labels(np.zeros((4, 4), np.float32), route)
+    np.testing.assert_allclose(labels, [[-0.7] * 3, [0.3] * 3, [-0.7] * 3, [0.3] * 3], rtol=1e-6)
+    assert sorted(calls) == [("a", 2), ("b", 2)]  # one batched call each
+    calls.clear()
+    bank.labels(np.zeros((2, 4), np.float32), np.array([1, 1]))
+    assert calls == [("b", 2)]
+
+
+def test_dict_teachers_read_the_slot_observation():
+    space = spaces.Dict(
+        {
+            "obs": spaces.Box(-np.inf, np.inf, (4,), np.float32),
+            "state": spaces.Box(-np.inf, np.inf, (5,), np.float32),
+        }
+    )
+    bank = TeacherBank({"g": FrozenPolicy(constant_policy(0.5, space))}, {"g": ["c"]})
+    out = bank.labels(np.ones((2, 4), np.float32), np.zeros(2, int), np.ones((2, 5), np.float32))
+    np.testing.assert_allclose(out, 0.5, rtol=1e-6)
+
+
+def test_bad_banks_and_routes_are_errors():
+    t = FrozenPolicy(constant_policy(0.0))
+    with pytest.raises(ValueError, match="at least one teacher"):
+        TeacherBank({}, {})
+    with pytest.raises(KeyError, match="no teacher"):
+        TeacherBank({"a": t}, {"b": ["x"]})
+    with pytest.raises(ValueError, match="one teacher"):
+        TeacherBank({"a": t, "b": t}, {"a": ["x"], "b": ["x"]})
+    bank = TeacherBank({"a": t}, {"a": ["x"]})
+    with pytest.raises(KeyError, match="'y' belongs to no teacher"):
+        bank.teacher_of(["x", "y"])
+    with pytest.raises(ValueError, match="0..0"):
+        bank.labels(np.zeros((1, 4), np.float32), np.array([1]))
