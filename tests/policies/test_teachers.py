@@ -15,11 +15,11 @@ from sb3_synagent.policies.teachers import TeacherBank
 ACT = spaces.Box(-1, 1, (3,), np.float32)
 
 
-def constant_policy(value: float, obs_space=None) -> ActorCriticPolicy:
+def constant_policy(value: float, obs_space=None, act_space=ACT) -> ActorCriticPolicy:
     """A policy whose mean action is ``value`` on every dimension, whatever it observes."""
     obs_space = obs_space or spaces.Box(-np.inf, np.inf, (4,), np.float32)
     cls = CentralValuePolicy if isinstance(obs_space, spaces.Dict) else ActorCriticPolicy
-    policy = cls(obs_space, ACT, lambda _: 0.0, net_arch=[8])
+    policy = cls(obs_space, act_space, lambda _: 0.0, net_arch=[8])
     with th.no_grad():
         policy.action_net.weight.zero_()
         policy.action_net.bias.fill_(value)

@@ -1,0 +1,160 @@
+"""DAgger-PPO on the self-play env: routing, the teacher's draws, PPO ratios, BC, save/load."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+import pytest
+import torch as th
+
+from sb3_synagent.algos import DAggerPPO
+from sb3_synagent.algos.base import distribution_and_values
+from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
+from sb3_synagent.policies.frozen import FrozenPolicy
+from sb3_synagent.policies.teachers import TeacherBank
+from sb3_synagent.wrappers import SelfPlayVecEnv
+from sb3_synagent.wrappers.selfplay import slot_space
+
+CONST = {"a": 0.3, "b": -0.6}
+
+
+def _vec(root):
+    config = EnvConfig(str(root), n_agents=2, hands="none", duplicate=True, max_episode_steps=6)
+    return SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 3, threads=1)
+
+
+def _bank(vec) -> TeacherBank:
+    """Two teachers of constant, different mean actions; clips split between them."""
+    from tests.policies.test_teachers import constant_policy
+
+    scene = vec.scenes[0]
+    clips = list(scene.clip_names)
+    assert len(clips) >= 2
+    space = slot_space(scene)
+    teachers = {}
+    for g, value in CONST.items():
+        teachers[g] = FrozenPolicy(constant_policy(value, space, vec.action_space), name=g)
+    return TeacherBank(teachers, {"a": clips[:1], "b": clips[1:]})
+
+
+class Recorded(DAggerPPO):
+    """Records each step's clips and what it executed; the first minibatch's ratios."""
+
+    def _setup_model(self):
+        super()._setup_model()
+        self.seen: list = []
+        self.ratios: list = []
+
+    def rollout_action(self, obs, distribution):
+        clips = list(self.env.get_attr("clip_name"))
+        chosen = super().rollout_action(obs, distribution)
+        self.seen.append((clips, chosen.extras, chosen.actions.numpy().copy()))
+        return chosen
+
+    def policy_loss(self, batch, advantages, out, logs):
+        if len(self.ratios) < 1:
+            self.ratios.append(
+                (
+                    th.exp(out["log_prob"] - batch.old_log_prob).detach(),
+                    batch.extras["teacher_acted"],
+                )
+            )
+        return super().policy_loss(batch, advantages, out, logs)
+
+
+@pytest.fixture
+def vec(agent_dataset):
+    v = _vec(agent_dataset.root)
+    yield v
+    v.close()
+
+
+def _model(vec, **kw):
+    kwargs = dict(
+        teachers=_bank(vec),
+        teacher_std=0.0,
+        kappa=-50,
+        eps=100,  # beta(l) = clip(1 - (l + 50) / 100, 0, 1): 0.5 at round 0, 0.49 at 1
+        n_steps=20,
+        batch_size=60,
+        n_epochs=1,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [16]},
+    )
+    kwargs.update(kw)
+    return Recorded("CentralValuePolicy", vec, **kwargs)
+
+
+def test_every_slot_is_labelled_by_its_clips_teacher_and_executes_it_at_rate_beta(vec):
+    model = _model(vec)
+    model.learn(model.n_steps * model.n_envs)
+    assert model.weights.beta == 0.5
+    acted_all = []
+    for clips, extras, executed in model.seen:
+        want = np.array(
+            [CONST["a"] if c == vec.scenes[0].clip_names[0] else CONST["b"] for c in clips]
+        )
+        np.testing.assert_allclose(
+            extras["label"], np.repeat(want[:, None], executed.shape[1], 1), rtol=1e-6
+        )
+        acted = extras["teacher_acted"].astype(bool)
+        # teacher_std 0: exactly the teacher's mean where the draw said so, the student's else
+        np.testing.assert_allclose(executed[acted], extras["label"][acted], rtol=1e-6)
+        assert not np.isclose(executed[~acted], extras["label"][~acted]).all(axis=1).any()
+        acted_all.append(acted)
+    rate = np.mean(acted_all)
+    n = np.size(acted_all)  # 120 draws: 0.5 +- 3 standard errors
+    assert abs(rate - 0.5) < 3 * np.sqrt(0.25 / n), rate
+    # both teachers were used (clips of both groups ran)
+    labels = np.concatenate([e["label"][:, 0] for _, e, _ in model.seen])
+    assert {round(float(x), 4) for x in labels} == {0.3, -0.6}
+
+
+def test_ppo_ratio_is_one_on_the_first_minibatch_for_teacher_and_student_samples(vec):
+    model = _model(vec, teacher_std=0.05)
+    model.learn(model.n_steps * model.n_envs)
+    ratio, acted = model.ratios[0]
+    assert acted.min() == 0 and acted.max() == 1  # both kinds in the minibatch
+    np.testing.assert_allclose(ratio.numpy(), 1.0, atol=1e-5)
+
+
+def test_bc_pulls_the_student_onto_its_teachers(vec):
+    model = _model(vec, kappa=1000, eps=100, learning_rate=3e-3, n_epochs=10, batch_size=30)
+
+    def bc_error():
+        buf = model.rollout_buffer
+        o = {
+            k: th.as_tensor(np.asarray(v).reshape(-1, v.shape[-1]))
+            for k, v in buf.observations.items()
+        }
+        labels = th.as_tensor(
+            np.asarray(buf.extras["label"]).reshape(-1, vec.action_space.shape[0])
+        )
+        with th.no_grad():
+            dist, _ = distribution_and_values(model.policy, o)
+        return float(((dist.mode() - labels) ** 2).sum(1).mean())
+
+    model.learn(model.n_steps * model.n_envs)
+    first = bc_error()
+    model.learn(4 * model.n_steps * model.n_envs, reset_num_timesteps=False)
+    assert bc_error() < first / 10, (first, bc_error())
+
+
+def test_saved_model_keeps_its_schedule_and_acts_the_same_once_given_its_teachers(vec, tmp_path):
+    model = _model(vec)
+    model.learn(2 * model.n_steps * model.n_envs)
+    model.save(tmp_path / "dagger.zip")
+    loaded = DAggerPPO.load(tmp_path / "dagger.zip", env=vec, device="cpu")
+    assert loaded.teachers is None and loaded.grad_steps == model.grad_steps
+    assert loaded.dagger == model.dagger and loaded.round == model.round
+    obs = vec.reset()
+    a1, _ = model.predict(obs, deterministic=True)
+    a2, _ = loaded.predict(obs, deterministic=True)
+    np.testing.assert_array_equal(a1, a2)
+    with pytest.raises(RuntimeError, match="no teachers"):
+        loaded.learn(model.n_steps * model.n_envs, reset_num_timesteps=False)
+    loaded.teachers = model.teachers
+    loaded.learn(model.n_steps * model.n_envs, reset_num_timesteps=False)
+    assert loaded.round == 2
