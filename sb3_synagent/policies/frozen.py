@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 import torch as th
 from gymnasium import spaces
-from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.common.distributions import DiagGaussianDistribution
+from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 
 
 @dataclass
@@ -89,6 +90,13 @@ class FrozenPolicy:
         """``(B, A)`` deterministic actions (the Gaussian's mean) for raw ``obs`` ``(B, D)``
         (a self-play slot's ``"obs"``, or a one-agent observation; wider rows are cut to the
         policy's width, so a solo policy reads a slot's own observation without its id)."""
+        policy = self.policy
         with th.no_grad():
-            dist = self.policy.get_distribution(self._inputs(obs, state))
+            inputs = self._inputs(obs, state)
+            if isinstance(policy.action_dist, DiagGaussianDistribution):
+                # the Gaussian's mean is the action head's output: no distribution built
+                features = BasePolicy.extract_features(policy, inputs, policy.pi_features_extractor)
+                latent = policy.mlp_extractor.forward_actor(features)
+                return policy.action_net(latent).cpu().numpy()
+            dist = policy.get_distribution(inputs)
             return dist.get_actions(deterministic=True).cpu().numpy()

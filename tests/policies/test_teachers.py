@@ -93,3 +93,18 @@ def test_bad_banks_and_routes_are_errors():
         bank.teacher_of(["x", "y"])
     with pytest.raises(ValueError, match="0..0"):
         bank.labels(np.zeros((1, 4), np.float32), np.array([1]))
+
+
+def test_the_fast_mean_is_the_distributions_mean():
+    space = spaces.Dict(
+        {
+            "obs": spaces.Box(-np.inf, np.inf, (4,), np.float32),
+            "state": spaces.Box(-np.inf, np.inf, (5,), np.float32),
+        }
+    )
+    th.manual_seed(0)
+    policy = CentralValuePolicy(space, ACT, lambda _: 0.0, net_arch=[8])
+    obs = np.random.default_rng(0).normal(size=(6, 4)).astype(np.float32)
+    with th.no_grad():
+        want = policy.get_distribution({"obs": th.as_tensor(obs)}).mode().numpy()
+    np.testing.assert_allclose(FrozenPolicy(policy).mean_actions(obs), want, rtol=1e-6)
