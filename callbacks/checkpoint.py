@@ -2,7 +2,8 @@
 
 A checkpoint is a folder ``<run>/checkpoints/step_<N>/`` holding ``model.zip`` (SB3's format:
 weights, optimiser, hyperparameters), ``vecnormalize.npz`` (the ``VecNormalize`` running
-statistics as arrays, never pickled) and ``state.json`` (steps and updates done), and
+statistics as arrays, never pickled) and ``state.json`` (steps and updates done, and the
+algorithm's own counters: ``checkpoint_state()`` / ``restore_checkpoint_state()``), and
 ``manifest.json``, written last, naming each file with its size and SHA-256. The folder is built
 under a temporary name and renamed into place, so a kill at any point leaves either the whole
 new checkpoint or none of it. :func:`resume` takes the newest checkpoint whose manifest matches
@@ -163,6 +164,7 @@ def save_checkpoint(
             "num_timesteps": step,
             "n_updates": int(getattr(model, "_n_updates", 0)),
             "normalized": norm is not None,
+            "algorithm": model.checkpoint_state() if hasattr(model, "checkpoint_state") else {},
         },
     )
     files.append(STATE)
@@ -222,6 +224,8 @@ def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
     model.set_parameters(str(folder / MODEL), exact_match=True, device=model.device)
     model.num_timesteps = int(state["num_timesteps"])
     model._n_updates = int(state.get("n_updates", 0))
+    if hasattr(model, "restore_checkpoint_state"):
+        model.restore_checkpoint_state(state.get("algorithm", {}))
     progress = run_dir / "progress.csv"
     if progress.exists():
         n = sum(1 for _ in run_dir.glob("progress.*.csv"))

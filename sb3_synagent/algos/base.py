@@ -279,6 +279,14 @@ class HookedOnPolicy(OnPolicyAlgorithm):
     def begin_update(self) -> None:
         """Called at the start of every ``train()`` (schedules: clip ranges and the like)."""
 
+    def checkpoint_state(self) -> dict[str, Any]:
+        """Counters a resumed run needs beyond the weights and steps (JSON values; saved in
+        a checkpoint's ``state.json``; default: none)."""
+        return {}
+
+    def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
+        """Put back what :meth:`checkpoint_state` saved."""
+
     # -- the one training loop -------------------------------------------------------------
     def train(self) -> None:
         self.policy.set_training_mode(True)

@@ -24,10 +24,11 @@ round's beta and weights are set at each rollout's start by :meth:`DAggerPPO.beg
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import torch as th
+from annotated_types import Ge, Lt
 from stable_baselines3.common.distributions import Distribution
 from stable_baselines3.common.utils import explained_variance
 
@@ -35,6 +36,11 @@ from sb3_synagent.algos.base import RolloutAction
 from sb3_synagent.algos.buffers import HookedSamples
 from sb3_synagent.algos.mappo import MAPPO
 from sb3_synagent.algos.schedules import DAggerSettings, GateState, LossWeights, loss_weights
+from sb3_synagent.common.schema import (
+    NonNegativeFloat,
+    NonNegativeInt,
+    PositiveFloat,
+)
 from sb3_synagent.policies.teachers import TeacherBank
 
 
@@ -48,17 +54,17 @@ class DAggerPPO(MAPPO):
         policy,
         env,
         teachers: TeacherBank | None = None,
-        teacher_std: float = 0.055,
-        schedule: str = "prose",
+        teacher_std: NonNegativeFloat = 0.055,
+        schedule: Literal["prose", "intermimic"] = "prose",
         kappa: float = 500.0,
-        eps: float = 5000.0,
-        bc_coef: float = 1.0,
-        bc_rounds: int = 5000,
-        critic_rounds: int = 1000,
-        ev_decay: float = 0.99,
+        eps: PositiveFloat = 5000.0,
+        bc_coef: NonNegativeFloat = 1.0,
+        bc_rounds: NonNegativeInt = 5000,
+        critic_rounds: NonNegativeInt = 1000,
+        ev_decay: Annotated[float, Ge(0.0), Lt(1.0)] = 0.99,
         ev_threshold: float = 0.6,
-        actor_steps: int = 4000,
-        bc_floor: float = 0.1,
+        actor_steps: NonNegativeInt = 4000,
+        bc_floor: NonNegativeFloat = 0.1,
         **kwargs: Any,
     ):
         if teacher_std < 0:
@@ -66,7 +72,7 @@ class DAggerPPO(MAPPO):
         self.teachers = teachers
         self.teacher_std = teacher_std
         self.dagger = DAggerSettings(
-            schedule,  # type: ignore[arg-type]
+            schedule,
             kappa,
             eps,
             bc_coef,
@@ -109,6 +115,17 @@ class DAggerPPO(MAPPO):
 
     def loss_weights(self) -> tuple[float, float]:
         return self.weights.policy, self.weights.value
+
+    def checkpoint_state(self) -> dict[str, Any]:
+        return {
+            "grad_steps": self.grad_steps,
+            "ev_ema": self.gate.ev_ema,
+            "gate_opened_at": self.gate.opened_at,
+        }
+
+    def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
+        self.grad_steps = int(state.get("grad_steps", 0))
+        self.gate = GateState(float(state.get("ev_ema", 0.0)), state.get("gate_opened_at"))
 
     # -- rollout ---------------------------------------------------------------------------
     def rollout_extras(self) -> dict[str, tuple[int, ...]]:

@@ -9,7 +9,7 @@ import traceback
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, evaluate, play, retarget, smoothnet, stage1, train
+from sb3_synagent.cli import data, evaluate, play, retarget, smoothnet, stage1, stage2, train
 
 
 class UserError(Exception):
@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     smoothnet.register(sub)
     train.register(sub)
     stage1.register(sub)
+    stage2.register(sub)
     evaluate.register(sub)
     return parser
 

@@ -25,7 +25,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from sb3_synagent.callbacks.checkpoint import find_vecnormalize, latest_checkpoint, load_stats
+from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.callbacks.warmup import CriticWarmup
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
@@ -41,6 +41,7 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
 from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
 from sb3_synagent.training.run import train
 from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
@@ -166,17 +167,6 @@ def solo_callbacks(settings: Stage1Settings) -> list:
     return [CriticWarmup(steps)] if steps > 0 else []
 
 
-def _train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
-    """A finished run as it is, a started one resumed, else a new one."""
-    if (run_dir / "final.zip").exists():
-        return run_dir
-    if latest_checkpoint(run_dir, warn=False) is not None:
-        return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
-    if run_dir.exists() and any(run_dir.iterdir()):
-        shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
-    return train(run_dir=run_dir, **kwargs)
-
-
 def train_to_filter(
     solo_dir: Path,
     conf: Path,
@@ -273,26 +263,6 @@ def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dic
     return {m: imitation_table(e) for m, e in episodes.items()}, episodes
 
 
-def dataset_fingerprint(dataset: Path) -> str:
-    """SHA-256 of what a dataset's manifest says of its content (every clip's row, the
-    objects, how it was made), leaving out when and from which command line it was made: the
-    same dataset made again has the same fingerprint, another seed or recipe another."""
-    import hashlib
-
-    ds = Dataset.load(dataset)
-    made = {
-        k: v
-        for k, v in ds.created_by.items()
-        if k not in ("created", "command", "git_revision", "version")
-    }
-    text = json.dumps(
-        {"clips": [e.to_json() for e in ds.clips], "objects": ds.objects, "created_by": made},
-        sort_keys=True,
-        default=str,
-    )
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
 def stage1_settings(
     dataset: Path,
     conf: Path,
@@ -387,7 +357,7 @@ def run_stage1(
         common = dict(
             conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq, progress=progress
         )
-        solo = _train_or_resume(
+        solo = train_or_resume(
             gdir / "solo",
             algo="ppo",
             env_id=SOLO,
@@ -402,7 +372,7 @@ def run_stage1(
             solo = gdir / "solo_filter"
             env = {**env, "clips": kept}
             common["env_overrides"] = env
-        _train_or_resume(
+        train_or_resume(
             gdir / "duo",
             algo="mappo",
             env_id=DUO,

@@ -23,7 +23,7 @@ from stable_baselines3.common.callbacks import BaseCallback, CallbackList
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
-from sb3_synagent.algos import MAPPO
+from sb3_synagent.algos import MAPPO, DAggerPPO
 from sb3_synagent.callbacks.checkpoint import (
     STATS,
     ResumableCheckpoint,
@@ -42,7 +42,7 @@ from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.zoo import ZooEntry, load_entry
 from sb3_synagent.wrappers import make_selfplay_env
 
-ALGOS = {"ppo": PPO, "mappo": MAPPO}
+ALGOS = {"ppo": PPO, "mappo": MAPPO, "dagger": DAggerPPO}
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -188,6 +188,7 @@ def train(
     eval_freq: int | None = None,
     init: Callable[[Any], None] | None = None,
     callbacks: Sequence[BaseCallback] = (),
+    model_kwargs: dict[str, Any] | None = None,
 ) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
@@ -196,6 +197,8 @@ def train(
     :param run_dir: the run folder (default: a new numbered one under ``log_folder``)
     :param eval_freq: evaluate every clip from frame 0 this often (``evaluations.csv``)
     :param init: called with the new model before training (e.g. to load weights)
+    :param model_kwargs: constructor arguments that are objects, not file values (DAgger-PPO's
+        ``teachers``)
     """
     if algo not in ALGOS:
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
@@ -217,7 +220,9 @@ def train(
         env_kwargs = given
     physics = scene_config(env_id, **env_kwargs).physics()  # every option checked first
     env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize)
-    model = cls(entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs())
+    model = cls(
+        entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs(), **(model_kwargs or {})
+    )
     if resume_run is not None:
         run_dir = Path(resume_run)
         resume(model, run_dir)

@@ -57,6 +57,7 @@ _NOT_FROM_FILES = {
     "supported_action_spaces",
     "support_multi_env",
     "monitor_wrapper",
+    "teachers",  # objects, given by the stage that builds them (DAgger-PPO)
 }
 _POLICY_SKIP = {"self", "observation_space", "action_space", "lr_schedule"}
 

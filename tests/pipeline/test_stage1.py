@@ -283,7 +283,7 @@ def test_eval_refuses_a_bad_zip_and_missing_statistics(stage1_run, tmp_path, cap
 def test_a_stage_killed_mid_run_continues_from_its_checkpoint(agent_dataset, tmp_path):
     from stable_baselines3.common.callbacks import BaseCallback
 
-    from sb3_synagent.pipeline.stage1 import _train_or_resume
+    from sb3_synagent.pipeline.runs import train_or_resume
     from sb3_synagent.training.run import TrainingInterrupted
 
     class CtrlC(BaseCallback):
@@ -298,8 +298,8 @@ def test_a_stage_killed_mid_run_continues_from_its_checkpoint(agent_dataset, tmp
         algo="ppo", env_id=SOLO, conf=conf, seed=0, env_overrides=env, progress=False, save_freq=64
     )
     with pytest.raises(TrainingInterrupted):
-        _train_or_resume(solo, callbacks=[CtrlC()], **args)
+        train_or_resume(solo, callbacks=[CtrlC()], **args)
     assert not (solo / "final.zip").exists()
-    _train_or_resume(solo, **args)  # the same call again, as rerunning `stage1` makes it
+    train_or_resume(solo, **args)  # the same call again, as rerunning `stage1` makes it
     assert (solo / "final.zip").exists()
     assert (solo / "progress.0.csv").exists()  # resumed, its first part kept: not restarted

@@ -23,12 +23,20 @@ DUO = "SynAgent/DuoImitation-v0"
 def test_every_shipped_zoo_file_loads_with_its_values_checked(path):
     from stable_baselines3 import PPO
 
+    from sb3_synagent.algos import DAggerPPO
     from sb3_synagent.pipeline.stage1 import Stage1Settings
+    from sb3_synagent.pipeline.stage2 import Stage2Settings
 
-    for env_id, algo in (("SynAgent/SoloImitation-v0", PPO), (DUO, MAPPO)):
+    kind = path.name.split("_")[0]
+    scenes = {
+        "stage1": (("SynAgent/SoloImitation-v0", PPO), (DUO, MAPPO)),
+        "stage2": ((DUO, DAggerPPO),),
+    }
+    assert kind in scenes, f"{path.name}: no check for this kind of file"
+    for env_id, algo in scenes[kind]:
         entry = load_entry(path, env_id, algo)
         assert isinstance(entry.algo_kwargs["learning_rate"], float)
-    Stage1Settings.from_file(path)
+    {"stage1": Stage1Settings, "stage2": Stage2Settings}[kind].from_file(path)
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,75 @@
+"""``synagent stage2``: the Stage I teachers distilled into one base model (DAgger)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "stage2",
+        help="Stage II: distil Stage I teachers into one base model by DAgger, with the "
+        "base-vs-teacher table",
+    )
+    p.add_argument(
+        "--teachers",
+        required=True,
+        nargs="+",
+        type=Path,
+        help="Stage I folders (a teacher per group) or run folders (one each)",
+    )
+    p.add_argument(
+        "--dataset", required=True, type=Path, help="the one-person dataset they were trained on"
+    )
+    p.add_argument(
+        "--config",
+        required=True,
+        type=Path,
+        help="zoo_configs/stage2_<size>.yml (an entry for SynAgent/DuoImitation-v0 + 'stage2:')",
+    )
+    p.add_argument(
+        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--steps",
+        type=positive_int,
+        default=None,
+        help="agent steps of the distillation (default: the file's n_timesteps)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start again in an --out made with other settings (removes only the "
+        "folder's own Stage II files)",
+    )
+    add_torch_threads(p)
+    p.set_defaults(func=cmd_stage2)
+
+
+def cmd_stage2(args: argparse.Namespace) -> int:
+    from sb3_synagent.pipeline.stage2 import run_stage2
+
+    apply_torch_threads(args)
+    try:
+        out = run_stage2(
+            args.teachers,
+            args.dataset,
+            args.config,
+            args.out,
+            args.seed,
+            steps=args.steps,
+            overwrite=args.overwrite,
+        )
+    except KeyboardInterrupt as exc:
+        where = getattr(exc, "checkpoint", None)
+        saved = f"checkpoint saved in {where}; " if where else ""
+        raise KeyboardInterrupt(
+            f"interrupted: {saved}run the same 'synagent stage2' command again to continue"
+        ) from None
+    print((out / "distillation.md").read_text(), end="")
+    print(f"Stage II results in {out} (distillation.json/md, bc.png, stage2.json, base/)")
+    return 0

@@ -1,0 +1,44 @@
+"""What every stage driver shares: its runs trained or resumed in order, and the fingerprint
+of the dataset a stage folder was made from (a rerun with other data is refused)."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+from typing import Any
+
+from sb3_synagent.callbacks.checkpoint import latest_checkpoint
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.training.run import train
+
+
+def train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
+    """A finished run as it is, a started one resumed, else a new one."""
+    if (run_dir / "final.zip").exists():
+        return run_dir
+    if latest_checkpoint(run_dir, warn=False) is not None:
+        return train(resume_run=run_dir, **{k: v for k, v in kwargs.items() if k != "init"})
+    if run_dir.exists() and any(run_dir.iterdir()):
+        shutil.rmtree(run_dir)  # killed before its first checkpoint: start it again
+    return train(run_dir=run_dir, **kwargs)
+
+
+def dataset_fingerprint(dataset: Path) -> str:
+    """SHA-256 of what a dataset's manifest says of its content (every clip's row, the
+    objects, how it was made), leaving out when and from which command line it was made: the
+    same dataset made again has the same fingerprint, another seed or recipe another."""
+    import hashlib
+
+    ds = Dataset.load(dataset)
+    made = {
+        k: v
+        for k, v in ds.created_by.items()
+        if k not in ("created", "command", "git_revision", "version")
+    }
+    text = json.dumps(
+        {"clips": [e.to_json() for e in ds.clips], "objects": ds.objects, "created_by": made},
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(text.encode()).hexdigest()

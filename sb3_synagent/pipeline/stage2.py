@@ -1,0 +1,233 @@
+"""Stage II, part 1: the Stage I teachers distilled into one base model by DAgger.
+
+``base/``: DAgger-PPO (:class:`~sb3_synagent.algos.dagger.DAggerPPO`) on
+``SynAgent/DuoImitation-v0`` over every teacher's clips, the student from random weights,
+each slot labelled by the teacher of its clip's group. The file's entry for that id holds the
+schedule (with ``schedule: intermimic`` and ``bc_rounds`` past the run's rounds the student
+learns by DAgger only: BC on the states it and its teachers visit, no PPO). Then
+``distillation.{json,md}``: every clip from frame 0 for the base model and for its teacher,
+per teacher group (episode length, completed clips), and ``bc.png``: the BC error and the
+teacher probability along training.
+
+The adaptation to two-person scenes (part 2) is not built yet. A killed stage resumes (the
+run continues from its checkpoint); a rerun into a folder made with other settings (teachers,
+data, file, seed, steps) is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_synagent.callbacks.dagger import DAggerSchedule
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.provenance import provenance
+from sb3_synagent.common.schema import PositiveInt, build_dataclass
+from sb3_synagent.envs import make_scene
+from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate
+from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
+from sb3_synagent.training.runs import RunInfo, actor_from_run
+from sb3_synagent.training.teachers import TeacherRun, teacher_bank, teacher_runs
+from sb3_synagent.training.zoo import load_entry, read_zoo_file
+from sb3_synagent.wrappers.selfplay import slot_space
+
+DUO = "SynAgent/DuoImitation-v0"
+
+
+@dataclass(frozen=True)
+class Stage2Settings:
+    """The ``stage2:`` section of a Stage II file.
+
+    :param eval_freq: environment steps between evaluations from frame 0 (``evaluations.csv``)
+    """
+
+    eval_freq: PositiveInt = 50_000
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Stage2Settings:
+        data = read_zoo_file(path)
+        if DUO not in data and "default" not in data:
+            raise KeyError(f"{path}: no entry '{DUO}': the base model is distilled on it")
+        return build_dataclass(cls, data.get("stage2") or {}, str(path), "stage2.")
+
+
+def _weights_hash(run: Path) -> str:
+    return hashlib.sha256(RunInfo.read(run).model_path().read_bytes()).hexdigest()
+
+
+def distillation_rows(
+    episodes: dict[str, dict[str, list[EpisodeResult]]],
+) -> list[dict[str, Any]]:
+    """Per teacher group: the teacher's and the base model's mean episode length, the length
+    ratio, the clips each completes and the teacher's completed clips the base model misses."""
+    rows = []
+    for group, by in episodes.items():
+        t, b = by["teacher"], by["base"]
+        t_len, b_len = float(np.mean([e.length for e in t])), float(np.mean([e.length for e in b]))
+        t_done = sorted(e.clip for e in t if e.success)
+        b_done = sorted(e.clip for e in b if e.success)
+        rows.append(
+            {
+                "group": group,
+                "clips": len(t),
+                "teacher_ep_len": t_len,
+                "base_ep_len": b_len,
+                "length_ratio": b_len / t_len if t_len else float("nan"),
+                "teacher_completed": t_done,
+                "base_completed": b_done,
+                "missed": sorted(set(t_done) - set(b_done)),
+            }
+        )
+    return rows
+
+
+def distillation_markdown(rows: list[dict[str, Any]]) -> str:
+    lines = [
+        "| teacher group | clips | teacher Ep. Len. | base Ep. Len. | ratio | teacher completes "
+        "| base completes | missed |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['group']} | {r['clips']} | {r['teacher_ep_len']:.1f} | "
+            f"{r['base_ep_len']:.1f} | {r['length_ratio']:.2f} | "
+            f"{', '.join(r['teacher_completed']) or '-'} | "
+            f"{', '.join(r['base_completed']) or '-'} | {', '.join(r['missed']) or '-'} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def plot_bc(run_dir: Path, out: Path) -> Path | None:
+    """The BC error (unweighted) and the teacher probability along training (every
+    ``progress*.csv`` of the run, resumed parts included)."""
+    rows: list[dict[str, str]] = []
+    for path in sorted(run_dir.glob("progress*.csv")):
+        with open(path, newline="") as f:
+            rows += list(csv.DictReader(f))
+    pts = [
+        (int(float(r["time/total_timesteps"])), float(r["train/bc_mse"]), float(r["dagger/beta"]))
+        for r in rows
+        if r.get("train/bc_mse") and r.get("dagger/beta") and r.get("time/total_timesteps")
+    ]
+    if not pts:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    pts.sort()
+    steps, bc, beta = zip(*pts)
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.semilogy(steps, bc, marker=".", label="BC error (sum over action dims)")
+    ax.set_xlabel("agent steps")
+    ax.set_ylabel("BC error")
+    ax.grid(alpha=0.3)
+    twin = ax.twinx()
+    twin.plot(steps, beta, color="C1", ls="--", label="teacher probability beta")
+    twin.set_ylabel("beta")
+    twin.set_ylim(-0.05, 1.05)
+    fig.legend(loc="upper right", fontsize=7)
+    fig.tight_layout()
+    tmp = out.with_name(f".{out.stem}.tmp.png")
+    fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+    tmp.replace(out)
+    return out
+
+
+def _evaluate(base: Path, teachers: list[TeacherRun]) -> dict[str, dict[str, list]]:
+    env_kwargs = eval_kwargs(RunInfo.read(base).env_kwargs)
+    out = {}
+    for t in teachers:
+        env = make_scene(DUO, **{**env_kwargs, "clips": list(t.clips)})
+        out[t.name] = {
+            "teacher": evaluate(env, actor_from_run(t.run, env), t.clips),
+            "base": evaluate(env, actor_from_run(base, env), t.clips),
+        }
+        env.close()
+    return out
+
+
+def run_stage2(
+    teachers: list[str | Path],
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    progress: bool = True,
+    steps: int | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Distil the ``teachers`` (Stage I folders or run folders) into ``out/base`` on the
+    one-person ``dataset`` they were trained on; returns ``out`` (``stage2.json``,
+    ``distillation.{json,md}``, ``bc.png``)."""
+    from sb3_synagent.algos import DAggerPPO
+    from sb3_synagent.common.folders import claim_folder
+
+    conf, out = Path(conf), Path(out)
+    dataset = Path(dataset).expanduser().resolve()
+    settings = Stage2Settings.from_file(conf)
+    runs = teacher_runs(teachers)
+    clips = sorted({c for t in runs for c in t.clips})
+    entry = load_entry(conf, DUO, DAggerPPO)
+    env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
+    config = scene_config(DUO, **env_kwargs)  # every option checked before anything is made
+    record = {
+        "dataset": str(dataset),
+        "dataset_content": dataset_fingerprint(dataset),
+        "entry": entry.raw,
+        "stage2": asdict(settings),
+        "seed": seed,
+        "steps": steps,
+        "teachers": [
+            {
+                "name": t.name,
+                "run": str(t.run.resolve()),
+                "clips": list(t.clips),
+                "weights_sha256": _weights_hash(t.run),
+            }
+            for t in runs
+        ],
+    }
+    owned = ["base", "stage2.json", "distillation.json", "distillation.md", "bc.png"]
+    claim_folder(
+        out, "stage2", record, owned, overwrite, hint=" (the same 'synagent stage2' command)"
+    )
+    scene = make_scene(DUO, **env_kwargs)
+    bank = teacher_bank(
+        runs,
+        slot_space(scene),
+        scene.action_space(scene.possible_agents[0]),
+        config.n_agents,
+        config.action_mode,
+    )
+    scene.close()
+    base = train_or_resume(
+        out / "base",
+        algo="dagger",
+        env_id=DUO,
+        conf=conf,
+        seed=seed,
+        env_overrides={"dataset": str(dataset), "clips": clips},
+        eval_freq=settings.eval_freq,
+        progress=progress,
+        n_timesteps=steps,
+        model_kwargs={"teachers": bank},
+        callbacks=[DAggerSchedule()],
+    )
+    rows = distillation_rows(_evaluate(base, runs))
+    atomic_write_json(out / "distillation.json", {"rows": rows})
+    atomic_write_text(out / "distillation.md", distillation_markdown(rows))
+    plot_bc(base, out / "bc.png")
+    atomic_write_json(
+        out / "stage2.json",
+        {**record, "base": str(base), "distillation": rows, **provenance(seed=seed)},
+    )
+    return out

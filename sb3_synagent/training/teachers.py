@@ -1,0 +1,105 @@
+"""Teachers from finished runs: each a frozen policy with its own observation statistics.
+
+A teacher is named by what was given: a Stage I folder (``stage1.json``) gives one teacher
+per group, its duo run, named ``<folder>/<group>`` and teaching the group's kept clips; a run
+folder gives one teacher named after the folder, teaching the clips its ``env_kwargs`` name
+(all of its dataset's when it names none).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from gymnasium import spaces
+
+from sb3_synagent.envs.registry import GYM_IDS, scene_config
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
+from sb3_synagent.policies.teachers import TeacherBank
+from sb3_synagent.training.runs import RunInfo, build_policy
+
+
+@dataclass(frozen=True)
+class TeacherRun:
+    """A teacher's name, run folder and the clips it teaches."""
+
+    name: str
+    run: Path
+    clips: tuple[str, ...]
+
+
+def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
+    """The teachers the given folders hold (see the module's text); names must not repeat."""
+    found: list[TeacherRun] = []
+    for path in map(Path, paths):
+        summary = path / "stage1.json"
+        if summary.exists():
+            groups = json.loads(summary.read_text()).get("groups") or {}
+            if not groups:
+                raise ValueError(f"{summary}: field 'groups' is empty (the stage did not finish)")
+            for group, g in groups.items():
+                found.append(TeacherRun(f"{path.name}/{group}", Path(g["duo"]), tuple(g["kept"])))
+            continue
+        info = RunInfo.read(path)
+        clips = info.env_kwargs.get("clips")
+        if not clips:
+            clips = [e.name for e in Dataset.load(info.env_kwargs["dataset"]).clips]
+        found.append(TeacherRun(info.root.name, info.root, tuple(clips)))
+    names = [t.name for t in found]
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f"teachers {repeated} given twice (each teacher once)")
+    return found
+
+
+def frozen_from_run(
+    run: str | Path, slot_space: spaces.Dict, action_space: spaces.Box, n_agents: int
+) -> FrozenPolicy:
+    """The run's policy frozen, for students acting on self-play slots of ``slot_space``: a
+    self-play run reads the slot's Dict, a one-agent run the slot's own observation (without
+    the ``n_agents`` id columns)."""
+    info = RunInfo.read(run)
+    own = slot_space["obs"]
+    width = int(np.prod(own.shape or ())) - n_agents
+    if info.env_id in GYM_IDS:
+        obs_space: spaces.Space = spaces.Box(-np.inf, np.inf, (width,), np.float32)
+        key = ""
+    else:
+        obs_space, key = slot_space, "obs"
+    try:
+        policy = build_policy(info, obs_space, action_space)
+    except RuntimeError as exc:  # weights of other shapes: another body or observation
+        raise ValueError(
+            f"{info.root}: its policy does not fit the student's scene (another body, hands or "
+            f"observation?): {str(exc).splitlines()[0]}"
+        ) from None
+    stats = info.normalizer_path()
+    normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
+    return FrozenPolicy(policy, normalizer, info.root.name)  # type: ignore[arg-type]
+
+
+def teacher_bank(
+    runs: Sequence[TeacherRun],
+    slot_space: spaces.Dict,
+    action_space: spaces.Box,
+    n_agents: int,
+    action_mode: str,
+) -> TeacherBank:
+    """The bank of these teachers for students on ``slot_space`` acting in ``action_mode``."""
+    for t in runs:
+        info = RunInfo.read(t.run)
+        mode = scene_config(info.env_id, **info.env_kwargs).action_mode
+        if mode != action_mode:
+            raise ValueError(
+                f"{t.run}: teacher '{t.name}' acts in {mode} mode, the student in "
+                f"{action_mode}: train the student in {mode} mode (converting a teacher's "
+                "targets between modes is not built yet)"
+            )
+    return TeacherBank(
+        {t.name: frozen_from_run(t.run, slot_space, action_space, n_agents) for t in runs},
+        {t.name: list(t.clips) for t in runs},
+    )

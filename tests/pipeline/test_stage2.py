@@ -1,0 +1,158 @@
+"""Stage II part 1 end to end on a few steps: teachers from runs, the base model, its table,
+the BC curve, a rerun, a refused rerun, and DAgger-PPO resumed from a checkpoint."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+from sb3_synagent.common.folders import FolderSettingsError
+from sb3_synagent.pipeline.stage2 import DUO, run_stage2
+from sb3_synagent.training.run import train
+
+NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
+ENV = {"action_mode": "residual", "max_episode_steps": 40}
+
+
+def _teacher_conf(tmp_path):
+    path = tmp_path / "teacher.yml"
+    entry = {
+        "n_timesteps": 128,
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "CentralValuePolicy",
+        "policy_kwargs": NET,
+        "env_kwargs": ENV,
+    }
+    path.write_text(yaml.safe_dump({DUO: entry}))
+    return path
+
+
+def _stage2_conf(tmp_path, **extra):
+    entry = {
+        "n_timesteps": 256,
+        "n_steps": 32,
+        "batch_size": 64,
+        "n_epochs": 2,
+        "n_envs": 2,
+        "normalize": True,
+        "policy": "CentralValuePolicy",
+        "policy_kwargs": NET,
+        "env_kwargs": ENV,
+        "schedule": "intermimic",
+        "kappa": 1,
+        "eps": 2,
+        "bc_rounds": 100,
+        "learning_rate": 1e-3,
+        **extra,
+    }
+    path = tmp_path / "stage2_test.yml"
+    path.write_text(yaml.safe_dump({"stage2": {"eval_freq": 128}, DUO: entry}))
+    return path
+
+
+@pytest.fixture(scope="module")
+def teachers(agent_dataset, tmp_path_factory):
+    """Two duo runs, each on one of the dataset's one-person clips."""
+    tmp = tmp_path_factory.mktemp("teachers")
+    clips = sorted(e.name for e in agent_dataset.clips if e.n_agents == 1)
+    conf = _teacher_conf(tmp)
+    runs = []
+    for i, clip in enumerate(clips[:2]):
+        env = {"dataset": str(agent_dataset.root), "clips": [clip]}
+        runs.append(
+            train(
+                "mappo", DUO, conf, seed=i, env_overrides=env, run_dir=tmp / f"t{i}", progress=False
+            )
+        )
+    return runs, clips[:2]
+
+
+def test_stage2_distils_two_teachers_into_a_base_model(agent_dataset, teachers, tmp_path):
+    runs, clips = teachers
+    conf, out = _stage2_conf(tmp_path), tmp_path / "s2"
+    run_stage2(runs, agent_dataset.root, conf, out, progress=False)
+    summary = json.loads((out / "stage2.json").read_text())
+    assert [t["name"] for t in summary["teachers"]] == ["t0", "t1"]
+    assert all(len(t["weights_sha256"]) == 64 for t in summary["teachers"])
+    rows = json.loads((out / "distillation.json").read_text())["rows"]
+    assert [(r["group"], r["clips"]) for r in rows] == [("t0", 1), ("t1", 1)]
+    assert all(r["base_ep_len"] > 0 and r["teacher_ep_len"] > 0 for r in rows)
+    assert (out / "bc.png").stat().st_size > 1000
+    assert "| t0 | 1 |" in (out / "distillation.md").read_text()
+    base = json.loads((out / "base" / "config.json").read_text())
+    assert base["algo"] == "dagger" and sorted(base["env_kwargs"]["clips"]) == clips
+    progress = (out / "base" / "progress.csv").read_text()
+    assert "dagger/beta" in progress.splitlines()[0] and "train/bc_mse" in progress
+    # the same command again: kept as it is; other settings: refused
+    stamp = (out / "base" / "final.zip").stat().st_mtime_ns
+    run_stage2(runs, agent_dataset.root, conf, out, progress=False)
+    assert (out / "base" / "final.zip").stat().st_mtime_ns == stamp
+    with pytest.raises(FolderSettingsError, match="steps"):
+        run_stage2(runs, agent_dataset.root, conf, out, progress=False, steps=512)
+
+
+def test_teachers_of_another_action_mode_are_refused(agent_dataset, teachers, tmp_path):
+    runs, _ = teachers
+    conf = _stage2_conf(tmp_path)
+    text = conf.read_text().replace("action_mode: residual", "action_mode: absolute")
+    conf.write_text(text)
+    with pytest.raises(ValueError, match="acts in residual mode, the student in absolute"):
+        run_stage2(runs, agent_dataset.root, conf, tmp_path / "s2", progress=False)
+
+
+def test_dagger_resumes_with_its_schedule_and_acts_the_same(agent_dataset, teachers, tmp_path):
+    from sb3_synagent.algos import DAggerPPO
+    from sb3_synagent.callbacks.checkpoint import latest_checkpoint, resume, save_checkpoint
+    from sb3_synagent.envs.registry import scene_config
+    from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+    from sb3_synagent.wrappers import make_selfplay_env
+
+    runs, clips = teachers
+    kwargs = {**ENV, "dataset": str(agent_dataset.root), "clips": clips}
+    vec = make_selfplay_env(DUO, 2, kwargs, 0)
+    config = scene_config(DUO, **kwargs)
+    bank = teacher_bank(
+        teacher_runs(runs), vec.observation_space, vec.action_space, 2, config.action_mode
+    )
+    hp = dict(
+        teachers=bank,
+        schedule="intermimic",
+        kappa=1,
+        eps=4,
+        bc_rounds=1,
+        critic_rounds=1,
+        ev_decay=0.0,
+        ev_threshold=-1e9,  # the gate opens at the first round after the BC rounds
+        n_steps=16,
+        batch_size=32,
+        n_epochs=1,
+        seed=0,
+        device="cpu",
+        policy_kwargs=NET,
+    )
+    model = DAggerPPO("CentralValuePolicy", vec, **hp)
+    model.learn(3 * 16 * 4)
+    assert model.gate.opened_at is not None and model.grad_steps > 0
+    save_checkpoint(model, tmp_path)
+    state = json.loads((latest_checkpoint(tmp_path) / "state.json").read_text())
+    assert state["algorithm"]["grad_steps"] == model.grad_steps
+    again = resume(DAggerPPO("CentralValuePolicy", vec, **hp), tmp_path)
+    assert (again.grad_steps, again.gate, again.num_timesteps) == (
+        model.grad_steps,
+        model.gate,
+        model.num_timesteps,
+    )
+    obs = vec.reset()
+    np.testing.assert_array_equal(
+        model.predict(obs, deterministic=True)[0], again.predict(obs, deterministic=True)[0]
+    )
+    assert model.begin_round() == again.begin_round()
+    assert model._dagger_rng.random() == again._dagger_rng.random()  # the round's draws
+    vec.close()
