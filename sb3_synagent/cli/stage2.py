@@ -25,6 +25,12 @@ def register(sub) -> None:
         "--dataset", required=True, type=Path, help="the one-person dataset they were trained on"
     )
     p.add_argument(
+        "--pairs",
+        type=Path,
+        default=None,
+        help="a two-person dataset: also adapt the base model to its scenes (part 2)",
+    )
+    p.add_argument(
         "--config",
         required=True,
         type=Path,
@@ -39,6 +45,12 @@ def register(sub) -> None:
         type=positive_int,
         default=None,
         help="agent steps of the distillation (default: the file's n_timesteps)",
+    )
+    p.add_argument(
+        "--adapt-steps",
+        type=positive_int,
+        default=None,
+        help="agent steps of each adaptation run (default: the file's n_timesteps)",
     )
     p.add_argument(
         "--overwrite",
@@ -63,6 +75,8 @@ def cmd_stage2(args: argparse.Namespace) -> int:
             args.seed,
             steps=args.steps,
             overwrite=args.overwrite,
+            pairs=args.pairs,
+            adapt_steps=args.adapt_steps,
         )
     except KeyboardInterrupt as exc:
         where = getattr(exc, "checkpoint", None)
@@ -71,5 +85,7 @@ def cmd_stage2(args: argparse.Namespace) -> int:
             f"interrupted: {saved}run the same 'synagent stage2' command again to continue"
         ) from None
     print((out / "distillation.md").read_text(), end="")
-    print(f"Stage II results in {out} (distillation.json/md, bc.png, stage2.json, base/)")
+    if (out / "adaptation.md").exists() and args.pairs is not None:
+        print((out / "adaptation.md").read_text(), end="")
+    print(f"Stage II results in {out} (distillation.*, adaptation.*, bc.png, stage2.json)")
     return 0

@@ -25,7 +25,6 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.callbacks.filtering import TrainToFilter
 from sb3_synagent.callbacks.warmup import CriticWarmup
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
@@ -42,9 +41,14 @@ from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
-from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd, start_from_solo
+from sb3_synagent.pipeline.starts import (
+    continue_from,
+    noise_in_radians,
+    start_at_reference_pd,
+    start_from_solo,
+)
 from sb3_synagent.training.run import train
-from sb3_synagent.training.runs import RunInfo, actor_from_run, read_weights
+from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.zoo import read_zoo_file
 
 SOLO, DUO = "SynAgent/SoloImitation-v0", "SynAgent/DuoImitation-v0"
@@ -203,7 +207,7 @@ def train_to_filter(
         seed,
         env_overrides=env,
         run_dir=fdir,
-        init=_continue_from(solo_dir),
+        init=continue_from(solo_dir),
         callbacks=[callback],
         progress=progress,
     )
@@ -233,19 +237,6 @@ def filter_report(rounds: list[dict], kept: list[str]) -> str:
         lines.append("")
     lines.append(f"Kept ({len(kept)}): {', '.join(kept)}")
     return "\n".join(lines) + "\n"
-
-
-def _continue_from(run_dir: Path):
-    """``init`` copying a run of the same scene: weights and observation statistics."""
-
-    def init(model) -> None:
-        info = RunInfo.read(run_dir)
-        model.policy.load_state_dict(read_weights(info.model_path()))
-        norm, stats = find_vecnormalize(model.get_env()), info.normalizer_path()
-        if norm is not None and stats is not None:
-            load_stats(norm, stats)
-
-    return init
 
 
 def evaluate_group(duo_dir: Path, solo_dir: Path, clips: list[str]) -> tuple[dict, dict]:

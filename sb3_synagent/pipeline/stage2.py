@@ -1,4 +1,4 @@
-"""Stage II, part 1: the Stage I teachers distilled into one base model by DAgger.
+"""Stage II: the Stage I teachers distilled into one base model by DAgger, then adapted.
 
 ``base/``: DAgger-PPO (:class:`~sb3_synagent.algos.dagger.DAggerPPO`) on
 ``SynAgent/DuoImitation-v0`` over every teacher's clips, the student from random weights,
@@ -9,9 +9,12 @@ learns by DAgger only: BC on the states it and its teachers visit, no PPO). Then
 per teacher group (episode length, completed clips), and ``bc.png``: the BC error and the
 teacher probability along training.
 
-The adaptation to two-person scenes (part 2) is not built yet. A killed stage resumes (the
-run continues from its checkpoint); a rerun into a folder made with other settings (teachers,
-data, file, seed, steps) is refused.
+With a two-person dataset (``pairs``), part 2 (:mod:`~sb3_synagent.pipeline.adaptation`):
+``adapt/<group>/<init>/`` MAPPO runs on ``SynAgent/PairImitation-v0`` from the base model, from
+scratch and from one teacher, then ``adaptation.{csv,json,md}`` (those runs, the zero-shot base
+model, the InterMimic-style baseline and PD tracking on every pair clip) and
+``adaptation_curves.png``. A killed stage resumes (each run continues from its checkpoint); a
+rerun into a folder made with other settings (teachers, data, file, seed, steps) is refused.
 """
 
 from __future__ import annotations
@@ -30,7 +33,17 @@ from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.registry import scene_config
-from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate
+from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
+from sb3_synagent.pipeline.adaptation import (
+    INITS,
+    LABELS,
+    PAIR,
+    Init,
+    adapt_group,
+    evaluate_group,
+    last_evaluations,
+    pair_groups,
+)
 from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.teachers import TeacherRun, teacher_bank, teacher_runs
@@ -45,9 +58,18 @@ class Stage2Settings:
     """The ``stage2:`` section of a Stage II file.
 
     :param eval_freq: environment steps between evaluations from frame 0 (``evaluations.csv``)
+    :param pair_per_subset: one adaptation per two-person subset (the paper's pi^m), or one
+        for all pair clips together
+    :param inits: the adaptation runs' starts (``base``, ``scratch``, ``teacher``)
     """
 
     eval_freq: PositiveInt = 50_000
+    pair_per_subset: bool = True
+    inits: tuple[Init, ...] = INITS
+
+    def __post_init__(self):
+        if not self.inits:
+            raise ValueError("field 'inits' needs at least one of base, scratch, teacher")
 
     @classmethod
     def from_file(cls, path: str | Path) -> Stage2Settings:
@@ -164,10 +186,16 @@ def run_stage2(
     progress: bool = True,
     steps: int | None = None,
     overwrite: bool = False,
+    pairs: str | Path | None = None,
+    adapt_steps: int | None = None,
 ) -> Path:
     """Distil the ``teachers`` (Stage I folders or run folders) into ``out/base`` on the
-    one-person ``dataset`` they were trained on; returns ``out`` (``stage2.json``,
-    ``distillation.{json,md}``, ``bc.png``)."""
+    one-person ``dataset`` they were trained on, then, given a two-person dataset ``pairs``,
+    adapt it; returns ``out`` (``stage2.json``, ``distillation.{json,md}``, ``bc.png``, and
+    with ``pairs`` ``adaptation.{csv,json,md}``, ``adaptation_curves.png``).
+
+    :param steps: agent steps of the distillation (default: the file's ``n_timesteps``)
+    :param adapt_steps: agent steps of each adaptation run (default: the file's)"""
     from sb3_synagent.algos import DAggerPPO
     from sb3_synagent.common.folders import claim_folder
 
@@ -196,7 +224,30 @@ def run_stage2(
             for t in runs
         ],
     }
-    owned = ["base", "stage2.json", "distillation.json", "distillation.md", "bc.png"]
+    if pairs is not None:
+        from sb3_synagent.algos import MAPPO
+
+        pairs = Path(pairs).expanduser().resolve()
+        pair_entry = load_entry(conf, PAIR, MAPPO)
+        scene_config(PAIR, **{**pair_entry.env_kwargs, "dataset": str(pairs)})
+        record["pairs"] = {
+            "dataset": str(pairs),
+            "dataset_content": dataset_fingerprint(pairs),
+            "entry": pair_entry.raw,
+            "steps": adapt_steps,
+        }
+    owned = [
+        "base",
+        "adapt",
+        "stage2.json",
+        "distillation.json",
+        "distillation.md",
+        "bc.png",
+        "adaptation.csv",
+        "adaptation.json",
+        "adaptation.md",
+        "adaptation_curves.png",
+    ]
     claim_folder(
         out, "stage2", record, owned, overwrite, hint=" (the same 'synagent stage2' command)"
     )
@@ -226,8 +277,60 @@ def run_stage2(
     atomic_write_json(out / "distillation.json", {"rows": rows})
     atomic_write_text(out / "distillation.md", distillation_markdown(rows))
     plot_bc(base, out / "bc.png")
-    atomic_write_json(
-        out / "stage2.json",
-        {**record, "base": str(base), "distillation": rows, **provenance(seed=seed)},
-    )
+    summary = {**record, "base": str(base), "distillation": rows, **provenance(seed=seed)}
+    if pairs is not None:
+        summary["adaptation"] = _adapt(
+            out, base, runs, conf, pairs, seed, settings, progress, adapt_steps
+        )
+    atomic_write_json(out / "stage2.json", summary)
     return out
+
+
+def _adapt(
+    out: Path,
+    base: Path,
+    teachers: list[TeacherRun],
+    conf: Path,
+    pairs: Path,
+    seed: int,
+    settings: Stage2Settings,
+    progress: bool,
+    steps: int | None,
+) -> dict[str, Any]:
+    """Part 2 for every pair group: the runs, the table over all groups, the curves."""
+    from sb3_synagent.eval.imitation import write_tables
+    from sb3_synagent.pipeline.plots import plot_curves
+
+    teacher = teachers[0]
+    solo = teacher.solo or teacher.run
+    episodes: dict[str, list] = {}
+    groups: dict[str, Any] = {}
+    curves: dict[str, Path] = {}
+    for group, names in pair_groups(pairs, settings.pair_per_subset).items():
+        runs = adapt_group(
+            out / "adapt" / group,
+            names,
+            settings.inits,
+            base,
+            teacher,
+            conf,
+            pairs,
+            seed,
+            settings.eval_freq,
+            progress,
+            steps,
+        )
+        for method, eps in evaluate_group(runs, base, solo, names).items():
+            episodes.setdefault(method, []).extend(eps)
+        groups[group] = {
+            "clips": names,
+            "runs": {k: str(r) for k, r in runs.items()},
+            "last_evaluations": {
+                LABELS[k]: last_evaluations(r / "evaluations.csv") for k, r in runs.items()
+            },
+        }
+        curves.update({f"{group} {k}": r / "evaluations.csv" for k, r in runs.items()})
+    tables = {m: imitation_table(e) for m, e in episodes.items()}
+    write_tables(tables, episodes, out / "adaptation")
+    plot_curves(curves, out / "adaptation_curves.png")
+    return {"teacher_init": teacher.name, "intermimic_solo": str(solo), "groups": groups}

@@ -1,6 +1,8 @@
-"""How a Stage I run starts: ``init`` callables that ``train`` applies to a new model.
+"""How a stage's run starts: ``init`` callables that ``train`` applies to a new model.
 
 - :func:`start_from_solo`: the duo run from the solo run's weights and observation statistics;
+- :func:`continue_from`: a run from another of the same observations and actions (its
+  weights and statistics: a filter round, a Stage II adaptation from the base model);
 - :func:`start_at_reference_pd`: the solo actor cloned from open-loop PD tracking of the
   reference (the warm start);
 - :func:`noise_in_radians`: every joint's exploration noise in radians of PD target.
@@ -14,7 +16,7 @@ import numpy as np
 import torch as th
 
 from sb3_synagent.algos.cloning import fit_actor, reference_samples
-from sb3_synagent.callbacks.checkpoint import find_vecnormalize
+from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.runs import RunInfo, read_weights
@@ -37,6 +39,20 @@ def start_from_solo(solo_dir: Path):
             rms.count = float(z["obs_count__"])
             norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
             norm.ret_rms.count = float(z["ret_count"])
+
+    return init
+
+
+def continue_from(run_dir: Path):
+    """``init`` copying a run of the same observations and actions: its weights and
+    observation statistics."""
+
+    def init(model) -> None:
+        info = RunInfo.read(run_dir)
+        model.policy.load_state_dict(read_weights(info.model_path()))
+        norm, stats = find_vecnormalize(model.get_env()), info.normalizer_path()
+        if norm is not None and stats is not None:
+            load_stats(norm, stats)
 
     return init
 

@@ -25,11 +25,13 @@ from sb3_synagent.training.runs import RunInfo, build_policy
 
 @dataclass(frozen=True)
 class TeacherRun:
-    """A teacher's name, run folder and the clips it teaches."""
+    """A teacher's name, run folder and the clips it teaches; ``solo``: the one-agent run of
+    its Stage I group (the InterMimic-style baseline), None for a bare run folder."""
 
     name: str
     run: Path
     clips: tuple[str, ...]
+    solo: Path | None = None
 
 
 def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
@@ -42,7 +44,11 @@ def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
             if not groups:
                 raise ValueError(f"{summary}: field 'groups' is empty (the stage did not finish)")
             for group, g in groups.items():
-                found.append(TeacherRun(f"{path.name}/{group}", Path(g["duo"]), tuple(g["kept"])))
+                found.append(
+                    TeacherRun(
+                        f"{path.name}/{group}", Path(g["duo"]), tuple(g["kept"]), Path(g["solo"])
+                    )
+                )
             continue
         info = RunInfo.read(path)
         clips = info.env_kwargs.get("clips")

@@ -10,6 +10,7 @@ import pytest
 import yaml
 
 from sb3_synagent.common.folders import FolderSettingsError
+from sb3_synagent.pipeline.adaptation import LABELS, PAIR
 from sb3_synagent.pipeline.stage2 import DUO, run_stage2
 from sb3_synagent.training.run import train
 
@@ -52,8 +53,20 @@ def _stage2_conf(tmp_path, **extra):
         "learning_rate": 1e-3,
         **extra,
     }
+    pair = {
+        "n_timesteps": 128,
+        "n_steps": 32,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "CentralValuePolicy",
+        "policy_kwargs": NET,
+        "env_kwargs": ENV,
+    }
     path = tmp_path / "stage2_test.yml"
-    path.write_text(yaml.safe_dump({"stage2": {"eval_freq": 128}, DUO: entry}))
+    conf = {"stage2": {"eval_freq": 64, "pair_per_subset": False}, DUO: entry, PAIR: pair}
+    path.write_text(yaml.safe_dump(conf))
     return path
 
 
@@ -155,4 +168,45 @@ def test_dagger_resumes_with_its_schedule_and_acts_the_same(agent_dataset, teach
     )
     assert model.begin_round() == again.begin_round()
     assert model._dagger_rng.random() == again._dagger_rng.random()  # the round's draws
+    vec.close()
+
+
+def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tmp_path):
+    runs, _ = teachers
+    out = tmp_path / "s2"
+    run_stage2(
+        runs,
+        agent_dataset.root,
+        _stage2_conf(tmp_path),
+        out,
+        progress=False,
+        pairs=agent_dataset.root,
+    )
+    pair_clips = sorted(e.name for e in agent_dataset.clips if e.n_agents == 2)
+    for init in ("base", "scratch", "teacher"):
+        config = json.loads((out / "adapt" / "all" / init / "config.json").read_text())
+        assert config["env_id"] == PAIR and config["env_kwargs"]["clips"] == pair_clips
+    tables = json.loads((out / "adaptation.json").read_text())["tables"]
+    assert set(tables) == set(LABELS.values())
+    summary = json.loads((out / "stage2.json").read_text())["adaptation"]
+    assert summary["teacher_init"] == "t0"
+    last = summary["groups"]["all"]["last_evaluations"]
+    assert all(1 <= len(rows) <= 3 for rows in last.values())
+    assert (out / "adaptation_curves.png").exists()
+    # the 'base' init puts the base model's weights into a pair-scene model, 'scratch' none
+    import torch as th
+
+    from sb3_synagent.algos import MAPPO
+    from sb3_synagent.pipeline.adaptation import _init
+    from sb3_synagent.training.runs import read_weights
+    from sb3_synagent.training.teachers import teacher_runs
+    from sb3_synagent.wrappers import make_selfplay_env
+
+    vec = make_selfplay_env(PAIR, 1, {**ENV, "dataset": str(agent_dataset.root)}, 0)
+    model = MAPPO("CentralValuePolicy", vec, policy_kwargs=NET, device="cpu")
+    _init("base", out / "base", teacher_runs(runs)[0])(model)
+    want = read_weights(out / "base" / "final.zip")
+    for name, value in model.policy.state_dict().items():
+        assert th.equal(value, want[name]), name
+    assert _init("scratch", out / "base", teacher_runs(runs)[0]) is None
     vec.close()

@@ -1,0 +1,122 @@
+"""Stage II, part 2: the base model adapted to two-person scenes, with its init ablation.
+
+Per two-person subset (or all pair clips together), MAPPO on ``SynAgent/PairImitation-v0``
+(agent-agent collisions on) from each of the ``inits``, the same steps each:
+
+- ``base``: the distilled base model's weights and observation statistics (the paper's pi^m);
+- ``scratch``: random weights;
+- ``teacher``: one Stage I teacher's (the first given), the paper's "without the single-agent
+  initialisation" row read the other way round: one solo-trained policy instead of the base.
+
+Then the imitation table on every pair clip from frame 0 for those runs, the zero-shot base
+model, the InterMimic-style baseline (each agent acted on its own by a Stage I solo policy,
+never trained jointly) and open-loop PD tracking, and each run's last three evaluations.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Any, Literal
+
+from sb3_synagent.envs import make_scene
+from sb3_synagent.envs.registry import GYM_IDS
+from sb3_synagent.eval.actors import ReferencePD
+from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
+from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.pipeline.runs import train_or_resume
+from sb3_synagent.pipeline.starts import continue_from, start_from_solo
+from sb3_synagent.training.runs import RunInfo, actor_from_run
+from sb3_synagent.training.teachers import TeacherRun
+
+PAIR = "SynAgent/PairImitation-v0"
+Init = Literal["base", "scratch", "teacher"]
+INITS: tuple[Init, ...] = ("base", "scratch", "teacher")
+LABELS = {
+    "base": "SynAgent (from the base model)",
+    "scratch": "from scratch",
+    "teacher": "from one Stage I teacher",
+    "zero-shot": "base model, zero-shot",
+    "intermimic": "InterMimic-style",
+    "pd": "reference PD",
+}
+
+
+def pair_groups(dataset: str | Path, per_subset: bool) -> dict[str, list[str]]:
+    """Group name -> the two-person clips adapted to together."""
+    entries = [e for e in Dataset.load(dataset).clips if e.n_agents == 2]
+    if not entries:
+        raise ValueError(f"{dataset}: no two-person clips to adapt the base model to")
+    if not per_subset:
+        return {"all": [e.name for e in entries]}
+    groups: dict[str, list[str]] = {}
+    for e in entries:
+        groups.setdefault(e.subset, []).append(e.name)
+    return groups
+
+
+def _init(kind: str, base: Path, teacher: TeacherRun):
+    if kind == "base":
+        return continue_from(base)
+    if kind == "teacher":
+        one_agent = RunInfo.read(teacher.run).env_id in GYM_IDS
+        return start_from_solo(teacher.run) if one_agent else continue_from(teacher.run)
+    return None
+
+
+def adapt_group(
+    out: Path,
+    names: list[str],
+    inits: tuple[str, ...],
+    base: Path,
+    teacher: TeacherRun,
+    conf: Path,
+    pairs: Path,
+    seed: int,
+    eval_freq: int,
+    progress: bool,
+    steps: int | None,
+) -> dict[str, Path]:
+    """The group's adaptation runs, one per init (trained, resumed or kept)."""
+    return {
+        kind: train_or_resume(
+            out / kind,
+            algo="mappo",
+            env_id=PAIR,
+            conf=conf,
+            seed=seed,
+            env_overrides={"dataset": str(pairs), "clips": names},
+            eval_freq=eval_freq,
+            progress=progress,
+            n_timesteps=steps,
+            init=_init(kind, base, teacher),
+        )
+        for kind in inits
+    }
+
+
+def evaluate_group(
+    runs: dict[str, Path], base: Path, solo: Path, names: list[str]
+) -> dict[str, list[EpisodeResult]]:
+    """Every method's episodes on the group's clips from frame 0."""
+    first = next(iter(runs.values()))
+    env = make_scene(PAIR, **{**eval_kwargs(RunInfo.read(first).env_kwargs), "clips": names})
+    actors: dict[str, Any] = {LABELS[k]: actor_from_run(run, env) for k, run in runs.items()}
+    actors[LABELS["zero-shot"]] = actor_from_run(base, env)
+    actors[LABELS["intermimic"]] = actor_from_run(solo, env)
+    actors[LABELS["pd"]] = ReferencePD()
+    episodes = {m: evaluate(env, a, names) for m, a in actors.items()}
+    env.close()
+    return episodes
+
+
+def last_evaluations(path: str | Path, n: int = 3) -> list[dict[str, float]]:
+    """The policy rows of a run's last ``n`` evaluations (``evaluations.csv``)."""
+    with open(path, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["actor"] == "policy"]
+    keep = ("timesteps", "succ_rate", "ep_len", "reward")
+    return [{k: float(r[k]) for k in keep} for r in rows[-n:]]
+
+
+def tables(episodes: dict[str, list[EpisodeResult]]) -> dict[str, list[dict]]:
+    return {m: imitation_table(e) for m, e in episodes.items()}
