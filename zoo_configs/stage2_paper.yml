@@ -7,6 +7,7 @@
 
 stage2:
   eval_freq: 5000000
+  pair_per_subset: true
 
 SynAgent/DuoImitation-v0:
   n_envs: 2048
@@ -40,6 +41,57 @@ SynAgent/DuoImitation-v0:
   teacher_std: 0.055
   policy_kwargs:
     critic_obs: local
+    log_std_init: -2.9
+    activation_fn: ReLU
+    net_arch: {pi: [1024, 1024, 512], vf: [1024, 1024, 512]}
+
+# Part 2, the adaptation per two-person subset (pi^m): MAPPO at the teachers' scale.
+SynAgent/PairImitation-v0:
+  n_envs: 2048
+  n_timesteps: 200000000
+  policy: CentralValuePolicy
+  env_kwargs:
+    hands: full
+    action_mode: absolute
+    random_start: true
+    start_at_zero_prob: 0.5
+  normalize: true
+  n_steps: 16
+  batch_size: 8192
+  n_epochs: 6
+  learning_rate: 2.0e-5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 5.0
+  policy_kwargs:
+    critic_obs: local
+    log_std_init: -2.9
+    activation_fn: ReLU
+    net_arch: {pi: [1024, 1024, 512], vf: [1024, 1024, 512]}
+
+# The centralised ablation at the same scale (scene steps matched: half the agent steps).
+SynAgent/PairImitationCentral-v0:
+  n_envs: 2048
+  n_timesteps: 100000000
+  policy: MlpPolicy
+  env_kwargs:
+    hands: full
+    action_mode: absolute
+    random_start: true
+    start_at_zero_prob: 0.5
+  normalize: true
+  n_steps: 16
+  batch_size: 8192
+  n_epochs: 6
+  learning_rate: 2.0e-5
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 5.0
+  policy_kwargs:
     log_std_init: -2.9
     activation_fn: ReLU
     net_arch: {pi: [1024, 1024, 512], vf: [1024, 1024, 512]}

@@ -5,12 +5,14 @@
 | ``SynAgent/SoloImitation-v0`` | 1 | Stage I solo imitation (also a Gymnasium id: ``gym.make``) |
 | ``SynAgent/DuoImitation-v0`` | 2 | Stage I: one-person clips duplicated, collisions off |
 | ``SynAgent/PairImitation-v0`` | 2 | Stage II: two-person clips, collisions on |
+| ``SynAgent/PairImitationCentral-v0`` | 2 | the same, both agents one Gym agent (centralised) |
 | ``SynAgent/PairTrajectory-v0`` | 2 | Stage III: object-trajectory task, collisions on |
 
 The dataset and the humanoid variant (``dataset=...``, ``hands=...``) and any other
 :class:`~sb3_synagent.envs.config.EnvConfig` field come as keyword arguments (zoo
 ``env_kwargs``). The multi-agent ids are made into SB3 ``VecEnv`` s by
-``sb3_synagent.wrappers.make_selfplay_env``; only the one-agent id is a Gymnasium ``Env``.
+``sb3_synagent.wrappers.make_selfplay_env``; the one-agent id and the centralised one are
+Gymnasium ``Env`` s (:data:`GYM_IDS`).
 """
 
 from __future__ import annotations
@@ -36,6 +38,12 @@ SCENES: dict[str, dict[str, Any]] = {
         "duplicate": False,
         "agent_collisions": True,
     },
+    "SynAgent/PairImitationCentral-v0": {
+        "n_agents": 2,
+        "task": "imitation",
+        "duplicate": False,
+        "agent_collisions": True,
+    },
     "SynAgent/PairTrajectory-v0": {
         "n_agents": 2,
         "task": "trajectory",
@@ -43,7 +51,12 @@ SCENES: dict[str, dict[str, Any]] = {
         "agent_collisions": True,
     },
 }
-GYM_IDS = ("SynAgent/SoloImitation-v0",)
+#: Gymnasium ids -> their entry point (one policy action drives all of the scene's agents)
+GYM_ENTRY_POINTS = {
+    "SynAgent/SoloImitation-v0": "sb3_synagent.envs.single:SingleAgentEnv",
+    "SynAgent/PairImitationCentral-v0": "sb3_synagent.envs.joint:JointControlEnv",
+}
+GYM_IDS = tuple(GYM_ENTRY_POINTS)
 
 
 def scene_config(env_id: str, **env_kwargs: Any) -> EnvConfig:
@@ -67,10 +80,10 @@ def make_scene(
 
 
 def register_gym_ids() -> None:
-    """Register the one-agent scene with Gymnasium (idempotent)."""
-    for env_id in GYM_IDS:
+    """Register the Gymnasium scenes (idempotent)."""
+    for env_id, entry in GYM_ENTRY_POINTS.items():
         if env_id not in gym.registry:
-            defaults = {k: v for k, v in SCENES[env_id].items() if k != "n_agents"}
-            gym.register(
-                env_id, entry_point="sb3_synagent.envs.single:SingleAgentEnv", kwargs=defaults
-            )
+            defaults = dict(SCENES[env_id])
+            if entry.endswith("SingleAgentEnv"):
+                defaults.pop("n_agents")  # always one
+            gym.register(env_id, entry_point=entry, kwargs=defaults)

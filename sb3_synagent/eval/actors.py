@@ -37,7 +37,8 @@ class PolicyActor:
     A policy with a Dict observation space (trained on the self-play VecEnv) gets each agent's
     ``{"obs": own + one-hot id, "state": scene state}``; a Box policy (trained alone) gets the
     agent's own observation, so a solo policy applied to a two-agent scene is the
-    InterMimic-style baseline: each agent acted on its own, never trained jointly.
+    InterMimic-style baseline: each agent acted on its own, never trained jointly. A Box policy
+    whose action is every agent's (a centralised policy) gets all agents' observations joined.
     """
 
     def __init__(
@@ -48,9 +49,17 @@ class PolicyActor:
         self.name = name
         self.dict_obs = isinstance(policy.observation_space, spaces.Dict)
 
+    def _joint(self, env: CoopManipulationEnv) -> bool:
+        """Whether one action of the policy drives every agent (a centralised policy)."""
+        n = len(env.possible_agents)
+        per_agent = env.action_space(env.possible_agents[0]).shape[0]
+        return n > 1 and self.policy.action_space.shape[0] == n * per_agent  # type: ignore[index]
+
     def observations(self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]):
         if not self.dict_obs:
             own = np.stack([obs[a] for a in env.possible_agents]).astype(np.float32)
+            if self._joint(env):
+                own = own.reshape(1, -1)
             return own if self.normalizer is None else self.normalizer(own)
         slots = {k: np.ascontiguousarray(v) for k, v in slot_observations(env, obs).items()}
         if self.normalizer is not None:
@@ -62,4 +71,5 @@ class PolicyActor:
     ) -> dict[str, np.ndarray]:
         with torch.no_grad():
             act, _ = self.policy.predict(self.observations(env, obs), deterministic=True)
+        act = np.asarray(act).reshape(len(env.possible_agents), -1)
         return {a: act[i] for i, a in enumerate(env.possible_agents)}

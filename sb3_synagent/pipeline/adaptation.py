@@ -8,6 +8,10 @@ Per two-person subset (or all pair clips together), MAPPO on ``SynAgent/PairImit
 - ``teacher``: one Stage I teacher's (the first given), the paper's "without the single-agent
   initialisation" row read the other way round: one solo-trained policy instead of the base.
 
+With ``centralised``, one more run from scratch: plain PPO on ``SynAgent/PairImitationCentral-v0``,
+one policy reading both agents' observations and acting both (the paper's centralised
+baseline), to compare with the shared-weight decentralised ``scratch`` run of the same steps.
+
 Then the imitation table on every pair clip from frame 0 for those runs, the zero-shot base
 model, the InterMimic-style baseline (each agent acted on its own by a Stage I solo policy,
 never trained jointly) and open-loop PD tracking, and each run's last three evaluations.
@@ -20,7 +24,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sb3_synagent.envs import make_scene
-from sb3_synagent.envs.registry import GYM_IDS
+from sb3_synagent.envs.registry import SCENES
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.motion.dataset import Dataset
@@ -30,12 +34,14 @@ from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.teachers import TeacherRun
 
 PAIR = "SynAgent/PairImitation-v0"
+CENTRAL = "SynAgent/PairImitationCentral-v0"
 Init = Literal["base", "scratch", "teacher"]
 INITS: tuple[Init, ...] = ("base", "scratch", "teacher")
 LABELS = {
     "base": "SynAgent (from the base model)",
     "scratch": "from scratch",
     "teacher": "from one Stage I teacher",
+    "centralised": "centralised, from scratch",
     "zero-shot": "base model, zero-shot",
     "intermimic": "InterMimic-style",
     "pd": "reference PD",
@@ -59,7 +65,7 @@ def _init(kind: str, base: Path, teacher: TeacherRun):
     if kind == "base":
         return continue_from(base)
     if kind == "teacher":
-        one_agent = RunInfo.read(teacher.run).env_id in GYM_IDS
+        one_agent = SCENES[RunInfo.read(teacher.run).env_id]["n_agents"] == 1
         return start_from_solo(teacher.run) if one_agent else continue_from(teacher.run)
     return None
 
@@ -76,23 +82,29 @@ def adapt_group(
     eval_freq: int,
     progress: bool,
     steps: int | None,
+    centralised: bool = False,
 ) -> dict[str, Path]:
-    """The group's adaptation runs, one per init (trained, resumed or kept)."""
-    return {
+    """The group's adaptation runs, one per init (trained, resumed or kept), and the
+    centralised one."""
+    common: dict[str, Any] = dict(
+        conf=conf,
+        seed=seed,
+        env_overrides={"dataset": str(pairs), "clips": names},
+        eval_freq=eval_freq,
+        progress=progress,
+        n_timesteps=steps,
+    )
+    runs = {
         kind: train_or_resume(
-            out / kind,
-            algo="mappo",
-            env_id=PAIR,
-            conf=conf,
-            seed=seed,
-            env_overrides={"dataset": str(pairs), "clips": names},
-            eval_freq=eval_freq,
-            progress=progress,
-            n_timesteps=steps,
-            init=_init(kind, base, teacher),
+            out / kind, algo="mappo", env_id=PAIR, init=_init(kind, base, teacher), **common
         )
         for kind in inits
     }
+    if centralised:
+        runs["centralised"] = train_or_resume(
+            out / "centralised", algo="ppo", env_id=CENTRAL, **common
+        )
+    return runs
 
 
 def evaluate_group(

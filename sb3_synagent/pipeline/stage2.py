@@ -35,6 +35,7 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.pipeline.adaptation import (
+    CENTRAL,
     INITS,
     LABELS,
     PAIR,
@@ -61,11 +62,14 @@ class Stage2Settings:
     :param pair_per_subset: one adaptation per two-person subset (the paper's pi^m), or one
         for all pair clips together
     :param inits: the adaptation runs' starts (``base``, ``scratch``, ``teacher``)
+    :param centralised: also the centralised-control run (needs an entry for
+        ``SynAgent/PairImitationCentral-v0``, PPO)
     """
 
     eval_freq: PositiveInt = 50_000
     pair_per_subset: bool = True
     inits: tuple[Init, ...] = INITS
+    centralised: bool = True
 
     def __post_init__(self):
         if not self.inits:
@@ -207,7 +211,7 @@ def run_stage2(
     entry = load_entry(conf, DUO, DAggerPPO)
     env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
     config = scene_config(DUO, **env_kwargs)  # every option checked before anything is made
-    record = {
+    record: dict[str, Any] = {
         "dataset": str(dataset),
         "dataset_content": dataset_fingerprint(dataset),
         "entry": entry.raw,
@@ -236,6 +240,12 @@ def run_stage2(
             "entry": pair_entry.raw,
             "steps": adapt_steps,
         }
+        if settings.centralised:
+            from stable_baselines3 import PPO
+
+            central = load_entry(conf, CENTRAL, PPO)
+            scene_config(CENTRAL, **{**central.env_kwargs, "dataset": str(pairs)})
+            record["pairs"]["central_entry"] = central.raw
     owned = [
         "base",
         "adapt",
@@ -319,6 +329,7 @@ def _adapt(
             settings.eval_freq,
             progress,
             steps,
+            settings.centralised,
         )
         for method, eps in evaluate_group(runs, base, solo, names).items():
             episodes.setdefault(method, []).extend(eps)

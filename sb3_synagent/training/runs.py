@@ -170,8 +170,10 @@ def build_policy(
 def actor_from_run(run: str | Path, env, name: str | None = None):
     """A :class:`~sb3_synagent.eval.actors.PolicyActor` of the run's policy for scene ``env``
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
-    one-agent run (applied to each agent on its own when the scene has more)."""
-    from sb3_synagent.envs.registry import GYM_IDS
+    one-agent run (applied to each agent on its own when the scene has more), every agent's
+    joined for a centralised run (``SynAgent/PairImitationCentral-v0``)."""
+    from sb3_synagent.envs.joint import tiled
+    from sb3_synagent.envs.registry import GYM_IDS, SCENES
     from sb3_synagent.eval.actors import PolicyActor
     from sb3_synagent.policies.frozen import ObsNormalizer
     from sb3_synagent.wrappers.selfplay import slot_space
@@ -180,7 +182,10 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     agent = env.possible_agents[0]
     act = env.action_space(agent)
     if info.env_id in GYM_IDS:
+        n = SCENES[info.env_id]["n_agents"]
         obs_space, key = env.observation_space(agent), ""
+        if n > 1:  # one action for all agents
+            obs_space, act = tiled(obs_space, n), tiled(act, n)
     else:
         obs_space, key = slot_space(env), "obs"
     policy = build_policy(info, obs_space, act)

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
-from sb3_synagent.envs.registry import GYM_IDS, scene_config
+from sb3_synagent.envs.registry import SCENES, scene_config
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
 from sb3_synagent.policies.teachers import TeacherBank
@@ -71,7 +71,7 @@ def frozen_from_run(
     info = RunInfo.read(run)
     own = slot_space["obs"]
     width = int(np.prod(own.shape or ())) - n_agents
-    if info.env_id in GYM_IDS:
+    if SCENES[info.env_id]["n_agents"] == 1:
         obs_space: spaces.Space = spaces.Box(-np.inf, np.inf, (width,), np.float32)
         key = ""
     else:

@@ -142,3 +142,35 @@ def test_a_partial_reward_override_keeps_the_other_weights_and_numbers_are_numbe
     )
     assert c.reward.deviation["body_pos"] == 10.0 and c.reward.deviation["ig"] == 20.0
     assert c.residual_scale == 0.25
+
+
+def test_the_centralised_env_joins_both_agents_and_passes_the_checkers(agent_dataset):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    import sb3_synagent.envs  # noqa: F401 - registers the ids
+
+    env = gym.make("SynAgent/PairImitationCentral-v0", dataset=str(agent_dataset.root))
+    scene = env.unwrapped.scene
+    one_obs = scene.observation_space("agent_0").shape[0]
+    one_act = scene.action_space("agent_0").shape[0]
+    assert env.observation_space.shape == (2 * one_obs,)
+    assert env.action_space.shape == (2 * one_act,)
+    obs, _ = env.reset(seed=0)
+    own = scene._last_obs  # (2, D): the scene's own observations, in agent order
+    np.testing.assert_array_equal(obs, np.concatenate(own).astype(np.float32))
+    # the joint action's halves reach agent 0 and agent 1
+    act = np.zeros(2 * one_act, np.float32)
+    act[one_act:] = 0.5
+    seen = {}
+    step = scene.step
+    scene.step = lambda acts: (seen.update(acts), step(acts))[1]
+    _, reward, *_ = env.step(act)
+    scene.step = step
+    np.testing.assert_array_equal(seen["agent_0"], 0.0)
+    np.testing.assert_array_equal(seen["agent_1"], 0.5)
+    assert np.isfinite(reward)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        check_env(env.unwrapped, skip_render_check=True)
+    sb3_check_env(env.unwrapped, warn=True)

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from sb3_synagent.common.folders import FolderSettingsError
-from sb3_synagent.pipeline.adaptation import LABELS, PAIR
+from sb3_synagent.pipeline.adaptation import CENTRAL, LABELS, PAIR
 from sb3_synagent.pipeline.stage2 import DUO, run_stage2
 from sb3_synagent.training.run import train
 
@@ -64,8 +64,14 @@ def _stage2_conf(tmp_path, **extra):
         "policy_kwargs": NET,
         "env_kwargs": ENV,
     }
+    central = {**pair, "policy": "MlpPolicy", "policy_kwargs": NET, "batch_size": 32}
     path = tmp_path / "stage2_test.yml"
-    conf = {"stage2": {"eval_freq": 64, "pair_per_subset": False}, DUO: entry, PAIR: pair}
+    conf = {
+        "stage2": {"eval_freq": 64, "pair_per_subset": False},
+        DUO: entry,
+        PAIR: pair,
+        CENTRAL: central,
+    }
     path.write_text(yaml.safe_dump(conf))
     return path
 
@@ -183,9 +189,10 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
         pairs=agent_dataset.root,
     )
     pair_clips = sorted(e.name for e in agent_dataset.clips if e.n_agents == 2)
-    for init in ("base", "scratch", "teacher"):
+    for init in ("base", "scratch", "teacher", "centralised"):
         config = json.loads((out / "adapt" / "all" / init / "config.json").read_text())
-        assert config["env_id"] == PAIR and config["env_kwargs"]["clips"] == pair_clips
+        assert config["env_id"] == (CENTRAL if init == "centralised" else PAIR)
+        assert config["env_kwargs"]["clips"] == pair_clips
     tables = json.loads((out / "adaptation.json").read_text())["tables"]
     assert set(tables) == set(LABELS.values())
     summary = json.loads((out / "stage2.json").read_text())["adaptation"]

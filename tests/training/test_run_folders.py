@@ -30,7 +30,11 @@ def test_every_shipped_zoo_file_loads_with_its_values_checked(path):
     kind = path.name.split("_")[0]
     scenes = {
         "stage1": (("SynAgent/SoloImitation-v0", PPO), (DUO, MAPPO)),
-        "stage2": ((DUO, DAggerPPO),),
+        "stage2": (
+            (DUO, DAggerPPO),
+            ("SynAgent/PairImitation-v0", MAPPO),
+            ("SynAgent/PairImitationCentral-v0", PPO),
+        ),
     }
     assert kind in scenes, f"{path.name}: no check for this kind of file"
     for env_id, algo in scenes[kind]:
