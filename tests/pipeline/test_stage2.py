@@ -217,3 +217,17 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
         assert th.equal(value, want[name]), name
     assert _init("scratch", out / "base", teacher_runs(runs)[0]) is None
     vec.close()
+    # `synagent eval imitation` reads the new kinds of run as any other
+    from sb3_synagent.cli.main import main
+
+    for run in (
+        out / "base",
+        out / "adapt" / "all" / "base",
+        out / "adapt" / "all" / "centralised",
+    ):
+        table = tmp_path / "eval" / run.name
+        args = ["eval", "imitation", "--model", str(run), "--dataset", str(agent_dataset.root)]
+        env = ["--env", PAIR, "--clips", *pair_clips, "--no-pd", "--out", str(table)]
+        assert main(args + env) == 0
+        rows = json.loads(table.with_suffix(".json").read_text())["tables"]
+        assert [r["episodes"] for r in next(iter(rows.values())) if r["group"] == "all"] == [1]
