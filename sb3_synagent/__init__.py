@@ -1,3 +1,3 @@
 """sb3-synagent: cooperative humanoid manipulation (SynAgent) as a Stable-Baselines3 plugin."""
 
-__version__ = "0.3.0"
+__version__ = "0.4.0.dev0"
