@@ -19,21 +19,22 @@ import shutil
 import warnings
 from pathlib import Path
 
-import numpy as np
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_synagent.common.io import (
-    atomic_save_npz,
     atomic_write_json,
     file_sha256,
     remove_stale_temporaries,
     temporary_dir,
 )
+from sb3_synagent.common.normstats import STATS, load_stats, save_stats
+
+__all__ = ["MODEL", "STATS", "load_stats", "save_stats"]  # the stats' names, re-exported
 
 CHECKPOINTS = "checkpoints"
-MODEL, STATS, STATE, MANIFEST = "model.zip", "vecnormalize.npz", "state.json", "manifest.json"
+MODEL, STATE, MANIFEST = "model.zip", "state.json", "manifest.json"
 FORMAT = "sb3_synagent.checkpoint"
 
 
@@ -47,39 +48,6 @@ def find_vecnormalize(env) -> VecNormalize | None:
             return env
         env = getattr(env, "venv", None)
     return None
-
-
-def _stats_arrays(norm: VecNormalize) -> dict[str, np.ndarray]:
-    out = {
-        "ret_mean": norm.ret_rms.mean,
-        "ret_var": norm.ret_rms.var,
-        "ret_count": np.array(norm.ret_rms.count),
-    }
-    rms = norm.obs_rms if isinstance(norm.obs_rms, dict) else {"": norm.obs_rms}
-    for key, r in rms.items():
-        out[f"obs_mean__{key}"], out[f"obs_var__{key}"] = r.mean, r.var
-        out[f"obs_count__{key}"] = np.array(r.count)
-    return out
-
-
-def save_stats(norm: VecNormalize, path: str | Path) -> None:
-    """``norm``'s running statistics as ``.npz`` arrays (atomically)."""
-    atomic_save_npz(path, **_stats_arrays(norm))
-
-
-def load_stats(norm: VecNormalize, path: Path) -> None:
-    with np.load(path, allow_pickle=False) as z:
-        norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
-        norm.ret_rms.count = float(z["ret_count"])
-        rms = norm.obs_rms if isinstance(norm.obs_rms, dict) else {"": norm.obs_rms}
-        for key, r in rms.items():
-            if f"obs_mean__{key}" not in z:
-                raise KeyError(
-                    f"{path}: field 'obs_mean__{key}' missing: the statistics were "
-                    "saved for other observation keys"
-                )
-            r.mean, r.var = z[f"obs_mean__{key}"], z[f"obs_var__{key}"]
-            r.count = float(z[f"obs_count__{key}"])
 
 
 def _step_of(folder: Path) -> int | None:

@@ -18,6 +18,7 @@ import torch as th
 from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.normstats import read_obs_stats, read_return_stats
 from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.runs import RunInfo, read_weights
 
@@ -31,14 +32,12 @@ def start_from_solo(solo_dir: Path):
         stats, norm = info.normalizer_path(), find_vecnormalize(model.get_env())
         if stats is None or norm is None:
             return
-        with np.load(stats, allow_pickle=False) as z:
-            rms = norm.obs_rms["obs"]
-            d = z["obs_mean__"].shape[0]
-            rms.mean[:d], rms.var[:d] = z["obs_mean__"], z["obs_var__"]
-            rms.mean[d:], rms.var[d:] = 0.0, 1.0
-            rms.count = float(z["obs_count__"])
-            norm.ret_rms.mean, norm.ret_rms.var = z["ret_mean"], z["ret_var"]
-            norm.ret_rms.count = float(z["ret_count"])
+        mean, var, count = read_obs_stats(stats)  # the solo run's Box observation
+        rms, d = norm.obs_rms["obs"], mean.shape[0]
+        rms.mean[:d], rms.var[:d] = mean, var
+        rms.mean[d:], rms.var[d:] = 0.0, 1.0  # the one-hot id
+        rms.count = count
+        norm.ret_rms.mean, norm.ret_rms.var, norm.ret_rms.count = read_return_stats(stats)
 
     return init
 

@@ -20,6 +20,8 @@ from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 
+from sb3_synagent.common.normstats import read_obs_stats
+
 
 @dataclass
 class ObsNormalizer:
@@ -33,14 +35,8 @@ class ObsNormalizer:
     @classmethod
     def load(cls, path: str | Path, key: str = "", clip: float = 10.0) -> ObsNormalizer:
         """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box)."""
-        with np.load(path, allow_pickle=False) as z:
-            field = f"obs_mean__{key}"
-            if field not in z:
-                raise KeyError(
-                    f"{path}: field '{field}' missing (statistics saved for "
-                    f"{sorted(k for k in z if k.startswith('obs_mean'))})"
-                )
-            return cls(z[field].copy(), z[f"obs_var__{key}"].copy(), clip)
+        mean, var, _ = read_obs_stats(path, key)
+        return cls(mean, var, clip)
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         return np.clip(
