@@ -4,12 +4,14 @@
 # agent steps a round), so the critic and PPO never enter; the teacher acts always up to round
 # 10 and never from round 35, the student's own states labelled from then on. Part 2: the base
 # model adapted with MAPPO on the two-person excerpts (collisions on), against the same run
-# from scratch and from one teacher, 150 k agent steps each. Made for:
+# from scratch and from one teacher, 400 k agent steps each, on two-person box excerpts where
+# open-loop PD drops the box after 11-30 of 60 steps. Made for:
 #   synagent stage1 --dataset data/tiny_carry --config <stage1_tiny with stage1.clips: one group> --out runs/tA
 #   synagent stage1 ... --out runs/tB   (another group of clips)
-#   synagent data synth --out data/pairs_people --solo-per-subject 0 --pairs 4 --seed 1
+#   synagent data synth --out data/pairs_people --solo-per-subject 0 --pairs 6 --seed 2
 #   synagent retarget data/pairs_people --out data/pairs_agent --pair --hands none
-#   synagent data excerpt data/pairs_agent --out data/tiny_pairs --seconds 2 --lead -1.5
+#   synagent data excerpt data/pairs_agent --out data/tiny_pairs --seconds 2 --lead -1.5 \
+#       --subsets pair_box
 #   synagent stage2 --teachers runs/tA runs/tB --dataset data/tiny_carry \
 #       --pairs data/tiny_pairs --config zoo_configs/stage2_tiny.yml --out runs/s2
 # Measured here: docs/results/stage2.md.
@@ -51,7 +53,7 @@ SynAgent/DuoImitation-v0:
 
 SynAgent/PairImitation-v0:
   n_envs: 4
-  n_timesteps: 150000
+  n_timesteps: 400000
   policy: CentralValuePolicy
   env_kwargs:
     hands: none
@@ -74,11 +76,11 @@ SynAgent/PairImitation-v0:
     net_arch: {pi: [256, 256], vf: [256, 256]}
 
 # The centralised ablation: one PPO policy reads both agents' observations and acts both, from
-# scratch; 75 k of its steps simulate as many scene steps as the decentralised runs' 150 k
+# scratch; 200 k of its steps simulate as many scene steps as the decentralised runs' 400 k
 # agent steps (two agents a scene step).
 SynAgent/PairImitationCentral-v0:
   n_envs: 4
-  n_timesteps: 75000
+  n_timesteps: 200000
   policy: MlpPolicy
   env_kwargs:
     hands: none
