@@ -231,3 +231,47 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
         assert main(args + env) == 0
         rows = json.loads(table.with_suffix(".json").read_text())["tables"]
         assert [r["episodes"] for r in next(iter(rows.values())) if r["group"] == "all"] == [1]
+
+
+def test_a_killed_distillation_continues_from_its_checkpoint(agent_dataset, teachers, tmp_path):
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from sb3_synagent.pipeline.runs import train_or_resume
+    from sb3_synagent.training.run import TrainingInterrupted
+    from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+
+    runs, clips = teachers
+
+    class CtrlC(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 200:
+                raise KeyboardInterrupt
+            return True
+
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.wrappers.selfplay import slot_space
+
+    env = {"dataset": str(agent_dataset.root), "clips": clips}
+    scene = make_scene(DUO, **{**ENV, **env})
+    bank = teacher_bank(
+        teacher_runs(runs), slot_space(scene), scene.action_space("agent_0"), 2, "residual"
+    )
+    scene.close()
+    base = tmp_path / "base"
+    args = dict(
+        algo="dagger",
+        env_id=DUO,
+        conf=_stage2_conf(tmp_path),
+        seed=0,
+        env_overrides=env,
+        progress=False,
+        save_freq=64,
+        model_kwargs={"teachers": bank},
+    )
+    with pytest.raises(TrainingInterrupted):
+        train_or_resume(base, callbacks=[CtrlC()], **args)
+    state = sorted((base / "checkpoints").glob("step_*/state.json"))[-1]
+    saved = json.loads(state.read_text())["algorithm"]
+    assert saved["grad_steps"] > 0
+    train_or_resume(base, **args)  # the same call again, as rerunning `stage2` makes it
+    assert (base / "final.zip").exists() and (base / "progress.0.csv").exists()
