@@ -45,9 +45,23 @@ from sb3_synagent.policies.teachers import TeacherBank
 
 
 class DAggerPPO(MAPPO):
-    """:param teachers: the frozen teachers (may be set after ``load``: ``model.teachers``)
+    """PPO's (MAPPO's) hyperparameters, with these:
+
+    :param teachers: the frozen teachers (not saved with the model; after ``load`` set
+        ``model.teachers``)
     :param teacher_std: std of the Gaussian around a teacher's mean when it acts
-    Other arguments: MAPPO's and :class:`~sb3_synagent.algos.schedules.DAggerSettings`'."""
+    :param schedule: ``"prose"`` (the paper's text) or ``"intermimic"``
+        (:mod:`~sb3_synagent.algos.schedules`)
+    :param kappa: rounds before the teacher probability starts falling
+    :param eps: rounds over which it falls from 1 to 0
+    :param bc_coef: weight c_bc of the BC term
+    :param bc_rounds: ``intermimic``: rounds of BC only (no critic, no PPO actor loss)
+    :param critic_rounds: ``intermimic``: rounds over which the critic's weight ramps to 1
+    :param ev_decay: ``intermimic``: decay of the explained variance's moving average
+    :param ev_threshold: ``intermimic``: the average at which the PPO actor loss may enter
+    :param actor_steps: ``intermimic``: gradient steps over which it ramps in
+    :param bc_floor: ``intermimic``: the BC weight's floor, as a fraction of ``bc_coef``
+    """
 
     def __init__(
         self,

@@ -20,7 +20,6 @@ rerun into a folder made with other settings (teachers, data, file, seed, steps)
 from __future__ import annotations
 
 import csv
-import hashlib
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -28,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from sb3_synagent.callbacks.dagger import DAggerSchedule
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text, file_sha256
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
@@ -84,7 +83,7 @@ class Stage2Settings:
 
 
 def _weights_hash(run: Path) -> str:
-    return hashlib.sha256(RunInfo.read(run).model_path().read_bytes()).hexdigest()
+    return file_sha256(RunInfo.read(run).model_path())
 
 
 def distillation_rows(
