@@ -1,11 +1,14 @@
 """DAgger-PPO's cost of its teachers: agent-steps/s with N = 2 and N = 8 teachers against plain
 MAPPO on the same scenes, policy and PPO settings (``training_throughput.py``'s), in one run.
 
-Teachers are frozen policies of the student's architecture ([256, 256] actor) with random
-weights: what they answer does not change their cost, and every sample is labelled whoever
-acts. The tiny carry-free synthetic clips are split round-robin between the teachers, so each
-teacher runs once per step on the slots routed to it (issue 13's goal: at most 25 % extra at
-N = 8). Each measurement is a fresh model after a one-rollout warm-up, alternating.
+Teachers are frozen copies of the student's initial weights ([256, 256] actor): what they
+answer does not change their cost, and the student then stays where MAPPO's starts, so both
+runs meet the same episodes (random teachers acting or pulling the student off would end
+episodes sooner, and resets cost more than steps). The teachers never act (beta = 0): every
+sample is still labelled, which is the cost measured. The synthetic clips are split round-robin
+between the teachers, so each teacher runs once per step on the slots routed to it (issue 13's
+goal: at most 25 % extra at N = 8). Each measurement is a fresh model after a one-rollout
+warm-up, alternating.
 
     python benchmarks/dagger_throughput.py [--runs 2] [--updates 3] [--teachers 2 8]
 """
@@ -35,21 +38,17 @@ def measure(root: str, teachers: int, updates: int) -> float:
         model = MAPPO("CentralValuePolicy", vec, seed=0, device="cpu", **HP)
     else:
         clips = vec.get_attr("clip_names")[0]
-        arch = HP["policy_kwargs"]["net_arch"]
-        bank = TeacherBank(
-            {
-                f"t{i}": FrozenPolicy(
-                    CentralValuePolicy(
-                        vec.observation_space, vec.action_space, lambda _: 0.0, net_arch=arch
-                    )
-                )
-                for i in range(teachers)
-            },
-            {f"t{i}": clips[i::teachers] for i in range(teachers) if clips[i::teachers]},
-        )
-        model = DAggerPPO(
-            "CentralValuePolicy", vec, teachers=bank, kappa=0, eps=2, seed=0, device="cpu", **HP
-        )
+        model = DAggerPPO("CentralValuePolicy", vec, kappa=-1, eps=1, seed=0, device="cpu", **HP)
+        kwargs = dict(HP["policy_kwargs"])
+        frozen = {}
+        for i in range(teachers):
+            copy = CentralValuePolicy(
+                vec.observation_space, vec.action_space, lambda _: 0.0, **kwargs
+            )
+            copy.load_state_dict(model.policy.state_dict())
+            frozen[f"t{i}"] = FrozenPolicy(copy)
+        groups = {f"t{i}": clips[i::teachers] for i in range(teachers) if clips[i::teachers]}
+        model.teachers = TeacherBank(frozen, groups)
     model.learn(model.n_steps * vec.num_envs)
     steps = updates * model.n_steps * vec.num_envs
     start = time.perf_counter()
