@@ -25,7 +25,9 @@ def test_ids_carry_their_stage_defaults_and_refuse_other_agent_counts():
         scene_config("SynAgent/DuoImitation-v0", dataset="x", n_agents=3)
     with pytest.raises(KeyError, match="unknown environment id"):
         scene_config("SynAgent/Nope-v0", dataset="x")
-    assert len(SCENES) == 4
+    central = scene_config("SynAgent/PairImitationCentral-v0", dataset="x")
+    assert central.agent_collisions is True and central.n_agents == 2
+    assert len(SCENES) == 5
 
 
 def test_selfplay_factory(agent_dataset):
