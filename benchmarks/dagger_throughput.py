@@ -5,9 +5,10 @@ Teachers are frozen copies of the student's initial weights ([256, 256] actor): 
 answer does not change their cost, and the student then stays where MAPPO's starts, so both
 runs meet the same episodes (random teachers acting or pulling the student off would end
 episodes sooner, and resets cost more than steps). The teachers never act (beta = 0): every
-sample is still labelled, which is the cost measured. Ten synthetic clips (two subjects x 5)
-are split round-robin between the teachers, so each teacher runs once per step on the slots
-routed to it (with 4 scenes at most 4 teachers a step; issue 13's
+sample is still labelled, which is the cost measured. The agent's own synthetic clips (the
+generator plays 5) are split round-robin between the teachers, so each teacher runs once per
+step on the slots routed to it: with 4 scenes at most 4 teachers run in a step, whether the
+bank holds 5 or 8 (issue 13's
 goal: at most 25 % extra at N = 8). Each measurement is a fresh model after a one-rollout
 warm-up, alternating.
 
@@ -69,7 +70,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         root = f"{tmp}/bench"
-        synthesize(root, seed=0, subjects=["agent", "subj_tall"], solo_per_subject=5, pairs=0)
+        synthesize(root, seed=0, subjects=["agent"], solo_per_subject=8, pairs=0)
         kinds = [0, *args.teachers]
         rates: dict[int, list[float]] = {k: [] for k in kinds}
         print("| run | algorithm | agent-steps/s |\n|---|---|---|")
