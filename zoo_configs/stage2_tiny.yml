@@ -4,10 +4,12 @@
 # agent steps a round), so the critic and PPO never enter; the teacher acts always up to round
 # 10 and never from round 35, the student's own states labelled from then on. Part 2: the base
 # model adapted with MAPPO on the two-person excerpts (collisions on), against the same run
-# from scratch and from one teacher, 400 k agent steps each, on two-person box excerpts where
-# open-loop PD drops the box after 11-30 of 60 steps. Made for:
-#   synagent stage1 --dataset data/tiny_carry --config <stage1_tiny with stage1.clips: one group> --out runs/tA
-#   synagent stage1 ... --out runs/tB   (another group of clips)
+# from scratch and from one teacher, 600 k agent steps each at lr 2e-4, on two-person box
+# excerpts where open-loop PD drops the box after 11-31 of 60 steps. Made for:
+#   synagent stage1 --dataset data/tiny_carry --config zoo_configs/stage1_tiny.yml \
+#       --out runs/tA --clips agent_suitcase_002 agent_woodchair_001
+#   synagent stage1 --dataset data/tiny_carry --config zoo_configs/stage1_tiny.yml \
+#       --out runs/tB --clips agent_monitor_000
 #   synagent data synth --out data/pairs_people --solo-per-subject 0 --pairs 6 --seed 2
 #   synagent retarget data/pairs_people --out data/pairs_agent --pair --hands none
 #   synagent data excerpt data/pairs_agent --out data/tiny_pairs --seconds 2 --lead -1.5 \
@@ -53,7 +55,7 @@ SynAgent/DuoImitation-v0:
 
 SynAgent/PairImitation-v0:
   n_envs: 4
-  n_timesteps: 400000
+  n_timesteps: 600000
   policy: CentralValuePolicy
   env_kwargs:
     hands: none
@@ -65,7 +67,7 @@ SynAgent/PairImitation-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 5.0e-5
+  learning_rate: 2.0e-4
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -76,11 +78,11 @@ SynAgent/PairImitation-v0:
     net_arch: {pi: [256, 256], vf: [256, 256]}
 
 # The centralised ablation: one PPO policy reads both agents' observations and acts both, from
-# scratch; 200 k of its steps simulate as many scene steps as the decentralised runs' 400 k
+# scratch; 300 k of its steps simulate as many scene steps as the decentralised runs' 600 k
 # agent steps (two agents a scene step).
 SynAgent/PairImitationCentral-v0:
   n_envs: 4
-  n_timesteps: 200000
+  n_timesteps: 300000
   policy: MlpPolicy
   env_kwargs:
     hands: none
@@ -92,7 +94,7 @@ SynAgent/PairImitationCentral-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 5.0e-5
+  learning_rate: 2.0e-4
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
