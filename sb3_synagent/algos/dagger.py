@@ -162,7 +162,9 @@ class DAggerPPO(MAPPO):
         raw = self._raw_observations()
         own, state = (raw["obs"], raw.get("state")) if isinstance(raw, dict) else (raw, None)
         route = self.teachers.teacher_of(self.env.get_attr("clip_name"))
-        labels = self.teachers.labels(np.asarray(own), route, state)
+        labels = self._in_student_actions(
+            self.teachers.labels(np.asarray(own), route, state), route
+        )
         acted = self._dagger_rng.random(self.n_envs) < self.weights.beta
         noisy = labels + self.teacher_std * self._dagger_rng.standard_normal(labels.shape)
         executed = th.where(
@@ -175,6 +177,29 @@ class DAggerPPO(MAPPO):
             distribution.log_prob(executed),
             {"label": labels, "teacher_acted": acted.astype(np.float32)},
         )
+
+    def _in_student_actions(self, labels: np.ndarray, route: np.ndarray) -> np.ndarray:
+        """Labels of teachers with another action convention (a residual teacher, an absolute
+        student) converted by each slot's scene: the same PD targets as the student's
+        actions (``CoopManipulationEnv.convert_actions``)."""
+        assert self.env is not None and self.teachers is not None
+        conventions = [t.convention for t in self.teachers.teachers]
+        if all(c is None for c in conventions):
+            return labels
+        n = len(self.env.get_attr("possible_agents", indices=[0])[0])
+        out = labels.copy()
+        for first in range(0, self.n_envs, n):  # a scene's slots: first .. first + n - 1
+            rows = slice(first, first + n)
+            for i in sorted(set(route[rows].tolist())):
+                conv = conventions[i]
+                if conv is None:
+                    continue
+                mine = route[rows] == i
+                converted = self.env.env_method(
+                    "convert_actions", labels[rows], conv, indices=[first]
+                )[0]
+                out[rows][mine] = converted[mine]
+        return out
 
     # -- losses ----------------------------------------------------------------------------
     def auxiliary_losses(

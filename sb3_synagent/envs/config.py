@@ -109,3 +109,17 @@ class EnvConfig:
         """Some of the fields (a zoo file's ``env_kwargs``, without ``dataset`` perhaps),
         checked and converted, before anything is built."""
         return check_fields(field_types(cls), values, source, prefix)
+
+
+@dataclass(frozen=True)
+class ActionConvention:
+    """How an action maps to PD targets: an env's action mode and its scales (a teacher's,
+    handed to a student acting in another mode)."""
+
+    mode: ActionMode = "absolute"
+    residual_scale: float = 0.25
+    absolute_scale: float | None = None
+
+    @classmethod
+    def of(cls, config: EnvConfig) -> ActionConvention:
+        return cls(config.action_mode, config.residual_scale, config.absolute_scale)

@@ -18,7 +18,7 @@ from pettingzoo import ParallelEnv
 
 from sb3_synagent.body.skeleton import HAND_BODIES, body_names
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
-from sb3_synagent.envs.config import EnvConfig
+from sb3_synagent.envs.config import ActionConvention, EnvConfig
 from sb3_synagent.envs.reference import Reference, build_reference
 from sb3_synagent.envs.sim_state import SimState, StateReader
 from sb3_synagent.envs.terms import kernels
@@ -242,21 +242,28 @@ class CoopManipulationEnv(ParallelEnv):
             )
         self.clip_names = list(names)
 
-    def pd_targets(self, actions: np.ndarray) -> np.ndarray:
+    def pd_targets(self, actions: np.ndarray, convention: ActionConvention | None = None):
         """``(N, A)`` radians: the PD targets that ``actions`` (``(N, A)``, in this env's
-        action mode) set at the current step, each clipped to its hinge's range. What a
-        teacher hands a student, whatever its action mode (the student has no reference to
-        add a residual to)."""
+        action mode, or in ``convention``'s: another env's mode and scales on this scene) set
+        at the current step, each clipped to its hinge's range. What a teacher hands a
+        student, whatever its action mode (the student has no reference to add a residual
+        to)."""
         sc = self.scene
+        conv = convention or ActionConvention.of(self.config)
         act = np.clip(
             np.asarray(actions, np.float64), self._action_space.low, self._action_space.high
         )
-        if self.config.action_mode == "residual":
-            target = self._next_angles() + self.config.residual_scale * act
+        if conv.mode == "residual":
+            target = self._next_angles() + conv.residual_scale * act
         else:
-            centre, radians = self._absolute_map()
+            centre, radians = self._absolute_map(conv.absolute_scale)
             target = centre + radians * act
         return np.clip(target, sc.ctrl_low, sc.ctrl_high)
+
+    def convert_actions(self, actions: np.ndarray, convention: ActionConvention) -> np.ndarray:
+        """``(N, A)`` actions of ``convention`` (a teacher's action mode and scales) as this
+        env's actions with the same PD targets at the current step (within the ranges)."""
+        return self.action_for_targets(self.pd_targets(actions, convention))
 
     def action_for_targets(self, targets: np.ndarray) -> np.ndarray:
         """``(N, A)`` actions of this env's mode whose PD targets at the current step are
@@ -266,7 +273,7 @@ class CoopManipulationEnv(ParallelEnv):
         if self.config.action_mode == "residual":
             act = (targets - self._next_angles()) / self.config.residual_scale
         else:
-            centre, radians = self._absolute_map()
+            centre, radians = self._absolute_map(self.config.absolute_scale)
             act = (targets - centre) / radians
         return np.clip(act, self._action_space.low, self._action_space.high).astype(np.float32)
 
@@ -289,11 +296,12 @@ class CoopManipulationEnv(ParallelEnv):
         sc = self.scene
         if self.config.action_mode == "residual":
             return np.full(sc.ctrl_low.shape, self.config.residual_scale)
-        return self._absolute_map()[1]
+        return self._absolute_map(self.config.absolute_scale)[1]
 
-    def _absolute_map(self) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute mode's ``target = centre + radians * action``, each ``(N, A)``."""
-        sc, scale = self.scene, self.config.absolute_scale
+    def _absolute_map(self, scale: float | None) -> tuple[np.ndarray, np.ndarray]:
+        """Absolute mode's ``target = centre + radians * action``, each ``(N, A)`` (``scale``:
+        radians per unit action, None for half of each hinge's range)."""
+        sc = self.scene
         half = 0.5 * (sc.ctrl_high - sc.ctrl_low)
         return sc.ctrl_low + half, half if scale is None else np.full(half.shape, scale)
 

@@ -31,6 +31,7 @@ from sb3_synagent.common.io import atomic_write_json, atomic_write_text, file_sh
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
+from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.pipeline.adaptation import (
@@ -268,7 +269,7 @@ def run_stage2(
         slot_space(scene),
         scene.action_space(scene.possible_agents[0]),
         config.n_agents,
-        config.action_mode,
+        ActionConvention.of(config),
     )
     scene.close()
     base = train_or_resume(

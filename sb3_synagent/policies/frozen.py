@@ -21,6 +21,7 @@ from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 
 from sb3_synagent.common.normstats import read_obs_stats
+from sb3_synagent.envs.config import ActionConvention
 
 
 @dataclass
@@ -50,16 +51,23 @@ class FrozenPolicy:
     :param policy: an SB3 actor-critic policy on Box or Dict (``{"obs", ...}``) observations
     :param normalizer: applied to the ``"obs"`` rows (or the Box observation) before acting
     :param name: for messages and logs
+    :param convention: its actions' mode and scales where they differ from the student's
+        (None: the same); the student's scene converts them (``convert_actions``)
     """
 
     def __init__(
-        self, policy: ActorCriticPolicy, normalizer: ObsNormalizer | None = None, name: str = ""
+        self,
+        policy: ActorCriticPolicy,
+        normalizer: ObsNormalizer | None = None,
+        name: str = "",
+        convention: ActionConvention | None = None,
     ):
         self.policy = policy.eval()
         for p in self.policy.parameters():
             p.requires_grad_(False)
         self.normalizer = normalizer
         self.name = name or type(policy).__name__
+        self.convention = convention
         space = policy.observation_space
         self.dict_obs = isinstance(space, spaces.Dict)
         box = space["obs"] if self.dict_obs else space  # type: ignore[index]

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from gymnasium import spaces
 
+from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import SCENES, scene_config
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
@@ -63,12 +64,18 @@ def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
 
 
 def frozen_from_run(
-    run: str | Path, slot_space: spaces.Dict, action_space: spaces.Box, n_agents: int
+    run: str | Path,
+    slot_space: spaces.Dict,
+    action_space: spaces.Box,
+    n_agents: int,
+    student: ActionConvention | None = None,
 ) -> FrozenPolicy:
     """The run's policy frozen, for students acting on self-play slots of ``slot_space``: a
     self-play run reads the slot's Dict, a one-agent run the slot's own observation (without
-    the ``n_agents`` id columns)."""
+    the ``n_agents`` id columns); its actions marked for conversion where its action mode or
+    scales differ from the ``student``'s."""
     info = RunInfo.read(run)
+    own_convention = ActionConvention.of(scene_config(info.env_id, **info.env_kwargs))
     own = slot_space["obs"]
     width = int(np.prod(own.shape or ())) - n_agents
     if SCENES[info.env_id]["n_agents"] == 1:
@@ -85,7 +92,8 @@ def frozen_from_run(
         ) from None
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
-    return FrozenPolicy(policy, normalizer, info.root.name)  # type: ignore[arg-type]
+    convention = None if student in (None, own_convention) else own_convention
+    return FrozenPolicy(policy, normalizer, info.root.name, convention)  # type: ignore[arg-type]
 
 
 def teacher_bank(
@@ -93,19 +101,12 @@ def teacher_bank(
     slot_space: spaces.Dict,
     action_space: spaces.Box,
     n_agents: int,
-    action_mode: str,
+    student: ActionConvention,
 ) -> TeacherBank:
-    """The bank of these teachers for students on ``slot_space`` acting in ``action_mode``."""
-    for t in runs:
-        info = RunInfo.read(t.run)
-        mode = scene_config(info.env_id, **info.env_kwargs).action_mode
-        if mode != action_mode:
-            raise ValueError(
-                f"{t.run}: teacher '{t.name}' acts in {mode} mode, the student in "
-                f"{action_mode}: train the student in {mode} mode (converting a teacher's "
-                "targets between modes is not built yet)"
-            )
+    """The bank of these teachers for students on ``slot_space`` acting by ``student``'s
+    convention (a teacher of another action mode or scale is converted at each step: its PD
+    targets handed over as the student's actions)."""
     return TeacherBank(
-        {t.name: frozen_from_run(t.run, slot_space, action_space, n_agents) for t in runs},
+        {t.name: frozen_from_run(t.run, slot_space, action_space, n_agents, student) for t in runs},
         {t.name: list(t.clips) for t in runs},
     )

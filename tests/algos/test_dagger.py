@@ -158,3 +158,51 @@ def test_saved_model_keeps_its_schedule_and_acts_the_same_once_given_its_teacher
     loaded.teachers = model.teachers
     loaded.learn(model.n_steps * model.n_envs, reset_num_timesteps=False)
     assert loaded.round == 2
+
+
+def test_residual_teachers_hand_an_absolute_student_their_pd_targets(agent_dataset):
+    """A teacher acting in residual mode labels an absolute student with the actions whose PD
+    targets are the teacher's: reference + residual_scale * its action."""
+    from sb3_synagent.envs.config import ActionConvention
+    from tests.policies.test_teachers import constant_policy
+
+    config = EnvConfig(
+        str(agent_dataset.root), n_agents=2, hands="none", duplicate=True, action_mode="absolute"
+    )
+    vec = SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 2, threads=1)
+    residual = ActionConvention("residual", 0.25, None)
+    space = slot_space(vec.scenes[0])
+    teacher = FrozenPolicy(constant_policy(0.4, space, vec.action_space), convention=residual)
+    bank = TeacherBank({"r": teacher}, {"r": list(vec.scenes[0].clip_names)})
+    expected = []
+
+    class Checked(DAggerPPO):
+        def rollout_action(self, obs, distribution):
+            want = []
+            for sc in vec.scenes:  # the PD targets of residual 0.4 at this step, as actions
+                targets = np.clip(
+                    sc._next_angles() + 0.25 * 0.4, sc.scene.ctrl_low, sc.scene.ctrl_high
+                )
+                want.append(sc.action_for_targets(targets))
+            chosen = super().rollout_action(obs, distribution)
+            expected.append((np.concatenate(want), chosen.extras["label"]))
+            return chosen
+
+    model = Checked(
+        "CentralValuePolicy",
+        vec,
+        teachers=bank,
+        kappa=-50,
+        eps=100,
+        n_steps=8,
+        batch_size=16,
+        n_epochs=1,
+        seed=0,
+        device="cpu",
+        policy_kwargs={"net_arch": [16]},
+    )
+    model.learn(8 * 4)
+    for want, got in expected:
+        np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
+    assert not np.allclose(expected[0][1], 0.4)  # converted, not the raw residual action
+    vec.close()

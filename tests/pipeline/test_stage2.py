@@ -117,13 +117,20 @@ def test_stage2_distils_two_teachers_into_a_base_model(agent_dataset, teachers, 
         run_stage2(runs, agent_dataset.root, conf, out, progress=False, steps=512)
 
 
-def test_teachers_of_another_action_mode_are_refused(agent_dataset, teachers, tmp_path):
-    runs, _ = teachers
-    conf = _stage2_conf(tmp_path)
-    text = conf.read_text().replace("action_mode: residual", "action_mode: absolute")
-    conf.write_text(text)
-    with pytest.raises(ValueError, match="acts in residual mode, the student in absolute"):
-        run_stage2(runs, agent_dataset.root, conf, tmp_path / "s2", progress=False)
+def test_teachers_of_another_action_mode_are_marked_for_conversion(agent_dataset, teachers):
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.envs.config import ActionConvention
+    from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+    from sb3_synagent.wrappers.selfplay import slot_space
+
+    runs, clips = teachers
+    scene = make_scene(DUO, **{**ENV, "dataset": str(agent_dataset.root), "clips": clips})
+    args = (teacher_runs(runs), slot_space(scene), scene.action_space("agent_0"), 2)
+    scene.close()
+    same = teacher_bank(*args, ActionConvention("residual", 0.25, None))
+    assert all(t.convention is None for t in same.teachers)
+    other = teacher_bank(*args, ActionConvention("absolute", 0.25, None))
+    assert all(t.convention == ActionConvention("residual", 0.25, None) for t in other.teachers)
 
 
 def test_dagger_resumes_with_its_schedule_and_acts_the_same(agent_dataset, teachers, tmp_path):
@@ -253,8 +260,14 @@ def test_a_killed_distillation_continues_from_its_checkpoint(agent_dataset, teac
 
     env = {"dataset": str(agent_dataset.root), "clips": clips}
     scene = make_scene(DUO, **{**ENV, **env})
+    from sb3_synagent.envs.config import ActionConvention
+
     bank = teacher_bank(
-        teacher_runs(runs), slot_space(scene), scene.action_space("agent_0"), 2, "residual"
+        teacher_runs(runs),
+        slot_space(scene),
+        scene.action_space("agent_0"),
+        2,
+        ActionConvention("residual", 0.25, None),
     )
     scene.close()
     base = tmp_path / "base"
