@@ -78,3 +78,13 @@ def apply_torch_threads(args) -> None:
         from sb3_synagent.wrappers.factory import set_scene_processes
 
         set_scene_processes(args.scene_processes)
+
+
+def interrupted(exc: KeyboardInterrupt, command: str) -> KeyboardInterrupt:
+    """A killed stage's message: where its checkpoint is, and that ``synagent <command>``
+    run again continues it."""
+    where = getattr(exc, "checkpoint", None)
+    saved = f"checkpoint saved in {where}; " if where else ""
+    return KeyboardInterrupt(
+        f"interrupted: {saved}run the same 'synagent {command}' command again to continue"
+    )

@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
+from sb3_synagent.cli.options import (
+    add_torch_threads,
+    apply_torch_threads,
+    interrupted,
+    positive_int,
+)
 
 
 def register(sub) -> None:
@@ -75,11 +80,7 @@ def cmd_stage1(args: argparse.Namespace) -> int:
             overwrite=args.overwrite,
         )
     except KeyboardInterrupt as exc:
-        where = getattr(exc, "checkpoint", None)
-        saved = f"checkpoint saved in {where}; " if where else ""
-        raise KeyboardInterrupt(
-            f"interrupted: {saved}run the same 'synagent stage1' command again to continue"
-        ) from None
+        raise interrupted(exc, "stage1") from None
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

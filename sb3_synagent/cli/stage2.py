@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
+from sb3_synagent.cli.options import (
+    add_torch_threads,
+    apply_torch_threads,
+    interrupted,
+    positive_int,
+)
 
 
 def register(sub) -> None:
@@ -79,11 +84,7 @@ def cmd_stage2(args: argparse.Namespace) -> int:
             adapt_steps=args.adapt_steps,
         )
     except KeyboardInterrupt as exc:
-        where = getattr(exc, "checkpoint", None)
-        saved = f"checkpoint saved in {where}; " if where else ""
-        raise KeyboardInterrupt(
-            f"interrupted: {saved}run the same 'synagent stage2' command again to continue"
-        ) from None
+        raise interrupted(exc, "stage2") from None
     print((out / "distillation.md").read_text(), end="")
     if (out / "adaptation.md").exists() and args.pairs is not None:
         print((out / "adaptation.md").read_text(), end="")

@@ -28,7 +28,7 @@ from sb3_synagent.envs.registry import SCENES
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.pipeline.runs import train_or_resume
+from sb3_synagent.pipeline.runs import subset_groups, train_or_resume
 from sb3_synagent.pipeline.starts import continue_from, start_from_solo
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.teachers import TeacherRun
@@ -53,12 +53,7 @@ def pair_groups(dataset: str | Path, per_subset: bool) -> dict[str, list[str]]:
     entries = [e for e in Dataset.load(dataset).clips if e.n_agents == 2]
     if not entries:
         raise ValueError(f"{dataset}: no two-person clips to adapt the base model to")
-    if not per_subset:
-        return {"all": [e.name for e in entries]}
-    groups: dict[str, list[str]] = {}
-    for e in entries:
-        groups.setdefault(e.subset, []).append(e.name)
-    return groups
+    return subset_groups(entries, per_subset)
 
 
 def _init(kind: str, base: Path, teacher: TeacherRun):

@@ -24,6 +24,16 @@ def train_or_resume(run_dir: Path, **kwargs: Any) -> Path:
     return train(run_dir=run_dir, **kwargs)
 
 
+def subset_groups(entries, per_subset: bool) -> dict[str, list[str]]:
+    """Group name -> clip names of manifest ``entries``: one group per subset, or ``all``."""
+    if not per_subset:
+        return {"all": [e.name for e in entries]}
+    groups: dict[str, list[str]] = {}
+    for e in entries:
+        groups.setdefault(e.subset, []).append(e.name)
+    return groups
+
+
 def dataset_fingerprint(dataset: Path) -> str:
     """SHA-256 of what a dataset's manifest says of its content (every clip's row, the
     objects, how it was made), leaving out when and from which command line it was made: the

@@ -40,7 +40,7 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
+from sb3_synagent.pipeline.runs import dataset_fingerprint, subset_groups, train_or_resume
 from sb3_synagent.pipeline.starts import (
     continue_from,
     noise_in_radians,
@@ -132,12 +132,7 @@ def clip_groups(dataset: str | Path, settings: Stage1Settings) -> dict[str, list
             f"{dataset}: no one-person clips to train Stage I on (subsets "
             f"{settings.subsets or 'all'}, clips {settings.clips or 'all'})"
         )
-    if not settings.per_subset:
-        return {"all": [e.name for e in entries]}
-    groups: dict[str, list[str]] = {}
-    for e in entries:
-        groups.setdefault(e.subset, []).append(e.name)
-    return groups
+    return subset_groups(entries, settings.per_subset)
 
 
 def solo_init(settings: Stage1Settings, run_dir: Path, seed: int):
