@@ -47,9 +47,28 @@ class RolloutAction:
     extras: dict[str, np.ndarray] = field(default_factory=dict)
 
 
+def forward_pass(
+    policy: ActorCriticPolicy, obs: Any, extras: dict[str, th.Tensor] | None = None
+) -> tuple[Distribution, th.Tensor, dict[str, th.Tensor]]:
+    """The action distribution, the values and the policy's own loss terms (name -> scalar
+    tensor, e.g. the cVAE's ``"kl"``) in one pass. A policy with its own
+    ``distribution_and_values(obs, extras)`` (one whose sampling keeps noise in the rollout
+    ``extras``: :class:`~sb3_synagent.policies.cvae.CVAEPolicy`) answers itself; any other SB3
+    actor-critic as its ``forward`` and ``evaluate_actions`` do, with no terms."""
+    own = getattr(policy, "distribution_and_values", None)
+    if own is not None:
+        return own(obs, extras)
+    dist, values = distribution_and_values(policy, obs)
+    return dist, values, {}
+
+
 def distribution_and_values(policy: ActorCriticPolicy, obs: Any) -> tuple[Distribution, th.Tensor]:
     """The action distribution and values of an SB3 actor-critic policy, computed as its own
-    ``forward`` and ``evaluate_actions`` do (one pass, the distribution kept)."""
+    ``forward`` and ``evaluate_actions`` do (one pass, the distribution kept; a policy with
+    its own ``distribution_and_values`` at its deterministic latent)."""
+    own = getattr(policy, "distribution_and_values", None)
+    if own is not None:
+        return own(obs, None)[:2]
     features = policy.extract_features(obs)
     if policy.share_features_extractor:
         latent_pi, latent_vf = policy.mlp_extractor(features)
@@ -144,6 +163,44 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 f"{self.rollout_buffer_class.__name__}"
             )
         super()._setup_model()
+        noise = self.policy_noise_shapes()
+        if noise:  # the policy is built after the buffer: rebuild it with the noise extras
+            if not issubclass(
+                self.rollout_buffer_class, (ExtrasRolloutBuffer, ExtrasDictRolloutBuffer)
+            ):
+                raise TypeError(
+                    f"{type(self.policy).__name__} keeps its sampling noise {sorted(noise)} "
+                    "in the rollout buffer: the rollout_buffer_class must be an extras buffer"
+                )
+            clash = sorted(set(noise) & set(extras))
+            if clash:
+                raise ValueError(f"rollout extras {clash} named by the policy and the algorithm")
+            self.rollout_buffer_kwargs = {
+                **self.rollout_buffer_kwargs,
+                "extras": {**extras, **noise},
+            }
+            self.rollout_buffer = self.rollout_buffer_class(
+                self.n_steps,
+                self.observation_space,  # type: ignore[arg-type]
+                self.action_space,
+                device=self.device,
+                gamma=self.gamma,
+                gae_lambda=self.gae_lambda,
+                n_envs=self.n_envs,
+                **self.rollout_buffer_kwargs,
+            )
+
+    def policy_noise_shapes(self) -> dict[str, tuple[int, ...]]:
+        """The per-sample sampling noise the policy keeps in the rollout buffer (its
+        ``noise_shapes()``; none for SB3's policies)."""
+        shapes = getattr(self.policy, "noise_shapes", None)
+        return dict(shapes()) if shapes is not None else {}
+
+    def policy_term_weight(self, name: str) -> float:
+        """The weight of the policy's own loss term ``name`` now: its ``<name>_weight(
+        timesteps)`` (the cVAE's KL schedule), else 1."""
+        weight = getattr(self.policy, f"{name}_weight", None)
+        return float(weight(self.num_timesteps)) if weight is not None else 1.0
 
     # -- rollout hooks ---------------------------------------------------------------------
     def rollout_extras(self) -> dict[str, tuple[int, ...]]:
@@ -179,13 +236,17 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             self.policy.reset_noise(env.num_envs)
         callback.on_rollout_start()
         keeps_extras = isinstance(rollout_buffer, (ExtrasRolloutBuffer, ExtrasDictRolloutBuffer))
+        sampling_noise = bool(self.policy_noise_shapes())
         while n_steps < n_rollout_steps:
             if self.use_sde and self.sde_sample_freq > 0 and n_steps % self.sde_sample_freq == 0:
                 self.policy.reset_noise(env.num_envs)
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                distribution, values = distribution_and_values(self.policy, obs_tensor)
+                noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None
+                distribution, values, _ = forward_pass(self.policy, obs_tensor, noise)
                 chosen = self.rollout_action(obs_tensor, distribution)
+                if noise is not None:
+                    chosen.extras.update({k: v.cpu().numpy() for k, v in noise.items()})
             actions = chosen.actions.reshape((-1, *(self.action_space.shape or ()))).cpu().numpy()
             log_probs = chosen.log_prob
             clipped_actions = actions
@@ -293,6 +354,7 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         self._update_learning_rate(self.policy.optimizer)
         self.begin_update()
         w_policy, w_value = self.loss_weights()
+        noise = self.policy_noise_shapes()
         logs: dict[str, list] = {}
         continue_training = True
         for _ in range(self.n_epochs):
@@ -302,7 +364,9 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 actions = batch.actions
                 if isinstance(self.action_space, spaces.Discrete):
                     actions = actions.long().flatten()
-                distribution, values = distribution_and_values(self.policy, batch.observations)
+                distribution, values, terms = forward_pass(
+                    self.policy, batch.observations, batch.extras if noise else None
+                )
                 values = values.flatten()
                 log_prob = distribution.log_prob(actions)
                 entropy = distribution.entropy()
@@ -322,6 +386,11 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 loss = w_policy * (pg + self.ent_coef * ent) + w_value * self.vf_coef * vl
                 for term in aux.values():
                     loss = loss + term
+                for name, term in terms.items():  # the policy's own (the cVAE's KL)
+                    weight = self.policy_term_weight(name)
+                    loss = loss + weight * term
+                    logs.setdefault(name, []).append(float(term.detach()))
+                    logs.setdefault(f"{name}_weight", []).append(weight)
                 named = {
                     "policy_gradient_loss": pg,
                     "value_loss": vl,

@@ -19,7 +19,7 @@ from torch import nn
 
 from sb3_synagent.algos.base import HookedOnPolicy
 from sb3_synagent.algos.buffers import HookedSamples
-from sb3_synagent.policies import CentralValuePolicy
+from sb3_synagent.policies import CentralValuePolicy, CVAEPolicy
 
 
 class DenormalizedValue(nn.Module):
@@ -67,6 +67,7 @@ class MAPPO(HookedOnPolicy):
         "MlpPolicy": ActorCriticPolicy,
         "MultiInputPolicy": MultiInputActorCriticPolicy,
         "CentralValuePolicy": CentralValuePolicy,
+        "CVAEPolicy": CVAEPolicy,
     }
 
     def __init__(

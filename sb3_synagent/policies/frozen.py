@@ -97,6 +97,9 @@ class FrozenPolicy:
         policy = self.policy
         with th.no_grad():
             inputs = self._inputs(obs, state)
+            own = getattr(policy, "mean_actions", None)  # a cVAE: z at its posterior mean
+            if own is not None:
+                return own(inputs).cpu().numpy()
             if isinstance(policy.action_dist, DiagGaussianDistribution):
                 # the Gaussian's mean is the action head's output: no distribution built
                 features = BasePolicy.extract_features(policy, inputs, policy.pi_features_extractor)
