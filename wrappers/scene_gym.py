@@ -82,10 +82,7 @@ class SlotsVecEnv(VecEnvWrapper):
         space = venv.observation_space
         self.n_agents = space["obs"].shape[0]
         obs = spaces.Dict(
-            {
-                k: spaces.Box(-np.inf, np.inf, space[k].shape[1:], np.float32)
-                for k in ("obs", "state")
-            }
+            {k: spaces.Box(-np.inf, np.inf, space[k].shape[1:], np.float32) for k in space.spaces}
         )
         act = venv.action_space
         super().__init__(venv, obs, spaces.Box(act.low[0], act.high[0], dtype=np.float32))

@@ -56,35 +56,51 @@ def set_physics_threads(n: int) -> None:
 
 def slot_space(scene: ParallelEnv) -> spaces.Dict:
     """What one slot of ``scene`` observes: ``"obs"`` (own observation + one-hot agent id)
-    and ``"state"`` (the scene's global state)."""
+    and ``"state"`` (the scene's global state); with a teacher observation group
+    (``teacher_obs_terms``) also ``"teacher"`` (that observation + the one-hot id: what a
+    teacher trained on these slots read as its ``"obs"``)."""
     agents = list(scene.possible_agents)
     own, n = scene.observation_space(agents[0]), len(agents)
     low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(n)])
     high = np.concatenate([np.broadcast_to(own.high, own.shape), np.ones(n)])
-    return spaces.Dict(
-        {
-            "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
-            "state": spaces.Box(-np.inf, np.inf, scene.state_space.shape, np.float32),
-        }
-    )
+    groups = {
+        "obs": spaces.Box(low.astype(np.float32), high.astype(np.float32), dtype=np.float32),
+        "state": spaces.Box(-np.inf, np.inf, scene.state_space.shape, np.float32),
+    }
+    teacher = int(getattr(scene, "teacher_obs_dim", 0))
+    if teacher:
+        groups["teacher"] = spaces.Box(-np.inf, np.inf, (teacher + n,), np.float32)
+    return spaces.Dict(groups)
 
 
 def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Every slot's observation of ``scene`` stacked (see :func:`slot_arrays`)."""
     own = np.stack([np.asarray(obs[a], np.float32) for a in scene.possible_agents])
-    return slot_arrays(own, scene.state())
+    return slot_arrays(own, scene.state(), _teacher(scene))
 
 
-def slot_arrays(own: np.ndarray, state: np.ndarray) -> dict[str, np.ndarray]:
+def _teacher(scene: ParallelEnv) -> np.ndarray | None:
+    get = getattr(scene, "teacher_observation", None)
+    return get() if get is not None else None
+
+
+def slot_arrays(
+    own: np.ndarray, state: np.ndarray, teacher: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     """The slots of one scene from its agents' observations ``(N, D)`` and its state ``(S,)``:
     ``"obs"`` ``(N, D + N)`` (with the one-hot ids), ``"state"`` ``(N, S)`` (a broadcast view:
-    one state for all slots)."""
+    one state for all slots), and ``"teacher"`` ``(N, D_t + N)`` from the teacher group's
+    observations ``(N, D_t)`` where given."""
     n = len(own)
     state = np.asarray(state, np.float32)
-    return {
-        "obs": np.concatenate([np.asarray(own, np.float32), np.eye(n, dtype=np.float32)], 1),
+    ids = np.eye(n, dtype=np.float32)
+    out = {
+        "obs": np.concatenate([np.asarray(own, np.float32), ids], 1),
         "state": np.broadcast_to(state, (n,) + state.shape),
     }
+    if teacher is not None:
+        out["teacher"] = np.concatenate([np.asarray(teacher, np.float32), ids], 1)
+    return out
 
 
 class SelfPlayVecEnv(VecEnv):
@@ -137,7 +153,7 @@ class SelfPlayVecEnv(VecEnv):
         return slot_observations(self.scenes[k], obs)
 
     def _stack(self, per_scene: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
-        return {key: np.concatenate([o[key] for o in per_scene]) for key in ("obs", "state")}
+        return {key: np.concatenate([o[key] for o in per_scene]) for key in per_scene[0]}
 
     def _map(self, fn, items: Sequence) -> list:
         """``[fn(x) for x in items]``; with threads, item ``i`` on thread ``i % threads``, the
@@ -205,7 +221,7 @@ class SelfPlayVecEnv(VecEnv):
         ends = [env.conclude(ok) for env, ok in zip(self.scenes, stable)]
         return [
             (
-                slot_arrays(r.obs, env.state()),
+                slot_arrays(r.obs, env.state(), env.teacher_observation()),
                 r.rewards,
                 r.terminated or r.truncated,
                 r.truncated,

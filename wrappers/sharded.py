@@ -129,7 +129,7 @@ class ShardedVecEnv(VecEnv):
         self.reset_infos = [info for _, infos in parts for info in infos]
         self._reset_seeds()
         self._reset_options()
-        return {key: np.concatenate([obs[key] for obs, _ in parts]) for key in ("obs", "state")}
+        return {key: np.concatenate([obs[key] for obs, _ in parts]) for key in parts[0][0]}
 
     def step_async(self, actions: np.ndarray) -> None:
         actions = np.asarray(actions)
@@ -141,7 +141,7 @@ class ShardedVecEnv(VecEnv):
 
     def step_wait(self):
         parts = [self.local.step_wait()] + [self._answer(r) for r in self._remotes]
-        obs = {key: np.concatenate([p[0][key] for p in parts]) for key in ("obs", "state")}
+        obs = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
         rewards = np.concatenate([p[1] for p in parts])
         dones = np.concatenate([p[2] for p in parts])
         return obs, rewards, dones, [info for p in parts for info in p[3]]

@@ -242,7 +242,7 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 self.policy.reset_noise(env.num_envs)
             with th.no_grad():
                 obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None
+                noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None  # type: ignore[operator]
                 distribution, values, _ = forward_pass(self.policy, obs_tensor, noise)
                 chosen = self.rollout_action(obs_tensor, distribution)
                 if noise is not None:

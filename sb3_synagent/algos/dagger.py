@@ -160,7 +160,10 @@ class DAggerPPO(MAPPO):
         assert self.env is not None
         student = distribution.get_actions(deterministic=False)
         raw = self._raw_observations()
-        own, state = (raw["obs"], raw.get("state")) if isinstance(raw, dict) else (raw, None)
+        if isinstance(raw, dict):  # teachers read their own group where the env has one
+            own, state = raw.get("teacher", raw["obs"]), raw.get("state")
+        else:
+            own, state = raw, None
         route = self.teachers.teacher_of(self.env.get_attr("clip_name"))
         labels = self._in_student_actions(
             self.teachers.labels(np.asarray(own), route, state), route

@@ -57,6 +57,11 @@ class EnvConfig:
     :param min_remaining_steps: a random start leaves at least this many steps of clip
     :param max_episode_steps: truncation limit (None = the clip's end)
     :param obs_terms: observation term names (None = the task's default)
+    :param teacher_obs_terms: a second observation group computed on the same state each step,
+        the one the teachers were trained on (Stage III: the imitation observation beside the
+        trajectory one; ``"imitation"`` = its default terms); None: no such group
+    :param reward_task: the task whose reward is paid (None = ``task``'s); switched during
+        training by ``set_reward_task`` (Stage III's reward switch)
     :param contact_force: newtons above which a body touches the object
     :param contact_mode: ``"force_or_near"`` (a body touches when pressed or its joint is within
         the +1 label distance of the surface, so a kinematic replay matches its labels) or
@@ -86,6 +91,8 @@ class EnvConfig:
     min_remaining_steps: NonNegativeInt = 10
     max_episode_steps: PositiveInt | None = None
     obs_terms: tuple[str, ...] | None = None
+    teacher_obs_terms: tuple[str, ...] | Literal["imitation"] | None = None
+    reward_task: Task | None = None
     contact_force: NonNegativeFloat = 0.1
     contact_mode: Literal["force_or_near", "force"] = "force_or_near"
     reward: RewardWeights = field(default_factory=RewardWeights)

@@ -88,9 +88,18 @@ class CoopManipulationEnv(ParallelEnv):
         self.obs_names = c.obs_terms or (
             obs_terms.IMITATION_OBS if c.task == "imitation" else obs_terms.TRAJECTORY_OBS
         )
+        teacher = c.teacher_obs_terms
+        self.teacher_obs_names: tuple[str, ...] | None = (
+            obs_terms.IMITATION_OBS if teacher == "imitation" else teacher  # type: ignore[assignment]
+        )
+        self.reward_task = c.reward_task or c.task
+        self._last_teacher_obs: np.ndarray | None = None
         self._load(self.clip_names[0])
         self.t = 0
         self._obs_dim = self._observe_state(self.reader.read())[0].shape[1]
+        self.teacher_obs_dim = (
+            0 if self._last_teacher_obs is None else self._last_teacher_obs.shape[1]
+        )
         n_act = 3 * (self._n_bodies - 1)
         self._action_space = self._make_action_space(n_act)
         self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
@@ -324,6 +333,23 @@ class CoopManipulationEnv(ParallelEnv):
         body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
         return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
 
+    def teacher_observation(self) -> np.ndarray | None:
+        """``(N, D_t)`` the teacher group's observation of the current state (None without
+        ``teacher_obs_terms``)."""
+        return self._last_teacher_obs
+
+    def set_reward_task(self, task: str) -> None:
+        """Pay ``task``'s reward from the next step on (``"imitation"``: the reference's
+        tracking factors, ``"trajectory"``: the object's distance to its path)."""
+        if task not in ("imitation", "trajectory"):
+            raise ValueError(f"reward task must be 'imitation' or 'trajectory', got {task!r}")
+        self.reward_task = task  # type: ignore[assignment]
+
+    def obs_layout(self) -> dict[str, tuple[int, int]]:
+        """Each observation term's ``[start, stop)`` columns in an agent's observation (the
+        cVAE's ``condition`` is the ``"trajectory"`` term's)."""
+        return obs_terms.layout(self.obs_names, self._n_bodies, self.config.trajectory_horizon)
+
     def state(self) -> np.ndarray:
         """Global state: every agent's observation, concatenated (for a centralised critic)."""
         return self._last_obs.reshape(-1).astype(np.float32)
@@ -526,12 +552,14 @@ class CoopManipulationEnv(ParallelEnv):
             ref.body_mat[nxt],  # type: ignore[index]
             ref.object_mat[nxt],  # type: ignore[index]
         )
+        if self.teacher_obs_names is not None:
+            self._last_teacher_obs = obs_terms.compose(ctx, self.teacher_obs_names)
         return obs_terms.compose(ctx, self.obs_names), ctx
 
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):
         c, ref, t = self.config, self.ref, self.t
         n = c.n_agents
-        if c.task == "trajectory":
+        if self.reward_task == "trajectory":
             f = rw.trajectory_factor(state.object_pos, ref.object_pos[t], c.reward.trajectory, n)
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
             return f, [

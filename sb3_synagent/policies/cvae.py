@@ -121,6 +121,7 @@ class CVAEPolicy(CentralValuePolicy):
         keep = np.r_[0:start, stop:width]
         self._obs_width = width
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
+        self.deployable: th.Tensor
         self.register_buffer("deployable", th.as_tensor(keep, dtype=th.long), persistent=False)
         if self.fixed_std:
             self.log_std.requires_grad_(False)

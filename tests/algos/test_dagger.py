@@ -206,3 +206,49 @@ def test_residual_teachers_hand_an_absolute_student_their_pd_targets(agent_datas
         np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
     assert not np.allclose(expected[0][1], 0.4)  # converted, not the raw residual action
     vec.close()
+
+
+def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_dataset):
+    """Stage III's shape: a cVAE student on the trajectory observation, a teacher trained on
+    the imitation one reading the env's ``"teacher"`` group of the same state."""
+
+    config = EnvConfig(
+        str(agent_dataset.root), n_agents=2, hands="none", duplicate=True, task="trajectory",
+        teacher_obs_terms="imitation", max_episode_steps=6,
+    )  # fmt: skip
+    vec = SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 2, threads=1)
+    scene = vec.scenes[0]
+    imitation = EnvConfig(str(agent_dataset.root), n_agents=2, hands="none", duplicate=True)
+    teacher_space = slot_space(CoopManipulationEnv(imitation))
+    assert teacher_space["obs"].shape == vec.observation_space["teacher"].shape
+    column = teacher_space["obs"].shape[0] - 3  # an imitation-only column (dev_ig)
+    from sb3_synagent.policies import CentralValuePolicy
+
+    policy = CentralValuePolicy(teacher_space, vec.action_space, lambda _: 0.0, net_arch=[])
+    with th.no_grad():  # mean action = that column, on every dimension
+        policy.action_net.weight.zero_()
+        policy.action_net.weight[:, column] = 1.0
+        policy.action_net.bias.zero_()
+    bank = TeacherBank({"t": FrozenPolicy(policy)}, {"t": list(scene.clip_names)})
+    start, stop = scene.obs_layout()["trajectory"]
+    model = Recorded(
+        "CVAEPolicy", vec, teachers=bank, teacher_std=0.0, kappa=100, eps=10, n_steps=6,
+        batch_size=24, n_epochs=1, seed=0, device="cpu",
+        policy_kwargs={"condition": [start, stop], "latent_dim": 4, "net_arch": [16]},
+    )  # fmt: skip
+    seen_obs = []
+
+    original = model.rollout_action
+
+    def grab(obs, distribution):
+        seen_obs.append(model._raw_observations()["teacher"][:, column].copy())
+        return original(obs, distribution)
+
+    model.rollout_action = grab  # type: ignore[method-assign]
+    model.learn(model.n_steps * model.n_envs)
+    assert len(seen_obs) == model.n_steps
+    for want, (_, extras, executed) in zip(seen_obs, model.seen):
+        np.testing.assert_allclose(extras["label"][:, 0], want, rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(executed, extras["label"], rtol=1e-5, atol=1e-6)  # beta 1
+    assert set(model.rollout_buffer.extras) == {"label", "teacher_acted", "z_noise"}
+    vec.close()

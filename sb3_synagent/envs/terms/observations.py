@@ -201,6 +201,17 @@ def _plan(names: tuple[str, ...]) -> tuple[list[ObsTerm], np.ndarray, tuple[bool
     return terms, np.array([t.code for t in terms], np.int64), used
 
 
+def layout(names: tuple[str, ...], n_bodies: int, n_points: int) -> dict[str, tuple[int, int]]:
+    """Each named term's ``[start, stop)`` columns in :func:`compose`'s output."""
+    terms, _, _ = _plan(tuple(names))
+    out, start = {}, 0
+    for name, term in zip(names, terms):
+        stop = start + term.width(n_bodies, n_points)
+        out[name] = (start, stop)
+        start = stop
+    return out
+
+
 def _present(ctx: ObsContext, name: str) -> bool:
     if name in ("next_body_quat", "next_object_quat"):
         name = name[:-5] + "_mat" if getattr(ctx, name) is None else name
