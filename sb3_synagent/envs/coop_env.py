@@ -120,6 +120,8 @@ class CoopManipulationEnv(ParallelEnv):
         options = options or {}
         name = options.get("clip") or self.clip_names[self._rng.integers(len(self.clip_names))]
         self._load(name)
+        if options.get("path") is not None:  # a commanded object path for this episode
+            self.ref = self.ref.with_object_path(self._object_path(options["path"]))
         ref = self.ref
         last = max(ref.n_steps - 1 - self.config.min_remaining_steps, 0)
         if "start" in options:
@@ -333,6 +335,16 @@ class CoopManipulationEnv(ParallelEnv):
         body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
         return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
 
+    def _object_path(self, path: Any) -> np.ndarray:
+        """``(T, 3)`` targets of ``reset(options={"path": ...})``: an array as given, or a
+        shape / way-point file (:mod:`~sb3_synagent.motion.paths`) after the clip's own
+        object path."""
+        from sb3_synagent.motion.paths import continued_path
+
+        if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
+            return continued_path(self.ref.object_pos, path, self.ref.dt)  # type: ignore[arg-type]
+        return np.asarray(path, np.float64)
+
     def teacher_observation(self) -> np.ndarray | None:
         """``(N, D_t)`` the teacher group's observation of the current state (None without
         ``teacher_obs_terms``)."""
@@ -462,6 +474,7 @@ class CoopManipulationEnv(ParallelEnv):
             self._renderer = None
         self.scene, self.reader, self.ref = self._scenes[key], self._readers[key], self._refs[name]
         self.clip_name = name  #: the current clip (teachers are routed by it)
+        self.object_name = obj  #: its object
         self._surface = self._surfaces[key]
         self._n_bodies = len(self.scene.agents[0].body_ids)
         names = self.scene.agents[0].skeleton.names

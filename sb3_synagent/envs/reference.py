@@ -74,6 +74,27 @@ class Reference:
     def n_steps(self) -> int:
         return int(self.object_pos.shape[0])
 
+    def with_object_path(self, path: np.ndarray, name: str | None = None) -> Reference:
+        """This reference with the object's positions replaced by ``path`` ``(T, 3)`` (a
+        commanded trajectory): every other array cut or held at its last step to ``T`` steps
+        (the agents' parts are what teachers read, never the trajectory student), the
+        object's velocities from the new positions."""
+        path = np.asarray(path, np.float64)
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+            raise ValueError(f"an object path is (T >= 2, 3) positions, got shape {path.shape}")
+        idx = np.minimum(np.arange(len(path)), self.n_steps - 1)
+        fields = {
+            k: v[idx]
+            for k, v in vars(self).items()
+            if isinstance(v, np.ndarray) and len(v) == self.n_steps
+        }
+        still = idx[1:] == idx[:-1]  # held steps: no motion but the path's
+        for k in ("body_linvel", "body_angvel", "joint_vel", "object_angvel"):
+            fields[k][1:][still] = 0.0
+        fields["object_pos"] = path
+        fields["object_linvel"] = np.gradient(path, axis=0) / self.dt
+        return Reference(name or self.clip_name, self.dt, **fields)
+
 
 def resample(x: np.ndarray, src_fps: float, dst_fps: float, kind: str = "linear") -> np.ndarray:
     """Resample along axis 0 from ``src_fps`` to ``dst_fps`` (``linear``, ``quat`` or

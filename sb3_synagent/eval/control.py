@@ -1,0 +1,162 @@
+"""The paper's trajectory-control metrics (Table 1): where the object ends against where it was
+told to go.
+
+Per episode (from frame 0 of a clip, along the clip's own object path or a commanded one,
+:mod:`~sb3_synagent.motion.paths`): the final distance of the object to the path's last point
+on the ground plane (2-D) and in space (3-D), whether it ended within each threshold (the
+table at 0.2, 0.3 and 0.5 m), the steps taken and why the episode ended. Per object (and
+over all): trials, mean final distances and success rates. The table's layout is the paper's:
+a row per object, each method's Dist. and Succ. side by side.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.envs.coop_env import CoopManipulationEnv
+
+Actor = Callable[[CoopManipulationEnv, dict], dict]
+THRESHOLDS = (0.2, 0.3, 0.5)
+
+
+@dataclass
+class ControlEpisode:
+    clip: str
+    object: str
+    trajectory: str  # "clip" (its own object path) or the commanded path's name
+    steps: int
+    planned: int  # steps the path asked for
+    final_dist_2d: float  # metres
+    final_dist_3d: float
+    termination: str
+
+
+def run_control_episode(
+    env: CoopManipulationEnv,
+    actor: Actor,
+    clip: str,
+    path: Any = None,
+    name: str = "clip",
+    frame_hook: Callable[[CoopManipulationEnv], None] | None = None,
+) -> ControlEpisode:
+    """One episode of ``clip`` from frame 0 along ``path`` (None: the clip's own object path;
+    a shape spec, a way-point file or a ``(T, 3)`` array), acted by ``actor`` to its end."""
+    obs, _ = env.reset(options={"clip": clip, "start": 0, "path": path})
+    goal = env.ref.object_pos[-1].copy()
+    planned, steps = env.ref.n_steps - 1, 0
+    while True:
+        obs, _, term, trunc, infos = env.step(actor(env, obs))
+        steps += 1
+        if frame_hook is not None:
+            frame_hook(env)
+        if any(term.values()) or any(trunc.values()):
+            break
+    final = env.reader.read().object_pos
+    info = next(iter(infos.values()))
+    return ControlEpisode(
+        clip,
+        env.object_name,
+        name,
+        steps,
+        planned,
+        float(np.linalg.norm(final[:2] - goal[:2])),
+        float(np.linalg.norm(final - goal)),
+        str(info.get("termination")),
+    )
+
+
+def evaluate_control(
+    env: CoopManipulationEnv,
+    actor: Actor,
+    clips: Iterable[str] | None = None,
+    paths: dict[str, Any] | None = None,
+    progress: bool = False,
+) -> list[ControlEpisode]:
+    """Every clip along its own path, and along each of ``paths`` (name -> spec)."""
+    jobs = [(c, None, "clip") for c in (clips or env.clip_names)]
+    jobs += [(c, spec, name) for name, spec in (paths or {}).items() for c, _, _ in list(jobs)]
+    if progress:
+        from tqdm import tqdm
+
+        jobs = tqdm(jobs, desc=f"control {getattr(actor, 'name', '')}".strip(), unit="ep")
+    return [run_control_episode(env, actor, c, spec, name) for c, spec, name in jobs]
+
+
+def summarize_control(
+    episodes: Sequence[ControlEpisode], group: str, thresholds: Sequence[float] = THRESHOLDS
+) -> dict:
+    """One row: trials, mean final distances, success rates at every threshold."""
+    if not episodes:
+        raise ValueError(f"no episodes to summarise for '{group}'")
+    d2 = np.array([e.final_dist_2d for e in episodes])
+    d3 = np.array([e.final_dist_3d for e in episodes])
+    row: dict[str, Any] = {
+        "group": group,
+        "trials": len(episodes),
+        "dist_2d": float(d2.mean()),
+        "dist_3d": float(d3.mean()),
+    }
+    for t in thresholds:
+        row[f"succ_2d@{t:g}"] = float(np.mean(d2 <= t))
+        row[f"succ_3d@{t:g}"] = float(np.mean(d3 <= t))
+    return row
+
+
+def control_table(
+    episodes: Sequence[ControlEpisode], thresholds: Sequence[float] = THRESHOLDS
+) -> list[dict]:
+    """A row per object, then ``all``."""
+    objects = sorted({e.object for e in episodes})
+    rows = [
+        summarize_control([e for e in episodes if e.object == o], o, thresholds) for o in objects
+    ]
+    return rows + [summarize_control(episodes, "all", thresholds)]
+
+
+def format_control(tables: dict[str, list[dict]], threshold: float = 0.3) -> str:
+    """Markdown in the paper's layout: a row per object, each method's Dist. (2-D, m) and
+    Succ. (2-D, within ``threshold``) side by side."""
+    methods = list(tables)
+    key = f"succ_2d@{threshold:g}"
+    head = "| object | " + " | ".join(f"{m} Dist. | {m} Succ." for m in methods) + " |"
+    lines = [head, "|---|" + "---|---|" * len(methods)]
+    groups = [r["group"] for r in next(iter(tables.values()))]
+    for g in groups:
+        cells = []
+        for m in methods:
+            row = next(r for r in tables[m] if r["group"] == g)
+            cells.append(f"{row['dist_2d']:.2f} | {100 * row[key]:.1f} %")
+        lines.append(f"| {g} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_control(
+    tables: dict[str, list[dict]],
+    episodes: dict[str, list[ControlEpisode]],
+    out: str | Path,
+    threshold: float = 0.3,
+) -> None:
+    """``<out>.csv`` (a row per method and group, every column), ``<out>.json`` (rows and
+    every episode) and ``<out>.md`` (the paper's layout at ``threshold``)."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    columns = list(next(iter(tables.values()))[0])
+    buf = [",".join(["method", *columns])]
+    for method, rows in tables.items():
+        for r in rows:
+            buf.append(",".join([method] + [str(r[c]) for c in columns]))
+    atomic_write_text(out.with_suffix(".csv"), "\n".join(buf) + "\n")
+    atomic_write_json(
+        out.with_suffix(".json"),
+        {
+            "tables": tables,
+            "episodes": {m: [asdict(e) for e in eps] for m, eps in episodes.items()},
+        },
+    )
+    atomic_write_text(out.with_suffix(".md"), format_control(tables, threshold) + "\n")

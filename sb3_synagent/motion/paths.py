@@ -1,0 +1,119 @@
+"""Commanded object paths: where the object must go, as a shape or a file of way-points.
+
+A path is given in the world's ground plane relative to the object's start, in metres:
+
+- ``line:DX,DY``: a straight line by ``(DX, DY)``;
+- ``arc:R,DEG``: an arc of radius ``R`` starting along +x, turning ``DEG`` degrees (positive:
+  to the left, counter-clockwise seen from above);
+- a ``.json`` file (``{"waypoints": [[x, y], ...]}`` or a bare list) or a ``.csv`` file
+  (columns ``x,y``, a header line allowed) of way-points, the first at or near ``(0, 0)``.
+
+:func:`sample_path` walks the polyline at a constant ``speed`` at the control rate, at the
+start's height, and holds the last point for ``hold`` seconds. :func:`continued_path` puts it
+after a clip's own object path (Stage III's new trajectories: lift and carry as the clip does,
+then go where the command says).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+SHAPES = ("line", "arc")
+
+
+def parse_path(spec: str | Path) -> np.ndarray:
+    """``(K, 2)`` way-points (relative, metres) of a shape spec or a way-point file; errors
+    name the spec (or the file) and what is wrong."""
+    text = str(spec)
+    kind, sep, args = text.partition(":")
+    if sep and kind in SHAPES:
+        try:
+            values = [float(v) for v in args.split(",")]
+        except ValueError:
+            raise ValueError(f"path {text!r}: the numbers after '{kind}:' must be floats") from None
+        if len(values) != 2:
+            raise ValueError(f"path {text!r}: '{kind}' takes two numbers, got {len(values)}")
+        if kind == "line":
+            return np.array([[0.0, 0.0], values])
+        radius, degrees = values
+        if radius <= 0:
+            raise ValueError(f"path {text!r}: the arc's radius must be > 0")
+        turn = np.radians(degrees)
+        n = max(2, int(np.ceil(abs(turn) * radius / 0.05)) + 1)  # a point every 5 cm
+        a = np.linspace(0.0, turn, n)
+        side = np.sign(turn) or 1.0
+        return np.stack([radius * np.sin(np.abs(a)), side * radius * (1 - np.cos(a))], 1)
+    path = Path(text)
+    if not path.exists():
+        raise ValueError(
+            f"path {text!r}: neither a shape ({', '.join(s + ':A,B' for s in SHAPES)}) nor an "
+            "existing .json/.csv file of way-points"
+        )
+    return _read_waypoints(path)
+
+
+def _read_waypoints(path: Path) -> np.ndarray:
+    try:
+        if path.suffix.lower() == ".json":
+            data = json.loads(path.read_text())
+            points = data.get("waypoints") if isinstance(data, dict) else data
+            if points is None:
+                raise ValueError("field 'waypoints' missing")
+        elif path.suffix.lower() == ".csv":
+            rows = [r for r in csv.reader(path.read_text().splitlines()) if r]
+            if rows and not _numeric(rows[0]):
+                rows = rows[1:]  # a header
+            points = [[float(v) for v in r[:2]] for r in rows]
+        else:
+            raise ValueError("not a .json or .csv file")
+        out = np.asarray(points, np.float64)
+    except (ValueError, TypeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: not a way-point file ({exc})") from None
+    if out.ndim != 2 or out.shape[1] != 2 or len(out) < 1 or not np.isfinite(out).all():
+        raise ValueError(f"{path}: way-points must be finite [x, y] pairs, got shape {out.shape}")
+    if np.linalg.norm(out[0]) > 1e-6:
+        out = np.concatenate([np.zeros((1, 2)), out])  # from the start
+    return out
+
+
+def _numeric(row: list[str]) -> bool:
+    try:
+        [float(v) for v in row[:2]]
+    except ValueError:
+        return False
+    return True
+
+
+def sample_path(
+    waypoints: np.ndarray,
+    start: np.ndarray,
+    dt: float,
+    speed: float = 0.5,
+    hold: float = 1.0,
+) -> np.ndarray:
+    """``(T, 3)`` per-step targets: ``start`` ``(3,)`` plus the way-points walked at ``speed``
+    m/s every ``dt`` s at ``start``'s height, the last point held ``hold`` s."""
+    if speed <= 0 or dt <= 0 or hold < 0:
+        raise ValueError(f"need speed > 0, dt > 0, hold >= 0; got {speed}, {dt}, {hold}")
+    waypoints = np.asarray(waypoints, np.float64)
+    seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    total = float(arc[-1])
+    moving = int(np.ceil(total / (speed * dt))) + 1 if total > 0 else 1
+    s = np.minimum(np.arange(moving + int(round(hold / dt))) * speed * dt, total)
+    xy = np.stack([np.interp(s, arc, waypoints[:, k]) for k in (0, 1)], 1)
+    return np.column_stack([start[0] + xy[:, 0], start[1] + xy[:, 1], np.full(len(s), start[2])])
+
+
+def continued_path(
+    clip_path: np.ndarray, spec: str | Path, dt: float, speed: float = 0.5, hold: float = 1.0
+) -> np.ndarray:
+    """``(T, 3)``: a clip's own object path ``(T_c, 3)``, then the commanded path ``spec``
+    from its last point."""
+    clip_path = np.asarray(clip_path, np.float64)
+    tail = sample_path(parse_path(spec), clip_path[-1], dt, speed, hold)
+    return np.concatenate([clip_path, tail[1:]])

@@ -1,0 +1,62 @@
+"""Commanded object paths: shapes and way-point files, walked at a speed, after a clip."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sb3_synagent.motion.paths import continued_path, parse_path, sample_path
+
+
+def test_shapes_by_hand():
+    np.testing.assert_allclose(parse_path("line:3,-1"), [[0, 0], [3, -1]])
+    left = parse_path("arc:2,90")
+    np.testing.assert_allclose(left[0], [0, 0], atol=1e-12)
+    np.testing.assert_allclose(left[-1], [2, 2], atol=1e-12)  # a quarter circle to the left
+    np.testing.assert_allclose(np.linalg.norm(left - [0, 2], axis=1), 2.0, rtol=1e-12)
+    np.testing.assert_allclose(parse_path("arc:2,-90")[-1], [2, -2], atol=1e-12)
+    np.testing.assert_allclose(parse_path("arc:1,180")[-1], [0, 2], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("line:3", "two numbers"),
+        ("line:a,b", "floats"),
+        ("arc:-1,90", "radius"),
+        ("circle:2,1", "neither a shape"),
+        ("missing.json", "neither a shape"),
+    ],
+)
+def test_bad_specs_say_what_is_wrong(spec, match):
+    with pytest.raises(ValueError, match=match):
+        parse_path(spec)
+
+
+def test_waypoint_files(tmp_path):
+    (tmp_path / "p.json").write_text('{"waypoints": [[1, 0], [1, 2]]}')
+    np.testing.assert_allclose(parse_path(tmp_path / "p.json"), [[0, 0], [1, 0], [1, 2]])
+    (tmp_path / "p.csv").write_text("x,y\n0,0\n2,0\n")
+    np.testing.assert_allclose(parse_path(tmp_path / "p.csv"), [[0, 0], [2, 0]])
+    (tmp_path / "bad.json").write_text('{"points": [[1, 0]]}')
+    with pytest.raises(ValueError, match="bad.json.*waypoints"):
+        parse_path(tmp_path / "bad.json")
+    (tmp_path / "bad.csv").write_text("1,nan\n")
+    with pytest.raises(ValueError, match="bad.csv"):
+        parse_path(tmp_path / "bad.csv")
+
+
+def test_walked_at_its_speed_and_held():
+    # 1 m at 0.5 m/s every 0.1 s: 20 moves of 5 cm, then 1 s held
+    out = sample_path(np.array([[0, 0], [1, 0]]), np.array([2.0, 3.0, 0.8]), 0.1, 0.5, 1.0)
+    assert out.shape == (21 + 10, 3)
+    np.testing.assert_allclose(np.diff(out[:21, 0]), 0.05, rtol=1e-9)
+    np.testing.assert_allclose(out[20:], [[3.0, 3.0, 0.8]] * 11)
+    np.testing.assert_allclose(out[:, 1:], [[3.0, 0.8]] * len(out))
+
+
+def test_continued_after_the_clip():
+    clip = np.array([[0, 0, 0.1], [0.1, 0, 0.5], [0.2, 0, 0.9]])
+    out = continued_path(clip, "line:0,1", dt=0.5, speed=1.0, hold=0.0)
+    np.testing.assert_allclose(out[:3], clip)
+    np.testing.assert_allclose(out[3:], [[0.2, 0.5, 0.9], [0.2, 1.0, 0.9]])
