@@ -64,6 +64,8 @@ class CoopManipulationEnv(ParallelEnv):
     """
 
     metadata = {"render_modes": ["rgb_array"], "name": "synagent_coop_v0"}
+    ref: Reference  #: the current episode's reference (a commanded path replaces its object's)
+    _n_bodies: int
 
     def __init__(
         self, config: EnvConfig | None = None, render_mode: str | None = None, **kwargs: Any
