@@ -58,7 +58,8 @@ def slot_space(scene: ParallelEnv) -> spaces.Dict:
     """What one slot of ``scene`` observes: ``"obs"`` (own observation + one-hot agent id)
     and ``"state"`` (the scene's global state); with a teacher observation group
     (``teacher_obs_terms``) also ``"teacher"`` (that observation + the one-hot id: what a
-    teacher trained on these slots read as its ``"obs"``)."""
+    teacher trained on these slots read as its ``"obs"``), with ``condition_terms`` also
+    ``"condition"`` (those terms, not normalised by the runs' ``VecNormalize``)."""
     agents = list(scene.possible_agents)
     own, n = scene.observation_space(agents[0]), len(agents)
     low = np.concatenate([np.broadcast_to(own.low, own.shape), np.zeros(n)])
@@ -70,27 +71,37 @@ def slot_space(scene: ParallelEnv) -> spaces.Dict:
     teacher = int(getattr(scene, "teacher_obs_dim", 0))
     if teacher:
         groups["teacher"] = spaces.Box(-np.inf, np.inf, (teacher + n,), np.float32)
+    condition = int(getattr(scene, "condition_dim", 0))
+    if condition:
+        groups["condition"] = spaces.Box(-np.inf, np.inf, (condition,), np.float32)
     return spaces.Dict(groups)
 
 
 def slot_observations(scene: ParallelEnv, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Every slot's observation of ``scene`` stacked (see :func:`slot_arrays`)."""
     own = np.stack([np.asarray(obs[a], np.float32) for a in scene.possible_agents])
-    return slot_arrays(own, scene.state(), _teacher(scene))
+    return slot_arrays(own, scene.state(), *_groups(scene))
 
 
-def _teacher(scene: ParallelEnv) -> np.ndarray | None:
-    get = getattr(scene, "teacher_observation", None)
-    return get() if get is not None else None
+def _groups(scene: ParallelEnv) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The scene's teacher and condition groups (None where it has none)."""
+    out = []
+    for name in ("teacher_observation", "condition_observation"):
+        get = getattr(scene, name, None)
+        out.append(get() if get is not None else None)
+    return out[0], out[1]
 
 
 def slot_arrays(
-    own: np.ndarray, state: np.ndarray, teacher: np.ndarray | None = None
+    own: np.ndarray,
+    state: np.ndarray,
+    teacher: np.ndarray | None = None,
+    condition: np.ndarray | None = None,
 ) -> dict[str, np.ndarray]:
     """The slots of one scene from its agents' observations ``(N, D)`` and its state ``(S,)``:
     ``"obs"`` ``(N, D + N)`` (with the one-hot ids), ``"state"`` ``(N, S)`` (a broadcast view:
     one state for all slots), and ``"teacher"`` ``(N, D_t + N)`` from the teacher group's
-    observations ``(N, D_t)`` where given."""
+    observations ``(N, D_t)`` and ``"condition"`` ``(N, D_c)`` where given."""
     n = len(own)
     state = np.asarray(state, np.float32)
     ids = np.eye(n, dtype=np.float32)
@@ -100,6 +111,8 @@ def slot_arrays(
     }
     if teacher is not None:
         out["teacher"] = np.concatenate([np.asarray(teacher, np.float32), ids], 1)
+    if condition is not None:
+        out["condition"] = np.asarray(condition, np.float32)
     return out
 
 
@@ -221,7 +234,9 @@ class SelfPlayVecEnv(VecEnv):
         ends = [env.conclude(ok) for env, ok in zip(self.scenes, stable)]
         return [
             (
-                slot_arrays(r.obs, env.state(), env.teacher_observation()),
+                slot_arrays(
+                    r.obs, env.state(), env.teacher_observation(), env.condition_observation()
+                ),
                 r.rewards,
                 r.terminated or r.truncated,
                 r.truncated,

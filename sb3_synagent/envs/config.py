@@ -60,6 +60,9 @@ class EnvConfig:
     :param teacher_obs_terms: a second observation group computed on the same state each step,
         the one the teachers were trained on (Stage III: the imitation observation beside the
         trajectory one; ``"imitation"`` = its default terms); None: no such group
+    :param condition_terms: terms moved out of each agent's observation into a separate
+        ``"condition"`` group (Stage III: ``["trajectory"]``, what the cVAE's encoder reads and
+        its decoder does not); None: none
     :param reward_task: the task whose reward is paid (None = ``task``'s); switched during
         training by ``set_reward_task`` (Stage III's reward switch)
     :param contact_force: newtons above which a body touches the object
@@ -92,6 +95,7 @@ class EnvConfig:
     max_episode_steps: PositiveInt | None = None
     obs_terms: tuple[str, ...] | None = None
     teacher_obs_terms: tuple[str, ...] | Literal["imitation"] | None = None
+    condition_terms: tuple[str, ...] | None = None
     reward_task: Task | None = None
     contact_force: NonNegativeFloat = 0.1
     contact_mode: Literal["force_or_near", "force"] = "force_or_near"

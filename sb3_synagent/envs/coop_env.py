@@ -87,9 +87,18 @@ class CoopManipulationEnv(ParallelEnv):
         self._renderer = None
         self._rng = np.random.default_rng()
         self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
-        self.obs_names = c.obs_terms or (
+        names = c.obs_terms or (
             obs_terms.IMITATION_OBS if c.task == "imitation" else obs_terms.TRAJECTORY_OBS
         )
+        self.condition_names = tuple(c.condition_terms or ())
+        stray = [n for n in self.condition_names if n not in names]
+        if stray:
+            raise ValueError(
+                f"condition_terms: '{stray[0]}' is not one of the observation's terms "
+                f"({', '.join(names)})"
+            )
+        self.obs_names = tuple(n for n in names if n not in self.condition_names)
+        self._last_condition: np.ndarray | None = None
         teacher = c.teacher_obs_terms
         self.teacher_obs_names: tuple[str, ...] | None = (
             obs_terms.IMITATION_OBS if teacher == "imitation" else teacher  # type: ignore[assignment]
@@ -102,6 +111,7 @@ class CoopManipulationEnv(ParallelEnv):
         self.teacher_obs_dim = (
             0 if self._last_teacher_obs is None else self._last_teacher_obs.shape[1]
         )
+        self.condition_dim = 0 if self._last_condition is None else self._last_condition.shape[1]
         n_act = 3 * (self._n_bodies - 1)
         self._action_space = self._make_action_space(n_act)
         self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
@@ -352,6 +362,11 @@ class CoopManipulationEnv(ParallelEnv):
         ``teacher_obs_terms``)."""
         return self._last_teacher_obs
 
+    def condition_observation(self) -> np.ndarray | None:
+        """``(N, D_c)`` the ``"condition"`` group (the ``condition_terms``) of the current
+        state (None without them)."""
+        return self._last_condition
+
     def set_reward_task(self, task: str) -> None:
         """Pay ``task``'s reward from the next step on (``"imitation"``: the reference's
         tracking factors, ``"trajectory"``: the object's distance to its path)."""
@@ -360,8 +375,7 @@ class CoopManipulationEnv(ParallelEnv):
         self.reward_task = task  # type: ignore[assignment]
 
     def obs_layout(self) -> dict[str, tuple[int, int]]:
-        """Each observation term's ``[start, stop)`` columns in an agent's observation (the
-        cVAE's ``condition`` is the ``"trajectory"`` term's)."""
+        """Each observation term's ``[start, stop)`` columns in an agent's observation."""
         return obs_terms.layout(self.obs_names, self._n_bodies, self.config.trajectory_horizon)
 
     def state(self) -> np.ndarray:
@@ -569,6 +583,8 @@ class CoopManipulationEnv(ParallelEnv):
         )
         if self.teacher_obs_names is not None:
             self._last_teacher_obs = obs_terms.compose(ctx, self.teacher_obs_names)
+        if self.condition_names:
+            self._last_condition = obs_terms.compose(ctx, self.condition_names)
         return obs_terms.compose(ctx, self.obs_names), ctx
 
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):

@@ -1,12 +1,14 @@
 """``CVAEPolicy``: the trajectory-conditioned actor of Stage III, a conditional VAE.
 
-The actor reads a slot's ``"obs"`` (its own deployable observation, the condition: the next T
-object positions, and the agent id). An **encoder** q(z | obs) gives ``(mu, logvar)`` of a
-latent ``z`` (log-variance clamped to ``logvar_clamp``); a **decoder** maps ``z`` and the
-deployable part of ``obs`` (the condition's columns removed) to the action mean; the action
-noise is SB3's diagonal Gaussian (``log_std``, learned unless ``fixed_std``). The **prior** is
-N(0, I) (``prior="standard"``) or learned, p(z | deployable observation) (``"learned"``: a
-small MLP, PULSE's form). The critic is :class:`~sb3_synagent.policies.CentralValuePolicy`'s.
+The actor reads two observation groups of a slot: ``"obs"`` (its deployable observation:
+agent state, object state, interaction graph, and the agent id) and ``"condition"`` (the
+next T object positions; the env's ``condition_terms``). An **encoder** q(z | obs,
+condition) gives ``(mu, logvar)`` of a latent ``z`` (log-variance clamped to
+``logvar_clamp``); a **decoder** maps ``z`` and ``"obs"`` (never the condition) to the
+action mean; the action noise is SB3's diagonal Gaussian (``log_std``, learned unless
+``fixed_std``). The **prior** is N(0, I) (``prior="standard"``) or learned, p(z | obs)
+(``"learned"``: a small MLP, PULSE's form). The critic is
+:class:`~sb3_synagent.policies.CentralValuePolicy`'s (on ``"obs"``, or with ``"state"``).
 
 Exact PPO ratios: the latent's sampling noise ``eps`` (``z = mu + exp(logvar / 2) * eps``) is a
 per-sample rollout extra (:meth:`noise_shapes`, :meth:`sample_noise`): the rollout stores the
@@ -61,13 +63,10 @@ def ramp(step: float, start: float, end: float, window: tuple[float, float]) -> 
 
 
 class CVAEPolicy(CentralValuePolicy):
-    """:param condition: ``[start, stop)`` columns of ``"obs"`` that hold the condition (the
-        trajectory term; ``CoopManipulationEnv.obs_layout()`` gives them); the decoder and the
-        learned prior read every other column
-    :param latent_dim: size of ``z``
+    """:param latent_dim: size of ``z``
     :param encoder_arch: hidden layers of the encoder (its head outputs ``mu`` and ``logvar``)
     :param net_arch: as SB3's: ``pi`` is the decoder's hidden layers, ``vf`` the critic's
-    :param prior: ``"standard"`` (N(0, I)) or ``"learned"`` (p(z | deployable observation))
+    :param prior: ``"standard"`` (N(0, I)) or ``"learned"`` (p(z | obs))
     :param prior_arch: hidden layers of the learned prior
     :param logvar_clamp: ``(low, high)`` clamp of both log-variances
     :param kl_coef: the KL weight's ``(start, end)``
@@ -80,7 +79,6 @@ class CVAEPolicy(CentralValuePolicy):
         observation_space: spaces.Dict,
         action_space: spaces.Space,
         lr_schedule,
-        condition: tuple[int, int] | list[int] = (0, 0),
         latent_dim: int = 32,
         encoder_arch: list[int] | tuple[int, ...] = (256, 256),
         prior: str = "standard",
@@ -103,13 +101,16 @@ class CVAEPolicy(CentralValuePolicy):
             raise ValueError(f"kl_window must be (t0, t1) with 0 <= t0 < t1, got {kl_window}")
         if min(kl_coef) < 0:
             raise ValueError(f"kl_coef must be >= 0, got {kl_coef}")
-        width = int(np.prod(observation_space["obs"].shape or ()))
-        start, stop = (int(v) for v in condition)
-        if not 0 <= start <= stop <= width:
-            raise ValueError(
-                f"condition {list(condition)} is not a column range of the {width}-wide 'obs'"
+        if (
+            not isinstance(observation_space, spaces.Dict)
+            or "condition" not in observation_space.spaces
+        ):
+            raise KeyError(
+                "CVAEPolicy needs the observation groups 'obs' and 'condition' (the env's "
+                "condition_terms, e.g. ['trajectory'], on the self-play VecEnv)"
             )
-        self.condition = (start, stop)
+        self._obs_width = int(np.prod(observation_space["obs"].shape or ()))
+        self._condition_width = int(np.prod(observation_space["condition"].shape or ()))
         self.latent_dim = int(latent_dim)
         self.encoder_arch = [int(v) for v in encoder_arch]
         self.prior = prior
@@ -118,11 +119,7 @@ class CVAEPolicy(CentralValuePolicy):
         self.kl_coef = (float(kl_coef[0]), float(kl_coef[1]))
         self.kl_window = (t0, t1)
         self.fixed_std = bool(fixed_std)
-        keep = np.r_[0:start, stop:width]
-        self._obs_width = width
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
-        self.deployable: th.Tensor
-        self.register_buffer("deployable", th.as_tensor(keep, dtype=th.long), persistent=False)
         if self.fixed_std:
             self.log_std.requires_grad_(False)
 
@@ -130,14 +127,16 @@ class CVAEPolicy(CentralValuePolicy):
     def _build_mlp_extractor(self) -> None:
         super()._build_mlp_extractor()  # the critic (and a decoder of the wrong width)
         act = self.activation_fn
-        deploy = self._obs_width - (self.condition[1] - self.condition[0])
+        deploy = self._obs_width
         pi = self.net_arch.get("pi", []) if isinstance(self.net_arch, dict) else self.net_arch
         vf_dim = self.vf_features_extractor.features_dim
         self.mlp_extractor = SplitMlpExtractor(  # type: ignore[assignment]
             self.latent_dim + deploy, vf_dim, {"pi": list(pi), "vf": self._vf_arch()}, act
         )
         self.encoder = nn.Sequential(
-            *create_mlp(self._obs_width, 2 * self.latent_dim, self.encoder_arch, act)
+            *create_mlp(
+                self._obs_width + self._condition_width, 2 * self.latent_dim, self.encoder_arch, act
+            )
         )
         self.prior_net = (
             nn.Sequential(*create_mlp(deploy, 2 * self.latent_dim, self.prior_arch, act))
@@ -157,20 +156,21 @@ class CVAEPolicy(CentralValuePolicy):
         """Fresh latent noise for ``n`` samples (torch's generator, as SB3's action noise)."""
         return {NOISE: th.randn(n, self.latent_dim, device=self.device)}
 
-    def actor_features(self, obs: Any) -> th.Tensor:
-        """The actor's input: the flattened, preprocessed ``"obs"``."""
-        return BasePolicy.extract_features(self, obs, self.pi_features_extractor)
+    def actor_features(self, obs: Any) -> tuple[th.Tensor, th.Tensor]:
+        """The actor's inputs: ``"obs"`` (preprocessed, flattened) and ``"condition"``."""
+        own = BasePolicy.extract_features(self, obs, self.pi_features_extractor)
+        return own, th.flatten(obs["condition"].float(), 1)
 
-    def posterior(self, features: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
-        """``(mu, logvar)`` of q(z | obs), the log-variance clamped."""
-        mu, logvar = self.encoder(features).chunk(2, dim=-1)
+    def posterior(self, own: th.Tensor, condition: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """``(mu, logvar)`` of q(z | obs, condition), the log-variance clamped."""
+        mu, logvar = self.encoder(th.cat([own, condition], -1)).chunk(2, dim=-1)
         return mu, logvar.clamp(*self.logvar_clamp)
 
-    def prior_params(self, features: th.Tensor) -> tuple[th.Tensor | None, th.Tensor | None]:
-        """``(mu, logvar)`` of the learned prior, or ``(None, None)`` for N(0, I)."""
+    def prior_params(self, own: th.Tensor) -> tuple[th.Tensor | None, th.Tensor | None]:
+        """``(mu, logvar)`` of the learned prior p(z | obs), or ``(None, None)`` for N(0, I)."""
         if self.prior_net is None:
             return None, None
-        mu, logvar = self.prior_net(features[:, self.deployable]).chunk(2, dim=-1)
+        mu, logvar = self.prior_net(own).chunk(2, dim=-1)
         return mu, logvar.clamp(*self.logvar_clamp)
 
     def kl_weight(self, timesteps: float) -> float:
@@ -179,12 +179,12 @@ class CVAEPolicy(CentralValuePolicy):
 
     # -- acting ----------------------------------------------------------------------------
     def _actor(self, obs: Any, noise: th.Tensor | None):
-        features = self.actor_features(obs)
-        mu, logvar = self.posterior(features)
+        own, condition = self.actor_features(obs)
+        mu, logvar = self.posterior(own, condition)
         z = mu if noise is None else mu + (0.5 * logvar).exp() * noise
-        latent = self.mlp_extractor.forward_actor(th.cat([z, features[:, self.deployable]], -1))
+        latent = self.mlp_extractor.forward_actor(th.cat([z, own], -1))
         dist = self._get_action_dist_from_latent(latent)
-        prior_mu, prior_logvar = self.prior_params(features)
+        prior_mu, prior_logvar = self.prior_params(own)
         return dist, gaussian_kl(mu, logvar, prior_mu, prior_logvar)
 
     def distribution_and_values(
@@ -227,7 +227,6 @@ class CVAEPolicy(CentralValuePolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data.update(
-            condition=list(self.condition),
             latent_dim=self.latent_dim,
             encoder_arch=self.encoder_arch,
             prior=self.prior,

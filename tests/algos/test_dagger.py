@@ -214,7 +214,7 @@ def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_d
 
     config = EnvConfig(
         str(agent_dataset.root), n_agents=2, hands="none", duplicate=True, task="trajectory",
-        teacher_obs_terms="imitation", max_episode_steps=6,
+        teacher_obs_terms="imitation", condition_terms=["trajectory"], max_episode_steps=6,
     )  # fmt: skip
     vec = SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 2, threads=1)
     scene = vec.scenes[0]
@@ -230,11 +230,10 @@ def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_d
         policy.action_net.weight[:, column] = 1.0
         policy.action_net.bias.zero_()
     bank = TeacherBank({"t": FrozenPolicy(policy)}, {"t": list(scene.clip_names)})
-    start, stop = scene.obs_layout()["trajectory"]
     model = Recorded(
         "CVAEPolicy", vec, teachers=bank, teacher_std=0.0, kappa=100, eps=10, n_steps=6,
         batch_size=24, n_epochs=1, seed=0, device="cpu",
-        policy_kwargs={"condition": [start, stop], "latent_dim": 4, "net_arch": [16]},
+        policy_kwargs={"latent_dim": 4, "net_arch": [16]},
     )  # fmt: skip
     seen_obs = []
 

@@ -24,7 +24,12 @@ def _config(root, **kw) -> EnvConfig:
 def envs(agent_dataset):
     """A trajectory env with the teacher group and an imitation env, on the same clip."""
     traj = CoopManipulationEnv(
-        _config(agent_dataset.root, task="trajectory", teacher_obs_terms="imitation")
+        _config(
+            agent_dataset.root,
+            task="trajectory",
+            teacher_obs_terms="imitation",
+            condition_terms=("trajectory",),
+        )
     )
     imit = CoopManipulationEnv(_config(agent_dataset.root))
     clip = traj.clip_names[0]
@@ -37,7 +42,8 @@ def test_the_student_observation_names_no_agent_reference_term(envs):
     traj, _ = envs
     reference_terms = {n for n in obs_terms.OBSERVATION_TERMS if n.startswith(("ref_", "dev_"))}
     assert reference_terms and not reference_terms & set(traj.obs_names)
-    assert "trajectory" in traj.obs_names
+    assert not reference_terms & set(traj.condition_names)
+    assert traj.condition_names == ("trajectory",) and "trajectory" not in traj.obs_names
 
 
 def test_changing_the_reference_motion_keeps_the_student_observation(envs):
@@ -45,6 +51,7 @@ def test_changing_the_reference_motion_keeps_the_student_observation(envs):
     same to the bit, the teacher's is not (so the comparison can fail)."""
     traj, _ = envs
     student, *_ = traj.evaluate()
+    condition = traj.condition_observation().copy()
     teacher = traj.teacher_observation().copy()
     ref = traj.ref
     traj.ref = dataclasses.replace(
@@ -57,6 +64,7 @@ def test_changing_the_reference_motion_keeps_the_student_observation(envs):
     )
     moved, *_ = traj.evaluate()
     np.testing.assert_array_equal(moved, student)
+    np.testing.assert_array_equal(traj.condition_observation(), condition)
     assert not np.allclose(traj.teacher_observation(), teacher)
 
 
@@ -82,17 +90,31 @@ def test_the_reward_task_switches_at_run_time(envs):
         traj.set_reward_task("imitaton")
 
 
-def test_obs_layout_gives_the_trajectory_columns(envs):
+def test_the_condition_group_is_the_trajectory_term_taken_out_of_the_observation(
+    agent_dataset, envs
+):
     traj, _ = envs
-    obs, ctx, _, _ = traj._observe_state(traj.reader.read())
-    start, stop = traj.obs_layout()["trajectory"]
-    assert stop == obs.shape[1] and stop - start == 3 * traj.config.trajectory_horizon
-    np.testing.assert_array_equal(obs[:, start:stop], obs_terms.compose(ctx, ("trajectory",)))
+    whole = CoopManipulationEnv(_config(agent_dataset.root, task="trajectory"))
+    whole.reset(seed=0, options={"clip": traj.clip_name, "start": 3})
+    full, *_ = whole.evaluate()
+    obs, *_ = traj.evaluate()
+    start, stop = whole.obs_layout()["trajectory"]
+    assert stop - start == 3 * traj.config.trajectory_horizon == traj.condition_dim
+    np.testing.assert_array_equal(traj.condition_observation(), full[:, start:stop])
+    np.testing.assert_array_equal(obs, np.delete(full, np.s_[start:stop], axis=1))
+    with pytest.raises(ValueError, match="condition_terms: 'dev_ig'"):
+        CoopManipulationEnv(
+            _config(agent_dataset.root, task="trajectory", condition_terms=("dev_ig",))
+        )
 
 
 def test_selfplay_slots_carry_the_teacher_group_on_both_paths(agent_dataset):
     config = _config(
-        agent_dataset.root, task="trajectory", teacher_obs_terms="imitation", random_start=True
+        agent_dataset.root,
+        task="trajectory",
+        teacher_obs_terms="imitation",
+        condition_terms=("trajectory",),
+        random_start=True,
     )
     make = functools.partial(CoopManipulationEnv, config)
     out = []
@@ -107,7 +129,7 @@ def test_selfplay_slots_carry_the_teacher_group_on_both_paths(agent_dataset):
         assert vec.observation_space["teacher"].shape == seen[0]["teacher"].shape[1:]
         vec.close()
     for a, b in zip(*out):
-        for key in ("obs", "state", "teacher"):
+        for key in ("obs", "state", "teacher", "condition"):
             np.testing.assert_array_equal(a[key], b[key])
     ids = out[0][0]["teacher"][:, -2:]
     np.testing.assert_array_equal(ids, np.tile(np.eye(2), (2, 1)))

@@ -18,7 +18,6 @@ from sb3_synagent.policies.cvae import NOISE, CVAEPolicy, gaussian_kl, ramp
 from sb3_synagent.training.runs import read_weights
 
 KW = {
-    "condition": [2, 5],
     "latent_dim": 3,
     "encoder_arch": [16],
     "net_arch": {"pi": [16], "vf": [16]},
@@ -28,12 +27,13 @@ KW = {
 
 
 class Slots(gym.Env):
-    """A self-play-like Dict observation: ``"obs"`` (6: 2 own, 3 condition, 1 id), ``"state"``."""
+    """Self-play-like Dict observations: ``"obs"`` (3), ``"condition"`` (3), ``"state"``."""
 
     observation_space = gym.spaces.Dict(
         {
-            "obs": gym.spaces.Box(-10, 10, (6,), np.float32),
+            "obs": gym.spaces.Box(-10, 10, (3,), np.float32),
             "state": gym.spaces.Box(-10, 10, (4,), np.float32),
+            "condition": gym.spaces.Box(-10, 10, (3,), np.float32),
         }
     )
     action_space = gym.spaces.Box(-1, 1, (2,), np.float32)
@@ -45,7 +45,7 @@ class Slots(gym.Env):
 
     def _obs(self):
         x = self.np_random.normal(size=6).astype(np.float32)
-        return {"obs": x, "state": np.tile(x[:2], 2)}
+        return {"obs": x[:3], "state": np.tile(x[:2], 2), "condition": x[3:]}
 
     def step(self, action):
         self.t += 1
@@ -84,14 +84,16 @@ def test_kl_weight_ramps_between_its_ends_over_its_window():
 
 def test_the_decoder_never_reads_the_condition_and_the_encoder_does():
     policy = _model().policy
-    obs = {"obs": th.randn(5, 6), "state": th.randn(5, 4)}
-    changed = {"obs": obs["obs"].clone(), "state": obs["state"]}
-    changed["obs"][:, 2:5] += 1.0  # only the condition
+    obs = {"obs": th.randn(5, 3), "state": th.randn(5, 4), "condition": th.randn(5, 3)}
+    changed = {**obs, "condition": obs["condition"] + 1.0}
     with th.no_grad():
-        features, moved = policy.actor_features(obs), policy.actor_features(changed)
-        assert not th.allclose(policy.posterior(features)[0], policy.posterior(moved)[0])
-        assert th.equal(features[:, policy.deployable], moved[:, policy.deployable])
-    assert policy.deployable.tolist() == [0, 1, 5]
+        assert not th.allclose(
+            policy.posterior(*policy.actor_features(obs))[0],
+            policy.posterior(*policy.actor_features(changed))[0],
+        )
+    # the decoder's input: z (3) and "obs" (3), nothing else
+    assert policy.mlp_extractor.policy_net[0].in_features == 3 + 3
+    assert policy.encoder[0].in_features == 3 + 3
 
 
 class RecordedRatios(MAPPO):
@@ -164,11 +166,17 @@ def test_save_and_load_give_the_same_deterministic_action(tmp_path):
 
 
 def test_bad_settings_are_refused_naming_them():
-    with pytest.raises(ValueError, match="condition"):
-        _model(condition=[4, 9])
     with pytest.raises(ValueError, match="prior"):
         _model(prior="vamp")
     with pytest.raises(ValueError, match="logvar_clamp"):
         _model(logvar_clamp=[2, -5])
     with pytest.raises(ValueError, match="kl_window"):
         _model(kl_window=[10, 5])
+
+
+def test_a_space_without_the_condition_group_is_refused():
+    policy_space = gym.spaces.Dict(
+        {"obs": gym.spaces.Box(-1, 1, (3,)), "state": gym.spaces.Box(-1, 1, (4,))}
+    )
+    with pytest.raises(KeyError, match="condition_terms"):
+        CVAEPolicy(policy_space, Slots.action_space, lambda _: 0.0)
