@@ -383,7 +383,13 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 pg = self.policy_loss(batch, advantages, out, logs)
                 vl = self.value_loss(batch, values, logs)
                 aux = self.auxiliary_losses(batch, out, logs)
-                loss = w_policy * (pg + self.ent_coef * ent) + w_value * self.vf_coef * vl
+                # a term of weight 0 is left out, not multiplied: 0 * inf (a surrogate on
+                # samples far off the policy) would make the loss NaN
+                loss = th.zeros((), device=values.device)
+                if w_policy:
+                    loss = loss + w_policy * (pg + self.ent_coef * ent)
+                if w_value:
+                    loss = loss + w_value * self.vf_coef * vl
                 for term in aux.values():
                     loss = loss + term
                 for name, term in terms.items():  # the policy's own (the cVAE's KL)
@@ -406,6 +412,8 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 if self.target_kl is not None and kls[-1] > 1.5 * self.target_kl:
                     continue_training = False
                     break
+                if not loss.requires_grad:  # every weight 0 this update: nothing to learn
+                    continue
                 self.policy.optimizer.zero_grad()
                 loss.backward()
                 th.nn.utils.clip_grad_norm_(self.policy.parameters(), self.max_grad_norm)

@@ -59,6 +59,9 @@ class DenormalizedValue(nn.Module):
         self.count.copy_(total)
 
 
+MAX_LOG_RATIO = 20.0
+
+
 class MAPPO(HookedOnPolicy):
     """:param clip_range: PPO's ratio clip (float or schedule); ``clip_range_vf``: optional
     clip of the value change."""
@@ -122,7 +125,9 @@ class MAPPO(HookedOnPolicy):
         out: dict[str, Any],
         logs: dict[str, list],
     ) -> th.Tensor:
-        ratio = th.exp(out["log_prob"] - batch.old_log_prob)
+        # log-ratios capped at +20 (a ratio of 5e8, clipped anyway): a teacher-executed sample
+        # far in the student's tail has a log-prob of -1e4, and exp of its change overflows
+        ratio = th.exp(th.clamp(out["log_prob"] - batch.old_log_prob, max=MAX_LOG_RATIO))
         clipped = th.clamp(ratio, 1 - self._clip, 1 + self._clip)
         logs.setdefault("clip_fraction", []).append(
             float(((ratio - 1).abs() > self._clip).float().mean())

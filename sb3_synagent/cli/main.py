@@ -9,7 +9,17 @@ import traceback
 from collections.abc import Sequence
 
 from sb3_synagent import __version__
-from sb3_synagent.cli import data, evaluate, play, retarget, smoothnet, stage1, stage2, train
+from sb3_synagent.cli import (
+    data,
+    evaluate,
+    play,
+    retarget,
+    smoothnet,
+    stage1,
+    stage2,
+    stage3,
+    train,
+)
 
 
 class UserError(Exception):
@@ -30,6 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.register(sub)
     stage1.register(sub)
     stage2.register(sub)
+    stage3.register(sub)
     evaluate.register(sub)
     return parser
 

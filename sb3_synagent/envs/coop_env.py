@@ -133,7 +133,10 @@ class CoopManipulationEnv(ParallelEnv):
         name = options.get("clip") or self.clip_names[self._rng.integers(len(self.clip_names))]
         self._load(name)
         if options.get("path") is not None:  # a commanded object path for this episode
-            self.ref = self.ref.with_object_path(self._object_path(options["path"]))
+            path = self._object_path(
+                options["path"], options.get("path_speed", 0.5), options.get("path_hold", 1.0)
+            )
+            self.ref = self.ref.with_object_path(path)
         ref = self.ref
         last = max(ref.n_steps - 1 - self.config.min_remaining_steps, 0)
         if "start" in options:
@@ -347,14 +350,14 @@ class CoopManipulationEnv(ParallelEnv):
         body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
         return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
 
-    def _object_path(self, path: Any) -> np.ndarray:
-        """``(T, 3)`` targets of ``reset(options={"path": ...})``: an array as given, or a
-        shape / way-point file (:mod:`~sb3_synagent.motion.paths`) after the clip's own
-        object path."""
+    def _object_path(self, path: Any, speed: float, hold: float) -> np.ndarray:
+        """``(T, 3)`` targets of ``reset(options={"path": ..., "path_speed": m/s,
+        "path_hold": s})``: an array as given, or a shape / way-point file
+        (:mod:`~sb3_synagent.motion.paths`) walked after the clip's own object path."""
         from sb3_synagent.motion.paths import continued_path
 
         if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
-            return continued_path(self.ref.object_pos, path, self.ref.dt)  # type: ignore[arg-type]
+            return continued_path(self.ref.object_pos, path, self.ref.dt, speed, hold)  # type: ignore[arg-type]
         return np.asarray(path, np.float64)
 
     def teacher_observation(self) -> np.ndarray | None:

@@ -44,10 +44,14 @@ def run_control_episode(
     path: Any = None,
     name: str = "clip",
     frame_hook: Callable[[CoopManipulationEnv], None] | None = None,
+    speed: float = 0.5,
+    hold: float = 1.0,
 ) -> ControlEpisode:
     """One episode of ``clip`` from frame 0 along ``path`` (None: the clip's own object path;
-    a shape spec, a way-point file or a ``(T, 3)`` array), acted by ``actor`` to its end."""
-    obs, _ = env.reset(options={"clip": clip, "start": 0, "path": path})
+    a shape spec or a way-point file walked at ``speed`` m/s after it, its end held ``hold``
+    s; or a ``(T, 3)`` array), acted by ``actor`` to its end."""
+    options = {"clip": clip, "start": 0, "path": path, "path_speed": speed, "path_hold": hold}
+    obs, _ = env.reset(options=options)
     goal = env.ref.object_pos[-1].copy()
     planned, steps = env.ref.n_steps - 1, 0
     while True:
@@ -76,6 +80,8 @@ def evaluate_control(
     actor: Actor,
     clips: Iterable[str] | None = None,
     paths: dict[str, Any] | None = None,
+    speed: float = 0.5,
+    hold: float = 1.0,
     progress: bool = False,
 ) -> list[ControlEpisode]:
     """Every clip along its own path, and along each of ``paths`` (name -> spec)."""
@@ -85,7 +91,10 @@ def evaluate_control(
         from tqdm import tqdm
 
         jobs = tqdm(jobs, desc=f"control {getattr(actor, 'name', '')}".strip(), unit="ep")
-    return [run_control_episode(env, actor, c, spec, name) for c, spec, name in jobs]
+    return [
+        run_control_episode(env, actor, c, spec, name, speed=speed, hold=hold)
+        for c, spec, name in jobs
+    ]
 
 
 def summarize_control(
@@ -136,6 +145,34 @@ def format_control(tables: dict[str, list[dict]], threshold: float = 0.3) -> str
     return "\n".join(lines)
 
 
+def format_splits(episodes: dict[str, list[ControlEpisode]], threshold: float = 0.3) -> str:
+    """Markdown: a row per method, its Dist. / Succ. (2-D) on the clips' own paths, on the
+    commanded ones and on all."""
+    key = f"succ_2d@{threshold:g}"
+    lines = [
+        "| method | training paths Dist. | Succ. | new paths Dist. | Succ. | all Dist. | Succ. "
+        "| trials (training / new) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for method, eps in episodes.items():
+        parts = [
+            [e for e in eps if e.trajectory == "clip"],
+            [e for e in eps if e.trajectory != "clip"],
+            list(eps),
+        ]
+        cells = []
+        for part in parts:
+            if part:
+                row = summarize_control(part, "")
+                cells.append(f"{row['dist_2d']:.2f} | {100 * row[key]:.1f} %")
+            else:
+                cells.append("- | -")
+        lines.append(
+            f"| {method} | " + " | ".join(cells) + f" | {len(parts[0])} / {len(parts[1])} |"
+        )
+    return "\n".join(lines)
+
+
 def write_control(
     tables: dict[str, list[dict]],
     episodes: dict[str, list[ControlEpisode]],
@@ -143,7 +180,8 @@ def write_control(
     threshold: float = 0.3,
 ) -> None:
     """``<out>.csv`` (a row per method and group, every column), ``<out>.json`` (rows and
-    every episode) and ``<out>.md`` (the paper's layout at ``threshold``)."""
+    every episode) and ``<out>.md`` (the paper's layout at ``threshold``, then each method on
+    the training paths and on the new ones)."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     columns = list(next(iter(tables.values()))[0])
@@ -159,4 +197,12 @@ def write_control(
             "episodes": {m: [asdict(e) for e in eps] for m, eps in episodes.items()},
         },
     )
-    atomic_write_text(out.with_suffix(".md"), format_control(tables, threshold) + "\n")
+    text = (
+        f"Final object distance to the path's end (2-D, m) and success within {threshold:g} m,"
+        " per object over every path:\n\n"
+        + format_control(tables, threshold)
+        + "\n\nOn the clips' own object paths (training) and on the commanded ones (new):\n\n"
+        + format_splits(episodes, threshold)
+        + "\n"
+    )
+    atomic_write_text(out.with_suffix(".md"), text)

@@ -67,8 +67,9 @@ class SplitMlpExtractor(nn.Module):
 
 
 class CentralValuePolicy(ActorCriticPolicy):
-    """Actor on ``"obs"``; critic on ``"obs"`` (``critic_obs="local"``) or ``"obs"`` +
-    ``"state"`` (``"global"``). Other arguments as SB3's ``MultiInputPolicy``."""
+    """Actor on ``actor_keys`` (default ``"obs"``; Stage III's plain-MLP student also reads
+    ``"condition"``); critic on ``"obs"`` (``critic_obs="local"``) or ``"obs"`` + ``"state"``
+    (``"global"``). Other arguments as SB3's ``MultiInputPolicy``."""
 
     def __init__(
         self,
@@ -76,6 +77,7 @@ class CentralValuePolicy(ActorCriticPolicy):
         action_space: spaces.Space,
         lr_schedule,
         critic_obs: str = "local",
+        actor_keys: tuple[str, ...] | list[str] = ("obs",),
         **kwargs: Any,
     ):
         if critic_obs not in CRITIC_OBS:
@@ -85,10 +87,13 @@ class CentralValuePolicy(ActorCriticPolicy):
                 "CentralValuePolicy needs Dict observations {'obs', 'state'} "
                 "(wrap the scenes in SelfPlayVecEnv)"
             )
+        if "state" in actor_keys:
+            raise ValueError("actor_keys must not hold 'state': the actor acts on one agent")
         self.critic_obs = critic_obs
+        self.actor_keys = tuple(actor_keys)
         kwargs["share_features_extractor"] = False
         kwargs["features_extractor_class"] = KeysExtractor
-        kwargs["features_extractor_kwargs"] = {"keys": ("obs",)}
+        kwargs["features_extractor_kwargs"] = {"keys": self.actor_keys}
         super().__init__(observation_space, action_space, lr_schedule, **kwargs)
 
     def _build_mlp_extractor(self) -> None:
@@ -106,6 +111,8 @@ class CentralValuePolicy(ActorCriticPolicy):
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()
         data["critic_obs"] = self.critic_obs
+        if self.actor_keys != ("obs",):
+            data["actor_keys"] = list(self.actor_keys)
         for key in (
             "features_extractor_class",
             "features_extractor_kwargs",

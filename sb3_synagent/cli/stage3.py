@@ -1,0 +1,80 @@
+"""``synagent stage3``: the trajectory-conditioned cVAE student distilled from the imitation
+teachers, its ablations and the control table."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from sb3_synagent.cli.options import (
+    add_torch_threads,
+    apply_torch_threads,
+    interrupted,
+    positive_int,
+)
+
+
+def register(sub) -> None:
+    p = sub.add_parser(
+        "stage3",
+        help="Stage III: distil Stage I/II teachers into the trajectory-conditioned cVAE "
+        "(DAgger + PPO, reward switch), with its ablations and the control table",
+    )
+    p.add_argument(
+        "--teachers",
+        required=True,
+        nargs="+",
+        type=Path,
+        help="Stage I folders (a teacher per group) or run folders (Stage II pi^m runs)",
+    )
+    p.add_argument(
+        "--dataset",
+        required=True,
+        type=Path,
+        help="the dataset holding every teacher's clips (trained along their object paths)",
+    )
+    p.add_argument(
+        "--config",
+        required=True,
+        type=Path,
+        help="zoo_configs/stage3_<size>.yml (an entry for SynAgent/PairTrajectory-v0 + 'stage3:')",
+    )
+    p.add_argument(
+        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--steps",
+        type=positive_int,
+        default=None,
+        help="agent steps of every run (default: the file's n_timesteps)",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start again in an --out made with other settings (removes only the "
+        "folder's own Stage III files)",
+    )
+    add_torch_threads(p)
+    p.set_defaults(func=cmd_stage3)
+
+
+def cmd_stage3(args: argparse.Namespace) -> int:
+    from sb3_synagent.pipeline.stage3 import run_stage3
+
+    apply_torch_threads(args)
+    try:
+        out = run_stage3(
+            args.teachers,
+            args.dataset,
+            args.config,
+            args.out,
+            args.seed,
+            steps=args.steps,
+            overwrite=args.overwrite,
+        )
+    except KeyboardInterrupt as exc:
+        raise interrupted(exc, "stage3") from None
+    print((out / "control.md").read_text(), end="")
+    print(f"Stage III results in {out} (control.*, stage3.json, a folder per run)")
+    return 0

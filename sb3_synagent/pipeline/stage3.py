@@ -1,0 +1,320 @@
+"""Stage III: the trajectory-conditioned student distilled from the imitation teachers.
+
+``student/``: DAgger-PPO (:class:`~sb3_synagent.algos.dagger.DAggerPPO`) on
+``SynAgent/PairTrajectory-v0``, the student a :class:`~sb3_synagent.policies.cvae.CVAEPolicy`
+that sees the trajectory observation (agent and object state, interaction graph, and the next
+T object positions as its ``"condition"``), never an agent reference; each slot's teacher (the
+Stage I and II runs given, routed by clip) reads the imitation observation of the same state
+(the env's ``"teacher"`` group); the imitation reward for rounds l < L, then the
+object-trajectory reward (:class:`~sb3_synagent.callbacks.reward_switch.RewardSwitch`).
+The ablations are runs beside it with the same step budget, each from its own resolved entry
+(``configs/<run>.yml``, written here, saved with the run): ``no_switch`` (the imitation reward
+throughout), ``no_dagger`` (MAPPO on the trajectory reward from scratch, no teachers),
+``mlp_student`` (a plain MLP actor on obs + condition instead of the cVAE), ``learned_prior``
+(the cVAE with a learned prior).
+
+Then ``control.{csv,json,md}``: with teachers off and z at its posterior mean, every clip along
+its own object path and along each commanded path of the settings (new trajectories), for
+every run, the zero-action policy and the untrained student (:mod:`~sb3_synagent.eval.
+control`). Resumable and fingerprinted like the other stages.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from gymnasium import spaces
+
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text, file_sha256
+from sb3_synagent.common.provenance import provenance
+from sb3_synagent.common.schema import NonNegativeInt, PositiveFloat, build_dataclass
+from sb3_synagent.envs import make_scene
+from sb3_synagent.envs.config import ActionConvention
+from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.eval.imitation import eval_kwargs
+from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
+from sb3_synagent.training.runs import RunInfo
+from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+from sb3_synagent.training.zoo import read_zoo_file
+from sb3_synagent.wrappers.selfplay import slot_space
+
+TRAJ = "SynAgent/PairTrajectory-v0"
+Ablation = Literal["no_switch", "no_dagger", "mlp_student", "learned_prior"]
+ABLATIONS: tuple[Ablation, ...] = ("no_switch", "no_dagger", "mlp_student", "learned_prior")
+LABELS = {
+    "student": "SynAgent (cVAE, DAgger, reward switch)",
+    "no_switch": "without the reward switch",
+    "no_dagger": "without DAgger (PPO from scratch)",
+    "mlp_student": "MLP student instead of the cVAE",
+    "learned_prior": "cVAE with a learned prior",
+    "zero": "zero action",
+    "untrained": "untrained student",
+}
+CVAE_KEYS = (
+    "latent_dim",
+    "encoder_arch",
+    "prior",
+    "prior_arch",
+    "logvar_clamp",
+    "kl_coef",
+    "kl_window",
+    "fixed_std",
+)
+DEFAULT_PATHS = {
+    "line_forward_1m": "line:1,0",
+    "line_back_1m": "line:-1,0",
+    "line_left_1m": "line:0,1",
+    "line_right_1m": "line:0,-1",
+    "arc_left_60": "arc:1,60",
+    "arc_right_60": "arc:1,-60",
+}
+
+
+def dagger_keys() -> tuple[str, ...]:
+    """DAgger-PPO's own hyperparameters (what MAPPO does not take)."""
+    from sb3_synagent.algos import DAggerPPO
+
+    names = inspect.signature(DAggerPPO.__init__).parameters
+    return tuple(n for n in names if n not in ("self", "policy", "env", "kwargs", "teachers"))
+
+
+@dataclass(frozen=True)
+class Stage3Settings:
+    """The ``stage3:`` section of a Stage III file.
+
+    :param switch_round: L: rounds l < L pay the imitation reward, later ones the trajectory
+        reward
+    :param ablations: the ablation runs beside the student (same step budget)
+    :param paths: the commanded paths of the control table (name -> shape or way-point file,
+        :mod:`~sb3_synagent.motion.paths`), each run after every training clip's own path
+    :param speed: m/s along a commanded path; ``hold``: seconds its end is held
+    :param threshold: metres of the Markdown table's success (the CSV has 0.2, 0.3 and 0.5)
+    """
+
+    switch_round: NonNegativeInt = 20
+    ablations: tuple[Ablation, ...] = ABLATIONS
+    paths: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_PATHS))
+    speed: PositiveFloat = 0.5
+    hold: float = 1.0
+    threshold: PositiveFloat = 0.3
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> Stage3Settings:
+        data = read_zoo_file(path)
+        if TRAJ not in data:
+            raise KeyError(f"{path}: no entry '{TRAJ}': the student is trained on it")
+        return build_dataclass(cls, data.get("stage3") or {}, str(path), "stage3.")
+
+
+def variant_entries(raw: dict[str, Any]) -> dict[str, tuple[str, dict[str, Any]]]:
+    """Each run's algorithm and resolved entry from the file's entry ``raw`` (the student's)."""
+    env = dict(raw.get("env_kwargs") or {})
+    pk = dict(raw.get("policy_kwargs") or {})
+    student = {**raw, "env_kwargs": {**env, "reward_task": "imitation"}}
+    no_dagger = {k: v for k, v in raw.items() if k not in dagger_keys()}
+    no_dagger["env_kwargs"] = {**env, "reward_task": "trajectory"}
+    mlp_kwargs = {k: v for k, v in pk.items() if k not in CVAE_KEYS}
+    return {
+        "student": ("dagger", student),
+        "no_switch": ("dagger", student),
+        "no_dagger": ("mappo", no_dagger),
+        "mlp_student": (
+            "dagger",
+            {
+                **student,
+                "policy": "CentralValuePolicy",
+                "policy_kwargs": {**mlp_kwargs, "actor_keys": ["obs", "condition"]},
+            },
+        ),
+        "learned_prior": ("dagger", {**student, "policy_kwargs": {**pk, "prior": "learned"}}),
+    }
+
+
+def _check_groups(config, source: str) -> None:
+    """The student's scene must hand out the condition and the teachers' group."""
+    if not config.condition_terms:
+        raise ValueError(
+            f"{source}: env_kwargs.condition_terms is not set; Stage III's student reads the "
+            "trajectory as its condition: condition_terms: [trajectory]"
+        )
+    if config.teacher_obs_terms is None:
+        raise ValueError(
+            f"{source}: env_kwargs.teacher_obs_terms is not set; the teachers read the "
+            "imitation observation they were trained on: teacher_obs_terms: imitation"
+        )
+    if config.action_mode != "absolute":
+        raise ValueError(
+            f"{source}: env_kwargs.action_mode is {config.action_mode!r}; a residual action "
+            "adds to the reference motion the student must not see: use absolute"
+        )
+
+
+def teacher_slot_space(slot: spaces.Dict, n_agents: int) -> spaces.Dict:
+    """The slots as the teachers were trained on them: ``"obs"`` = the teacher group, a
+    ``"state"`` of their width (their critics are never run)."""
+    own = slot["teacher"].shape[0] - n_agents  # type: ignore[index]
+    return spaces.Dict(
+        {
+            "obs": slot["teacher"],
+            "state": spaces.Box(-np.inf, np.inf, (n_agents * own,), np.float32),
+        }
+    )
+
+
+def run_stage3(
+    teachers: list[str | Path],
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    progress: bool = True,
+    steps: int | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Train the student and its ablations from the ``teachers`` (Stage I folders or run
+    folders, Stage II runs included) on ``dataset`` (holding every teacher's clips), then the
+    control table; returns ``out`` (``stage3.json``, ``control.{csv,json,md}``)."""
+    from sb3_synagent.algos import DAggerPPO
+    from sb3_synagent.callbacks.dagger import DAggerSchedule
+    from sb3_synagent.callbacks.reward_switch import RewardSwitch
+    from sb3_synagent.common.folders import claim_folder
+    from sb3_synagent.training.zoo import check_entry
+
+    conf, out = Path(conf), Path(out)
+    dataset = Path(dataset).expanduser().resolve()
+    settings = Stage3Settings.from_file(conf)
+    raw = read_zoo_file(conf)[TRAJ] or {}
+    entry = check_entry(raw, TRAJ, DAggerPPO, str(conf))
+    runs = teacher_runs(teachers)
+    clips = sorted({c for t in runs for c in t.clips})
+    env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
+    config = scene_config(TRAJ, **env_kwargs)
+    _check_groups(config, str(conf))
+    variants = variant_entries(raw)
+    names = ["student", *settings.ablations]
+    record: dict[str, Any] = {
+        "dataset": str(dataset),
+        "dataset_content": dataset_fingerprint(dataset),
+        "entry": raw,
+        "stage3": asdict(settings),
+        "seed": seed,
+        "steps": steps,
+        "teachers": [
+            {
+                "name": t.name,
+                "run": str(t.run.resolve()),
+                "clips": list(t.clips),
+                "weights_sha256": file_sha256(RunInfo.read(t.run).model_path()),
+            }
+            for t in runs
+        ],
+    }
+    owned = [*names, "configs", "stage3.json", "control.csv", "control.json", "control.md"]
+    claim_folder(
+        out, "stage3", record, owned, overwrite, hint=" (the same 'synagent stage3' command)"
+    )
+    scene = make_scene(TRAJ, **env_kwargs)
+    bank = teacher_bank(
+        runs,
+        teacher_slot_space(slot_space(scene), config.n_agents),
+        scene.action_space(scene.possible_agents[0]),
+        config.n_agents,
+        ActionConvention.of(config),
+    )
+    scene.close()
+    trained: dict[str, Path] = {}
+    for name in names:
+        algo, variant = variants[name]
+        path = out / "configs" / f"{name}.yml"
+        atomic_write_text(path, yaml.safe_dump({TRAJ: variant}, sort_keys=False))
+        callbacks: list[Any] = []
+        model_kwargs: dict[str, Any] = {}
+        if algo == "dagger":
+            callbacks.append(DAggerSchedule())
+            model_kwargs["teachers"] = bank
+        if name != "no_switch" and algo == "dagger":
+            callbacks.append(RewardSwitch(settings.switch_round))
+        trained[name] = train_or_resume(
+            out / name,
+            algo=algo,
+            env_id=TRAJ,
+            conf=path,
+            seed=seed,
+            env_overrides={"dataset": str(dataset), "clips": clips},
+            progress=progress,
+            n_timesteps=steps,
+            model_kwargs=model_kwargs,
+            callbacks=callbacks,
+        )
+    rows = control_tables(trained, env_kwargs, settings, out / "control", seed)
+    summary = {
+        **record,
+        "runs": {k: str(v) for k, v in trained.items()},
+        "control": rows,
+        **provenance(seed=seed),
+    }
+    atomic_write_json(out / "stage3.json", summary)
+    return out
+
+
+def control_tables(
+    runs: dict[str, Path],
+    env_kwargs: dict[str, Any],
+    settings: Stage3Settings,
+    out: Path,
+    seed: int = 0,
+) -> dict[str, list[dict]]:
+    """Every run, the zero-action policy and the untrained student along the clips' own and
+    the commanded paths; written as ``out.{csv,json,md}``."""
+    from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.training.runs import actor_from_run
+
+    env = make_scene(TRAJ, **eval_kwargs(env_kwargs))
+    actors: dict[str, Any] = {
+        LABELS.get(k, k): actor_from_run(run, env, LABELS.get(k, k)) for k, run in runs.items()
+    }
+    actors[LABELS["zero"]] = ZeroAction()
+    if "student" in runs:
+        actors[LABELS["untrained"]] = untrained_actor(runs["student"], env, seed)
+    episodes = {
+        m: evaluate_control(env, a, None, settings.paths, settings.speed, settings.hold)
+        for m, a in actors.items()
+    }
+    env.close()
+    tables = {m: control_table(e) for m, e in episodes.items()}
+    write_control(tables, episodes, out, settings.threshold)
+    return tables
+
+
+class ZeroAction:
+    """Every action 0 (absolute mode: the hinge ranges' centres, or ``absolute_scale``'s)."""
+
+    name = LABELS["zero"]
+
+    def __call__(self, env, obs):
+        shape = env.action_space(env.possible_agents[0]).shape
+        return {a: np.zeros(shape, np.float32) for a in env.possible_agents}
+
+
+def untrained_actor(run: Path, env, seed: int):
+    """The run's policy as built before training (its seed's initial weights)."""
+    import torch as th
+
+    from sb3_synagent.eval.actors import PolicyActor
+    from sb3_synagent.training.run import ALGOS
+    from sb3_synagent.training.zoo import policy_kwargs
+    from sb3_synagent.wrappers.selfplay import slot_space as space_of
+
+    info = RunInfo.read(run)
+    algo: Any = ALGOS[info.algo]
+    cls = algo.policy_aliases[info.entry.get("policy", "MlpPolicy")]
+    kwargs = policy_kwargs(cls, info.entry.get("policy_kwargs"), str(run), "policy_kwargs")
+    th.manual_seed(seed)
+    agent = env.possible_agents[0]
+    policy = cls(space_of(env), env.action_space(agent), lambda _: 0.0, **kwargs)
+    return PolicyActor(policy, None, LABELS["untrained"])
