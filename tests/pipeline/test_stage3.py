@@ -1,0 +1,137 @@
+"""Stage III end to end on a few steps: a pair-scene teacher, the cVAE student with DAgger and
+the reward switch, the ablations, the control table, a rerun and a refused rerun."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from sb3_synagent.common.folders import FolderSettingsError
+from sb3_synagent.pipeline.adaptation import PAIR
+from sb3_synagent.pipeline.stage3 import LABELS, TRAJ, run_stage3, variant_entries
+from sb3_synagent.training.run import train
+
+NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
+
+
+@pytest.fixture(scope="module")
+def pair_teacher(agent_dataset, tmp_path_factory):
+    """A residual pair-scene run on the dataset's two-person clip."""
+    tmp = tmp_path_factory.mktemp("pair_teacher")
+    entry = {
+        "n_timesteps": 128,
+        "n_steps": 64,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "n_envs": 1,
+        "normalize": True,
+        "policy": "CentralValuePolicy",
+        "policy_kwargs": NET,
+        "env_kwargs": {"action_mode": "residual", "max_episode_steps": 40},
+    }
+    conf = tmp / "teacher.yml"
+    conf.write_text(yaml.safe_dump({PAIR: entry}))
+    clips = [e.name for e in agent_dataset.clips if e.n_agents == 2]
+    env = {"dataset": str(agent_dataset.root), "clips": clips}
+    return train("mappo", PAIR, conf, env_overrides=env, run_dir=tmp / "pi_m", progress=False)
+
+
+def _conf(tmp_path, **stage3):
+    entry = {
+        "n_timesteps": 256,  # 2 rounds of 2 scenes x 2 agents x 32 steps
+        "n_steps": 32,
+        "batch_size": 64,
+        "n_epochs": 1,
+        "n_envs": 2,
+        "normalize": True,
+        "policy": "CVAEPolicy",
+        "policy_kwargs": {**NET, "latent_dim": 4, "encoder_arch": [16]},
+        "env_kwargs": {
+            "action_mode": "absolute",
+            "absolute_scale": 0.25,
+            "max_episode_steps": 40,
+            "teacher_obs_terms": "imitation",
+            "condition_terms": ["trajectory"],
+        },
+        "schedule": "prose",
+        "kappa": 0,
+        "eps": 2,
+    }
+    settings = {"switch_round": 1, "paths": {"line": "line:0.5,0"}, **stage3}
+    path = tmp_path / "stage3_test.yml"
+    path.write_text(yaml.safe_dump({"stage3": settings, TRAJ: entry}))
+    return path
+
+
+def test_variants_change_only_what_they_ablate():
+    raw = {
+        "policy": "CVAEPolicy",
+        "policy_kwargs": {"latent_dim": 4, "net_arch": [8]},
+        "env_kwargs": {"action_mode": "absolute"},
+        "kappa": 3,
+        "learning_rate": 1e-3,
+    }
+    v = variant_entries(raw)
+    assert (
+        v["student"][0] == "dagger" and v["student"][1]["env_kwargs"]["reward_task"] == "imitation"
+    )
+    algo, no_dagger = v["no_dagger"]
+    assert algo == "mappo" and "kappa" not in no_dagger and no_dagger["learning_rate"] == 1e-3
+    assert no_dagger["env_kwargs"]["reward_task"] == "trajectory"
+    mlp = v["mlp_student"][1]
+    assert mlp["policy"] == "CentralValuePolicy" and "latent_dim" not in mlp["policy_kwargs"]
+    assert mlp["policy_kwargs"]["actor_keys"] == ["obs", "condition"]
+    assert v["learned_prior"][1]["policy_kwargs"] == {**raw["policy_kwargs"], "prior": "learned"}
+
+
+def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
+    agent_dataset, pair_teacher, tmp_path
+):
+    conf, out = _conf(tmp_path), tmp_path / "s3"
+    run_stage3([pair_teacher], agent_dataset.root, conf, out, progress=False)
+    summary = json.loads((out / "stage3.json").read_text())
+    assert set(summary["runs"]) == {
+        "student",
+        "no_switch",
+        "no_dagger",
+        "mlp_student",
+        "learned_prior",
+    }
+    student = json.loads((out / "student" / "config.json").read_text())
+    assert student["algo"] == "dagger" and student["entry"]["policy"] == "CVAEPolicy"
+    progress = (out / "student" / "progress.csv").read_text().splitlines()
+    head = progress[0].split(",")
+    switched = [row.split(",")[head.index("reward_switch/trajectory")] for row in progress[1:]]
+    assert switched[:2] == ["0.0", "1.0"]  # L = 1
+    assert "reward_switch/trajectory" not in (out / "no_switch" / "progress.csv").read_text()
+    assert json.loads((out / "no_dagger" / "config.json").read_text())["algo"] == "mappo"
+    tables = json.loads((out / "control.json").read_text())["tables"]
+    assert set(tables) == {LABELS[k] for k in summary["runs"]} | {
+        LABELS["zero"],
+        LABELS["untrained"],
+    }
+    episodes = json.loads((out / "control.json").read_text())["episodes"][LABELS["student"]]
+    assert sorted({e["trajectory"] for e in episodes}) == ["clip", "line"]
+    md = (out / "control.md").read_text()
+    assert "training paths Dist." in md and LABELS["zero"] in md
+    # the same command again keeps everything; other settings are refused
+    stamp = (out / "student" / "final.zip").stat().st_mtime_ns
+    run_stage3([pair_teacher], agent_dataset.root, conf, out, progress=False)
+    assert (out / "student" / "final.zip").stat().st_mtime_ns == stamp
+    with pytest.raises(FolderSettingsError, match="switch_round"):
+        run_stage3(
+            [pair_teacher], agent_dataset.root, _conf(tmp_path, switch_round=2), out, progress=False
+        )
+
+
+def test_a_student_config_without_the_observation_groups_is_refused(
+    agent_dataset, pair_teacher, tmp_path
+):
+    conf = _conf(tmp_path)
+    data = yaml.safe_load(conf.read_text())
+    del data[TRAJ]["env_kwargs"]["condition_terms"]
+    conf.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match="condition_terms"):
+        run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
