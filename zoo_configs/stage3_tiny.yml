@@ -4,7 +4,7 @@
 # over as the absolute target it sets). ~73 rounds of 4 scenes x 2 agents x 512 steps:
 # the teacher acts always up to round 10, never from round 35 (kappa 10, eps 25; the paper's
 # prose schedule: PPO weight 1 - beta, BC weight beta); the imitation reward to round 35,
-# the object-trajectory reward after. Made for:
+# the object-trajectory reward after; the PPO surrogate on the student's own samples. Made for:
 #   synagent stage3 --teachers runs/s2/adapt/all/teacher --dataset data/tiny_pairs \
 #       --config zoo_configs/stage3_tiny.yml --out runs/s3
 # Measured here: docs/results/stage3.md.
@@ -43,6 +43,7 @@ SynAgent/PairTrajectory-v0:
   eps: 25
   bc_coef: 1.0
   teacher_std: 0.08
+  surrogate: student   # teacher-executed samples out of the PPO surrogate (their ratios overflow)
   policy_kwargs:
     critic_obs: local
     log_std_init: -2.5

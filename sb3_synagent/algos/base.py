@@ -320,6 +320,11 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         ``values``, ``log_prob``, ``entropy``, ``distribution`` of the minibatch."""
         return -(advantages * out["log_prob"]).mean()
 
+    def surrogate_mask(self, batch: HookedSamples) -> th.Tensor | None:
+        """The samples the policy surrogate (and the logged KL) reads, as a bool tensor; None:
+        all (default; DAgger can leave out those its teachers executed)."""
+        return None
+
     def value_loss(
         self, batch: HookedSamples, values: th.Tensor, logs: dict[str, list]
     ) -> th.Tensor:
@@ -408,7 +413,11 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                     logs.setdefault(name, []).append(float(term.detach()))
                 with th.no_grad():
                     log_ratio = log_prob - batch.old_log_prob
-                    kls.append(float(th.mean((th.exp(log_ratio) - 1) - log_ratio)))
+                    mask = self.surrogate_mask(batch)
+                    if mask is not None:  # the KL of the samples the surrogate reads
+                        log_ratio = log_ratio[mask] if bool(mask.any()) else log_ratio[:0]
+                    kl = (th.exp(log_ratio) - 1) - log_ratio
+                    kls.append(float(kl.mean()) if len(kl) else 0.0)
                 if self.target_kl is not None and kls[-1] > 1.5 * self.target_kl:
                     continue_training = False
                     break

@@ -9,14 +9,19 @@ mean (the label) and whether the teacher acted. The BC term, ``sum over action d
 
 PPO on teacher-executed samples: the buffer keeps the student's log-prob of the action actually
 executed (not of its own sample, InterMimic's flaw), so the ratio starts at 1 for every sample
-and the clipped surrogate is PPO's on the executed actions (a test). Rounds are counted from
+and the clipped surrogate is PPO's on the executed actions (a test). With ``surrogate=
+"student"`` the surrogate (and the logged KL) reads only the samples the student executed: a
+teacher's action deep in the student's tail (a log-prob of -1e4 when the student is far from
+it, in absolute targets) gives ratios whose changes overflow; the critic and BC still read
+every sample. Rounds are counted from
 ``num_timesteps``, so a resumed run continues the schedule; the teacher draws of a round come
 from a generator seeded by (seed, round).
 
 Hyperparameters: MAPPO's (PPO's names) plus ``teachers``, ``teacher_std`` (InterMimic:
 exp(-2.9) = 0.055) and the schedule's (:class:`~sb3_synagent.algos.schedules.DAggerSettings`):
 ``schedule`` (``"prose"`` | ``"intermimic"``), ``kappa``, ``eps``, ``bc_coef``, ``bc_rounds``,
-``critic_rounds``, ``ev_decay``, ``ev_threshold``, ``actor_steps``, ``bc_floor``. The
+``critic_rounds``, ``ev_decay``, ``ev_threshold``, ``actor_steps``, ``bc_floor``; and
+``surrogate``. The
 round's beta and weights are set at each rollout's start by :meth:`DAggerPPO.begin_round`
 (the ``DAggerSchedule`` callback logs them); logs add ``train/bc_mse`` (unweighted) and
 ``train/bc_loss`` (weighted).
@@ -61,6 +66,8 @@ class DAggerPPO(MAPPO):
     :param ev_threshold: ``intermimic``: the average at which the PPO actor loss may enter
     :param actor_steps: ``intermimic``: gradient steps over which it ramps in
     :param bc_floor: ``intermimic``: the BC weight's floor, as a fraction of ``bc_coef``
+    :param surrogate: ``"all"`` samples in the PPO surrogate, or only those the ``"student"``
+        executed
     """
 
     def __init__(
@@ -79,12 +86,16 @@ class DAggerPPO(MAPPO):
         ev_threshold: float = 0.6,
         actor_steps: NonNegativeInt = 4000,
         bc_floor: NonNegativeFloat = 0.1,
+        surrogate: Literal["all", "student"] = "all",
         **kwargs: Any,
     ):
         if teacher_std < 0:
             raise ValueError(f"teacher_std must be >= 0, got {teacher_std}")
+        if surrogate not in ("all", "student"):
+            raise ValueError(f"surrogate must be 'all' or 'student', got {surrogate!r}")
         self.teachers = teachers
         self.teacher_std = teacher_std
+        self.surrogate = surrogate
         self.dagger = DAggerSettings(
             schedule,
             kappa,
@@ -205,6 +216,11 @@ class DAggerPPO(MAPPO):
         return out
 
     # -- losses ----------------------------------------------------------------------------
+    def surrogate_mask(self, batch: HookedSamples) -> th.Tensor | None:
+        if self.surrogate == "all":
+            return None
+        return batch.extras["teacher_acted"] < 0.5
+
     def auxiliary_losses(
         self, batch: HookedSamples, out: dict[str, Any], logs: dict[str, list]
     ) -> dict[str, th.Tensor]:

@@ -70,7 +70,7 @@ def vec(agent_dataset):
     v.close()
 
 
-def _model(vec, **kw):
+def _model(vec, cls=None, **kw):
     kwargs = dict(
         teachers=_bank(vec),
         teacher_std=0.0,
@@ -84,7 +84,7 @@ def _model(vec, **kw):
         policy_kwargs={"net_arch": [16]},
     )
     kwargs.update(kw)
-    return Recorded("CentralValuePolicy", vec, **kwargs)
+    return (cls or Recorded)("CentralValuePolicy", vec, **kwargs)
 
 
 def test_every_slot_is_labelled_by_its_clips_teacher_and_executes_it_at_rate_beta(vec):
@@ -251,3 +251,26 @@ def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_d
         np.testing.assert_allclose(executed, extras["label"], rtol=1e-5, atol=1e-6)  # beta 1
     assert set(model.rollout_buffer.extras) == {"label", "teacher_acted", "z_noise"}
     vec.close()
+
+
+class RecordedLoss(Recorded):
+    """The first minibatch's surrogate, advantages and who acted."""
+
+    def policy_loss(self, batch, advantages, out, logs):
+        loss = super().policy_loss(batch, advantages, out, logs)
+        if not hasattr(self, "first"):
+            self.first = (loss.detach(), advantages.detach(), batch.extras["teacher_acted"])
+        return loss
+
+
+def test_the_surrogate_can_leave_out_the_teachers_samples(vec):
+    model = _model(vec, RecordedLoss, surrogate="student")
+    model.learn(model.n_steps * model.n_envs)
+    loss, adv, acted = model.first
+    student = acted < 0.5
+    assert 0 < int(student.sum()) < len(acted)
+    # ratio 1 on the first minibatch: the surrogate is minus the student samples' mean advantage
+    assert float(loss) == pytest.approx(-float(adv[student].mean()), rel=1e-5)
+    assert float(loss) != pytest.approx(-float(adv.mean()), rel=1e-3)
+    with pytest.raises(ValueError, match="surrogate"):
+        DAggerPPO("CentralValuePolicy", vec, teachers=_bank(vec), surrogate="teachers")
