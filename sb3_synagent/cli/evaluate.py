@@ -1,4 +1,5 @@
-"""``synagent eval imitation``: the paper's imitation table for a trained run, with baselines."""
+"""``synagent eval imitation`` (the paper's imitation table for a trained run, with baselines)
+and ``synagent eval control`` (its trajectory-control table: final distance and success)."""
 
 from __future__ import annotations
 
@@ -42,6 +43,33 @@ def register(sub) -> None:
     i.add_argument("--video", default=None, metavar="CLIP", help="render this clip to mp4")
     i.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE")
     i.set_defaults(func=cmd_eval_imitation)
+    c = esub.add_parser(
+        "control",
+        help="final object distance and success along the clips' own and commanded paths",
+    )
+    c.add_argument(
+        "--model",
+        required=True,
+        nargs="+",
+        help="trajectory-task run folders (or pretrained:<name>), each a column of the table",
+    )
+    c.add_argument("--dataset", type=Path, default=None, help="default: the first run's")
+    c.add_argument("--clips", nargs="+", default=None, help="only these clips")
+    c.add_argument(
+        "--paths",
+        nargs="*",
+        default=[],
+        metavar="NAME=SPEC",
+        help="commanded paths after each clip's own (line:DX,DY, arc:R,DEG or a .json/.csv "
+        "of way-points)",
+    )
+    c.add_argument("--speed", type=float, default=0.5, help="m/s along a commanded path")
+    c.add_argument("--threshold", type=float, default=0.3, help="metres of the Markdown's success")
+    c.add_argument("--zero", action="store_true", help="also the zero-action policy")
+    c.add_argument(
+        "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/control)"
+    )
+    c.set_defaults(func=cmd_eval_control)
 
 
 def cmd_eval_imitation(args: argparse.Namespace) -> int:
@@ -97,4 +125,52 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         write_video(frames, path, env.config.control_hz)  # type: ignore[arg-type]
         print(f"video: {path} ({len(frames)} frames)")
     env.close()
+    return 0
+
+
+def _named_paths(items: list[str]) -> dict[str, str]:
+    out = {}
+    for item in items:
+        name, sep, spec = item.partition("=")
+        if not sep or not name or not spec:
+            raise ValueError(f"--paths: {item!r} is not NAME=SPEC (e.g. fwd=line:1,0)")
+        out[name] = spec
+    return out
+
+
+def cmd_eval_control(args: argparse.Namespace) -> int:
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.pipeline.stage3 import ZeroAction
+    from sb3_synagent.training.pretrained import resolve
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    paths = _named_paths(args.paths)
+    runs = [resolve(m) for m in args.model]
+    info = RunInfo.read(runs[0])
+    if info.env_kwargs.get("task", "imitation") != "trajectory" and "Trajectory" not in info.env_id:
+        raise ValueError(f"{runs[0]}: not a trajectory-task run ({info.env_id})")
+    kwargs = eval_kwargs(info.env_kwargs)
+    if args.dataset is not None:
+        kwargs["dataset"] = str(args.dataset)
+        kwargs.pop("clips", None)
+    if args.clips:
+        kwargs["clips"] = args.clips
+    if "dataset" not in kwargs:
+        raise ValueError(f"{runs[0]}: the model records no dataset: give --dataset FOLDER")
+    env = make_scene(info.env_id, **kwargs)
+    actors = {str(m): actor_from_run(r, env, str(m)) for m, r in zip(args.model, runs)}
+    if args.zero:
+        actors["zero action"] = ZeroAction()
+    episodes = {
+        name: evaluate_control(env, a, None, paths, args.speed, progress=True)
+        for name, a in actors.items()
+    }
+    env.close()
+    tables = {name: control_table(e) for name, e in episodes.items()}
+    out = args.out or runs[0] / "eval" / "control"
+    write_control(tables, episodes, out, args.threshold)
+    print(Path(f"{out}.md").read_text(), end="")
+    print(f"tables: {out}.csv / .json / .md")
     return 0

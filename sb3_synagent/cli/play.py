@@ -42,14 +42,34 @@ def register(sub) -> None:
         help="clip: humanoids with the shapes the clip was made for; agent: the "
         "template humanoid, copying the clip's joint rotations",
     )
+    p.add_argument(
+        "--model",
+        default=None,
+        help="a trajectory-task run folder or pretrained:<name>: it carries the object "
+        "along --path (default: the clip's own object path) instead of a replay",
+    )
+    p.add_argument(
+        "--path",
+        default=None,
+        help="with --model: line:DX,DY, arc:R,DEG or a .json/.csv of way-points (metres, "
+        "world ground plane, from where the clip leaves the object)",
+    )
+    p.add_argument("--object", default=None, help="take the dataset's first clip of this object")
+    p.add_argument("--speed", type=float, default=0.5, help="m/s along --path")
     p.add_argument("--every", type=positive_int, default=1, help="render every k-th step")
     p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
     p.set_defaults(func=cmd_play)
 
 
-def _pick(dataset, clip: str | None, pick: str | None) -> str:
+def _pick(dataset, clip: str | None, pick: str | None, obj: str | None = None) -> str:
     if clip:
         return clip
+    if obj is not None:
+        for e in dataset.clips:
+            if e.object == obj:
+                return e.name
+        objects = sorted({e.object for e in dataset.clips})
+        raise ValueError(f"{dataset.root}: no clip of object '{obj}' (objects: {objects})")
     want = 2 if pick == "pair" else 1
     for e in dataset.clips:
         if e.n_agents == want:
@@ -69,7 +89,11 @@ def cmd_play(args: argparse.Namespace) -> int:
 
     require_video()
     ds = Dataset.load(args.dataset)
-    name = _pick(ds, args.clip, args.pick)
+    name = _pick(ds, args.clip, args.pick or ("pair" if args.model else None), args.object)
+    if args.model is not None:
+        return _play_model(args, name)
+    if args.path is not None:
+        raise ValueError("--path needs --model (a trajectory policy to carry the object along it)")
     entry = next((e for e in ds.clips if e.name == name), None)
     if entry is None:
         raise KeyError(f"{args.dataset}: no clip named '{name}'")
@@ -114,4 +138,47 @@ def cmd_play(args: argparse.Namespace) -> int:
     contact_sheet(frames, sheet)  # type: ignore[arg-type]
     note = f" (ended at step {t}: {ended})" if ended and ended != "clip_end" else ""
     print(f"{name}: {len(frames)} frames -> {args.out}, contact sheet {sheet}{note}")
+    return 0
+
+
+def _play_model(args: argparse.Namespace, clip: str) -> int:
+    """A trajectory policy carries the object along ``--path`` from ``clip``'s first frame."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.envs.render import contact_sheet, write_video
+    from sb3_synagent.eval.control import run_control_episode
+    from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.training.pretrained import resolve
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    run = resolve(args.model)
+    info = RunInfo.read(run)
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    kwargs = {
+        **eval_kwargs(info.env_kwargs),
+        "dataset": str(args.dataset),
+        "clips": [clip],
+        "render_size": (width, height),
+    }
+    env = make_scene(info.env_id, render_mode="rgb_array", **kwargs)
+    if env.config.task != "trajectory":
+        raise ValueError(f"{args.model}: not a trajectory-task policy ({info.env_id})")
+    actor = actor_from_run(run, env)
+    frames: list = []
+
+    def grab(e) -> None:
+        if e.steps % args.every == 0 or not e.agents:
+            frames.append(e.render())
+
+    ep = run_control_episode(
+        env, actor, clip, args.path, args.path or "clip", frame_hook=grab, speed=args.speed
+    )
+    env.close()
+    write_video(frames, args.out, env.config.control_hz / args.every)
+    sheet = args.sheet or args.out.with_suffix(".png")
+    contact_sheet(frames, sheet)
+    print(
+        f"{clip} along {args.path or 'its own object path'}: {ep.steps} of {ep.planned} steps "
+        f"({ep.termination}); final distance {ep.final_dist_2d:.2f} m on the ground plane, "
+        f"{ep.final_dist_3d:.2f} m in 3-D -> {args.out}, contact sheet {sheet}"
+    )
     return 0

@@ -391,8 +391,22 @@ class CoopManipulationEnv(ParallelEnv):
             return None
         from sb3_synagent.envs.render import render_scene
 
-        self._renderer = render_scene(self.scene, self._renderer, self.config.render_size)  # type: ignore[assignment]
+        self._renderer = render_scene(
+            self.scene, self._renderer, self.config.render_size, markers=self.path_markers()
+        )  # type: ignore[assignment]
         return self._renderer.frame  # type: ignore[attr-defined]
+
+    def path_markers(self) -> list:
+        """What ``render()`` draws over the trajectory task: the object's path (small light
+        green spheres every 10 steps), its end (dark green) and the current target (the
+        paper's green ball); nothing in the imitation task."""
+        if self.config.task != "trajectory":
+            return []
+        path = self.ref.object_pos
+        out: list = [(p, 0.025, (0.55, 0.9, 0.55, 0.6)) for p in path[::10]]
+        out.append((path[-1], 0.06, (0.05, 0.45, 0.1, 0.9)))
+        out.append((path[min(self.t, len(path) - 1)], 0.09, (0.1, 0.85, 0.2, 0.7)))
+        return out
 
     def close(self) -> None:
         if self._renderer is not None:

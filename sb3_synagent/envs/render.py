@@ -29,6 +29,26 @@ def _look_at(scene: Scene) -> np.ndarray:
     return np.mean(pts, axis=0)
 
 
+#: a marker: position (3,), radius (m), RGBA
+Marker = tuple[np.ndarray, float, tuple[float, float, float, float]]
+
+
+def _add_markers(scene: mujoco.MjvScene, markers: list[Marker]) -> None:
+    """Spheres drawn over the scene (not simulated), as many as the scene has room for."""
+    for pos, radius, rgba in markers:
+        if scene.ngeom >= scene.maxgeom:
+            return
+        mujoco.mjv_initGeom(
+            scene.geoms[scene.ngeom],
+            mujoco.mjtGeom.mjGEOM_SPHERE,
+            np.array([radius, 0.0, 0.0]),
+            np.asarray(pos, np.float64),
+            np.eye(3).reshape(-1),
+            np.asarray(rgba, np.float32),
+        )
+        scene.ngeom += 1
+
+
 def render_scene(
     scene: Scene,
     existing: SceneRenderer | None,
@@ -36,8 +56,10 @@ def render_scene(
     distance: float = 4.0,
     azimuth: float = 135.0,
     elevation: float = -20.0,
+    markers: list[Marker] | None = None,
 ) -> SceneRenderer:
-    """Render the scene's current state into ``.frame`` (``(H, W, 3)`` uint8)."""
+    """Render the scene's current state into ``.frame`` (``(H, W, 3)`` uint8), with
+    ``markers`` (spheres: a commanded path) drawn over it."""
     if existing is None:
         width, height = size
         cam = mujoco.MjvCamera()
@@ -47,6 +69,8 @@ def render_scene(
     existing.camera.lookat[:] = _look_at(scene)
     existing.camera.lookat[2] = 0.8
     existing.renderer.update_scene(scene.data, existing.camera)
+    if markers:
+        _add_markers(existing.renderer.scene, markers)
     existing.frame = existing.renderer.render().copy()
     return existing
 

@@ -49,9 +49,12 @@ def run_control_episode(
 ) -> ControlEpisode:
     """One episode of ``clip`` from frame 0 along ``path`` (None: the clip's own object path;
     a shape spec or a way-point file walked at ``speed`` m/s after it, its end held ``hold``
-    s; or a ``(T, 3)`` array), acted by ``actor`` to its end."""
+    s; or a ``(T, 3)`` array), acted by ``actor`` to its end; ``frame_hook`` sees the first
+    state and every step's."""
     options = {"clip": clip, "start": 0, "path": path, "path_speed": speed, "path_hold": hold}
     obs, _ = env.reset(options=options)
+    if frame_hook is not None:
+        frame_hook(env)  # the first state too
     goal = env.ref.object_pos[-1].copy()
     planned, steps = env.ref.n_steps - 1, 0
     while True:

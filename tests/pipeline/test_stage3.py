@@ -86,11 +86,18 @@ def test_variants_change_only_what_they_ablate():
     assert v["learned_prior"][1]["policy_kwargs"] == {**raw["policy_kwargs"], "prior": "learned"}
 
 
-def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
-    agent_dataset, pair_teacher, tmp_path
-):
-    conf, out = _conf(tmp_path), tmp_path / "s3"
+@pytest.fixture(scope="module")
+def stage3(agent_dataset, pair_teacher, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("stage3")
+    conf, out = _conf(tmp), tmp / "s3"
     run_stage3([pair_teacher], agent_dataset.root, conf, out, progress=False)
+    return conf, out
+
+
+def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
+    agent_dataset, pair_teacher, stage3, tmp_path
+):
+    conf, out = stage3
     summary = json.loads((out / "stage3.json").read_text())
     assert set(summary["runs"]) == {
         "student",
@@ -135,3 +142,26 @@ def test_a_student_config_without_the_observation_groups_is_refused(
     conf.write_text(yaml.safe_dump(data))
     with pytest.raises(ValueError, match="condition_terms"):
         run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
+
+
+def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
+    agent_dataset, stage3, tmp_path, capsys
+):
+    from sb3_synagent.cli.main import main
+
+    _, out = stage3
+    video = tmp_path / "carry.mp4"
+    args = ["play", "--dataset", str(agent_dataset.root), "--model", str(out / "student")]
+    assert main(args + ["--path", "line:0.5,0", "--every", "4", "--out", str(video)]) == 0
+    assert video.stat().st_size > 1000 and video.with_suffix(".png").stat().st_size > 1000
+    assert main(["play", "--dataset", str(agent_dataset.root), "--path", "line:1,0"]) != 0
+    assert "--path needs --model" in capsys.readouterr().err
+    table = tmp_path / "control"
+    args = ["eval", "control", "--model", str(out / "student"), str(out / "no_dagger")]
+    args += ["--dataset", str(agent_dataset.root), "--paths", "fwd=line:0.5,0", "--zero"]
+    assert main(args + ["--out", str(table)]) == 0
+    tables = json.loads(table.with_suffix(".json").read_text())["tables"]
+    assert len(tables) == 3 and all(rows[-1]["group"] == "all" for rows in tables.values())
+    assert next(iter(tables.values()))[-1]["trials"] == 2  # one pair clip: own path + fwd
+    assert main(args + ["--paths", "line:1,0"]) != 0
+    assert "is not NAME=SPEC" in capsys.readouterr().err
