@@ -26,6 +26,7 @@ def test_every_shipped_zoo_file_loads_with_its_values_checked(path):
     from sb3_synagent.algos import DAggerPPO
     from sb3_synagent.pipeline.stage1 import Stage1Settings
     from sb3_synagent.pipeline.stage2 import Stage2Settings
+    from sb3_synagent.pipeline.stage3 import TRAJ, Stage3Settings, variant_entries
 
     kind = path.name.split("_")[0]
     scenes = {
@@ -35,12 +36,24 @@ def test_every_shipped_zoo_file_loads_with_its_values_checked(path):
             ("SynAgent/PairImitation-v0", MAPPO),
             ("SynAgent/PairImitationCentral-v0", PPO),
         ),
+        "stage3": ((TRAJ, DAggerPPO),),
     }
     assert kind in scenes, f"{path.name}: no check for this kind of file"
     for env_id, algo in scenes[kind]:
         entry = load_entry(path, env_id, algo)
         assert isinstance(entry.algo_kwargs["learning_rate"], float)
-    {"stage1": Stage1Settings, "stage2": Stage2Settings}[kind].from_file(path)
+    settings = {"stage1": Stage1Settings, "stage2": Stage2Settings, "stage3": Stage3Settings}
+    settings[kind].from_file(path)
+    if kind == "stage3":  # every ablation's resolved entry is a valid entry of its algorithm
+        from sb3_synagent.envs.registry import scene_config
+        from sb3_synagent.pipeline.stage3 import _check_groups
+        from sb3_synagent.training.zoo import check_entry, read_zoo_file
+
+        raw = read_zoo_file(path)[TRAJ]
+        for name, (algo_name, entry) in variant_entries(raw).items():
+            cls = {"dagger": DAggerPPO, "mappo": MAPPO}[algo_name]
+            checked = check_entry(entry, TRAJ, cls, f"{path.name}:{name}")
+            _check_groups(scene_config(TRAJ, dataset="x", **checked.env_kwargs), path.name)
 
 
 @pytest.mark.parametrize(
