@@ -71,3 +71,12 @@ def test_the_throughput_benchmark_imports_a_tree_wholly_from_that_tree(tmp_path)
         str((tree / "wrappers" / "__init__.py").resolve()),
         str((tree / "callbacks" / "__init__.py").resolve()),
     ]
+
+
+def test_stage3_throughput_prints_both_algorithms(monkeypatch, capsys):
+    monkeypatch.syspath_prepend(str(ROOT / "benchmarks"))
+    monkeypatch.setattr(sys, "argv", ["stage3_throughput.py", "--runs", "1", "--updates", "1"])
+    runpy.run_path(str(ROOT / "benchmarks" / "stage3_throughput.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "| 1 | MAPPO (Stage I) |" in out and "| 1 | DAgger-PPO, cVAE student, 1 teacher |" in out
+    assert "more time per step" in out
