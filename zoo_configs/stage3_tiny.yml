@@ -1,10 +1,15 @@
 # Stage III on this 2-core CPU: the trajectory-conditioned cVAE student distilled by DAgger
 # from the tiny Stage II pair policy (pi^m, residual actions; the student acts in absolute
 # targets of the same unit, absolute_scale 0.25, so a teacher's residual action is handed
-# over as the absolute target it sets). ~73 rounds of 4 scenes x 2 agents x 512 steps:
-# the teacher acts always up to round 10, never from round 35 (kappa 10, eps 25; the paper's
-# prose schedule: PPO weight 1 - beta, BC weight beta); the imitation reward to round 35,
-# the object-trajectory reward after; the PPO surrogate on the student's own samples. Made for:
+# over as the absolute target it sets). ~73 rounds of 4 scenes x 2 agents x 512 steps: the
+# teacher acts always up to round 10, never from round 35 (kappa 10, eps 25); the imitation
+# reward to round 35, the object-trajectory reward after. The intermimic schedule: BC only to
+# round 35, then the critic ramped in over 10 rounds, the PPO actor loss once the critic's
+# explained variance (EMA 0.9) reaches 0.6, ramped in over 200 gradient steps (10 rounds)
+# while BC falls to a floor of 0.1 (the teachers still label the student's states); the PPO
+# surrogate on the student's own samples. The paper's prose schedule (BC weight beta, gone at
+# round 35) was tried first and collapsed once BC was gone (docs/results/stage3.md).
+# Made for:
 #   synagent stage3 --teachers runs/s2/adapt/all/teacher --dataset data/tiny_pairs \
 #       --config zoo_configs/stage3_tiny.yml --out runs/s3
 # Measured here: docs/results/stage3.md.
@@ -33,15 +38,21 @@ SynAgent/PairTrajectory-v0:
   n_steps: 512
   batch_size: 1024
   n_epochs: 5
-  learning_rate: 3.0e-4
+  learning_rate: 1.0e-4
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
   ent_coef: 0.0
-  schedule: prose
+  schedule: intermimic
   kappa: 10
   eps: 25
   bc_coef: 1.0
+  bc_rounds: 35
+  critic_rounds: 10
+  ev_decay: 0.9
+  ev_threshold: 0.6
+  actor_steps: 200
+  bc_floor: 0.1
   teacher_std: 0.08
   surrogate: student   # teacher-executed samples out of the PPO surrogate (their ratios overflow)
   policy_kwargs:
