@@ -50,7 +50,20 @@ demo: install
 	$(BIN)/synagent eval imitation --model runs/demo/stage1/all/duo \
 	    --intermimic runs/demo/stage1/all/solo --video agent_suitcase_002 \
 	    --out runs/demo/stage1/eval/imitation
-	@echo "shipped model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
+	@# The shipped tiny Stage III student: no reference motion, only where the box must go
+	$(BIN)/synagent data synth --out runs/demo/pairs_people --solo-per-subject 0 --pairs 6 \
+	    --seed 2 --overwrite
+	$(BIN)/synagent retarget runs/demo/pairs_people --out runs/demo/pairs_agent --pair \
+	    --hands none --workers 2 --overwrite --clips pair_subj_longarm_subj_narrow_box_long_002 \
+	    pair_subj_stocky_subj_tall_box_large_004
+	$(BIN)/synagent data excerpt runs/demo/pairs_agent --out runs/demo/tiny_pairs --seconds 2 \
+	    --lead -1.5 --subsets pair_box --overwrite
+	$(BIN)/synagent play --dataset runs/demo/tiny_pairs --object box_long \
+	    --model pretrained:stage3-tiny --every 2 --out runs/demo/stage3/own_path.mp4
+	$(BIN)/synagent play --dataset runs/demo/tiny_pairs --object box_long \
+	    --model pretrained:stage3-tiny --path line:1,0 --every 2 --out runs/demo/stage3/line_1m.mp4
+	@echo "shipped Stage I model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
+	@echo "shipped Stage III model along the box's path: runs/demo/stage3/own_path.mp4 (.png)"
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py

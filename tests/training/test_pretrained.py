@@ -67,3 +67,38 @@ def test_an_exported_model_keeps_its_physics_and_acts_like_its_run(agent_dataset
     b = actor_from_run(out, env)(env, obs)
     for agent in a:
         np.testing.assert_allclose(a[agent], b[agent], atol=1e-6)
+
+
+@pytest.mark.slow
+def test_stage3_tiny_ends_the_box_where_its_card_says(tmp_path):
+    """The recipe's two box excerpts made again; the shipped student along each clip's own
+    object path ends as far from its end as the card says (to the centimetre)."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.control import run_control_episode
+    from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.motion import Dataset
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.retarget.batch import retarget_dataset
+    from sb3_synagent.retarget.pipeline import RetargetConfig
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    card = pretrained.card("stage3-tiny")
+    people = synthesize(tmp_path / "people", seed=2, solo_per_subject=0, pairs=6)
+    retarget_dataset(
+        people.root,
+        tmp_path / "agent",
+        config=RetargetConfig(hands="none"),
+        pair=True,
+        clips=card["clips"],
+        progress=False,
+    )
+    agent = Dataset.load(tmp_path / "agent")
+    pairs, _ = excerpt_dataset(agent.root, tmp_path / "pairs", 2.0, lead=-1.5, subsets=["pair_box"])
+    assert sorted(pairs.names()) == card["clips"]
+    info = RunInfo.read("pretrained:stage3-tiny")
+    env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": str(pairs.root)}))
+    actor = actor_from_run("pretrained:stage3-tiny", env)
+    for clip, want in card["final_distance_2d_own_path_m"].items():
+        got = run_control_episode(env, actor, clip).final_dist_2d
+        assert got == pytest.approx(want, abs=0.006), clip
