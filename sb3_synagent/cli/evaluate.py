@@ -140,9 +140,9 @@ def _named_paths(items: list[str]) -> dict[str, str]:
 
 def cmd_eval_control(args: argparse.Namespace) -> int:
     from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.actors import ZeroAction
     from sb3_synagent.eval.control import control_table, evaluate_control, write_control
     from sb3_synagent.eval.imitation import eval_kwargs
-    from sb3_synagent.pipeline.stage3 import ZeroAction
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 

@@ -1,7 +1,8 @@
-"""Evaluation: the paper's imitation metrics and tables, and what acts in them (trained
-policies, the InterMimic-style solo-per-agent baseline, open-loop PD tracking)."""
+"""Evaluation: the paper's imitation and trajectory-control metrics and tables, and what acts
+in them (trained policies, the InterMimic-style solo-per-agent baseline, open-loop PD
+tracking, the zero-action policy)."""
 
-from sb3_synagent.eval.actors import PolicyActor, ReferencePD
+from sb3_synagent.eval.actors import PolicyActor, ReferencePD, ZeroAction
 from sb3_synagent.eval.imitation import (
     EpisodeResult,
     evaluate,
@@ -17,6 +18,7 @@ __all__ = [
     "ObsNormalizer",
     "PolicyActor",
     "ReferencePD",
+    "ZeroAction",
     "evaluate",
     "imitation_table",
     "run_episode",

@@ -31,6 +31,20 @@ class ReferencePD:
         return {a: act[i] for i, a in enumerate(env.possible_agents)}
 
 
+class ZeroAction:
+    """Every action 0: in absolute mode the hinge ranges' centres (or ``absolute_scale``'s
+    centres), in residual mode open-loop PD tracking of the reference."""
+
+    def __init__(self, name: str = "zero action"):
+        self.name = name
+
+    def __call__(
+        self, env: CoopManipulationEnv, obs: dict[str, np.ndarray]
+    ) -> dict[str, np.ndarray]:
+        shape = env.action_space(env.possible_agents[0]).shape
+        return {a: np.zeros(shape, np.float32) for a in env.possible_agents}
+
+
 class PolicyActor:
     """A trained SB3 policy acting every agent of the scene (deterministic actions).
 

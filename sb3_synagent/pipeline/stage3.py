@@ -36,6 +36,7 @@ from sb3_synagent.common.schema import NonNegativeInt, PositiveFloat, build_data
 from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
 from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
 from sb3_synagent.training.runs import RunInfo
@@ -278,7 +279,7 @@ def control_tables(
     actors: dict[str, Any] = {
         LABELS.get(k, k): actor_from_run(run, env, LABELS.get(k, k)) for k, run in runs.items()
     }
-    actors[LABELS["zero"]] = ZeroAction()
+    actors[LABELS["zero"]] = ZeroAction(LABELS["zero"])
     if "student" in runs:
         actors[LABELS["untrained"]] = untrained_actor(runs["student"], env, seed)
     episodes = {
@@ -289,16 +290,6 @@ def control_tables(
     tables = {m: control_table(e) for m, e in episodes.items()}
     write_control(tables, episodes, out, settings.threshold)
     return tables
-
-
-class ZeroAction:
-    """Every action 0 (absolute mode: the hinge ranges' centres, or ``absolute_scale``'s)."""
-
-    name = LABELS["zero"]
-
-    def __call__(self, env, obs):
-        shape = env.action_space(env.possible_agents[0]).shape
-        return {a: np.zeros(shape, np.float32) for a in env.possible_agents}
 
 
 def untrained_actor(run: Path, env, seed: int):
