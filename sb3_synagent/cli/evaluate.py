@@ -129,11 +129,18 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
 
 
 def _named_paths(items: list[str]) -> dict[str, str]:
+    """``NAME=SPEC`` items as a dict, every spec read (an error names it) before any work."""
+    from sb3_synagent.motion.paths import parse_path
+
     out = {}
     for item in items:
         name, sep, spec = item.partition("=")
         if not sep or not name or not spec:
             raise ValueError(f"--paths: {item!r} is not NAME=SPEC (e.g. fwd=line:1,0)")
+        try:
+            parse_path(spec)
+        except ValueError as exc:
+            raise ValueError(f"--paths {name}: {exc}") from None
         out[name] = spec
     return out
 

@@ -104,6 +104,15 @@ class Stage3Settings:
     hold: float = 1.0
     threshold: PositiveFloat = 0.3
 
+    def __post_init__(self):
+        from sb3_synagent.motion.paths import parse_path
+
+        for name, spec in self.paths.items():  # every path read now, not after the training
+            try:
+                parse_path(spec)
+            except ValueError as exc:
+                raise ValueError(f"field 'paths.{name}' = {spec!r}: {exc}") from None
+
     @classmethod
     def from_file(cls, path: str | Path) -> Stage3Settings:
         data = read_zoo_file(path)

@@ -165,3 +165,12 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert next(iter(tables.values()))[-1]["trials"] == 2  # one pair clip: own path + fwd
     assert main(args + ["--paths", "line:1,0"]) != 0
     assert "is not NAME=SPEC" in capsys.readouterr().err
+
+
+def test_a_bad_commanded_path_is_named_before_any_training(agent_dataset, pair_teacher, tmp_path):
+    from sb3_synagent.common.schema import ConfigValueError
+
+    conf = _conf(tmp_path, paths={"wiggle": "zigzag:1,2"})
+    with pytest.raises(ConfigValueError, match=r"stage3_test.yml.*'stage3.paths.wiggle'.*zigzag"):
+        run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
