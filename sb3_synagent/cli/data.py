@@ -75,6 +75,12 @@ def register(sub) -> None:
     e.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     e.set_defaults(func=cmd_excerpt)
 
+    m = dsub.add_parser("merge", help="several datasets as one (clips copied as they are)")
+    m.add_argument("datasets", nargs="+", type=Path, help="two or more dataset folders")
+    m.add_argument("--out", required=True, type=Path, help="new dataset folder")
+    m.add_argument("--overwrite", action="store_true", help=OVERWRITE)
+    m.set_defaults(func=cmd_merge)
+
     i = dsub.add_parser("import", help="import real motion data into a native dataset")
     i.add_argument("source", choices=("intermimic", "omomo", "core4d"))
     i.add_argument("src", type=Path, help="file or folder to import")
@@ -164,6 +170,14 @@ def cmd_excerpt(args: argparse.Namespace) -> int:
     for line in skipped:
         print(f"skipped {line}", file=sys.stderr)
     print(f"wrote {len(ds)} excerpts of {args.seconds:g} s to {args.out}")
+    return 0
+
+
+def cmd_merge(args: argparse.Namespace) -> int:
+    from sb3_synagent.motion.merge import merge_datasets
+
+    ds = merge_datasets(args.datasets, args.out, args.overwrite)
+    print(f"wrote {len(ds)} clips of {len(args.datasets)} datasets to {args.out}")
     return 0
 
 
