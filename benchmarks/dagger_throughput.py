@@ -19,11 +19,10 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 import warnings
 
 import numpy as np
-from training_throughput import ENV, HP, SCENES
+from training_throughput import ENV, HP, SCENES, time_updates
 
 
 def measure(root: str, teachers: int, updates: int) -> float:
@@ -51,13 +50,7 @@ def measure(root: str, teachers: int, updates: int) -> float:
             frozen[f"t{i}"] = FrozenPolicy(copy)
         groups = {f"t{i}": clips[i::teachers] for i in range(teachers) if clips[i::teachers]}
         model.teachers = TeacherBank(frozen, groups)
-    model.learn(model.n_steps * vec.num_envs)
-    steps = updates * model.n_steps * vec.num_envs
-    start = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    rate = steps / (time.perf_counter() - start)
-    vec.close()
-    return rate
+    return time_updates(model, vec, updates)
 
 
 def main() -> None:

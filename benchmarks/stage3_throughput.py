@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import argparse
 import tempfile
-import time
 import warnings
 
 import numpy as np
-from training_throughput import HP, SCENES
+from training_throughput import HP, SCENES, time_updates
 
 TRAJ = "SynAgent/PairTrajectory-v0"
 ENV_KW = {
@@ -56,13 +55,7 @@ def measure(root: str, stage3: bool, updates: int) -> float:
             "CVAEPolicy", vec, teachers=TeacherBank({"t": teacher}, {"t": clips}), kappa=-1,
             eps=1, surrogate="student", seed=0, device="cpu", **hp,
         )  # fmt: skip
-    model.learn(model.n_steps * vec.num_envs)
-    steps = updates * model.n_steps * vec.num_envs
-    start = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
-    rate = steps / (time.perf_counter() - start)
-    vec.close()
-    return rate
+    return time_updates(model, vec, updates)
 
 
 def main() -> None:

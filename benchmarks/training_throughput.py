@@ -78,6 +78,18 @@ class Timer:
         self._undo.clear()
 
 
+def time_updates(model, vec, updates: int) -> float:
+    """Agent-steps/s of ``updates`` rollouts + updates of ``model`` after a one-rollout
+    warm-up (compiled kernels, first resets); closes ``vec``."""
+    model.learn(model.n_steps * vec.num_envs)
+    steps = updates * model.n_steps * vec.num_envs
+    start = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    rate = steps / (time.perf_counter() - start)
+    vec.close()
+    return rate
+
+
 def measure(root: str, updates: int, threads: int | None, processes: int | None = None) -> dict:
     """One measurement in this process, with whichever ``sb3_synagent`` it imports."""
     import torch

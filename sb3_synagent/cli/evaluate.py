@@ -80,7 +80,6 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
     from sb3_synagent.envs.render import require_video, write_video
     from sb3_synagent.eval.actors import ReferencePD
     from sb3_synagent.eval.imitation import (
-        eval_kwargs,
         evaluate,
         format_table,
         imitation_table,
@@ -93,17 +92,9 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         require_video()
     info = RunInfo.read(args.model)
     env_id = args.env or info.env_id
-    kwargs = eval_kwargs({**info.env_kwargs, **parse_env_kwargs(args.env_kwargs)})
-    if args.dataset is not None:
-        kwargs["dataset"] = str(args.dataset)
-        kwargs.pop("clips", None)
-    if args.clips:
-        kwargs["clips"] = args.clips
-    if "dataset" not in kwargs:
-        raise ValueError(
-            f"{args.model}: the model records no dataset (a shipped model acts on "
-            "your clips): give --dataset FOLDER"
-        )
+    kwargs = _scene_kwargs(
+        {**info.env_kwargs, **parse_env_kwargs(args.env_kwargs)}, args, args.model
+    )
     env = make_scene(env_id, render_mode="rgb_array" if args.video else None, **kwargs)
     actors = {"policy": actor_from_run(args.model, env)}
     if args.intermimic is not None:
@@ -128,6 +119,24 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
     return 0
 
 
+def _scene_kwargs(env_kwargs: dict, args: argparse.Namespace, model) -> dict:
+    """A run's scene options for evaluation, on ``--dataset`` / ``--clips`` where given."""
+    from sb3_synagent.eval.imitation import eval_kwargs
+
+    kwargs = eval_kwargs(env_kwargs)
+    if args.dataset is not None:
+        kwargs["dataset"] = str(args.dataset)
+        kwargs.pop("clips", None)
+    if args.clips:
+        kwargs["clips"] = args.clips
+    if "dataset" not in kwargs:
+        raise ValueError(
+            f"{model}: the model records no dataset (a shipped model acts on "
+            "your clips): give --dataset FOLDER"
+        )
+    return kwargs
+
+
 def _named_paths(items: list[str]) -> dict[str, str]:
     """``NAME=SPEC`` items as a dict, every spec read (an error names it) before any work."""
     from sb3_synagent.motion.paths import parse_path
@@ -149,24 +158,15 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
     from sb3_synagent.eval.control import control_table, evaluate_control, write_control
-    from sb3_synagent.eval.imitation import eval_kwargs
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     paths = _named_paths(args.paths)
     runs = [resolve(m) for m in args.model]
     info = RunInfo.read(runs[0])
-    if info.env_kwargs.get("task", "imitation") != "trajectory" and "Trajectory" not in info.env_id:
+    env = make_scene(info.env_id, **_scene_kwargs(info.env_kwargs, args, runs[0]))
+    if env.config.task != "trajectory":
         raise ValueError(f"{runs[0]}: not a trajectory-task run ({info.env_id})")
-    kwargs = eval_kwargs(info.env_kwargs)
-    if args.dataset is not None:
-        kwargs["dataset"] = str(args.dataset)
-        kwargs.pop("clips", None)
-    if args.clips:
-        kwargs["clips"] = args.clips
-    if "dataset" not in kwargs:
-        raise ValueError(f"{runs[0]}: the model records no dataset: give --dataset FOLDER")
-    env = make_scene(info.env_id, **kwargs)
     actors = {str(m): actor_from_run(r, env, str(m)) for m, r in zip(args.model, runs)}
     if args.zero:
         actors["zero action"] = ZeroAction()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 
 def parse_env_kwargs(items: list[str]) -> dict:
@@ -36,6 +37,27 @@ def _number(kind: type, low: float, strict: bool, what: str):
 positive_int = _number(int, 0, True, "a positive integer")
 nonnegative_int = _number(int, 0, False, "an integer >= 0")
 positive_float = _number(float, 0.0, True, "a positive number")
+
+
+def add_stage_options(parser, stage: str, config_help: str) -> None:
+    """What every ``synagent stageN`` takes: ``--config``, ``--out``, ``--seed`` and
+    ``--overwrite`` (``stage``: its name in the help, e.g. ``Stage II``)."""
+    parser.add_argument("--config", required=True, type=Path, help=config_help)
+    parser.add_argument(
+        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
+    )
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="start again in an --out made with other settings (removes only the "
+        f"folder's own {stage} files)",
+    )
+
+
+def add_teachers(parser, help_text: str) -> None:
+    """``--teachers RUN...`` of the distillation stages."""
+    parser.add_argument("--teachers", required=True, nargs="+", type=Path, help=help_text)
 
 
 def add_torch_threads(parser) -> None:

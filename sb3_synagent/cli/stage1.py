@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_stage_options,
     add_torch_threads,
     apply_torch_threads,
     interrupted,
@@ -20,16 +21,9 @@ def register(sub) -> None:
         "trained with MAPPO, then the imitation table",
     )
     p.add_argument("--dataset", required=True, type=Path, help="native dataset folder")
-    p.add_argument(
-        "--config",
-        required=True,
-        type=Path,
-        help="zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')",
+    add_stage_options(
+        p, "Stage I", "zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')"
     )
-    p.add_argument(
-        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
-    )
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--env-kwargs",
         nargs="*",
@@ -51,12 +45,6 @@ def register(sub) -> None:
         default=None,
         metavar=("SOLO", "DUO"),
         help="environment steps of the solo and duo runs (default: the file's n_timesteps)",
-    )
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="start again in an --out made with other settings (removes only the "
-        "folder's own Stage I files)",
     )
     add_torch_threads(p)
     p.set_defaults(func=cmd_stage1)

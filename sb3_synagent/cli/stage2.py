@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_stage_options,
+    add_teachers,
     add_torch_threads,
     apply_torch_threads,
     interrupted,
@@ -19,13 +21,7 @@ def register(sub) -> None:
         help="Stage II: distil Stage I teachers into one base model by DAgger, with the "
         "base-vs-teacher table",
     )
-    p.add_argument(
-        "--teachers",
-        required=True,
-        nargs="+",
-        type=Path,
-        help="Stage I folders (a teacher per group) or run folders (one each)",
-    )
+    add_teachers(p, "Stage I folders (a teacher per group) or run folders (one each)")
     p.add_argument(
         "--dataset", required=True, type=Path, help="the one-person dataset they were trained on"
     )
@@ -35,16 +31,11 @@ def register(sub) -> None:
         default=None,
         help="a two-person dataset: also adapt the base model to its scenes (part 2)",
     )
-    p.add_argument(
-        "--config",
-        required=True,
-        type=Path,
-        help="zoo_configs/stage2_<size>.yml (an entry for SynAgent/DuoImitation-v0 + 'stage2:')",
+    add_stage_options(
+        p,
+        "Stage II",
+        "zoo_configs/stage2_<size>.yml (an entry for SynAgent/DuoImitation-v0 + 'stage2:')",
     )
-    p.add_argument(
-        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
-    )
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--steps",
         type=positive_int,
@@ -56,12 +47,6 @@ def register(sub) -> None:
         type=positive_int,
         default=None,
         help="agent steps of each adaptation run (default: the file's n_timesteps)",
-    )
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="start again in an --out made with other settings (removes only the "
-        "folder's own Stage II files)",
     )
     add_torch_threads(p)
     p.set_defaults(func=cmd_stage2)

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_teachers,
     add_torch_threads,
     apply_torch_threads,
     interrupted,
@@ -20,13 +21,7 @@ def register(sub) -> None:
         help="Stage III: distil Stage I/II teachers into the trajectory-conditioned cVAE "
         "(DAgger + PPO, reward switch), with its ablations and the control table",
     )
-    p.add_argument(
-        "--teachers",
-        required=True,
-        nargs="+",
-        type=Path,
-        help="Stage I folders (a teacher per group) or run folders (Stage II pi^m runs)",
-    )
+    add_teachers(p, "Stage I folders (a teacher per group) or run folders (Stage II pi^m runs)")
     p.add_argument(
         "--dataset",
         required=True,
@@ -48,12 +43,6 @@ def register(sub) -> None:
         type=positive_int,
         default=None,
         help="agent steps of every run (default: the file's n_timesteps)",
-    )
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="start again in an --out made with other settings (removes only the "
-        "folder's own Stage III files)",
     )
     add_torch_threads(p)
     p.set_defaults(func=cmd_stage3)

@@ -1,5 +1,6 @@
-"""What every stage driver shares: its runs trained or resumed in order, and the fingerprint
-of the dataset a stage folder was made from (a rerun with other data is refused)."""
+"""What every stage driver shares: its runs trained or resumed in order, and the fingerprints
+of the dataset and the teachers a stage folder was made from (a rerun with others is
+refused)."""
 
 from __future__ import annotations
 
@@ -32,6 +33,23 @@ def subset_groups(entries, per_subset: bool) -> dict[str, list[str]]:
     for e in entries:
         groups.setdefault(e.subset, []).append(e.name)
     return groups
+
+
+def teacher_records(teachers) -> list[dict[str, Any]]:
+    """What a distillation stage's fingerprint holds of its teachers (``TeacherRun`` s): name,
+    run folder, clips and the SHA-256 of the weights (retrained teachers: another stage)."""
+    from sb3_synagent.common.io import file_sha256
+    from sb3_synagent.training.runs import RunInfo
+
+    return [
+        {
+            "name": t.name,
+            "run": str(t.run.resolve()),
+            "clips": list(t.clips),
+            "weights_sha256": file_sha256(RunInfo.read(t.run).model_path()),
+        }
+        for t in teachers
+    ]
 
 
 def dataset_fingerprint(dataset: Path) -> str:

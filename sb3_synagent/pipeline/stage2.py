@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from sb3_synagent.callbacks.dagger import DAggerSchedule
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text, file_sha256
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
@@ -45,7 +45,7 @@ from sb3_synagent.pipeline.adaptation import (
     last_evaluations,
     pair_groups,
 )
-from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
+from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.teachers import TeacherRun, teacher_bank, teacher_runs
 from sb3_synagent.training.zoo import load_entry, read_zoo_file
@@ -81,10 +81,6 @@ class Stage2Settings:
         if DUO not in data and "default" not in data:
             raise KeyError(f"{path}: no entry '{DUO}': the base model is distilled on it")
         return build_dataclass(cls, data.get("stage2") or {}, str(path), "stage2.")
-
-
-def _weights_hash(run: Path) -> str:
-    return file_sha256(RunInfo.read(run).model_path())
 
 
 def distillation_rows(
@@ -220,15 +216,7 @@ def run_stage2(
         "stage2": asdict(settings),
         "seed": seed,
         "steps": steps,
-        "teachers": [
-            {
-                "name": t.name,
-                "run": str(t.run.resolve()),
-                "clips": list(t.clips),
-                "weights_sha256": _weights_hash(t.run),
-            }
-            for t in runs
-        ],
+        "teachers": teacher_records(runs),
     }
     if pairs is not None:
         from sb3_synagent.algos import MAPPO

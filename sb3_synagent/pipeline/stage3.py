@@ -30,7 +30,7 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text, file_sha256
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import NonNegativeInt, PositiveFloat, build_dataclass
 from sb3_synagent.envs import make_scene
@@ -38,7 +38,7 @@ from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
-from sb3_synagent.pipeline.runs import dataset_fingerprint, train_or_resume
+from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
 from sb3_synagent.training.runs import RunInfo
 from sb3_synagent.training.teachers import teacher_bank, teacher_runs
 from sb3_synagent.training.zoo import read_zoo_file
@@ -214,15 +214,7 @@ def run_stage3(
         "stage3": asdict(settings),
         "seed": seed,
         "steps": steps,
-        "teachers": [
-            {
-                "name": t.name,
-                "run": str(t.run.resolve()),
-                "clips": list(t.clips),
-                "weights_sha256": file_sha256(RunInfo.read(t.run).model_path()),
-            }
-            for t in runs
-        ],
+        "teachers": teacher_records(runs),
     }
     owned = [*names, "configs", "stage3.json", "control.csv", "control.json", "control.md"]
     claim_folder(
