@@ -17,6 +17,8 @@
 stage3:
   switch_round: 35
   ablations: [no_switch, no_dagger, mlp_student, learned_prior]
+  baselines: [coohoi]       # one agent, then two from it, told only the final target
+  coohoi_solo_share: 0.25   # of the student's budget, on the one-agent run
   speed: 0.5
   hold: 1.0
   threshold: 0.3

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_stage_options,
     add_teachers,
     add_torch_threads,
     apply_torch_threads,
@@ -28,16 +29,11 @@ def register(sub) -> None:
         type=Path,
         help="the dataset holding every teacher's clips (trained along their object paths)",
     )
-    p.add_argument(
-        "--config",
-        required=True,
-        type=Path,
-        help="zoo_configs/stage3_<size>.yml (an entry for SynAgent/PairTrajectory-v0 + 'stage3:')",
+    add_stage_options(
+        p,
+        "Stage III",
+        "zoo_configs/stage3_<size>.yml (an entry for SynAgent/PairTrajectory-v0 + 'stage3:')",
     )
-    p.add_argument(
-        "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
-    )
-    p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--steps",
         type=positive_int,

@@ -16,11 +16,12 @@ from sb3_synagent.common.schema import (
     check_fields,
     field_types,
 )
+from sb3_synagent.envs.terms.goal import GoalReward
 from sb3_synagent.envs.terms.rewards import RewardWeights
 from sb3_synagent.envs.terms.terminations import TerminationThresholds
 from sb3_synagent.sim.scene import physics_record
 
-Task = Literal["imitation", "trajectory"]
+Task = Literal["imitation", "trajectory", "goal"]
 ActionMode = Literal["absolute", "residual"]
 
 
@@ -39,8 +40,12 @@ class EnvConfig:
         agents take the shapes its clip was made for (replaying synthetic clips on their bodies)
     :param transfer: ``"retargeted"`` (clips must match the agent's body) or ``"direct"`` (copy
         joint rotations of clips made for another body, with a warning)
-    :param task: ``"imitation"`` (track the clip) or ``"trajectory"`` (move the object along the
-        clip's object path, no agent reference in the observation)
+    :param task: ``"imitation"`` (track the clip), ``"trajectory"`` (move the object along the
+        clip's object path, no agent reference in the observation) or ``"goal"`` (the
+        CooHOI-style baseline: carry the object to its path's last point, seen only as that
+        target, paid CooHOI's carry rewards: :mod:`~sb3_synagent.envs.terms.goal`)
+    :param clip_agents: which of a clip's people the agents play, in order (None: all of
+        them; ``[0]`` lets one agent start from a two-person clip's first person)
     :param trajectory_horizon: T future object positions in the trajectory observation
     :param control_hz: policy rate; the physics step is ``1 / (control_hz * substeps)``
     :param substeps: physics steps per control step
@@ -63,6 +68,7 @@ class EnvConfig:
     :param condition_terms: terms moved out of each agent's observation into a separate
         ``"condition"`` group (Stage III: ``["trajectory"]``, what the cVAE's encoder reads and
         its decoder does not); None: none
+    :param goal_reward: the goal task's reward weights and distances
     :param reward_task: the task whose reward is paid (None = ``task``'s); switched during
         training by ``set_reward_task`` (Stage III's reward switch)
     :param contact_force: newtons above which a body touches the object
@@ -82,6 +88,7 @@ class EnvConfig:
     agent_shape: tuple[float, ...] | Literal["clip"] | None = None
     transfer: Literal["retargeted", "direct"] = "retargeted"
     task: Task = "imitation"
+    clip_agents: tuple[NonNegativeInt, ...] | None = None
     trajectory_horizon: PositiveInt = 10
     control_hz: PositiveFloat = 30.0
     substeps: PositiveInt = 3
@@ -100,6 +107,7 @@ class EnvConfig:
     contact_force: NonNegativeFloat = 0.1
     contact_mode: Literal["force_or_near", "force"] = "force_or_near"
     reward: RewardWeights = field(default_factory=RewardWeights)
+    goal_reward: GoalReward = field(default_factory=GoalReward)
     termination: TerminationThresholds = field(default_factory=TerminationThresholds)
     render_size: tuple[PositiveInt, PositiveInt] = (480, 360)
 

@@ -21,9 +21,11 @@ from sb3_synagent.common.rotations import quat_conj, quat_rotate
 from sb3_synagent.envs.config import ActionConvention, EnvConfig
 from sb3_synagent.envs.reference import Reference, build_reference
 from sb3_synagent.envs.sim_state import SimState, StateReader
+from sb3_synagent.envs.terms import goal as goal_terms
 from sb3_synagent.envs.terms import kernels
 from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import rewards as rw
+from sb3_synagent.envs.terms.obs_kernels import heading
 from sb3_synagent.motion.augment import duplicate_agent
 from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
@@ -33,6 +35,11 @@ from sb3_synagent.sim.contacts import object_contact_forces
 from sb3_synagent.sim.scene import Scene, SceneConfig
 
 _RULES = (None, "root_height", "object_error", "body_error", "hand_contact")
+_DEFAULT_OBS = {
+    "imitation": obs_terms.IMITATION_OBS,
+    "trajectory": obs_terms.TRAJECTORY_OBS,
+    "goal": obs_terms.GOAL_OBS,
+}
 _INFO_KEYS = (
     "reward/imitation",
     "reward/contact",
@@ -87,9 +94,7 @@ class CoopManipulationEnv(ParallelEnv):
         self._renderer = None
         self._rng = np.random.default_rng()
         self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
-        names = c.obs_terms or (
-            obs_terms.IMITATION_OBS if c.task == "imitation" else obs_terms.TRAJECTORY_OBS
-        )
+        names = c.obs_terms or _DEFAULT_OBS[c.task]
         self.condition_names = tuple(c.condition_terms or ())
         stray = [n for n in self.condition_names if n not in names]
         if stray:
@@ -105,6 +110,10 @@ class CoopManipulationEnv(ParallelEnv):
         )
         self.reward_task = c.reward_task or c.task
         self._last_teacher_obs: np.ndarray | None = None
+        self._goal = goal_terms.GoalTask(c.goal_reward)
+        self._goal_frame: goal_terms.GoalFrame | None = None
+        groups = (*names, *(self.teacher_obs_names or ()))
+        self._uses_goal = "goal_points" in groups or "goal" in (c.task, self.reward_task)
         self._load(self.clip_names[0])
         self.t = 0
         self._obs_dim = self._observe_state(self.reader.read())[0].shape[1]
@@ -151,6 +160,7 @@ class CoopManipulationEnv(ParallelEnv):
         self._mismatch = np.zeros(self.config.n_agents, int)
         self.scene.reset()
         self.set_reference_state(start)
+        self._goal.reset()  # the agents' faces are chosen again from this state
         obs = self._observe_state(self.reader.read())[0]
         self._last_obs = obs
         infos = {a: {"clip": name, "frame": start} for a in self.agents}
@@ -372,9 +382,17 @@ class CoopManipulationEnv(ParallelEnv):
 
     def set_reward_task(self, task: str) -> None:
         """Pay ``task``'s reward from the next step on (``"imitation"``: the reference's
-        tracking factors, ``"trajectory"``: the object's distance to its path)."""
-        if task not in ("imitation", "trajectory"):
-            raise ValueError(f"reward task must be 'imitation' or 'trajectory', got {task!r}")
+        tracking factors, ``"trajectory"``: the object's distance to its path, ``"goal"``:
+        CooHOI's carry terms toward the path's end)."""
+        if task not in _DEFAULT_OBS:
+            raise ValueError(
+                f"reward task must be one of {', '.join(map(repr, _DEFAULT_OBS))}, got {task!r}"
+            )
+        if task == "goal" and not self._uses_goal:
+            raise ValueError(
+                "reward task 'goal' needs the goal task's points: make the scene with "
+                "task='goal' or reward_task='goal'"
+            )
         self.reward_task = task  # type: ignore[assignment]
 
     def obs_layout(self) -> dict[str, tuple[int, int]]:
@@ -399,13 +417,15 @@ class CoopManipulationEnv(ParallelEnv):
     def path_markers(self) -> list:
         """What ``render()`` draws over the trajectory task: the object's path (small light
         green spheres every 10 steps), its end (dark green) and the current target (the
-        paper's green ball); nothing in the imitation task."""
-        if self.config.task != "trajectory":
+        paper's green ball); the goal task's without the current target (it is told only the
+        end); nothing in the imitation task."""
+        if self.config.task == "imitation":
             return []
         path = self.ref.object_pos
         out: list = [(p, 0.025, (0.55, 0.9, 0.55, 0.6)) for p in path[::10]]
         out.append((path[-1], 0.06, (0.05, 0.45, 0.1, 0.9)))
-        out.append((path[min(self.t, len(path) - 1)], 0.09, (0.1, 0.85, 0.2, 0.7)))
+        if self.config.task == "trajectory":  # the goal task is told only the end
+            out.append((path[min(self.t, len(path) - 1)], 0.09, (0.1, 0.85, 0.2, 0.7)))
         return out
 
     def close(self) -> None:
@@ -425,11 +445,24 @@ class CoopManipulationEnv(ParallelEnv):
         if missing:
             raise KeyError(f"{c.dataset}: no clip named '{sorted(missing)[0]}'")
         entries = {e.name: e for e in self.dataset.clips}
-        usable = [
-            n
-            for n in names
-            if entries[n].n_agents == c.n_agents or (c.duplicate and entries[n].n_agents == 1)
-        ]
+        if c.clip_agents is not None:
+            if len(c.clip_agents) != c.n_agents:
+                raise ValueError(
+                    f"clip_agents {list(c.clip_agents)} names {len(c.clip_agents)} of a clip's "
+                    f"people for {c.n_agents} agent(s): name one per agent"
+                )
+            usable = [n for n in names if entries[n].n_agents > max(c.clip_agents)]
+        else:
+            usable = [
+                n
+                for n in names
+                if entries[n].n_agents == c.n_agents or (c.duplicate and entries[n].n_agents == 1)
+            ]
+        if not usable and c.clip_agents is not None:
+            raise ValueError(
+                f"{c.dataset}: no clip among the selected ones has person "
+                f"{max(c.clip_agents)} (clip_agents {list(c.clip_agents)})"
+            )
         if not usable:
             raise ValueError(
                 f"{c.dataset}: no clip with {c.n_agents} agent(s) among the "
@@ -465,6 +498,8 @@ class CoopManipulationEnv(ParallelEnv):
         c = self.config
         if name not in self._clips:
             clip = self.dataset.clip(name)
+            if c.clip_agents is not None:
+                clip = clip.with_agents([clip.agents[i] for i in c.clip_agents])
             if clip.n_agents == 1 and c.n_agents > 1:
                 asset = self.dataset.object_asset(clip.object_name)
                 rng = np.random.default_rng(zlib.crc32(name.encode()))
@@ -593,6 +628,7 @@ class CoopManipulationEnv(ParallelEnv):
             ref.object_quat[nxt],
             ref.ig[nxt],
             ref.object_pos[horizon],
+            self._goal_points(state),
             state.body_mat,
             state.object_mat,
             ref.body_mat[nxt],  # type: ignore[index]
@@ -604,9 +640,47 @@ class CoopManipulationEnv(ParallelEnv):
             self._last_condition = obs_terms.compose(ctx, self.condition_names)
         return obs_terms.compose(ctx, self.obs_names), ctx
 
+    def _goal_points(self, state: SimState) -> np.ndarray | None:
+        """The goal task's points ``(N, 18, 3)`` of ``state`` (None where nothing reads them);
+        the agents' faces are chosen at the episode's first state."""
+        if not self._uses_goal:
+            return None
+        if not self._goal.started:
+            self._goal.start(
+                self.scene.object.surface_points,
+                state.object_pos,
+                state.object_mat,
+                state.body_pos[:, 0],
+            )
+        target = self.ref.object_pos[-1]
+        self._goal_frame = self._goal.frame(state.object_pos, state.object_mat, target)
+        return self._goal_frame.points()
+
+    def _goal_rewards(self, state: SimState):
+        assert self._goal_frame is not None
+        target = self.ref.object_pos[-1]
+        _, c, s = heading(state.body_pos[:, 0], state.body_quat[:, 0])
+        total, table = goal_terms.goal_reward(
+            self.config.goal_reward,
+            self._goal_frame,
+            state.body_pos[:, 0],
+            state.body_linvel[:, 0],
+            np.stack([c, s], 1),
+            state.body_pos[:, self._hands],
+            state.object_pos,
+            state.object_linvel,
+            target,
+        )
+        dist = float(np.linalg.norm(state.object_pos[:2] - target[:2]))
+        keys = [f"reward/{k}" for k in goal_terms.GOAL_TERMS]
+        infos = [{**dict(zip(keys, row)), "dev/goal_dist": dist} for row in table.tolist()]
+        return total, infos
+
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):
         c, ref, t = self.config, self.ref, self.t
         n = c.n_agents
+        if self.reward_task == "goal":
+            return self._goal_rewards(state)
         if self.reward_task == "trajectory":
             f = rw.trajectory_factor(state.object_pos, ref.object_pos[t], c.reward.trajectory, n)
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
@@ -657,7 +731,7 @@ class CoopManipulationEnv(ParallelEnv):
             th.root_height,
             state.object_pos,
             ref.object_pos[t],
-            th.object_error,
+            np.inf if c.task == "goal" else th.object_error,  # the goal task sets no pace
             state.body_pos,
             ref.body_pos[t],
             th.body_error,

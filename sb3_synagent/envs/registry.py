@@ -7,6 +7,8 @@
 | ``SynAgent/PairImitation-v0`` | 2 | Stage II: two-person clips, collisions on |
 | ``SynAgent/PairImitationCentral-v0`` | 2 | the same, both agents one Gym agent (centralised) |
 | ``SynAgent/PairTrajectory-v0`` | 2 | Stage III: object-trajectory task, collisions on |
+| ``SynAgent/SoloGoal-v0`` | 1 | the CooHOI-style baseline alone: carry to a final target |
+| ``SynAgent/PairGoal-v0`` | 2 | the CooHOI-style baseline, two agents, collisions on |
 
 The dataset and the humanoid variant (``dataset=...``, ``hands=...``) and any other
 :class:`~sb3_synagent.envs.config.EnvConfig` field come as keyword arguments (zoo
@@ -50,10 +52,18 @@ SCENES: dict[str, dict[str, Any]] = {
         "duplicate": False,
         "agent_collisions": True,
     },
+    "SynAgent/SoloGoal-v0": {"n_agents": 1, "task": "goal", "agent_collisions": False},
+    "SynAgent/PairGoal-v0": {
+        "n_agents": 2,
+        "task": "goal",
+        "duplicate": False,
+        "agent_collisions": True,
+    },
 }
 #: Gymnasium ids -> their entry point (one policy action drives all of the scene's agents)
 GYM_ENTRY_POINTS = {
     "SynAgent/SoloImitation-v0": "sb3_synagent.envs.single:SingleAgentEnv",
+    "SynAgent/SoloGoal-v0": "sb3_synagent.envs.single:SingleAgentEnv",
     "SynAgent/PairImitationCentral-v0": "sb3_synagent.envs.joint:JointControlEnv",
 }
 GYM_IDS = tuple(GYM_ENTRY_POINTS)

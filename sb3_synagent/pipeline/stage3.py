@@ -11,12 +11,15 @@ The ablations are runs beside it with the same step budget, each from its own re
 (``configs/<run>.yml``, written here, saved with the run): ``no_switch`` (the imitation reward
 throughout), ``no_dagger`` (MAPPO on the trajectory reward from scratch, no teachers),
 ``mlp_student`` (a plain MLP actor on obs + condition instead of the cVAE), ``learned_prior``
-(the cVAE with a learned prior).
+(the cVAE with a learned prior). The CooHOI-style baseline (``baselines: [coohoi]``) is two
+runs with the same budget in all: one agent, then two from its weights, told only the final
+target (:mod:`~sb3_synagent.pipeline.coohoi`).
 
 Then ``control.{csv,json,md}``: with teachers off and z at its posterior mean, every clip along
 its own object path and along each commanded path of the settings (new trajectories), for
 every run, the zero-action policy and the untrained student (:mod:`~sb3_synagent.eval.
-control`). Resumable and fingerprinted like the other stages.
+control`); the baseline on the same clips and paths in its own scene (the goal task's
+observation). Resumable and fingerprinted like the other stages.
 """
 
 from __future__ import annotations
@@ -32,12 +35,18 @@ from gymnasium import spaces
 
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
-from sb3_synagent.common.schema import NonNegativeInt, PositiveFloat, build_dataclass
+from sb3_synagent.common.schema import (
+    NonNegativeInt,
+    PositiveFloat,
+    Probability,
+    build_dataclass,
+)
 from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
+from sb3_synagent.pipeline import coohoi
 from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
 from sb3_synagent.training.runs import RunInfo
 from sb3_synagent.training.teachers import teacher_bank, teacher_runs
@@ -47,6 +56,7 @@ from sb3_synagent.wrappers.selfplay import slot_space
 TRAJ = "SynAgent/PairTrajectory-v0"
 Ablation = Literal["no_switch", "no_dagger", "mlp_student", "learned_prior"]
 ABLATIONS: tuple[Ablation, ...] = ("no_switch", "no_dagger", "mlp_student", "learned_prior")
+Baseline = Literal["coohoi"]
 LABELS = {
     "student": "SynAgent (cVAE, DAgger, reward switch)",
     "no_switch": "without the reward switch",
@@ -55,6 +65,7 @@ LABELS = {
     "learned_prior": "cVAE with a learned prior",
     "zero": "zero action",
     "untrained": "untrained student",
+    "coohoi": coohoi.LABEL,
 }
 CVAE_KEYS = (
     "latent_dim",
@@ -95,10 +106,16 @@ class Stage3Settings:
         :mod:`~sb3_synagent.motion.paths`), each run after every training clip's own path
     :param speed: m/s along a commanded path; ``hold``: seconds its end is held
     :param threshold: metres of the Markdown table's success (the CSV has 0.2, 0.3 and 0.5)
+    :param baselines: the baselines trained beside the student (``coohoi``: the CooHOI-style
+        one, :mod:`~sb3_synagent.pipeline.coohoi`), the same step budget each
+    :param coohoi_solo_share: the part of the baseline's budget spent on its one-agent run
+        (0: two agents from scratch; below 1)
     """
 
     switch_round: NonNegativeInt = 20
     ablations: tuple[Ablation, ...] = ABLATIONS
+    baselines: tuple[Baseline, ...] = ("coohoi",)
+    coohoi_solo_share: Probability = 0.25
     paths: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_PATHS))
     speed: PositiveFloat = 0.5
     hold: float = 1.0
@@ -107,6 +124,11 @@ class Stage3Settings:
     def __post_init__(self):
         from sb3_synagent.motion.paths import parse_path
 
+        if self.coohoi_solo_share >= 1:
+            raise ValueError(
+                f"field 'coohoi_solo_share' = {self.coohoi_solo_share}: must be below 1 (the "
+                "two-agent run needs steps of its own)"
+            )
         for name, spec in self.paths.items():  # every path read now, not after the training
             try:
                 parse_path(spec)
@@ -216,7 +238,11 @@ def run_stage3(
         "steps": steps,
         "teachers": teacher_records(runs),
     }
-    owned = [*names, "configs", "stage3.json", "control.csv", "control.json", "control.md"]
+    baseline_runs = coohoi.coohoi_entries(
+        raw, dagger_keys(), int(steps or raw["n_timesteps"]), settings.coohoi_solo_share
+    )
+    owned = [*names, *baseline_runs, "configs", "stage3.json"]
+    owned += ["control.csv", "control.json", "control.md"]
     claim_folder(
         out, "stage3", record, owned, overwrite, hint=" (the same 'synagent stage3' command)"
     )
@@ -230,6 +256,7 @@ def run_stage3(
     )
     scene.close()
     trained: dict[str, Path] = {}
+    overrides = {"dataset": str(dataset), "clips": clips}
     for name in names:
         algo, variant = variants[name]
         path = out / "configs" / f"{name}.yml"
@@ -247,16 +274,19 @@ def run_stage3(
             env_id=TRAJ,
             conf=path,
             seed=seed,
-            env_overrides={"dataset": str(dataset), "clips": clips},
+            env_overrides=overrides,
             progress=progress,
             n_timesteps=steps,
             model_kwargs=model_kwargs,
             callbacks=callbacks,
         )
-    rows = control_tables(trained, env_kwargs, settings, out / "control", seed)
+    goal_runs = {}
+    if "coohoi" in settings.baselines:
+        goal_runs["coohoi"] = coohoi.train_coohoi(out, baseline_runs, overrides, seed, progress)
+    rows = control_tables(trained, env_kwargs, settings, out / "control", seed, goal_runs)
     summary = {
         **record,
-        "runs": {k: str(v) for k, v in trained.items()},
+        "runs": {k: str(v) for k, v in {**trained, **goal_runs}.items()},
         "control": rows,
         **provenance(seed=seed),
     }
@@ -270,9 +300,11 @@ def control_tables(
     settings: Stage3Settings,
     out: Path,
     seed: int = 0,
+    goal_runs: dict[str, Path] | None = None,
 ) -> dict[str, list[dict]]:
     """Every run, the zero-action policy and the untrained student along the clips' own and
-    the commanded paths; written as ``out.{csv,json,md}``."""
+    the commanded paths, and the ``goal_runs`` (the goal task's baselines) in a goal scene of
+    the same clips; written as ``out.{csv,json,md}``."""
     from sb3_synagent.eval.control import control_table, evaluate_control, write_control
     from sb3_synagent.training.runs import actor_from_run
 
@@ -288,6 +320,18 @@ def control_tables(
         for m, a in actors.items()
     }
     env.close()
+    for key, run in (goal_runs or {}).items():
+        goal_env = make_scene(coohoi.PAIR_GOAL, **eval_kwargs(RunInfo.read(run).env_kwargs))
+        label = LABELS.get(key, key)
+        episodes[label] = evaluate_control(
+            goal_env,
+            actor_from_run(run, goal_env, label),
+            env.clip_names,
+            settings.paths,
+            settings.speed,
+            settings.hold,
+        )
+        goal_env.close()
     tables = {m: control_table(e) for m, e in episodes.items()}
     write_control(tables, episodes, out, settings.threshold)
     return tables

@@ -121,7 +121,7 @@ def test_clips_without_fingers_are_refused_at_construction(agent_dataset, tmp_pa
 @pytest.mark.parametrize(
     "values, message",
     [
-        ({"task": "imitaton"}, r"field 'task' = 'imitaton'.*'imitation' or 'trajectory'"),
+        ({"task": "imitaton"}, r"field 'task' = 'imitaton'.*'imitation', 'trajectory' or 'goal'"),
         ({"action_mode": "Residual"}, r"field 'action_mode' = 'Residual'"),
         ({"substeps": "four"}, r"field 'substeps' = 'four'"),
         ({"start_at_zero_prob": 1.5}, r"field 'start_at_zero_prob' = 1.5.*<= 1"),

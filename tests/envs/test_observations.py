@@ -7,6 +7,7 @@ from sb3_synagent.common.rotations import axis_angle_to_quat, quat_mul, quat_rot
 from sb3_synagent.envs.terms import observations as ob
 
 N, B, T = 2, 4, 3
+G = ob.N_GOAL_POINTS
 
 
 def _unit(q):
@@ -41,6 +42,7 @@ def _context(rng, turn=0.0, shift=np.zeros(3)):
         next_object_quat=rot(_unit(r(4))),
         next_ig=vec(0.3 * r(N, B, 3)),
         traj=place(r(T, 3)),
+        goal_points=place(r(N, G, 3)),
     )
 
 
@@ -93,6 +95,7 @@ def _numpy_terms(ctx):
         "dev_object": loc(np.broadcast_to(ctx.object_pos - ctx.ref_object_pos, (N, 3))),
         "dev_ig": flat(loc(ctx.ig - ctx.ref_ig)),
         "trajectory": flat(pts(np.broadcast_to(ctx.traj, (N, T, 3)))),
+        "goal_points": flat(pts(ctx.goal_points)),
     }
 
 
@@ -117,7 +120,7 @@ def test_composition_is_the_named_blocks_side_by_side_in_order():
     )
 
 
-@pytest.mark.parametrize("names", [ob.IMITATION_OBS, ob.TRAJECTORY_OBS])
+@pytest.mark.parametrize("names", [ob.IMITATION_OBS, ob.TRAJECTORY_OBS, ob.GOAL_OBS])
 def test_observation_does_not_change_when_the_scene_turns_and_moves(names):
     a = ob.compose(_context(np.random.default_rng(2)), names, np.float64)
     b = ob.compose(

@@ -27,7 +27,10 @@ def test_ids_carry_their_stage_defaults_and_refuse_other_agent_counts():
         scene_config("SynAgent/Nope-v0", dataset="x")
     central = scene_config("SynAgent/PairImitationCentral-v0", dataset="x")
     assert central.agent_collisions is True and central.n_agents == 2
-    assert len(SCENES) == 5
+    pair_goal = scene_config("SynAgent/PairGoal-v0", dataset="x")
+    assert pair_goal.task == "goal" and pair_goal.agent_collisions is True
+    assert scene_config("SynAgent/SoloGoal-v0", dataset="x").n_agents == 1
+    assert len(SCENES) == 7
 
 
 def test_selfplay_factory(agent_dataset):

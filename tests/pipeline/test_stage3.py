@@ -10,7 +10,8 @@ import yaml
 
 from sb3_synagent.common.folders import FolderSettingsError
 from sb3_synagent.pipeline.adaptation import PAIR
-from sb3_synagent.pipeline.stage3 import LABELS, TRAJ, run_stage3, variant_entries
+from sb3_synagent.pipeline.coohoi import PAIR_GOAL, SOLO_GOAL, coohoi_entries
+from sb3_synagent.pipeline.stage3 import LABELS, TRAJ, dagger_keys, run_stage3, variant_entries
 from sb3_synagent.training.run import train
 
 NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
@@ -86,6 +87,34 @@ def test_variants_change_only_what_they_ablate():
     assert v["learned_prior"][1]["policy_kwargs"] == {**raw["policy_kwargs"], "prior": "learned"}
 
 
+def test_the_coohoi_runs_take_the_students_budget_and_scene_not_its_groups():
+    raw = {
+        "n_envs": 4,
+        "n_timesteps": 1000,
+        "learning_rate": 1e-4,
+        "kappa": 3,
+        "policy": "CVAEPolicy",
+        "policy_kwargs": {"latent_dim": 4, "critic_obs": "local", "net_arch": [8]},
+        "env_kwargs": {
+            "action_mode": "absolute",
+            "teacher_obs_terms": "imitation",
+            "condition_terms": ["trajectory"],
+            "trajectory_horizon": 10,
+        },
+    }
+    runs = coohoi_entries(raw, dagger_keys(), 1000, 0.3)
+    (algo1, id1, solo), (algo2, id2, pair) = runs["coohoi_solo"], runs["coohoi"]
+    assert (algo1, id1, algo2, id2) == ("ppo", SOLO_GOAL, "mappo", PAIR_GOAL)
+    assert solo["n_timesteps"] + pair["n_timesteps"] == 1000 and solo["n_timesteps"] == 300
+    assert solo["n_envs"] == 8 and pair["n_envs"] == 4
+    assert solo["env_kwargs"] == {"action_mode": "absolute", "clip_agents": [0]}
+    assert pair["env_kwargs"] == {"action_mode": "absolute"}
+    assert solo["policy_kwargs"] == {"net_arch": [8]} and solo["policy"] == "MlpPolicy"
+    assert pair["policy_kwargs"] == {"net_arch": [8], "critic_obs": "local"}
+    assert "kappa" not in solo and solo["learning_rate"] == 1e-4
+    assert list(coohoi_entries(raw, dagger_keys(), 1000, 0.0)) == ["coohoi"]
+
+
 @pytest.fixture(scope="module")
 def stage3(agent_dataset, pair_teacher, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("stage3")
@@ -105,6 +134,7 @@ def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
         "no_dagger",
         "mlp_student",
         "learned_prior",
+        "coohoi",
     }
     student = json.loads((out / "student" / "config.json").read_text())
     assert student["algo"] == "dagger" and student["entry"]["policy"] == "CVAEPolicy"
@@ -114,6 +144,12 @@ def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
     assert switched[:2] == ["0.0", "1.0"]  # L = 1
     assert "reward_switch/trajectory" not in (out / "no_switch" / "progress.csv").read_text()
     assert json.loads((out / "no_dagger" / "config.json").read_text())["algo"] == "mappo"
+    # the CooHOI-style baseline: a quarter of the budget alone, the rest in pairs from it
+    solo = json.loads((out / "coohoi_solo" / "config.json").read_text())
+    pair = json.loads((out / "coohoi" / "config.json").read_text())
+    assert (solo["algo"], solo["env_id"], solo["n_timesteps"]) == ("ppo", SOLO_GOAL, 64)
+    assert (pair["algo"], pair["env_id"], pair["n_timesteps"]) == ("mappo", PAIR_GOAL, 192)
+    assert solo["env_kwargs"]["clip_agents"] == [0] and solo["n_envs"] == 4
     tables = json.loads((out / "control.json").read_text())["tables"]
     assert set(tables) == {LABELS[k] for k in summary["runs"]} | {
         LABELS["zero"],

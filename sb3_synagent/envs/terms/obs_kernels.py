@@ -30,7 +30,8 @@ from numba import njit
     DEV_OBJECT,
     DEV_IG,
     TRAJECTORY,
-) = range(15)
+    GOAL_POINTS,
+) = range(16)
 
 
 @njit(cache=True, nogil=True)
@@ -263,6 +264,7 @@ def compose(
     next_omat,
     next_ig,
     traj,
+    points,
     decay,
 ):
     """Fill ``out`` ``(N, sum(widths))`` with the terms ``codes`` in order."""
@@ -300,4 +302,6 @@ def compose(
             diff(out, o, ig, ref_ig, c, s)
         elif code == TRAJECTORY:
             shared_points(out, o, traj, origin, c, s)
+        elif code == GOAL_POINTS:
+            vectors(out, o, points, origin, c, s)
         o += widths[t]

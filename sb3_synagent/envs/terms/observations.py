@@ -17,6 +17,7 @@ import numpy as np
 
 from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.envs.terms import obs_kernels as k
+from sb3_synagent.envs.terms.goal import N_GOAL_POINTS
 
 IG_DECAY = 5.0
 
@@ -33,6 +34,8 @@ class ObsContext:
     :param ig: ``(N, B, 3)`` vectors body -> nearest object surface point
     :param ref_*: the same for the reference at the current step; ``next_*`` one step ahead
     :param traj: ``(T, 3)`` the next T target object positions (trajectory task)
+    :param goal_points: ``(N, 18, 3)`` the goal task's points per agent (object box corners,
+        target box corners, held point, standing point: :mod:`~sb3_synagent.envs.terms.goal`)
     :param body_mat: ``(N, B, 3, 3)``, ``object_mat``: ``(3, 3)`` (and ``next_*_mat``): the
         rotation matrices of the quaternions when the caller has them already (MuJoCo's
         ``xmat``, a precomputed reference); computed from the quaternions otherwise
@@ -57,6 +60,7 @@ class ObsContext:
     next_object_quat: np.ndarray | None = None
     next_ig: np.ndarray | None = None
     traj: np.ndarray | None = None
+    goal_points: np.ndarray | None = None
     body_mat: np.ndarray | None = None
     object_mat: np.ndarray | None = None
     next_body_mat: np.ndarray | None = None
@@ -150,6 +154,12 @@ OBSERVATION_TERMS: dict[str, ObsTerm] = {
         per_point=3,
         needs=("traj",),
     ),
+    "goal_points": ObsTerm(
+        k.GOAL_POINTS,
+        "the goal task's object box corners, target box corners, held and standing points",
+        fixed=3 * N_GOAL_POINTS,
+        needs=("goal_points",),
+    ),
 }
 AGENT_TERMS = ("body_pos", "body_rot", "body_vel", "body_angvel", "contact")
 OBJECT_TERMS = ("object", "ig")
@@ -167,6 +177,8 @@ IMITATION_OBS = (
     )
 )
 TRAJECTORY_OBS = AGENT_TERMS + OBJECT_TERMS + ("trajectory",)
+#: the CooHOI-style goal task: no interaction graph, only the final target
+GOAL_OBS = AGENT_TERMS + ("object", "goal_points")
 
 _MATRICES = ("body", "object", "next_body", "next_object")
 # the context arrays of the compiled pass after the simulated state, their ndim, and the
@@ -183,6 +195,7 @@ _OPTIONAL = (
     ("next_object", 2, (k.REF_OBJECT,)),
     ("next_ig", 3, (k.REF_IG,)),
     ("traj", 2, (k.TRAJECTORY,)),
+    ("goal_points", 3, (k.GOAL_POINTS,)),
 )
 _EMPTY = {1: np.zeros(0), 2: np.zeros((0, 3)), 3: np.zeros((0, 0, 3)), 4: np.zeros((0, 0, 3, 3))}
 
