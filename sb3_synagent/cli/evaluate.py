@@ -163,18 +163,24 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
 
     paths = _named_paths(args.paths)
     runs = [resolve(m) for m in args.model]
-    info = RunInfo.read(runs[0])
-    env = make_scene(info.env_id, **_scene_kwargs(info.env_kwargs, args, runs[0]))
-    if env.config.task != "trajectory":
-        raise ValueError(f"{runs[0]}: not a trajectory-task run ({info.env_id})")
-    actors = {str(m): actor_from_run(r, env, str(m)) for m, r in zip(args.model, runs)}
+    first = _scene_kwargs(RunInfo.read(runs[0]).env_kwargs, args, runs[0])
+    episodes = {}
+    for model, run in zip(args.model, runs):
+        # each run in a scene of its own task (the student's trajectory observation, the
+        # baseline's goal one), all on the first run's clips
+        info = RunInfo.read(run)
+        kwargs = {**_scene_kwargs(info.env_kwargs, args, run), "dataset": first["dataset"]}
+        kwargs["clips"] = first.get("clips")
+        env = make_scene(info.env_id, **kwargs)
+        if env.config.task not in ("trajectory", "goal"):
+            raise ValueError(f"{run}: not a trajectory- or goal-task run ({info.env_id})")
+        actor = actor_from_run(run, env, str(model))
+        episodes[str(model)] = evaluate_control(env, actor, None, paths, args.speed, progress=True)
+        env.close()
     if args.zero:
-        actors["zero action"] = ZeroAction()
-    episodes = {
-        name: evaluate_control(env, a, None, paths, args.speed, progress=True)
-        for name, a in actors.items()
-    }
-    env.close()
+        env = make_scene(RunInfo.read(runs[0]).env_id, **first)
+        episodes["zero action"] = evaluate_control(env, ZeroAction(), None, paths, args.speed)
+        env.close()
     tables = {name: control_table(e) for name, e in episodes.items()}
     out = args.out or runs[0] / "eval" / "control"
     write_control(tables, episodes, out, args.threshold)

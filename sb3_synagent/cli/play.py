@@ -142,7 +142,8 @@ def cmd_play(args: argparse.Namespace) -> int:
 
 
 def _play_model(args: argparse.Namespace, clip: str) -> int:
-    """A trajectory policy carries the object along ``--path`` from ``clip``'s first frame."""
+    """A trajectory policy carries the object along ``--path`` from ``clip``'s first frame (a
+    goal-task one toward the path's end)."""
     from sb3_synagent.envs import make_scene
     from sb3_synagent.envs.render import contact_sheet, write_video
     from sb3_synagent.eval.control import run_control_episode
@@ -160,8 +161,8 @@ def _play_model(args: argparse.Namespace, clip: str) -> int:
         "render_size": (width, height),
     }
     env = make_scene(info.env_id, render_mode="rgb_array", **kwargs)
-    if env.config.task != "trajectory":
-        raise ValueError(f"{args.model}: not a trajectory-task policy ({info.env_id})")
+    if env.config.task not in ("trajectory", "goal"):
+        raise ValueError(f"{args.model}: not a trajectory- or goal-task policy ({info.env_id})")
     actor = actor_from_run(run, env)
     frames: list = []
 

@@ -193,11 +193,13 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert main(["play", "--dataset", str(agent_dataset.root), "--path", "line:1,0"]) != 0
     assert "--path needs --model" in capsys.readouterr().err
     table = tmp_path / "control"
-    args = ["eval", "control", "--model", str(out / "student"), str(out / "no_dagger")]
+    models = [str(out / "student"), str(out / "no_dagger"), str(out / "coohoi")]
+    args = ["eval", "control", "--model", *models]  # the baseline in its goal-task scene
     args += ["--dataset", str(agent_dataset.root), "--paths", "fwd=line:0.5,0", "--zero"]
     assert main(args + ["--out", str(table)]) == 0
     tables = json.loads(table.with_suffix(".json").read_text())["tables"]
-    assert len(tables) == 3 and all(rows[-1]["group"] == "all" for rows in tables.values())
+    assert list(tables) == [*models, "zero action"]
+    assert all(rows[-1]["group"] == "all" for rows in tables.values())
     assert next(iter(tables.values()))[-1]["trials"] == 2  # one pair clip: own path + fwd
     assert main(args + ["--paths", "line:1,0"]) != 0
     assert "is not NAME=SPEC" in capsys.readouterr().err
