@@ -25,7 +25,6 @@ from sb3_synagent.envs.terms import goal as goal_terms
 from sb3_synagent.envs.terms import kernels
 from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import rewards as rw
-from sb3_synagent.envs.terms.obs_kernels import heading
 from sb3_synagent.motion.augment import duplicate_agent
 from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
@@ -111,7 +110,6 @@ class CoopManipulationEnv(ParallelEnv):
         self.reward_task = c.reward_task or c.task
         self._last_teacher_obs: np.ndarray | None = None
         self._goal = goal_terms.GoalTask(c.goal_reward)
-        self._goal_frame: goal_terms.GoalFrame | None = None
         groups = (*names, *(self.teacher_obs_names or ()))
         self._uses_goal = "goal_points" in groups or "goal" in (c.task, self.reward_task)
         self._load(self.clip_names[0])
@@ -641,46 +639,17 @@ class CoopManipulationEnv(ParallelEnv):
         return obs_terms.compose(ctx, self.obs_names), ctx
 
     def _goal_points(self, state: SimState) -> np.ndarray | None:
-        """The goal task's points ``(N, 18, 3)`` of ``state`` (None where nothing reads them);
-        the agents' faces are chosen at the episode's first state."""
+        """The goal task's points of ``state`` (None where nothing reads them)."""
         if not self._uses_goal:
             return None
-        if not self._goal.started:
-            self._goal.start(
-                self.scene.object.surface_points,
-                state.object_pos,
-                state.object_mat,
-                state.body_pos[:, 0],
-            )
-        target = self.ref.object_pos[-1]
-        self._goal_frame = self._goal.frame(state.object_pos, state.object_mat, target)
-        return self._goal_frame.points()
-
-    def _goal_rewards(self, state: SimState):
-        assert self._goal_frame is not None
-        target = self.ref.object_pos[-1]
-        _, c, s = heading(state.body_pos[:, 0], state.body_quat[:, 0])
-        total, table = goal_terms.goal_reward(
-            self.config.goal_reward,
-            self._goal_frame,
-            state.body_pos[:, 0],
-            state.body_linvel[:, 0],
-            np.stack([c, s], 1),
-            state.body_pos[:, self._hands],
-            state.object_pos,
-            state.object_linvel,
-            target,
-        )
-        dist = float(np.linalg.norm(state.object_pos[:2] - target[:2]))
-        keys = [f"reward/{k}" for k in goal_terms.GOAL_TERMS]
-        infos = [{**dict(zip(keys, row)), "dev/goal_dist": dist} for row in table.tolist()]
-        return total, infos
+        surface = self.scene.object.surface_points
+        return self._goal.points(surface, state, self.ref.object_pos[-1])
 
     def _rewards(self, state: SimState, ctx, contact: np.ndarray, forces: np.ndarray):
         c, ref, t = self.config, self.ref, self.t
         n = c.n_agents
         if self.reward_task == "goal":
-            return self._goal_rewards(state)
+            return self._goal.rewards(state, self._hands, ref.object_pos[-1])
         if self.reward_task == "trajectory":
             f = rw.trajectory_factor(state.object_pos, ref.object_pos[t], c.reward.trajectory, n)
             dist = float(np.linalg.norm(state.object_pos - ref.object_pos[t]))

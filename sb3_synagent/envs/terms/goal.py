@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sb3_synagent.common.schema import NonNegativeFloat, PositiveFloat
+from sb3_synagent.envs.terms.obs_kernels import heading
 
 #: the goal observation's points per agent: 8 box corners, 8 target corners, held, standing
 N_GOAL_POINTS = 18
@@ -237,28 +238,54 @@ def goal_reward(
 
 class GoalTask:
     """One scene's goal-task state: the box of the current object and the agents' faces,
-    fixed when an episode starts (:meth:`start`), and the world points and reward of a state."""
+    fixed at an episode's first state (after :meth:`reset`), and the world points and rewards
+    of each state (a :class:`~sb3_synagent.envs.sim_state.SimState`)."""
 
     def __init__(self, weights: GoalReward):
         self.weights = weights
         self.corners: np.ndarray | None = None
         self.faces: np.ndarray | None = None
+        self.frame: GoalFrame | None = None
 
     def reset(self) -> None:
-        self.corners = self.faces = None
+        self.corners = self.faces = self.frame = None
 
-    def start(
-        self, surface_points: np.ndarray, object_pos: np.ndarray, object_mat: np.ndarray, roots
-    ) -> None:
-        self.corners = box_corners(surface_points)
-        self.faces = assign_faces(self.corners, object_pos, object_mat, np.asarray(roots))
-
-    @property
-    def started(self) -> bool:
-        return self.faces is not None
-
-    def frame(self, object_pos: np.ndarray, object_mat: np.ndarray, target: np.ndarray):
-        assert self.corners is not None and self.faces is not None, "start() first"
-        return goal_frame(
-            self.corners, self.faces, object_pos, object_mat, target, self.weights.stand_offset
+    def points(self, surface_points: np.ndarray, state, target: np.ndarray) -> np.ndarray:
+        """``(N, 18, 3)`` of :meth:`GoalFrame.points` for ``state`` and the ``target``
+        position; the first call after :meth:`reset` chooses the agents' faces."""
+        if self.faces is None:
+            self.corners = box_corners(surface_points)
+            self.faces = assign_faces(
+                self.corners, state.object_pos, state.object_mat, state.body_pos[:, 0]
+            )
+        assert self.corners is not None
+        self.frame = goal_frame(
+            self.corners,
+            self.faces,
+            state.object_pos,
+            state.object_mat,
+            target,
+            self.weights.stand_offset,
         )
+        return self.frame.points()
+
+    def rewards(self, state, hands: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, list]:
+        """Rewards ``(N,)`` and per-agent info dicts (``reward/<term>``, ``dev/goal_dist``) of
+        ``state``, its points computed (:meth:`points`); ``hands``: the hand bodies' indices."""
+        assert self.frame is not None, "points() first: the rewards read this state's points"
+        _, c, s = heading(state.body_pos[:, 0], state.body_quat[:, 0])
+        total, table = goal_reward(
+            self.weights,
+            self.frame,
+            state.body_pos[:, 0],
+            state.body_linvel[:, 0],
+            np.stack([c, s], 1),
+            state.body_pos[:, hands],
+            state.object_pos,
+            state.object_linvel,
+            target,
+        )
+        dist = float(np.linalg.norm(state.object_pos[:2] - target[:2]))
+        keys = [f"reward/{k}" for k in GOAL_TERMS]
+        infos = [{**dict(zip(keys, row)), "dev/goal_dist": dist} for row in table.tolist()]
+        return total, infos
