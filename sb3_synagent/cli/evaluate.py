@@ -158,6 +158,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
     from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
@@ -184,6 +185,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     tables = {name: control_table(e) for name, e in episodes.items()}
     out = args.out or runs[0] / "eval" / "control"
     write_control(tables, episodes, out, args.threshold)
+    plot_control(episodes, Path(f"{out}.png"), args.threshold)
     print(Path(f"{out}.md").read_text(), end="")
-    print(f"tables: {out}.csv / .json / .md")
+    print(f"tables: {out}.csv / .json / .md, bars: {out}.png")
     return 0

@@ -62,6 +62,57 @@ def plot_curves(
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, title="dashed: open-loop PD", title_fontsize=7)
+    return _save(fig, out)
+
+
+def plot_control(episodes: Mapping[str, list], out: str | Path, threshold: float = 0.3) -> Path:
+    """The control table as a picture: per method, the mean final 2-D distance on the clips'
+    own paths and on the commanded ones (bars), the success within ``threshold`` written at
+    each bar's end and the threshold dashed. ``episodes``: method -> its
+    :class:`~sb3_synagent.eval.control.ControlEpisode` s."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    methods = list(episodes)
+    parts = (("training paths", lambda e: e.trajectory == "clip"), ("new paths", None))
+    fig, ax = plt.subplots(figsize=(7.5, 0.55 * len(methods) + 1.4))
+    height = 0.38
+    for j, (label, keep) in enumerate(parts):
+        for i, method in enumerate(methods):
+            eps = [e for e in episodes[method] if (keep(e) if keep else e.trajectory != "clip")]
+            if not eps:
+                continue
+            d = np.array([e.final_dist_2d for e in eps])
+            y = i + (j - 0.5) * height
+            ax.barh(y, d.mean(), height, color=f"C{j}", label=label if i == 0 else None)
+            ax.text(
+                d.mean(),
+                y,
+                f" {100 * np.mean(d <= threshold):.0f} % ({len(eps)})",
+                va="center",
+                fontsize=7,
+            )
+    ax.axvline(threshold, color="k", ls="--", lw=0.8)
+    ax.set_xlim(0, 1.3 * max(ax.get_xlim()[1], threshold))
+    ax.set_yticks(range(len(methods)), methods, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel(
+        f"mean final 2-D distance to the path's end (m); at each bar: success within "
+        f"{threshold:g} m (trials)",
+        fontsize=8,
+    )
+    ax.legend(fontsize=7, loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, frameon=False)
+    ax.grid(axis="x", alpha=0.3)
+    return _save(fig, out)
+
+
+def _save(fig, out: str | Path) -> Path:
+    """Write ``fig`` to ``out`` atomically (a hidden temporary file renamed into place)."""
+    import matplotlib.pyplot as plt
+
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)

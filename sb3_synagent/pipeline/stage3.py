@@ -15,10 +15,11 @@ throughout), ``no_dagger`` (MAPPO on the trajectory reward from scratch, no teac
 runs with the same budget in all: one agent, then two from its weights, told only the final
 target (:mod:`~sb3_synagent.pipeline.coohoi`).
 
-Then ``control.{csv,json,md}``: with teachers off and z at its posterior mean, every clip along
-its own object path and along each commanded path of the settings (new trajectories), for
-every run, the zero-action policy and the untrained student (:mod:`~sb3_synagent.eval.
-control`); the baseline on the same clips and paths in its own scene (the goal task's
+Then ``control.{csv,json,md}`` (and ``control.png``, the same as bars): with teachers off and
+z at its posterior mean, every clip along its own object path and along each commanded path of
+the settings (new trajectories), for every run, the zero-action policy and the untrained
+student (:mod:`~sb3_synagent.eval.control`); the baseline on the same clips and paths in its
+own scene (the goal task's
 observation). Resumable and fingerprinted like the other stages.
 """
 
@@ -242,7 +243,7 @@ def run_stage3(
         raw, dagger_keys(), int(steps or raw["n_timesteps"]), settings.coohoi_solo_share
     )
     owned = [*names, *baseline_runs, "configs", "stage3.json"]
-    owned += ["control.csv", "control.json", "control.md"]
+    owned += ["control.csv", "control.json", "control.md", "control.png"]
     claim_folder(
         out, "stage3", record, owned, overwrite, hint=" (the same 'synagent stage3' command)"
     )
@@ -306,6 +307,7 @@ def control_tables(
     the commanded paths, and the ``goal_runs`` (the goal task's baselines) in a goal scene of
     the same clips; written as ``out.{csv,json,md}``."""
     from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.runs import actor_from_run
 
     env = make_scene(TRAJ, **eval_kwargs(env_kwargs))
@@ -334,6 +336,7 @@ def control_tables(
         goal_env.close()
     tables = {m: control_table(e) for m, e in episodes.items()}
     write_control(tables, episodes, out, settings.threshold)
+    plot_control(episodes, out.with_suffix(".png"), settings.threshold)
     return tables
 
 

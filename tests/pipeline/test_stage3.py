@@ -159,6 +159,7 @@ def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
     assert sorted({e["trajectory"] for e in episodes}) == ["clip", "line"]
     md = (out / "control.md").read_text()
     assert "training paths Dist." in md and LABELS["zero"] in md
+    assert (out / "control.png").stat().st_size > 1000
     # the same command again keeps everything; other settings are refused
     stamp = (out / "student" / "final.zip").stat().st_mtime_ns
     run_stage3([pair_teacher], agent_dataset.root, conf, out, progress=False)
@@ -199,6 +200,7 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert main(args + ["--out", str(table)]) == 0
     tables = json.loads(table.with_suffix(".json").read_text())["tables"]
     assert list(tables) == [*models, "zero action"]
+    assert table.with_suffix(".png").stat().st_size > 1000
     assert all(rows[-1]["group"] == "all" for rows in tables.values())
     assert next(iter(tables.values()))[-1]["trials"] == 2  # one pair clip: own path + fwd
     assert main(args + ["--paths", "line:1,0"]) != 0
