@@ -157,7 +157,12 @@ def _named_paths(items: list[str]) -> dict[str, str]:
 def cmd_eval_control(args: argparse.Namespace) -> int:
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
-    from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.eval.control import (
+        control_table,
+        evaluate_control,
+        trained_clips,
+        write_control,
+    )
     from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
@@ -165,6 +170,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     paths = _named_paths(args.paths)
     runs = [resolve(m) for m in args.model]
     first = _scene_kwargs(RunInfo.read(runs[0]).env_kwargs, args, runs[0])
+    trained = trained_clips(RunInfo.read(runs[0]).env_kwargs, first["dataset"])
     episodes = {}
     for model, run in zip(args.model, runs):
         # each run in a scene of its own task (the student's trajectory observation, the
@@ -176,11 +182,15 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
         if env.config.task not in ("trajectory", "goal"):
             raise ValueError(f"{run}: not a trajectory- or goal-task run ({info.env_id})")
         actor = actor_from_run(run, env, str(model))
-        episodes[str(model)] = evaluate_control(env, actor, None, paths, args.speed, progress=True)
+        episodes[str(model)] = evaluate_control(
+            env, actor, None, paths, args.speed, progress=True, trained=trained
+        )
         env.close()
     if args.zero:
         env = make_scene(RunInfo.read(runs[0]).env_id, **first)
-        episodes["zero action"] = evaluate_control(env, ZeroAction(), None, paths, args.speed)
+        episodes["zero action"] = evaluate_control(
+            env, ZeroAction(), None, paths, args.speed, trained=trained
+        )
         env.close()
     tables = {name: control_table(e) for name, e in episodes.items()}
     out = args.out or runs[0] / "eval" / "control"

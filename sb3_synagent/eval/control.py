@@ -29,7 +29,7 @@ THRESHOLDS = (0.2, 0.3, 0.5)
 class ControlEpisode:
     clip: str
     object: str
-    trajectory: str  # "clip" (its own object path) or the commanded path's name
+    trajectory: str  # "clip" (a training clip's own path), "new clip" or a commanded path's name
     steps: int
     planned: int  # steps the path asked for
     final_dist_2d: float  # metres
@@ -78,6 +78,28 @@ def run_control_episode(
     )
 
 
+def trained_clips(env_kwargs: dict[str, Any], dataset: str | Path) -> Callable[[str], bool]:
+    """Whether a clip of ``dataset`` is one a run with these scene options trained on: the
+    same dataset folder and, where the run named ``clips`` or a ``subset``, one of those. A run
+    that records no dataset (a shipped model) counts every clip as a training one."""
+    from sb3_synagent.motion.dataset import Dataset
+
+    own = env_kwargs.get("dataset")
+    if own is None:
+        return lambda clip: True
+    if Path(own).expanduser().resolve() != Path(dataset).expanduser().resolve():
+        return lambda clip: False
+    names = env_kwargs.get("clips")
+    subset = env_kwargs.get("subset")
+    if names:
+        chosen = set(names)
+    elif subset is not None:
+        chosen = {e.name for e in Dataset.load(own).clips if e.subset == subset}
+    else:
+        return lambda clip: True
+    return lambda clip: clip in chosen
+
+
 def evaluate_control(
     env: CoopManipulationEnv,
     actor: Actor,
@@ -86,10 +108,17 @@ def evaluate_control(
     speed: float = 0.5,
     hold: float = 1.0,
     progress: bool = False,
+    trained: Callable[[str], bool] | None = None,
 ) -> list[ControlEpisode]:
-    """Every clip along its own path, and along each of ``paths`` (name -> spec)."""
-    jobs = [(c, None, "clip") for c in (clips or env.clip_names)]
-    jobs += [(c, spec, name) for name, spec in (paths or {}).items() for c, _, _ in list(jobs)]
+    """Every clip along its own path, and along each of ``paths`` (name -> spec). A clip's own
+    path is the trajectory ``"clip"`` when ``trained(clip)`` (or no ``trained`` is given: every
+    clip a training one), else ``"new clip"`` (a path not trained on, as the commanded ones)."""
+    jobs = [
+        (c, None, "clip" if trained is None or trained(c) else "new clip")
+        for c in (clips or env.clip_names)
+    ]
+    own = [c for c, _, _ in jobs]
+    jobs += [(c, spec, name) for name, spec in (paths or {}).items() for c in own]
     if progress:
         from tqdm import tqdm
 
@@ -149,8 +178,8 @@ def format_control(tables: dict[str, list[dict]], threshold: float = 0.3) -> str
 
 
 def format_splits(episodes: dict[str, list[ControlEpisode]], threshold: float = 0.3) -> str:
-    """Markdown: a row per method, its Dist. / Succ. (2-D) on the clips' own paths, on the
-    commanded ones and on all."""
+    """Markdown: a row per method, its Dist. / Succ. (2-D) on the training clips' own paths,
+    on the new ones (commanded, or the own paths of clips not trained on) and on all."""
     key = f"succ_2d@{threshold:g}"
     lines = [
         "| method | training paths Dist. | Succ. | new paths Dist. | Succ. | all Dist. | Succ. "
@@ -204,8 +233,7 @@ def write_control(
         f"Final object distance to the path's end (2-D, m) and success within {threshold:g} m,"
         " per object over every path:\n\n"
         + format_control(tables, threshold)
-        + "\n\nOn the clips' own object paths (training) and on the commanded ones (new):\n\n"
-        + format_splits(episodes, threshold)
-        + "\n"
+        + "\n\nOn the training clips' own object paths and on new ones (commanded paths, and the "
+        "own paths of clips not trained on):\n\n" + format_splits(episodes, threshold) + "\n"
     )
     atomic_write_text(out.with_suffix(".md"), text)

@@ -13,8 +13,10 @@ from sb3_synagent.eval.control import (
     control_table,
     evaluate_control,
     format_control,
+    format_splits,
     run_control_episode,
     summarize_control,
+    trained_clips,
     write_control,
 )
 
@@ -64,3 +66,28 @@ def test_episodes_along_the_clip_and_a_commanded_path(agent_dataset, tmp_path):
     assert "PD Dist." in md and "| all |" in md
     assert format_control(tables).splitlines()[0].startswith("| object |")
     assert (tmp_path / "control.csv").read_text().startswith("method,group,trials")
+
+
+def test_clips_not_trained_on_are_new_trajectories(agent_dataset, tmp_path):
+    root = str(agent_dataset.root)
+    names = [e.name for e in agent_dataset.clips]
+    assert all(trained_clips({"dataset": root}, root)(n) for n in names)
+    picked = trained_clips({"dataset": root, "clips": names[:1]}, root)
+    assert [picked(n) for n in names] == [True] + [False] * (len(names) - 1)
+    subset = agent_dataset.clips[-1].subset
+    by_subset = trained_clips({"dataset": root, "subset": subset}, root)
+    assert [by_subset(e.name) for e in agent_dataset.clips] == [
+        e.subset == subset for e in agent_dataset.clips
+    ]
+    # the same clip names in another folder are other clips
+    assert not trained_clips({"dataset": str(tmp_path)}, root)(names[0])
+    assert trained_clips({}, root)(names[0])  # a shipped model: no dataset recorded
+    config = EnvConfig(
+        root, n_agents=2, hands="none", duplicate=True, task="trajectory",
+        action_mode="residual", random_start=False, max_episode_steps=5,
+    )  # fmt: skip
+    env = CoopManipulationEnv(config)
+    eps = evaluate_control(env, ReferencePD(), env.clip_names[:2], None, trained=picked)
+    assert [e.trajectory for e in eps] == ["clip", "new clip"]
+    md = format_splits({"PD": eps})
+    assert md.splitlines()[-1].endswith("| 1 / 1 |")  # one training, one new
