@@ -52,7 +52,7 @@ def env_steps(
         env.reset(options={"clip": clip})
     env.reset(seed=0)
     n = env.action_space("agent_0").shape[0]
-    scenes = list(env._scenes.values())
+    scenes = list(env.library.scenes.values())
     inside = -sum(s.physics_seconds for s in scenes)
     start = time.perf_counter()
     for _ in range(steps):

@@ -76,7 +76,7 @@ def scene(model: str, dataset: Path, substeps: int, options: dict, **extra):
     env = make_scene(info.env_id, **kwargs)
     for name in env.clip_names:
         env.reset(options={"clip": name})
-    for sc in env._scenes.values():
+    for sc in env.library.scenes.values():
         for key, value in options.items():
             if key == "armature_0.2":
                 set_armature(sc.model, LEGACY_PHYSICS["armature"])
@@ -92,7 +92,7 @@ def training_states(model: str, env, steps: int, seed: int) -> dict:
     """The policy acting from random frames for ``steps`` control steps."""
     actor = actor_from_run(model, env)
     obs, _ = env.reset(seed=seed)
-    for sc in env._scenes.values():
+    for sc in env.library.scenes.values():
         sc.physics_seconds = 0.0
     iters = contacts = n = 0
     start = time.perf_counter()
@@ -105,7 +105,7 @@ def training_states(model: str, env, steps: int, seed: int) -> dict:
         if not env.agents:
             obs, _ = env.reset()
     wall = time.perf_counter() - start
-    physics = sum(sc.physics_seconds for sc in env._scenes.values())
+    physics = sum(sc.physics_seconds for sc in env.library.scenes.values())
     return {
         "physics_steps_s": steps / physics,
         "env_steps_s": steps / wall,

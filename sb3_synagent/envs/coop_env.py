@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import functools
 import warnings
-import zlib
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,22 +15,19 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from sb3_synagent.body.skeleton import HAND_BODIES, body_names
+from sb3_synagent.body.skeleton import HAND_BODIES
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
 from sb3_synagent.envs.config import ActionConvention, EnvConfig
-from sb3_synagent.envs.reference import Reference, build_reference
-from sb3_synagent.envs.sim_state import SimState, StateReader
+from sb3_synagent.envs.library import SceneLibrary
+from sb3_synagent.envs.reference import Reference
+from sb3_synagent.envs.sim_state import SimState
 from sb3_synagent.envs.terms import goal as goal_terms
 from sb3_synagent.envs.terms import kernels
 from sb3_synagent.envs.terms import observations as obs_terms
 from sb3_synagent.envs.terms import rewards as rw
-from sb3_synagent.motion.augment import duplicate_agent
-from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.contacts import CONTACT_NEAR
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.objects.nearest import SurfaceIndex
 from sb3_synagent.sim.contacts import object_contact_forces
-from sb3_synagent.sim.scene import Scene, SceneConfig
 
 _RULES = (None, "root_height", "object_error", "body_error", "hand_contact")
 _DEFAULT_OBS = {
@@ -80,16 +76,10 @@ class CoopManipulationEnv(ParallelEnv):
         c = self.config
         self.render_mode = render_mode
         self.dataset = Dataset.load(c.dataset)
-        self.clip_names = self._select_clips()
-        self._check_bodies(self.clip_names)
+        self.library = SceneLibrary(c, self.dataset)  #: the clips' scenes and references
+        self.clip_names = list(self.library.clip_names)
         self.possible_agents = [f"agent_{i}" for i in range(c.n_agents)]
         self.agents: list[str] = []
-        # one scene per (object, agent shapes); clips and references by clip name
-        self._scenes: dict[tuple, Scene] = {}
-        self._readers: dict[tuple, StateReader] = {}
-        self._refs: dict[str, Reference] = {}
-        self._clips: dict[str, Clip] = {}
-        self._surfaces: dict[tuple, SurfaceIndex] = {}
         self._renderer = None
         self._rng = np.random.default_rng()
         self._lambdas = np.array([c.reward.deviation[k] for k in rw.DEVIATION_NAMES])
@@ -267,7 +257,7 @@ class CoopManipulationEnv(ParallelEnv):
     def set_clips(self, names: list[str]) -> None:
         """Sample later episodes from ``names`` only (a subset of the configured clips; used
         by train-to-filter to drop clips between training rounds)."""
-        unknown = sorted(set(names) - set(self._select_clips()))
+        unknown = sorted(set(names) - set(self.library.clip_names))
         if unknown or not names:
             raise ValueError(
                 f"set_clips: '{unknown[0]}' is not one of this scene's clips"
@@ -432,132 +422,19 @@ class CoopManipulationEnv(ParallelEnv):
             self._renderer = None
 
     # -- episode setup -------------------------------------------------------------------
-    def _select_clips(self) -> list[str]:
-        c = self.config
-        names = (
-            list(c.clips)
-            if c.clips
-            else [e.name for e in self.dataset.clips if c.subset is None or e.subset == c.subset]
-        )
-        missing = set(names) - set(self.dataset.names())
-        if missing:
-            raise KeyError(f"{c.dataset}: no clip named '{sorted(missing)[0]}'")
-        entries = {e.name: e for e in self.dataset.clips}
-        if c.clip_agents is not None:
-            if len(c.clip_agents) != c.n_agents:
-                raise ValueError(
-                    f"clip_agents {list(c.clip_agents)} names {len(c.clip_agents)} of a clip's "
-                    f"people for {c.n_agents} agent(s): name one per agent"
-                )
-            usable = [n for n in names if entries[n].n_agents > max(c.clip_agents)]
-        else:
-            usable = [
-                n
-                for n in names
-                if entries[n].n_agents == c.n_agents or (c.duplicate and entries[n].n_agents == 1)
-            ]
-        if not usable and c.clip_agents is not None:
-            raise ValueError(
-                f"{c.dataset}: no clip among the selected ones has person "
-                f"{max(c.clip_agents)} (clip_agents {list(c.clip_agents)})"
-            )
-        if not usable:
-            raise ValueError(
-                f"{c.dataset}: no clip with {c.n_agents} agent(s) among the "
-                f"selected ones"
-                + (
-                    ""
-                    if c.duplicate
-                    else f" (duplicate=True turns 1-person clips into {c.n_agents}-agent ones)"
-                )
-            )
-        return usable
-
-    def _check_bodies(self, names: list[str]) -> None:
-        """Every clip has the bodies of this env's humanoid (``hands``): checked from the clip
-        headers at construction, not at the first reset that picks a bad clip."""
-        needed = body_names(self.config.hands)
-        files = {e.name: e.file for e in self.dataset.clips}
-        for name in names:
-            header = Clip.read_header(self.dataset.root / files[name])
-            for agent in header.get("agents", []):
-                missing = [b for b in needed if b not in agent["body_names"]]
-                if missing:
-                    raise ValueError(
-                        f"{self.dataset.root}: clip '{name}' has no '{missing[0]}' body "
-                        f"({len(missing)} of the {len(needed)} bodies of a hands="
-                        f"'{self.config.hands}' humanoid are missing: the clip was made "
-                        "without fingers). Use hands='none', or retarget the source with "
-                        "'synagent retarget --hands full'"
-                    )
-
     def _load(self, name: str) -> None:
         """Make ``name`` the current clip: its scene (one per object) and its reference."""
-        c = self.config
-        if name not in self._clips:
-            clip = self.dataset.clip(name)
-            if c.clip_agents is not None:
-                clip = clip.with_agents([clip.agents[i] for i in c.clip_agents])
-            if clip.n_agents == 1 and c.n_agents > 1:
-                asset = self.dataset.object_asset(clip.object_name)
-                rng = np.random.default_rng(zlib.crc32(name.encode()))
-                dup = [
-                    duplicate_agent(
-                        clip,
-                        rng=rng,
-                        max_offset=c.duplicate_offset,
-                        surface_points=asset.surface_points,
-                    ).agents[1]
-                    for _ in range(c.n_agents - 1)
-                ]
-                clip = clip.with_agents(clip.agents + dup)
-            self._clips[name] = clip
-        clip = self._clips[name]
-        obj = clip.object_name
-        shapes = self._shapes_for(clip)
-        key = (obj, shapes)
-        if key not in self._scenes:
-            scene = Scene(
-                SceneConfig(
-                    c.n_agents,
-                    c.hands,
-                    shapes,
-                    c.agent_collisions,
-                    1.0 / (c.control_hz * c.substeps),
-                ),
-                self.dataset.object_asset(obj),
-            )
-            self._scenes[key] = scene
-            self._readers[key] = StateReader(scene)
-            self._surfaces[key] = SurfaceIndex(scene.object.surface_points)
-        if name not in self._refs:
-            skels = [a.skeleton for a in self._scenes[key].agents]
-            self._refs[name] = build_reference(
-                clip, skels, self._scenes[key].object.surface_points, c.control_hz, c.transfer
-            )
-        if self._renderer is not None and self._scenes[key] is not getattr(self, "scene", None):
+        ep = self.library.load(name)
+        if self._renderer is not None and ep.scene is not getattr(self, "scene", None):
             self._renderer.close()
             self._renderer = None
-        self.scene, self.reader, self.ref = self._scenes[key], self._readers[key], self._refs[name]
+        self.scene, self.reader, self.ref = ep.scene, ep.reader, ep.ref
         self.clip_name = name  #: the current clip (teachers are routed by it)
-        self.object_name = obj  #: its object
-        self._surface = self._surfaces[key]
+        self.object_name = ep.clip.object_name  #: its object
+        self._surface = ep.surface
         self._n_bodies = len(self.scene.agents[0].body_ids)
         names = self.scene.agents[0].skeleton.names
         self._hands = np.array([names.index(h) for h in HAND_BODIES])
-
-    def _shapes_for(self, clip: Clip) -> tuple | None:
-        shape = self.config.agent_shape
-        if shape is None:
-            return None
-        if shape != "clip":
-            return (tuple(shape),) * self.config.n_agents
-        if any(a.shape is None for a in clip.agents):
-            raise ValueError(
-                f"clip '{clip.name}' was not made on our humanoid, so "
-                "agent_shape='clip' has no shape to take; retarget it first"
-            )
-        return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)  # type: ignore[union-attr]
 
     def set_reference_state(self, t: int) -> None:
         """Put every agent and the object in the reference state of step ``t``."""

@@ -51,10 +51,10 @@ def test_episodes_along_the_clip_and_a_commanded_path(agent_dataset, tmp_path):
     assert own.final_dist_2d == pytest.approx(float(np.linalg.norm(final[:2] - goal[:2])))
     assert own.planned == env.ref.n_steps - 1 and own.object == env.object_name
     line = run_control_episode(env, ReferencePD(), clip, "line:1.5,0", "line")
-    clip_steps = env._refs[clip].n_steps
+    clip_steps = env.library.refs[clip].n_steps
     assert env.ref.n_steps > clip_steps and line.planned == env.ref.n_steps - 1
     np.testing.assert_allclose(
-        env.ref.object_pos[-1, :2], env._refs[clip].object_pos[-1, :2] + [1.5, 0], atol=1e-9
+        env.ref.object_pos[-1, :2], env.library.refs[clip].object_pos[-1, :2] + [1.5, 0], atol=1e-9
     )
     # PD tracking the clip never walks the extra 1.5 m: it ends at least ~1 m short
     assert line.final_dist_2d > 1.0
