@@ -17,6 +17,7 @@ from pettingzoo import ParallelEnv
 
 from sb3_synagent.body.skeleton import HAND_BODIES
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
+from sb3_synagent.envs import actions as act_maps
 from sb3_synagent.envs.config import ActionConvention, EnvConfig
 from sb3_synagent.envs.library import SceneLibrary
 from sb3_synagent.envs.reference import Reference
@@ -110,7 +111,9 @@ class CoopManipulationEnv(ParallelEnv):
         )
         self.condition_dim = 0 if self._last_condition is None else self._last_condition.shape[1]
         n_act = 3 * (self._n_bodies - 1)
-        self._action_space = self._make_action_space(n_act)
+        self._action_space = act_maps.action_space(
+            c, self.scene.ctrl_low, self.scene.ctrl_high, n_act
+        )
         self._obs_space = spaces.Box(-np.inf, np.inf, (self._obs_dim,), np.float32)
         self.state_space = spaces.Box(-np.inf, np.inf, (c.n_agents * self._obs_dim,), np.float32)
 
@@ -272,17 +275,11 @@ class CoopManipulationEnv(ParallelEnv):
         at the current step, each clipped to its hinge's range. What a teacher hands a
         student, whatever its action mode (the student has no reference to add a residual
         to)."""
-        sc = self.scene
         conv = convention or ActionConvention.of(self.config)
-        act = np.clip(
-            np.asarray(actions, np.float64), self._action_space.low, self._action_space.high
+        sc = self.scene
+        return act_maps.pd_targets(
+            actions, conv, self._next_angles(), sc.ctrl_low, sc.ctrl_high, self._action_space
         )
-        if conv.mode == "residual":
-            target = self._next_angles() + conv.residual_scale * act
-        else:
-            centre, radians = self._absolute_map(conv.absolute_scale)
-            target = centre + radians * act
-        return np.clip(target, sc.ctrl_low, sc.ctrl_high)
 
     def convert_actions(self, actions: np.ndarray, convention: ActionConvention) -> np.ndarray:
         """``(N, A)`` actions of ``convention`` (a teacher's action mode and scales) as this
@@ -293,13 +290,10 @@ class CoopManipulationEnv(ParallelEnv):
         """``(N, A)`` actions of this env's mode whose PD targets at the current step are
         ``targets`` (radians; clipped to the action's bounds): the inverse of
         :meth:`pd_targets` within the ranges."""
-        targets = np.asarray(targets, np.float64)
-        if self.config.action_mode == "residual":
-            act = (targets - self._next_angles()) / self.config.residual_scale
-        else:
-            centre, radians = self._absolute_map(self.config.absolute_scale)
-            act = (targets - centre) / radians
-        return np.clip(act, self._action_space.low, self._action_space.high).astype(np.float32)
+        sc, conv = self.scene, ActionConvention.of(self.config)
+        return act_maps.actions_for_targets(
+            targets, conv, self._next_angles(), sc.ctrl_low, sc.ctrl_high, self._action_space
+        )
 
     def reference_action(self) -> np.ndarray:
         """``(N, A)`` actions whose PD targets are the next reference joint angles (open-loop
@@ -317,29 +311,8 @@ class CoopManipulationEnv(ParallelEnv):
     def action_radians(self) -> np.ndarray:
         """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual
         mode; in absolute mode ``absolute_scale``, or half of each hinge's range without it."""
-        sc = self.scene
-        if self.config.action_mode == "residual":
-            return np.full(sc.ctrl_low.shape, self.config.residual_scale)
-        return self._absolute_map(self.config.absolute_scale)[1]
-
-    def _absolute_map(self, scale: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """Absolute mode's ``target = centre + radians * action``, each ``(N, A)`` (``scale``:
-        radians per unit action, None for half of each hinge's range)."""
-        sc = self.scene
-        half = 0.5 * (sc.ctrl_high - sc.ctrl_low)
-        return sc.ctrl_low + half, half if scale is None else np.full(half.shape, scale)
-
-    def _make_action_space(self, n_act: int) -> spaces.Box:
-        c = self.config
-        if c.action_mode == "residual" or c.absolute_scale is None:
-            return spaces.Box(-1.0, 1.0, (n_act,), np.float32)
-        if not c.absolute_scale > 0:
-            raise ValueError(
-                f"absolute_scale must be a positive number of radians, got {c.absolute_scale}"
-            )
-        half = 0.5 * (self.scene.ctrl_high - self.scene.ctrl_low).max(axis=0)
-        bound = (half / c.absolute_scale).astype(np.float32)
-        return spaces.Box(-bound, bound, (n_act,), np.float32)
+        conv = ActionConvention.of(self.config)
+        return act_maps.action_radians(conv, self.scene.ctrl_low, self.scene.ctrl_high)
 
     def tracking_errors(self) -> tuple[np.ndarray, float]:
         """Mean body-position error per agent ``(N,)`` and the object-position error, metres,
