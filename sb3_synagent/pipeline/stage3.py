@@ -239,8 +239,14 @@ def run_stage3(
         "steps": steps,
         "teachers": teacher_records(runs),
     }
+    budget = steps or raw.get("n_timesteps")
+    if settings.baselines and not budget:
+        raise ValueError(
+            f"{conf}: {TRAJ} has no n_timesteps (nor --steps): the baselines train with the "
+            "student's budget"
+        )
     baseline_runs = coohoi.coohoi_entries(
-        raw, dagger_keys(), int(steps or raw["n_timesteps"]), settings.coohoi_solo_share
+        raw, dagger_keys(), int(budget or 0), settings.coohoi_solo_share
     )
     owned = [*names, *baseline_runs, "configs", "stage3.json"]
     owned += ["control.csv", "control.json", "control.md", "control.png"]
