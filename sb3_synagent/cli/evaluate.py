@@ -139,7 +139,7 @@ def _scene_kwargs(env_kwargs: dict, args: argparse.Namespace, model) -> dict:
 
 def _named_paths(items: list[str]) -> dict[str, str]:
     """``NAME=SPEC`` items as a dict, every spec read (an error names it) before any work."""
-    from sb3_synagent.motion.paths import parse_path
+    from sb3_synagent.motion.paths import check_path
 
     out = {}
     for item in items:
@@ -147,7 +147,7 @@ def _named_paths(items: list[str]) -> dict[str, str]:
         if not sep or not name or not spec:
             raise ValueError(f"--paths: {item!r} is not NAME=SPEC (e.g. fwd=line:1,0)")
         try:
-            parse_path(spec)
+            check_path(spec)
         except ValueError as exc:
             raise ValueError(f"--paths {name}: {exc}") from None
         out[name] = spec

@@ -324,11 +324,12 @@ class CoopManipulationEnv(ParallelEnv):
     def _object_path(self, path: Any, speed: float, hold: float) -> np.ndarray:
         """``(T, 3)`` targets of ``reset(options={"path": ..., "path_speed": m/s,
         "path_hold": s})``: an array as given, or a shape / way-point file
-        (:mod:`~sb3_synagent.motion.paths`) walked after the clip's own object path."""
-        from sb3_synagent.motion.paths import continued_path
+        (:mod:`~sb3_synagent.motion.paths`) walked after the clip's own object path, or a
+        ``turn:DEG`` of that path."""
+        from sb3_synagent.motion.paths import commanded_path
 
         if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
-            return continued_path(self.ref.object_pos, path, self.ref.dt, speed, hold)  # type: ignore[arg-type]
+            return commanded_path(self.ref.object_pos, path, self.ref.dt, speed, hold)  # type: ignore[arg-type]
         return np.asarray(path, np.float64)
 
     def teacher_observation(self) -> np.ndarray | None:

@@ -6,12 +6,16 @@ A path is given in the world's ground plane relative to the object's start, in m
 - ``arc:R,DEG``: an arc of radius ``R`` starting along +x, turning ``DEG`` degrees (positive:
   to the left, counter-clockwise seen from above);
 - a ``.json`` file (``{"waypoints": [[x, y], ...]}`` or a bare list) or a ``.csv`` file
-  (columns ``x,y``, a header line allowed) of way-points, the first at or near ``(0, 0)``.
+  (columns ``x,y``, a header line allowed) of way-points, the first at or near ``(0, 0)``;
+- ``turn:DEG``: not after the clip but instead of it: the clip's own object path turned about
+  its start by ``DEG`` degrees on the ground plane (positive: to the left), its timing and
+  heights kept. A route the policy never saw with the motion it knows: does it read its
+  condition, or replay the clip?
 
 :func:`sample_path` walks the polyline at a constant ``speed`` at the control rate, at the
 start's height, and holds the last point for ``hold`` seconds. :func:`continued_path` puts it
 after a clip's own object path (Stage III's new trajectories: lift and carry as the clip does,
-then go where the command says).
+then go where the command says); :func:`commanded_path` either that or a turned route.
 """
 
 from __future__ import annotations
@@ -23,6 +27,36 @@ from pathlib import Path
 import numpy as np
 
 SHAPES = ("line", "arc")
+TURN = "turn"
+
+
+def turn_degrees(spec: str | Path) -> float | None:
+    """The degrees of a ``turn:DEG`` spec (None for any other spec); an error names a bad
+    number."""
+    kind, sep, arg = str(spec).partition(":")
+    if not sep or kind != TURN:
+        return None
+    try:
+        return float(arg)
+    except ValueError:
+        raise ValueError(f"path {str(spec)!r}: 'turn:' takes one number of degrees") from None
+
+
+def check_path(spec: str | Path) -> None:
+    """Read ``spec`` as :func:`commanded_path` will (a shape, a way-point file or a turn), so
+    a bad one is named before any work."""
+    if turn_degrees(spec) is None:
+        parse_path(spec)
+
+
+def turned_path(clip_path: np.ndarray, degrees: float) -> np.ndarray:
+    """``(T, 3)``: ``clip_path`` turned about its first point by ``degrees`` on the ground
+    plane (positive: counter-clockwise seen from above), heights kept."""
+    p = np.array(clip_path, np.float64)
+    a = np.radians(degrees)
+    turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    p[:, :2] = p[0, :2] + (p[:, :2] - p[0, :2]) @ turn.T
+    return p
 
 
 def parse_path(spec: str | Path) -> np.ndarray:
@@ -117,3 +151,15 @@ def continued_path(
     clip_path = np.asarray(clip_path, np.float64)
     tail = sample_path(parse_path(spec), clip_path[-1], dt, speed, hold)
     return np.concatenate([clip_path, tail[1:]])
+
+
+def commanded_path(
+    clip_path: np.ndarray, spec: str | Path, dt: float, speed: float = 0.5, hold: float = 1.0
+) -> np.ndarray:
+    """``(T, 3)`` targets of a commanded path ``spec`` for a clip whose own object path is
+    ``clip_path``: a ``turn:DEG`` spec turns that path (:func:`turned_path`), any other is
+    walked after it (:func:`continued_path`)."""
+    degrees = turn_degrees(spec)
+    if degrees is not None:
+        return turned_path(clip_path, degrees)
+    return continued_path(clip_path, spec, dt, speed, hold)

@@ -123,7 +123,7 @@ class Stage3Settings:
     threshold: PositiveFloat = 0.3
 
     def __post_init__(self):
-        from sb3_synagent.motion.paths import parse_path
+        from sb3_synagent.motion.paths import check_path
 
         if self.coohoi_solo_share >= 1:
             raise ValueError(
@@ -132,7 +132,7 @@ class Stage3Settings:
             )
         for name, spec in self.paths.items():  # every path read now, not after the training
             try:
-                parse_path(spec)
+                check_path(spec)
             except ValueError as exc:
                 raise ValueError(f"field 'paths.{name}' = {spec!r}: {exc}") from None
 

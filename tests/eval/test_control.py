@@ -19,6 +19,7 @@ from sb3_synagent.eval.control import (
     trained_clips,
     write_control,
 )
+from sb3_synagent.motion.paths import turned_path
 
 
 def _ep(obj: str, d2: float, d3: float) -> ControlEpisode:
@@ -58,6 +59,10 @@ def test_episodes_along_the_clip_and_a_commanded_path(agent_dataset, tmp_path):
     )
     # PD tracking the clip never walks the extra 1.5 m: it ends at least ~1 m short
     assert line.final_dist_2d > 1.0
+    turned = run_control_episode(env, ReferencePD(), clip, "turn:90", "turn")
+    own_path = env.library.refs[clip].object_pos
+    assert turned.planned == own.planned  # the clip's timing, another route
+    np.testing.assert_allclose(env.ref.object_pos, turned_path(own_path, 90.0))
     eps = evaluate_control(env, ReferencePD(), [clip], {"line": "line:1.5,0"})
     assert [e.trajectory for e in eps] == ["clip", "line"]
     tables = {"PD": control_table(eps)}

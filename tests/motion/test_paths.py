@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sb3_synagent.motion.paths import continued_path, parse_path, sample_path
+from sb3_synagent.motion.paths import (
+    check_path,
+    commanded_path,
+    continued_path,
+    parse_path,
+    sample_path,
+    turn_degrees,
+    turned_path,
+)
 
 
 def test_shapes_by_hand():
@@ -60,3 +68,20 @@ def test_continued_after_the_clip():
     out = continued_path(clip, "line:0,1", dt=0.5, speed=1.0, hold=0.0)
     np.testing.assert_allclose(out[:3], clip)
     np.testing.assert_allclose(out[3:], [[0.2, 0.5, 0.9], [0.2, 1.0, 0.9]])
+
+
+def test_a_turn_replaces_the_clip_path_by_it_turned_about_its_start():
+    clip = np.array([[1.0, 1.0, 0.5], [2.0, 1.0, 0.6], [2.0, 2.0, 0.7]])
+    left = turned_path(clip, 90.0)  # +x becomes +y, +y becomes -x
+    np.testing.assert_allclose(
+        left, [[1.0, 1.0, 0.5], [1.0, 2.0, 0.6], [0.0, 2.0, 0.7]], atol=1e-12
+    )
+    np.testing.assert_allclose(commanded_path(clip, "turn:90", 0.1), left)
+    np.testing.assert_allclose(commanded_path(clip, "turn:0", 0.1), clip)
+    assert turn_degrees("turn:-30") == -30.0 and turn_degrees("line:1,0") is None
+    assert len(commanded_path(clip, "line:1,0", 0.1)) > len(clip)  # the others come after it
+    check_path("turn:15")
+    with pytest.raises(ValueError, match="'turn:' takes one number"):
+        check_path("turn:left")
+    with pytest.raises(ValueError, match="neither a shape"):
+        check_path("spiral:1,2")
