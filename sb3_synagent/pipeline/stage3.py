@@ -19,8 +19,7 @@ Then ``control.{csv,json,md}`` (and ``control.png``, the same as bars): with tea
 z at its posterior mean, every clip along its own object path and along each commanded path of
 the settings (new trajectories), for every run, the zero-action policy and the untrained
 student (:mod:`~sb3_synagent.eval.control`); the baseline on the same clips and paths in its
-own scene (the goal task's
-observation). Resumable and fingerprinted like the other stages.
+own scene (the goal task's observation). Resumable and fingerprinted like the other stages.
 """
 
 from __future__ import annotations
