@@ -163,20 +163,21 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
         trained_clips,
         write_control,
     )
+    from sb3_synagent.eval.imitation import eval_kwargs
     from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     paths = _named_paths(args.paths)
     runs = [resolve(m) for m in args.model]
-    first = _scene_kwargs(RunInfo.read(runs[0]).env_kwargs, args, runs[0])
-    trained = trained_clips(RunInfo.read(runs[0]).env_kwargs, first["dataset"])
+    infos = [RunInfo.read(r) for r in runs]
+    first = _scene_kwargs(infos[0].env_kwargs, args, runs[0])
+    trained = trained_clips(infos[0].env_kwargs, first["dataset"])
     episodes = {}
-    for model, run in zip(args.model, runs):
+    for model, run, info in zip(args.model, runs, infos):
         # each run in a scene of its own task (the student's trajectory observation, the
         # baseline's goal one), all on the first run's clips
-        info = RunInfo.read(run)
-        kwargs = {**_scene_kwargs(info.env_kwargs, args, run), "dataset": first["dataset"]}
+        kwargs = {**eval_kwargs(info.env_kwargs), "dataset": first["dataset"]}
         kwargs["clips"] = first.get("clips")
         env = make_scene(info.env_id, **kwargs)
         if env.config.task not in ("trajectory", "goal"):
@@ -187,7 +188,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
         )
         env.close()
     if args.zero:
-        env = make_scene(RunInfo.read(runs[0]).env_id, **first)
+        env = make_scene(infos[0].env_id, **first)
         episodes["zero action"] = evaluate_control(
             env, ZeroAction(), None, paths, args.speed, trained=trained
         )

@@ -196,3 +196,16 @@ NonNegativeInt = typing.Annotated[int, Ge(0)]
 PositiveFloat = typing.Annotated[float, Gt(0)]
 NonNegativeFloat = typing.Annotated[float, Ge(0)]
 Probability = typing.Annotated[float, Ge(0), Le(1)]
+
+
+def added_parameters(cls: type) -> tuple[str, ...]:
+    """The named parameters of ``cls.__init__`` that its base class's ``__init__`` does not
+    take: a subclass's own options (a cVAE policy's over its parent's, DAgger's over PPO's)."""
+
+    def named(c: type) -> list[str]:
+        params = inspect.signature(c.__init__).parameters.items()  # type: ignore[misc]
+        skip = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
+        return [n for n, p in params if n != "self" and p.kind not in skip]
+
+    base = set(named(cls.__mro__[1]))
+    return tuple(n for n in named(cls) if n not in base)

@@ -39,6 +39,15 @@ def action_space(
     return spaces.Box(-bound, bound, (n_act,), np.float32)
 
 
+def _affine(
+    conv: ActionConvention, next_angles: np.ndarray, ctrl_low: np.ndarray, ctrl_high: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Either mode as ``target = offset + radians * action``: ``(offset, radians)``."""
+    if conv.mode == "residual":
+        return next_angles, np.full(ctrl_low.shape, conv.residual_scale)
+    return absolute_map(ctrl_low, ctrl_high, conv.absolute_scale)
+
+
 def pd_targets(
     actions: np.ndarray,
     conv: ActionConvention,
@@ -49,12 +58,8 @@ def pd_targets(
 ) -> np.ndarray:
     """Radians the ``actions`` of ``conv`` set (the actions clipped to ``space`` first)."""
     act = np.clip(np.asarray(actions, np.float64), space.low, space.high)
-    if conv.mode == "residual":
-        target = next_angles + conv.residual_scale * act
-    else:
-        centre, radians = absolute_map(ctrl_low, ctrl_high, conv.absolute_scale)
-        target = centre + radians * act
-    return np.clip(target, ctrl_low, ctrl_high)
+    offset, radians = _affine(conv, next_angles, ctrl_low, ctrl_high)
+    return np.clip(offset + radians * act, ctrl_low, ctrl_high)
 
 
 def actions_for_targets(
@@ -67,17 +72,11 @@ def actions_for_targets(
 ) -> np.ndarray:
     """``float32`` actions of ``conv`` whose targets are ``targets`` (the inverse of
     :func:`pd_targets` within the ranges; clipped to ``space``)."""
-    targets = np.asarray(targets, np.float64)
-    if conv.mode == "residual":
-        act = (targets - next_angles) / conv.residual_scale
-    else:
-        centre, radians = absolute_map(ctrl_low, ctrl_high, conv.absolute_scale)
-        act = (targets - centre) / radians
+    offset, radians = _affine(conv, next_angles, ctrl_low, ctrl_high)
+    act = (np.asarray(targets, np.float64) - offset) / radians
     return np.clip(act, space.low, space.high).astype(np.float32)
 
 
 def action_radians(conv: ActionConvention, ctrl_low: np.ndarray, ctrl_high: np.ndarray):
     """Radians of PD target per unit of action, per hinge."""
-    if conv.mode == "residual":
-        return np.full(ctrl_low.shape, conv.residual_scale)
-    return absolute_map(ctrl_low, ctrl_high, conv.absolute_scale)[1]
+    return _affine(conv, ctrl_low, ctrl_low, ctrl_high)[1]  # any offset: only radians read

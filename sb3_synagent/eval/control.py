@@ -177,6 +177,14 @@ def format_control(tables: dict[str, list[dict]], threshold: float = 0.3) -> str
     return "\n".join(lines)
 
 
+def split_episodes(
+    episodes: Sequence[ControlEpisode],
+) -> tuple[list[ControlEpisode], list[ControlEpisode]]:
+    """The episodes along training clips' own paths, and the others (new trajectories)."""
+    training = [e for e in episodes if e.trajectory == "clip"]
+    return training, [e for e in episodes if e.trajectory != "clip"]
+
+
 def format_splits(episodes: dict[str, list[ControlEpisode]], threshold: float = 0.3) -> str:
     """Markdown: a row per method, its Dist. / Succ. (2-D) on the training clips' own paths,
     on the new ones (commanded, or the own paths of clips not trained on) and on all."""
@@ -187,11 +195,7 @@ def format_splits(episodes: dict[str, list[ControlEpisode]], threshold: float = 
         "|---|---|---|---|---|---|---|---|",
     ]
     for method, eps in episodes.items():
-        parts = [
-            [e for e in eps if e.trajectory == "clip"],
-            [e for e in eps if e.trajectory != "clip"],
-            list(eps),
-        ]
+        parts = [*split_episodes(eps), list(eps)]
         cells = []
         for part in parts:
             if part:

@@ -24,8 +24,10 @@ from typing import Any
 import yaml
 
 from sb3_synagent.common.io import atomic_write_text
+from sb3_synagent.common.schema import added_parameters
 from sb3_synagent.pipeline.runs import train_or_resume
 from sb3_synagent.pipeline.starts import start_from_solo
+from sb3_synagent.policies import CentralValuePolicy, CVAEPolicy
 
 SOLO_GOAL, PAIR_GOAL = "SynAgent/SoloGoal-v0", "SynAgent/PairGoal-v0"
 LABEL = "CooHOI-style (final target only, no AMP)"
@@ -38,19 +40,6 @@ _STUDENT_ONLY_ENV = (
     "obs_terms",
     "task",
 )
-#: policy options of the cVAE and of the self-play policy the solo ``MlpPolicy`` lacks
-_NOT_MLP = (
-    "latent_dim",
-    "encoder_arch",
-    "prior",
-    "prior_arch",
-    "logvar_clamp",
-    "kl_coef",
-    "kl_window",
-    "fixed_std",
-    "critic_obs",
-    "actor_keys",
-)
 
 
 def coohoi_entries(
@@ -59,7 +48,9 @@ def coohoi_entries(
     """Run name -> (algorithm, environment id, resolved entry) of the two runs, from the
     student's entry ``raw``; ``not_ppo``: its keys PPO does not take (DAgger's)."""
     env = {k: v for k, v in (raw.get("env_kwargs") or {}).items() if k not in _STUDENT_ONLY_ENV}
-    pk = {k: v for k, v in (raw.get("policy_kwargs") or {}).items() if k not in _NOT_MLP}
+    # the options of the cVAE and of the self-play policy, which the solo MlpPolicy lacks
+    not_mlp = added_parameters(CVAEPolicy) + added_parameters(CentralValuePolicy)
+    pk = {k: v for k, v in (raw.get("policy_kwargs") or {}).items() if k not in not_mlp}
     ppo = {
         k: v
         for k, v in raw.items()

@@ -76,13 +76,14 @@ def plot_control(episodes: Mapping[str, list], out: str | Path, threshold: float
     import matplotlib.pyplot as plt
     import numpy as np
 
+    from sb3_synagent.eval.control import split_episodes
+
     methods = list(episodes)
-    parts = (("training paths", lambda e: e.trajectory == "clip"), ("new paths", None))
     fig, ax = plt.subplots(figsize=(7.5, 0.55 * len(methods) + 1.4))
     height = 0.38
-    for j, (label, keep) in enumerate(parts):
-        for i, method in enumerate(methods):
-            eps = [e for e in episodes[method] if (keep(e) if keep else e.trajectory != "clip")]
+    for i, method in enumerate(methods):
+        parts = zip(("training paths", "new paths"), split_episodes(episodes[method]))
+        for j, (label, eps) in enumerate(parts):
             if not eps:
                 continue
             d = np.array([e.final_dist_2d for e in eps])

@@ -24,7 +24,6 @@ own scene (the goal task's observation). Resumable and fingerprinted like the ot
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -39,6 +38,7 @@ from sb3_synagent.common.schema import (
     NonNegativeInt,
     PositiveFloat,
     Probability,
+    added_parameters,
     build_dataclass,
 )
 from sb3_synagent.envs import make_scene
@@ -48,6 +48,7 @@ from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
 from sb3_synagent.pipeline import coohoi
 from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
+from sb3_synagent.policies import CVAEPolicy
 from sb3_synagent.training.runs import RunInfo
 from sb3_synagent.training.teachers import teacher_bank, teacher_runs
 from sb3_synagent.training.zoo import read_zoo_file
@@ -67,16 +68,6 @@ LABELS = {
     "untrained": "untrained student",
     "coohoi": coohoi.LABEL,
 }
-CVAE_KEYS = (
-    "latent_dim",
-    "encoder_arch",
-    "prior",
-    "prior_arch",
-    "logvar_clamp",
-    "kl_coef",
-    "kl_window",
-    "fixed_std",
-)
 DEFAULT_PATHS = {
     "line_forward_1m": "line:1,0",
     "line_back_1m": "line:-1,0",
@@ -88,11 +79,11 @@ DEFAULT_PATHS = {
 
 
 def dagger_keys() -> tuple[str, ...]:
-    """DAgger-PPO's own hyperparameters (what MAPPO does not take)."""
+    """DAgger-PPO's own hyperparameters (what MAPPO does not take; its teachers are objects,
+    not file values)."""
     from sb3_synagent.algos import DAggerPPO
 
-    names = inspect.signature(DAggerPPO.__init__).parameters
-    return tuple(n for n in names if n not in ("self", "policy", "env", "kwargs", "teachers"))
+    return tuple(n for n in added_parameters(DAggerPPO) if n != "teachers")
 
 
 @dataclass(frozen=True)
@@ -150,7 +141,8 @@ def variant_entries(raw: dict[str, Any]) -> dict[str, tuple[str, dict[str, Any]]
     student = {**raw, "env_kwargs": {**env, "reward_task": "imitation"}}
     no_dagger = {k: v for k, v in raw.items() if k not in dagger_keys()}
     no_dagger["env_kwargs"] = {**env, "reward_task": "trajectory"}
-    mlp_kwargs = {k: v for k, v in pk.items() if k not in CVAE_KEYS}
+    cvae = added_parameters(CVAEPolicy)
+    mlp_kwargs = {k: v for k, v in pk.items() if k not in cvae}
     return {
         "student": ("dagger", student),
         "no_switch": ("dagger", student),
@@ -328,7 +320,8 @@ def control_tables(
     }
     env.close()
     for key, run in (goal_runs or {}).items():
-        goal_env = make_scene(coohoi.PAIR_GOAL, **eval_kwargs(RunInfo.read(run).env_kwargs))
+        info = RunInfo.read(run)
+        goal_env = make_scene(info.env_id, **eval_kwargs(info.env_kwargs))
         label = LABELS.get(key, key)
         episodes[label] = evaluate_control(
             goal_env,

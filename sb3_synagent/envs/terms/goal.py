@@ -21,6 +21,7 @@ term (no motion prior is built here).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -91,14 +92,7 @@ class GoalReward:
 def box_corners(points: np.ndarray) -> np.ndarray:
     """``(8, 3)`` corners of the axis-aligned bounding box of ``points`` ``(P, 3)``."""
     lo, hi = points.min(axis=0), points.max(axis=0)
-    return np.array(
-        [
-            [(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
-            for i in (0, 1)
-            for j in (0, 1)
-            for k in (0, 1)
-        ]
-    )
+    return np.array(list(itertools.product(*zip(lo, hi))))
 
 
 def side_faces(corners: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
