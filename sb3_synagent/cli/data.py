@@ -48,6 +48,20 @@ def register(sub) -> None:
         help="objects of the solo clips (default: every solo carry object)",
     )
     s.add_argument("--pairs", type=nonnegative_int, default=4)
+    s.add_argument(
+        "--pair-objects",
+        nargs="+",
+        default=None,
+        help="objects of the two-person clips, tried in turn (default: every pair object)",
+    )
+    s.add_argument(
+        "--branches",
+        nargs="+",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="one two-person clip per carry turn (degrees, + left), identical up to the carry",
+    )
     s.add_argument("--fps", type=positive_float, default=30.0)
     s.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     s.set_defaults(func=cmd_synth)
@@ -149,6 +163,8 @@ def cmd_synth(args: argparse.Namespace) -> int:
         progress=True,
         solo_objects=args.objects,
         overwrite=args.overwrite,
+        pair_objects=args.pair_objects,
+        branches=args.branches,
     )
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0

@@ -151,3 +151,46 @@ def test_dataset_records_how_it_was_made(synth_dataset):
     assert made["version"] == __version__ and made["seed"] == 3
     assert "git_revision" in made and made["command"] and made["created"]
     assert made["subjects"].keys() == {"subj_tall", "subj_stocky"}
+
+
+def _yaw(quat: np.ndarray) -> np.ndarray:
+    m = quat_to_matrix(quat)
+    return np.unwrap(np.arctan2(m[..., 1, 0], m[..., 0, 0]))
+
+
+def test_branches_share_the_start_and_turn_the_carry_by_their_angle():
+    shapes = [SUBJECT_SHAPES["subj_tall"], SUBJECT_SHAPES["subj_stocky"]]
+    straight = make_clip("s", "box_long", shapes, seed=3, turn=0.0)
+    left = make_clip("l", "box_long", shapes, seed=3, turn=1.0)
+    n = min(straight.n_frames, left.n_frames)
+    moved = np.linalg.norm(left.object_pos[:n] - straight.object_pos[:n], axis=1) > 1e-9
+    first = int(np.argmax(moved))
+    assert 0 < first < n - 30  # the same walk, reach and lift, then other routes
+    for a, b in zip(straight.agents, left.agents):
+        # (the gait's smoothing reaches a few frames back: a micron at most)
+        np.testing.assert_allclose(a.body_pos[:first], b.body_pos[:first], atol=1e-5)
+    # the carry rotates the held box by the turn: 1 rad to the left, none when straight
+    assert _yaw(left.object_quat)[-1] - _yaw(left.object_quat)[0] == pytest.approx(1.0, abs=0.05)
+    assert abs(_yaw(straight.object_quat)[-1] - _yaw(straight.object_quat)[0]) < 0.05
+    assert left.meta["turn"] == 1.0
+    drawn = make_clip("d", "box_long", shapes, seed=3)
+    assert "turn" not in drawn.meta
+
+
+def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
+    ds = synthesize(
+        tmp_path / "d",
+        subjects=["agent"],
+        solo_per_subject=0,
+        pairs=1,
+        pair_objects=["box_long"],
+        branches=[-40, 0, 40],
+    )
+    names = [f"pair_agent_agent_box_long_000_turn{t}" for t in ("-040", "+000", "+040")]
+    assert ds.names() == names
+    first = [c.object_pos[0] for c in ds.iter_clips()]
+    np.testing.assert_array_equal(first[0], first[2])
+    with pytest.raises(ValueError, match="distinct"):
+        synthesize(tmp_path / "e", pairs=1, branches=[10, 10])
+    with pytest.raises(KeyError, match="two-person carry object"):
+        synthesize(tmp_path / "f", pairs=1, pair_objects=["box_lnog"])

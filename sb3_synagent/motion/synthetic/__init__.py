@@ -89,8 +89,12 @@ def make_clip(
     seed: int,
     fps: float = DEFAULT_FPS,
     subset: str = "default",
+    turn: float | None = None,
 ) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
+
+    :param turn: the carry's change of heading in radians (+ to the left); None draws it from
+        the seed. Clips of one seed and other turns share everything up to the carry.
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
     """
@@ -98,9 +102,9 @@ def make_clip(
     asset = make_object(object_name)
     skels = [Skeleton.from_shape(np.asarray(s, float), "full") for s in shapes]
     if len(skels) == 1:
-        tl, grasps = solo_script(skels[0], asset, rng, fps)
+        tl, grasps = solo_script(skels[0], asset, rng, fps, turn)
     elif len(skels) == 2:
-        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps)
+        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn)
     else:
         raise ValueError(f"synthetic clips have 1 or 2 people, got {len(skels)}")
     bodies, obj_pos, obj_rot, _ = play(skels, tl, grasps, fps)
@@ -122,6 +126,7 @@ def make_clip(
             "seed": int(seed),
             "generator": __version__,
             "script": "solo_carry" if len(skels) == 1 else "pair_carry",
+            **({} if turn is None else {"turn": float(turn)}),
         },
     )
 
@@ -137,6 +142,8 @@ def synthesize(
     progress: bool = False,
     solo_objects: Sequence[str] | None = None,
     overwrite: bool = False,
+    pair_objects: Sequence[str] | None = None,
+    branches: Sequence[float] | None = None,
 ) -> Dataset:
     """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
     :func:`~sb3_synagent.motion.dataset.dataset_writer`).
@@ -147,6 +154,11 @@ def synthesize(
     :param pairs: two-person clips (subjects paired in turn)
     :param solo_objects: objects of the solo clips (default :data:`SOLO_OBJECTS`)
     :param overwrite: replace a dataset of ours already in ``out``
+    :param pair_objects: objects of the two-person clips, tried in turn (default
+        :data:`PAIR_OBJECTS`)
+    :param branches: carry turns in degrees (+ to the left): every two-person clip becomes one
+        clip per turn, named ``..._turn+030``, identical up to its carry (one start state, many
+        routes: what makes a trajectory-conditioned student read its condition)
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -157,33 +169,32 @@ def synthesize(
             shapes[s] = SUBJECT_SHAPES[s]
         else:
             raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
-    solo_pool = tuple(solo_objects) if solo_objects else SOLO_OBJECTS
-    unknown = sorted(set(solo_pool) - set(SOLO_OBJECTS))
-    if unknown:
-        raise KeyError(
-            f"'{unknown[0]}' is not a solo carry object; known: {', '.join(SOLO_OBJECTS)}"
-        )
+    solo_pool = _known(solo_objects, SOLO_OBJECTS, "solo carry object")
+    pair_pool = _known(pair_objects, PAIR_OBJECTS, "two-person carry object")
+    turns: list[float | None] = [None]
+    if branches is not None:
+        if not len(branches) or len(set(branches)) != len(branches):
+            raise ValueError(f"branches must be distinct turns in degrees, got {list(branches)}")
+        turns = [float(t) for t in branches]
     rng = np.random.default_rng(seed)
-    # per job: candidate (object, seed) pairs, tried in turn until one can be played
-    jobs: list[tuple[str, list, str, list[tuple[str, int]]]] = []
+    # per job: candidate (object, seed) pairs, tried in turn until one can be played, and the
+    # carry's turn (radians; None: drawn)
+    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None]] = []
     for s in subjects:
         order = rng.permutation(solo_pool)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
-            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands))
+            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands, None))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
-        order = np.roll(np.array(PAIR_OBJECTS), -k)
+        order = np.roll(np.array(pair_pool), -k)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
-        jobs.append(
-            (
-                f"pair_{a}_{b}_{{obj}}_{k:03d}",
-                [shapes[a], shapes[b]],
-                "pair",
-                [(str(o), int(sd)) for o, sd in zip(order, seeds)],
-            )
-        )
+        cands = [(str(o), int(sd)) for o, sd in zip(order, seeds)]
+        for t in turns:
+            name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + ("" if t is None else f"_turn{t:+04.0f}")
+            rad = None if t is None else float(np.radians(t))
+            jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -197,11 +208,23 @@ def synthesize(
                 pairs=pairs,
                 fps=fps,
                 solo_objects=list(solo_pool),
+                # recorded only where given: default manifests stay as they were
+                **({"pair_objects": list(pair_pool)} if pair_objects else {}),
+                **({"branches": turns} if branches is not None else {}),
             ),
         )
         _play_jobs(ds, jobs, fps, progress)
         ds.save()
     return Dataset.load(out)
+
+
+def _known(names: Sequence[str] | None, pool: tuple[str, ...], what: str) -> tuple[str, ...]:
+    """``names`` (``pool`` if None or empty), each checked to be in ``pool``."""
+    chosen = tuple(names) if names else pool
+    unknown = sorted(set(chosen) - set(pool))
+    if unknown:
+        raise KeyError(f"'{unknown[0]}' is not a {what}; known: {', '.join(pool)}")
+    return chosen
 
 
 def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
@@ -212,14 +235,15 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
         from tqdm import tqdm
 
         items = tqdm(jobs, desc="synth", unit="clip")
-    for pattern, body_shapes, subset, cands in items:
+    for pattern, body_shapes, subset, cands, turn in items:
         for obj, clip_seed in cands:
             key = (subset, obj) if subset != "pair" else (pattern, obj)
             if key in used:
                 continue
             sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
             try:
-                clip = make_clip(pattern.format(obj=obj), obj, body_shapes, clip_seed, fps, sub)
+                name = pattern.format(obj=obj)
+                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn)
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
                 continue

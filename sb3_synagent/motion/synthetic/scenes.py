@@ -148,8 +148,15 @@ def _grasp_in_person(g: Grasp, offset: np.ndarray, yaw_rel: float) -> np.ndarray
     return offset + yaw_matrix(np.array(yaw_rel)) @ g.point
 
 
-def solo_script(skel: Skeleton, asset: ObjectAsset, rng: np.random.Generator, fps: float):
-    """One person walks to ``asset``, lifts it by its sides, carries it and puts it down."""
+def solo_script(
+    skel: Skeleton,
+    asset: ObjectAsset,
+    rng: np.random.Generator,
+    fps: float,
+    turn: float | None = None,
+):
+    """One person walks to ``asset``, lifts it by its sides, carries it and puts it down
+    (``turn``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     # face the object across its shallower side, provided the other side fits between the hands
@@ -177,7 +184,9 @@ def solo_script(skel: Skeleton, asset: ObjectAsset, rng: np.random.Generator, fp
     dist = np.linalg.norm(stance - start)
     xy, hd = walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist), WALK_SPEED, fps)
     tl.add([xy], [hd], np.zeros(len(xy)), c0, psi_o)
-    _hold_lift_carry(tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel, solo=True)
+    _hold_lift_carry(
+        tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel, solo=True, turn=turn
+    )
     return tl, [grasps]
 
 
@@ -193,8 +202,13 @@ def _hold_lift_carry(
     yaw_rel,
     solo: bool,
     pair_offsets=None,
+    turn: float | None = None,
 ) -> None:
-    """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts."""
+    """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts.
+
+    ``turn``: the carry's change of heading (radians, + to the left); None draws it. The draw
+    is made either way, so clips of one seed differ only in their carry (branches from one
+    start: :func:`~sb3_synagent.motion.synthetic.synthesize`'s ``branches``)."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
     n = _frames(1.5, fps)
@@ -207,7 +221,8 @@ def _hold_lift_carry(
         carry0 = np.r_[c0[:2], offset[2]]
     tl.add(stances, headings, np.ones(n), (1 - s) * c0 + s * carry0, psi_o)
     # carry along a curved path
-    turn = rng.choice([-1.0, 1.0]) * rng.uniform(0.4, 1.3)
+    drawn = rng.choice([-1.0, 1.0]) * rng.uniform(0.4, 1.3)
+    turn = drawn if turn is None else float(turn)
     length = rng.uniform(2.2, 3.5)
     if solo:
         p0, h0 = stances[0], headings[0]
@@ -237,9 +252,14 @@ def _hold_lift_carry(
 
 
 def pair_script(
-    skels: tuple[Skeleton, Skeleton], asset: ObjectAsset, rng: np.random.Generator, fps: float
+    skels: tuple[Skeleton, Skeleton],
+    asset: ObjectAsset,
+    rng: np.random.Generator,
+    fps: float,
+    turn: float | None = None,
 ):
-    """Two people walk to the ends of a long object, lift it together, carry it, put it down."""
+    """Two people walk to the ends of a long object, lift it together, carry it, put it down
+    (``turn``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     axis = 0 if ext[0] >= ext[1] else 1
@@ -294,6 +314,7 @@ def pair_script(
         0.0,
         solo=False,
         pair_offsets=offsets_local,
+        turn=turn,
     )
     return tl, grasps
 
