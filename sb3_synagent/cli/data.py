@@ -62,6 +62,14 @@ def register(sub) -> None:
         metavar="DEG",
         help="one two-person clip per carry turn (degrees, + left), identical up to the carry",
     )
+    s.add_argument(
+        "--branch-speeds",
+        nargs="+",
+        type=positive_float,
+        default=None,
+        metavar="M_PER_S",
+        help="likewise one two-person clip per carry speed (with --branches: per turn and speed)",
+    )
     s.add_argument("--fps", type=positive_float, default=30.0)
     s.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     s.set_defaults(func=cmd_synth)
@@ -165,6 +173,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         overwrite=args.overwrite,
         pair_objects=args.pair_objects,
         branches=args.branches,
+        branch_speeds=args.branch_speeds,
     )
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0

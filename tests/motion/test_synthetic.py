@@ -192,5 +192,28 @@ def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
     np.testing.assert_array_equal(first[0], first[2])
     with pytest.raises(ValueError, match="distinct"):
         synthesize(tmp_path / "e", pairs=1, branches=[10, 10])
+    with pytest.raises(ValueError, match="positive"):
+        synthesize(tmp_path / "e", pairs=1, branch_speeds=[0.5, -0.5])
     with pytest.raises(KeyError, match="two-person carry object"):
         synthesize(tmp_path / "f", pairs=1, pair_objects=["box_lnog"])
+
+
+def test_branch_speeds_walk_the_carry_at_their_speed(tmp_path):
+    ds = synthesize(
+        tmp_path / "d",
+        subjects=["agent"],
+        solo_per_subject=0,
+        pairs=1,
+        pair_objects=["box_long"],
+        branches=[0],
+        branch_speeds=[0.5, 1.0],
+    )
+    slow, fast = (ds.clip(f"pair_agent_agent_box_long_000_turn+000_v{v}") for v in ("050", "100"))
+    assert fast.meta["carry_speed"] == 1.0
+    # the carry walks its length L minimum-jerk in L / v * 1.6 + 0.4 s: top speed 1.875 L / that
+    for clip, v in ((slow, 0.5), (fast, 1.0)):
+        step = np.linalg.norm(np.diff(clip.object_pos[:, :2], axis=0), axis=1)
+        length = step.sum()
+        top = 1.875 * length / (length / v * 1.6 + 0.4)
+        assert step.max() * clip.fps == pytest.approx(top, rel=0.02)
+    np.testing.assert_array_equal(slow.object_pos[0], fast.object_pos[0])

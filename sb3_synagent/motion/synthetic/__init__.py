@@ -90,11 +90,13 @@ def make_clip(
     fps: float = DEFAULT_FPS,
     subset: str = "default",
     turn: float | None = None,
+    carry_speed: float | None = None,
 ) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
 
     :param turn: the carry's change of heading in radians (+ to the left); None draws it from
         the seed. Clips of one seed and other turns share everything up to the carry.
+    :param carry_speed: the carry's walking speed in m/s (None: the scripts' default)
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
     """
@@ -102,9 +104,9 @@ def make_clip(
     asset = make_object(object_name)
     skels = [Skeleton.from_shape(np.asarray(s, float), "full") for s in shapes]
     if len(skels) == 1:
-        tl, grasps = solo_script(skels[0], asset, rng, fps, turn)
+        tl, grasps = solo_script(skels[0], asset, rng, fps, turn, carry_speed)
     elif len(skels) == 2:
-        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn)
+        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn, carry_speed)
     else:
         raise ValueError(f"synthetic clips have 1 or 2 people, got {len(skels)}")
     bodies, obj_pos, obj_rot, _ = play(skels, tl, grasps, fps)
@@ -127,6 +129,7 @@ def make_clip(
             "generator": __version__,
             "script": "solo_carry" if len(skels) == 1 else "pair_carry",
             **({} if turn is None else {"turn": float(turn)}),
+            **({} if carry_speed is None else {"carry_speed": float(carry_speed)}),
         },
     )
 
@@ -144,6 +147,7 @@ def synthesize(
     overwrite: bool = False,
     pair_objects: Sequence[str] | None = None,
     branches: Sequence[float] | None = None,
+    branch_speeds: Sequence[float] | None = None,
 ) -> Dataset:
     """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
     :func:`~sb3_synagent.motion.dataset.dataset_writer`).
@@ -159,6 +163,8 @@ def synthesize(
     :param branches: carry turns in degrees (+ to the left): every two-person clip becomes one
         clip per turn, named ``..._turn+030``, identical up to its carry (one start state, many
         routes: what makes a trajectory-conditioned student read its condition)
+    :param branch_speeds: carry speeds in m/s: likewise one clip per speed (``..._v075`` for
+        0.75 m/s), with ``branches`` one per turn and speed
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -171,30 +177,30 @@ def synthesize(
             raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
     solo_pool = _known(solo_objects, SOLO_OBJECTS, "solo carry object")
     pair_pool = _known(pair_objects, PAIR_OBJECTS, "two-person carry object")
-    turns: list[float | None] = [None]
-    if branches is not None:
-        if not len(branches) or len(set(branches)) != len(branches):
-            raise ValueError(f"branches must be distinct turns in degrees, got {list(branches)}")
-        turns = [float(t) for t in branches]
+    turns = _distinct(branches, "branches", "turns in degrees")
+    speeds = _distinct(branch_speeds, "branch_speeds", "speeds in m/s")
+    if any(v is not None and v <= 0 for v in speeds):
+        raise ValueError(f"branch_speeds must be positive, got {list(speeds)}")
     rng = np.random.default_rng(seed)
     # per job: candidate (object, seed) pairs, tried in turn until one can be played, and the
-    # carry's turn (radians; None: drawn)
-    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None]] = []
+    # carry's turn (radians; None: drawn) and speed (m/s; None: the default)
+    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None, float | None]] = []
     for s in subjects:
         order = rng.permutation(solo_pool)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
-            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands, None))
+            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands, None, None))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(pair_pool), -k)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         cands = [(str(o), int(sd)) for o, sd in zip(order, seeds)]
         for t in turns:
-            name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + ("" if t is None else f"_turn{t:+04.0f}")
-            rad = None if t is None else float(np.radians(t))
-            jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad))
+            for v in speeds:
+                name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + _branch_suffix(t, v)
+                rad = None if t is None else float(np.radians(t))
+                jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad, v))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -211,11 +217,28 @@ def synthesize(
                 # recorded only where given: default manifests stay as they were
                 **({"pair_objects": list(pair_pool)} if pair_objects else {}),
                 **({"branches": turns} if branches is not None else {}),
+                **({"branch_speeds": speeds} if branch_speeds is not None else {}),
             ),
         )
         _play_jobs(ds, jobs, fps, progress)
         ds.save()
     return Dataset.load(out)
+
+
+def _distinct(values: Sequence[float] | None, field: str, what: str) -> list[float | None]:
+    """``[None]`` where ``values`` is None, else the values, checked distinct and non-empty."""
+    if values is None:
+        return [None]
+    if not len(values) or len(set(values)) != len(values):
+        raise ValueError(f"{field} must be distinct {what}, got {list(values)}")
+    return [float(v) for v in values]
+
+
+def _branch_suffix(turn: float | None, speed: float | None) -> str:
+    """``_turn+045`` / ``_v075`` (0.75 m/s) / both, or ``""`` for a clip with neither."""
+    return ("" if turn is None else f"_turn{turn:+04.0f}") + (
+        "" if speed is None else f"_v{round(speed * 100):03d}"
+    )
 
 
 def _known(names: Sequence[str] | None, pool: tuple[str, ...], what: str) -> tuple[str, ...]:
@@ -235,7 +258,7 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
         from tqdm import tqdm
 
         items = tqdm(jobs, desc="synth", unit="clip")
-    for pattern, body_shapes, subset, cands, turn in items:
+    for pattern, body_shapes, subset, cands, turn, speed in items:
         for obj, clip_seed in cands:
             key = (subset, obj) if subset != "pair" else (pattern, obj)
             if key in used:
@@ -243,7 +266,7 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
             sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
             try:
                 name = pattern.format(obj=obj)
-                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn)
+                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn, speed)
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
                 continue

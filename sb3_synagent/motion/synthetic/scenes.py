@@ -154,9 +154,10 @@ def solo_script(
     rng: np.random.Generator,
     fps: float,
     turn: float | None = None,
+    speed: float | None = None,
 ):
     """One person walks to ``asset``, lifts it by its sides, carries it and puts it down
-    (``turn``: see :func:`_hold_lift_carry`)."""
+    (``turn``, ``speed``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     # face the object across its shallower side, provided the other side fits between the hands
@@ -185,7 +186,7 @@ def solo_script(
     xy, hd = walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist), WALK_SPEED, fps)
     tl.add([xy], [hd], np.zeros(len(xy)), c0, psi_o)
     _hold_lift_carry(
-        tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel, solo=True, turn=turn
+        tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel, True, turn=turn, speed=speed
     )
     return tl, [grasps]
 
@@ -203,12 +204,14 @@ def _hold_lift_carry(
     solo: bool,
     pair_offsets=None,
     turn: float | None = None,
+    speed: float | None = None,
 ) -> None:
     """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts.
 
     ``turn``: the carry's change of heading (radians, + to the left); None draws it. The draw
     is made either way, so clips of one seed differ only in their carry (branches from one
-    start: :func:`~sb3_synagent.motion.synthetic.synthesize`'s ``branches``)."""
+    start: :func:`~sb3_synagent.motion.synthetic.synthesize`'s ``branches``). ``speed``: the
+    carry's walking speed (m/s; None: :data:`CARRY_SPEED`)."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
     n = _frames(1.5, fps)
@@ -229,7 +232,8 @@ def _hold_lift_carry(
     else:
         p0, h0 = c0[:2], psi_o + (np.pi if rng.random() < 0.5 else 0.0)
     p1 = p0 + _dir(h0 + turn / 2) * length
-    xy, hd = walk(hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length), CARRY_SPEED, fps)
+    curve = hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length)
+    xy, hd = walk(curve, speed or CARRY_SPEED, fps)
     if solo:
         obj = np.concatenate([xy, np.zeros((len(xy), 1))], 1) + np.einsum(
             "tij,j->ti", yaw_matrix(hd), offset
@@ -257,9 +261,10 @@ def pair_script(
     rng: np.random.Generator,
     fps: float,
     turn: float | None = None,
+    speed: float | None = None,
 ):
     """Two people walk to the ends of a long object, lift it together, carry it, put it down
-    (``turn``: see :func:`_hold_lift_carry`)."""
+    (``turn``, ``speed``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     axis = 0 if ext[0] >= ext[1] else 1
@@ -315,6 +320,7 @@ def pair_script(
         solo=False,
         pair_offsets=offsets_local,
         turn=turn,
+        speed=speed,
     )
     return tl, grasps
 
