@@ -61,7 +61,7 @@ def register(sub) -> None:
         default=[],
         metavar="NAME=SPEC",
         help="commanded paths after each clip's own (line:DX,DY, arc:R,DEG or a .json/.csv "
-        "of way-points)",
+        "of way-points), from:SPEC instead of it from the object's start, or turn:DEG",
     )
     c.add_argument("--speed", type=float, default=0.5, help="m/s along a commanded path")
     c.add_argument("--threshold", type=float, default=0.3, help="metres of the Markdown's success")

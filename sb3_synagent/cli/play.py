@@ -52,7 +52,8 @@ def register(sub) -> None:
         "--path",
         default=None,
         help="with --model: line:DX,DY, arc:R,DEG or a .json/.csv of way-points (metres, "
-        "world ground plane, from where the clip leaves the object)",
+        "world ground plane, from where the clip leaves the object); from:SPEC walks SPEC "
+        "from the object's start instead; turn:DEG the clip's own path turned",
     )
     p.add_argument("--object", default=None, help="take the dataset's first clip of this object")
     p.add_argument("--speed", type=float, default=0.5, help="m/s along --path")

@@ -11,6 +11,10 @@ A path is given in the world's ground plane relative to the object's start, in m
   its start by ``DEG`` degrees on the ground plane (positive: to the left), its timing and
   heights kept. A route the policy never saw with the motion it knows: does it read its
   condition, or replay the clip?
+- ``from:SPEC``: not after the clip but instead of it: the shape or way-point file ``SPEC``
+  walked from the object's start (its first position, at that height), e.g.
+  ``from:arc:1,45`` or ``from:route.csv``: a route of the user's own from where the clip
+  begins.
 
 :func:`sample_path` walks the polyline at a constant ``speed`` at the control rate, at the
 start's height, and holds the last point for ``hold`` seconds. :func:`continued_path` puts it
@@ -28,6 +32,7 @@ import numpy as np
 
 SHAPES = ("line", "arc")
 TURN = "turn"
+FROM = "from"
 
 
 def turn_degrees(spec: str | Path) -> float | None:
@@ -46,7 +51,17 @@ def check_path(spec: str | Path) -> None:
     """Read ``spec`` as :func:`commanded_path` will (a shape, a way-point file or a turn), so
     a bad one is named before any work."""
     if turn_degrees(spec) is None:
-        parse_path(spec)
+        parse_path(from_start(spec) or spec)
+
+
+def from_start(spec: str | Path) -> str | None:
+    """The inner spec of a ``from:SPEC`` spec (None for any other spec)."""
+    kind, sep, inner = str(spec).partition(":")
+    if not sep or kind != FROM:
+        return None
+    if not inner:
+        raise ValueError(f"path {str(spec)!r}: 'from:' takes a shape or a way-point file")
+    return inner
 
 
 def turned_path(clip_path: np.ndarray, degrees: float) -> np.ndarray:
@@ -157,9 +172,14 @@ def commanded_path(
     clip_path: np.ndarray, spec: str | Path, dt: float, speed: float = 0.5, hold: float = 1.0
 ) -> np.ndarray:
     """``(T, 3)`` targets of a commanded path ``spec`` for a clip whose own object path is
-    ``clip_path``: a ``turn:DEG`` spec turns that path (:func:`turned_path`), any other is
-    walked after it (:func:`continued_path`)."""
+    ``clip_path``: a ``turn:DEG`` spec turns that path (:func:`turned_path`), a ``from:SPEC``
+    one walks ``SPEC`` from its first point instead, any other is walked after it
+    (:func:`continued_path`)."""
     degrees = turn_degrees(spec)
     if degrees is not None:
         return turned_path(clip_path, degrees)
+    inner = from_start(spec)
+    if inner is not None:
+        start = np.asarray(clip_path, np.float64)[0]
+        return sample_path(parse_path(inner), start, dt, speed, hold)
     return continued_path(clip_path, spec, dt, speed, hold)

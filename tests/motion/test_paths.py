@@ -85,3 +85,21 @@ def test_a_turn_replaces_the_clip_path_by_it_turned_about_its_start():
         check_path("turn:left")
     with pytest.raises(ValueError, match="neither a shape"):
         check_path("spiral:1,2")
+
+
+def test_from_walks_the_spec_from_the_clip_start_instead_of_after_it(tmp_path):
+    clip = np.array([[1.0, 1.0, 0.5], [2.0, 1.0, 0.6], [2.0, 2.0, 0.7]])
+    out = commanded_path(clip, "from:line:0,1", dt=0.5, speed=1.0, hold=0.5)
+    # from (1, 1) at the start's height, 0.5 m a step, the end held one step
+    np.testing.assert_allclose(out, [[1, 1, 0.5], [1, 1.5, 0.5], [1, 2, 0.5], [1, 2, 0.5]])
+    route = tmp_path / "route.csv"
+    route.write_text("x,y\n0,0\n1,0\n")
+    np.testing.assert_allclose(
+        commanded_path(clip, f"from:{route}", dt=1.0, speed=1.0, hold=0.0),
+        [[1, 1, 0.5], [2, 1, 0.5]],
+    )
+    check_path("from:arc:1,45")
+    with pytest.raises(ValueError, match="'from:' takes a shape"):
+        check_path("from:")
+    with pytest.raises(ValueError, match="neither a shape"):
+        check_path("from:spiral:1,2")
