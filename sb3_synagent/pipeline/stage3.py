@@ -24,6 +24,7 @@ own scene (the goal task's observation). Resumable and fingerprinted like the ot
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -159,6 +160,21 @@ def variant_entries(raw: dict[str, Any]) -> dict[str, tuple[str, dict[str, Any]]
     }
 
 
+def trained_clips(runs: Sequence[Any], chosen: Sequence[str] | None, where: str) -> list[str]:
+    """The clips the student trains on: every teacher's (``chosen`` None) or ``chosen`` (the
+    entry's ``env_kwargs.clips``), each of which must have a teacher."""
+    taught = sorted({c for t in runs for c in t.clips})
+    if chosen is None:
+        return taught
+    unknown = sorted(set(chosen) - set(taught))
+    if unknown:
+        raise ValueError(
+            f"{where}: {TRAJ}.env_kwargs.clips: {unknown[0]!r} has no teacher; the teachers' "
+            f"clips: {', '.join(taught)}"
+        )
+    return sorted(chosen)
+
+
 def _check_groups(config, source: str) -> None:
     """The student's scene must hand out the condition and the teachers' group."""
     if not config.condition_terms:
@@ -215,7 +231,7 @@ def run_stage3(
     raw = read_zoo_file(conf)[TRAJ] or {}
     entry = check_entry(raw, TRAJ, DAggerPPO, str(conf))
     runs = teacher_runs(teachers)
-    clips = sorted({c for t in runs for c in t.clips})
+    clips = trained_clips(runs, entry.env_kwargs.get("clips"), str(conf))
     env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
     config = scene_config(TRAJ, **env_kwargs)
     _check_groups(config, str(conf))

@@ -214,3 +214,25 @@ def test_a_bad_commanded_path_is_named_before_any_training(agent_dataset, pair_t
     with pytest.raises(ConfigValueError, match=r"stage3_test.yml.*'stage3.paths.wiggle'.*zigzag"):
         run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()
+
+
+def test_the_students_clips_are_the_entrys_when_given_and_must_have_a_teacher(
+    agent_dataset, pair_teacher, tmp_path
+):
+    from types import SimpleNamespace
+
+    from sb3_synagent.pipeline.stage3 import trained_clips
+
+    runs = [SimpleNamespace(clips=["b", "a"]), SimpleNamespace(clips=["c"])]
+    assert trained_clips(runs, None, "f.yml") == ["a", "b", "c"]
+    assert trained_clips(runs, ["c", "a"], "f.yml") == ["a", "c"]
+    with pytest.raises(ValueError, match=r"f\.yml: .*env_kwargs\.clips: 'd' has no teacher"):
+        trained_clips(runs, ["a", "d"], "f.yml")
+    # and from the command: a clip no teacher knows is refused before any training
+    conf = _conf(tmp_path)
+    data = yaml.safe_load(conf.read_text())
+    data[TRAJ]["env_kwargs"]["clips"] = ["no_such_clip"]
+    conf.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match="'no_such_clip' has no teacher"):
+        run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
+    assert not (tmp_path / "x").exists()
