@@ -16,7 +16,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.io import as_json, atomic_write_json
 
 MARKER = "synagent_folder.json"
 
@@ -36,7 +36,7 @@ def _flatten(value: Any, prefix: str = "") -> dict[str, Any]:
 
 def settings_diff(old: dict, new: dict, limit: int = 8) -> list[str]:
     """``field: old -> new`` lines of two nested settings mappings (at most ``limit``)."""
-    a, b = _flatten(json.loads(json.dumps(old))), _flatten(json.loads(json.dumps(new)))
+    a, b = _flatten(as_json(old)), _flatten(as_json(new))
     keys = sorted(k for k in set(a) | set(b) if a.get(k, "<unset>") != b.get(k, "<unset>"))
     lines = [f"{k}: {a.get(k, '<unset>')!r} -> {b.get(k, '<unset>')!r}" for k in keys[:limit]]
     if len(keys) > limit:
@@ -72,7 +72,7 @@ def claim_folder(
     folder = Path(folder)
     owned = sorted(set(owned) | {MARKER})
     marker = folder / MARKER
-    settings = json.loads(json.dumps(settings))  # what the marker will read back
+    settings = as_json(settings)  # what the marker will read back
     if marker.exists():
         old = json.loads(marker.read_text())
         if old.get("kind") != kind:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -79,9 +80,23 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
     atomic_write_bytes(path, text.encode("utf-8"))
 
 
+def json_default(obj: Any) -> Any:
+    """JSON's fallback: a checked config's nested dataclass (say ``env_kwargs.termination``)
+    as the mapping it was given as; anything else is an error naming its type."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return dataclasses.asdict(obj)
+    raise TypeError(f"Object of type {type(obj).__name__} is not JSON serializable")
+
+
+def as_json(obj: Any) -> Any:
+    """``obj`` as it reads back from JSON (nested dataclasses as mappings, tuples as lists)."""
+    return json.loads(json.dumps(obj, default=json_default))
+
+
 def atomic_write_json(path: str | os.PathLike, obj: Any) -> None:
-    """Write JSON (indented, keys in insertion order) atomically."""
-    atomic_write_text(path, json.dumps(obj, indent=2) + "\n")
+    """Write JSON (indented, keys in insertion order) atomically; nested dataclasses are
+    written as mappings."""
+    atomic_write_text(path, json.dumps(obj, indent=2, default=json_default) + "\n")
 
 
 def atomic_save_npz(path: str | os.PathLike, **arrays: np.ndarray) -> None:

@@ -34,9 +34,10 @@ from sb3_synagent.callbacks.checkpoint import (
 )
 from sb3_synagent.callbacks.evaluation import ImitationEval
 from sb3_synagent.callbacks.logging import EpisodeTerms
-from sb3_synagent.common.io import atomic_write_json
+from sb3_synagent.common.io import as_json, atomic_write_json
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.envs import SCENES
+from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.registry import GYM_IDS, scene_config
 from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.zoo import ZooEntry, load_entry
@@ -207,10 +208,11 @@ def train(
     total = int(n_timesteps or entry.n_timesteps)
     if total < 1:
         raise ValueError(f"{conf}: no n_timesteps for {env_id} (set it there or pass -n)")
-    given = resolve_paths({**entry.env_kwargs, **(env_overrides or {})})
+    overrides = EnvConfig.check_values(dict(env_overrides or {}), "environment options")
+    given = resolve_paths({**entry.env_kwargs, **overrides})
     if resume_run is not None:
         env_kwargs = _stored_entry(Path(resume_run), entry, conf)["env_kwargs"]
-        if env_overrides and json.loads(json.dumps(given)) != env_kwargs:
+        if env_overrides and as_json(given) != env_kwargs:
             raise ValueError(
                 f"environment options {sorted(env_overrides)} given with "
                 f"--resume differ from those {resume_run} was started with (it keeps them; "

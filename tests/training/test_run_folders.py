@@ -248,3 +248,33 @@ def _physics(substeps):
     from sb3_synagent.sim.scene import physics_record
 
     return physics_record(30.0, substeps)
+
+
+def test_nested_env_options_are_recorded_and_read_back(agent_dataset, tmp_path):
+    """``env_kwargs.termination`` (a nested dataclass once checked) used to make the run
+    folder's config.json unwritable; it is recorded as the mapping given and rebuilt."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.training.runs import RunInfo
+
+    conf = _conf(tmp_path, agent_dataset.root)
+    conf.write_text(
+        conf.read_text().replace(
+            "    action_mode: residual\n",
+            "    action_mode: residual\n    termination: {object_error: 0.25, body_error: 0.3}\n",
+        )
+    )
+    run = run_module.train("mappo", DUO, conf, log_folder=tmp_path / "logs", progress=False)
+    stored = json.loads((Path(run) / "config.json").read_text())["env_kwargs"]["termination"]
+    assert stored["object_error"] == 0.25 and stored["body_error"] == 0.3
+    info = RunInfo.read(run)
+    env = make_scene(info.env_id, **info.env_kwargs)
+    assert env.config.termination.object_error == 0.25
+    # resuming with the same options is allowed, with others refused
+    run_module.train(
+        "mappo",
+        DUO,
+        conf,
+        resume_run=run,
+        progress=False,
+        env_overrides={"termination": {"object_error": 0.25, "body_error": 0.3}},
+    )
