@@ -191,6 +191,9 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     args = ["play", "--dataset", str(agent_dataset.root), "--model", str(out / "student")]
     assert main(args + ["--path", "line:0.5,0", "--every", "4", "--out", str(video)]) == 0
     assert video.stat().st_size > 1000 and video.with_suffix(".png").stat().st_size > 1000
+    own = tmp_path / "own.mp4"  # a route of one's own from the clip's start, not after it
+    assert main(args + ["--path", "from:arc:0.5,45", "--every", "8", "--out", str(own)]) == 0
+    assert "from:arc:0.5,45" in capsys.readouterr().out and own.stat().st_size > 1000
     assert main(["play", "--dataset", str(agent_dataset.root), "--path", "line:1,0"]) != 0
     assert "--path needs --model" in capsys.readouterr().err
     table = tmp_path / "control"
