@@ -85,6 +85,11 @@ def main() -> None:
     actor = actor_from_run(args.run, env, "student")
     zero = ZeroAction()
     start_xy = paths[args.start][1][0, :2]
+    apart = {c: float(np.linalg.norm(q[0, :2] - start_xy)) for c, (_, q) in paths.items()}
+    far = {c: d for c, d in apart.items() if d > 0.01}
+    if far:
+        clip, d = next(iter(far.items()))
+        raise SystemExit(f"{clip} starts {d:.3f} m from {args.start}: not one start state")
     own_end, _ = final_xy(env, actor, args.start, None)
     print(f"{args.run}, from the first state of {args.start}; distances in metres")
     print("| route | set | told it: dist | steps | moved | told the start's route: dist | zero |")

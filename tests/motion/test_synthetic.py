@@ -192,6 +192,8 @@ def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
     np.testing.assert_array_equal(first[0], first[2])
     with pytest.raises(ValueError, match="distinct"):
         synthesize(tmp_path / "e", pairs=1, branches=[10, 10])
+    with pytest.raises(ValueError, match="of one name"):
+        synthesize(tmp_path / "e", pairs=1, branches=[10.2, 10.4])
     with pytest.raises(ValueError, match="positive"):
         synthesize(tmp_path / "e", pairs=1, branch_speeds=[0.5, -0.5])
     with pytest.raises(KeyError, match="two-person carry object"):

@@ -181,6 +181,12 @@ def synthesize(
     speeds = _distinct(branch_speeds, "branch_speeds", "speeds in m/s")
     if any(v is not None and v <= 0 for v in speeds):
         raise ValueError(f"branch_speeds must be positive, got {list(speeds)}")
+    suffixes = [_branch_suffix(t, v) for t in turns for v in speeds]
+    if len(set(suffixes)) != len(suffixes):
+        raise ValueError(
+            f"branches {branches} / branch_speeds {branch_speeds} give clips of one name "
+            "(turns are named by whole degrees, speeds by cm/s): make them differ by more"
+        )
     rng = np.random.default_rng(seed)
     # per job: candidate (object, seed) pairs, tried in turn until one can be played, and the
     # carry's turn (radians; None: drawn) and speed (m/s; None: the default)
