@@ -35,11 +35,17 @@ TURN = "turn"
 FROM = "from"
 
 
+def _argument(spec: str | Path, kind: str) -> str | None:
+    """What follows ``kind:`` in ``spec`` (None where ``spec`` is not of that kind)."""
+    head, sep, arg = str(spec).partition(":")
+    return arg if sep and head == kind else None
+
+
 def turn_degrees(spec: str | Path) -> float | None:
     """The degrees of a ``turn:DEG`` spec (None for any other spec); an error names a bad
     number."""
-    kind, sep, arg = str(spec).partition(":")
-    if not sep or kind != TURN:
+    arg = _argument(spec, TURN)
+    if arg is None:
         return None
     try:
         return float(arg)
@@ -56,8 +62,8 @@ def check_path(spec: str | Path) -> None:
 
 def from_start(spec: str | Path) -> str | None:
     """The inner spec of a ``from:SPEC`` spec (None for any other spec)."""
-    kind, sep, inner = str(spec).partition(":")
-    if not sep or kind != FROM:
+    inner = _argument(spec, FROM)
+    if inner is None:
         return None
     if not inner:
         raise ValueError(f"path {str(spec)!r}: 'from:' takes a shape or a way-point file")

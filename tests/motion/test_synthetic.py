@@ -177,15 +177,20 @@ def test_branches_share_the_start_and_turn_the_carry_by_their_angle():
     assert "turn" not in drawn.meta
 
 
-def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
-    ds = synthesize(
+def _branched(tmp_path, **branching):
+    """One long-box pair of the agent's shape, branched."""
+    return synthesize(
         tmp_path / "d",
         subjects=["agent"],
         solo_per_subject=0,
         pairs=1,
         pair_objects=["box_long"],
-        branches=[-40, 0, 40],
+        **branching,
     )
+
+
+def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
+    ds = _branched(tmp_path, branches=[-40, 0, 40])
     names = [f"pair_agent_agent_box_long_000_turn{t}" for t in ("-040", "+000", "+040")]
     assert ds.names() == names
     first = [c.object_pos[0] for c in ds.iter_clips()]
@@ -201,15 +206,7 @@ def test_dataset_branches_are_named_by_turn_and_checked(tmp_path):
 
 
 def test_branch_speeds_walk_the_carry_at_their_speed(tmp_path):
-    ds = synthesize(
-        tmp_path / "d",
-        subjects=["agent"],
-        solo_per_subject=0,
-        pairs=1,
-        pair_objects=["box_long"],
-        branches=[0],
-        branch_speeds=[0.5, 1.0],
-    )
+    ds = _branched(tmp_path, branches=[0], branch_speeds=[0.5, 1.0])
     slow, fast = (ds.clip(f"pair_agent_agent_box_long_000_turn+000_v{v}") for v in ("050", "100"))
     assert fast.meta["carry_speed"] == 1.0
     # the carry walks its length L minimum-jerk in L / v * 1.6 + 0.4 s: top speed 1.875 L / that

@@ -185,9 +185,8 @@ def solo_script(
     dist = np.linalg.norm(stance - start)
     xy, hd = walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist), WALK_SPEED, fps)
     tl.add([xy], [hd], np.zeros(len(xy)), c0, psi_o)
-    _hold_lift_carry(
-        tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel, True, turn=turn, speed=speed
-    )
+    args = (tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel)
+    _hold_lift_carry(*args, solo=True, turn=turn, speed=speed)
     return tl, [grasps]
 
 
