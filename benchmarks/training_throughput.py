@@ -19,8 +19,12 @@ agent-steps/s and where the wall time went:
         [--threads N] [--processes P]   # this checkout's physics threads, scene processes
                                         # (default: its own defaults)
 
-With ``--processes`` the time split covers the scenes of this process only (the others step
-in their own processes, at the same time).
+This checkout runs as ``synagent train`` runs a long MAPPO training by default: on 2 or more
+cores its scenes split across 2 processes with the policy acting in each
+(``sb3_synagent.algos.sharded_rollout``; ``--processes 1``: all in one process, the physics on
+``--threads``). With several processes the time split covers this process's scenes only (the
+others step in their own processes, at the same time), and its environment step includes
+this process's forward pass and its wait for the others.
 """
 
 from __future__ import annotations
@@ -115,6 +119,8 @@ def measure(root: str, updates: int, threads: int | None, processes: int | None 
     timer.wrap(Scene, "step", "physics")
     timer.wrap(CoopManipulationEnv, "evaluate", "observation + reward")
     timer.wrap(vec, "step_wait", "environment step")
+    if hasattr(vec, "act_step"):  # the policy acting in the shards: the step of this process
+        timer.wrap(vec, "act_step", "environment step")
     timer.wrap(model, "collect_rollouts", "rollout")
     timer.wrap(model, "train", "update")
     steps = updates * model.n_steps * vec.num_envs
@@ -201,7 +207,10 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=3)
     parser.add_argument("--threads", type=int, default=None)
     parser.add_argument(
-        "--processes", type=int, default=None, help="this checkout's scene processes"
+        "--processes",
+        type=int,
+        default=None,
+        help="this checkout's scene processes (default: 2 on 2 or more cores, as train's)",
     )
     parser.add_argument("--_measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -209,7 +218,10 @@ def main() -> None:
         print(json.dumps(measure(args._measure, args.updates, args.threads, args.processes)))
         return
     from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.wrappers.selfplay import usable_cores
 
+    if args.processes is None and usable_cores() >= 2:
+        args.processes = 2
     with tempfile.TemporaryDirectory() as tmp:
         root = f"{tmp}/bench"
         synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)

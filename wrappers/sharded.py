@@ -8,10 +8,18 @@ rewards on its own core. Slot ``k * N + i`` is still agent ``i`` of scene ``k``,
 options go to the same scenes as without shards, and a scene's step is the same code, so the
 observations, rewards and terminations are those of one :class:`SelfPlayVecEnv` (a test).
 
+A policy can act in the shards too (:meth:`ShardedVecEnv.set_actor`, :meth:`act_step`): each
+worker then keeps a copy of an *actor* (any picklable object with ``act(obs, noise) ->
+{name: array}``, the key ``"clipped"`` holding the actions to execute, and ``load(weights)``)
+and, told a step, runs the actor on its slots' observations with the caller's noise and steps
+its scenes in one message. The policy's forward passes then run on every core as well (the
+algorithm decides when that gives what the policy would give in one process:
+:mod:`sb3_synagent.algos.sharded_rollout`).
+
 Workers start with ``spawn``, as SB3's ``SubprocVecEnv`` may: a script that makes one must
-guard its entry point with ``if __name__ == "__main__":``. On this 2-core machine two shards
-trained no faster than one (``docs/results/throughput.md``): it is for machines with more
-cores than scenes need.
+guard its entry point with ``if __name__ == "__main__":``. With the environment alone in the
+shards, two shards trained no faster than one on a 2-core machine; with the policy acting in
+them as well they are what uses both cores there (``docs/results/throughput.md``).
 """
 
 from __future__ import annotations
@@ -37,6 +45,7 @@ def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
         remote.close()
         return
     remote.send(("ok", None))
+    actor = None
     while True:
         try:
             cmd, data = remote.recv()
@@ -45,6 +54,18 @@ def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
         try:
             if cmd == "step":
                 remote.send(("ok", vec.step(data)))
+            elif cmd == "act":
+                if actor is None:
+                    raise RuntimeError("act_step before set_actor: this worker has no actor")
+                obs, noise = data
+                acted = actor.act(obs, noise)
+                remote.send(("ok", (vec.step(acted["clipped"]), acted)))
+            elif cmd == "actor":
+                actor = data.var
+                remote.send(("ok", None))
+            elif cmd == "load":
+                actor.load(data)
+                remote.send(("ok", None))
             elif cmd == "reset":
                 vec._seeds, vec._options = data
                 obs = vec.reset()
@@ -140,7 +161,45 @@ class ShardedVecEnv(VecEnv):
         self.local.step_async(actions[start : start + count])
 
     def step_wait(self):
-        parts = [self.local.step_wait()] + [self._answer(r) for r in self._remotes]
+        return self._merge([self.local.step_wait()] + [self._answer(r) for r in self._remotes])
+
+    # -- a policy acting in the shards -------------------------------------------------
+    @property
+    def shards(self) -> int:
+        """The processes stepping the scenes, the calling one included."""
+        return len(self._slots)
+
+    def set_actor(self, actor: Any) -> None:
+        """Sends every worker its own copy of ``actor`` (pickled once; see the module)."""
+        wrapped = CloudpickleWrapper(actor)
+        self._call_all("actor", [wrapped] * len(self._remotes))
+
+    def load_actor(self, weights: Any) -> None:
+        """``actor.load(weights)`` in every worker (after each policy update)."""
+        self._call_all("load", [weights] * len(self._remotes))
+
+    def act_step(self, obs: dict[str, np.ndarray], noise: np.ndarray, actor: Any):
+        """One step with the policy acting in the shards: each worker runs its actor on its
+        slots' rows of ``obs`` and ``noise`` and steps its scenes, while ``actor`` (the
+        caller's) does the same for shard 0. Returns the VecEnv step's ``(obs, rewards,
+        dones, infos)`` and the actors' answers, every array in slot order."""
+        for i, remote in enumerate(self._remotes, 1):
+            start, count = self._slots[i]
+            rows = slice(start, start + count)
+            remote.send(("act", ({k: v[rows] for k, v in obs.items()}, noise[rows])))
+        start, count = self._slots[0]
+        rows = slice(start, start + count)
+        acted = actor.act({k: v[rows] for k, v in obs.items()}, noise[rows])
+        self.local.step_async(acted["clipped"])
+        parts = [(self.local.step_wait(), acted)]
+        parts += [self._answer(r) for r in self._remotes]
+        step = self._merge([p[0] for p in parts])
+        merged = {key: np.concatenate([p[1][key] for p in parts]) for key in acted}
+        return step, merged
+
+    @staticmethod
+    def _merge(parts: list) -> tuple:
+        """Shards' VecEnv steps as one, in slot order."""
         obs = {key: np.concatenate([p[0][key] for p in parts]) for key in parts[0][0]}
         rewards = np.concatenate([p[1] for p in parts])
         dones = np.concatenate([p[2] for p in parts])

@@ -34,6 +34,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 
 from sb3_synagent.algos.buffers import ExtrasDictRolloutBuffer, ExtrasRolloutBuffer, HookedSamples
+from sb3_synagent.algos.sharded_rollout import ShardedRollout, why_not_sharded
 
 
 @dataclass
@@ -237,27 +238,35 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         callback.on_rollout_start()
         keeps_extras = isinstance(rollout_buffer, (ExtrasRolloutBuffer, ExtrasDictRolloutBuffer))
         sampling_noise = bool(self.policy_noise_shapes())
+        sharded = self._sharded_rollout(env)
         while n_steps < n_rollout_steps:
             if self.use_sde and self.sde_sample_freq > 0 and n_steps % self.sde_sample_freq == 0:
                 self.policy.reset_noise(env.num_envs)
-            with th.no_grad():
-                obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None  # type: ignore[operator]
-                distribution, values, _ = forward_pass(self.policy, obs_tensor, noise)
-                chosen = self.rollout_action(obs_tensor, distribution)
-                if noise is not None:
-                    chosen.extras.update({k: v.cpu().numpy() for k, v in noise.items()})
-            actions = chosen.actions.reshape((-1, *(self.action_space.shape or ()))).cpu().numpy()
-            log_probs = chosen.log_prob
-            clipped_actions = actions
-            if isinstance(self.action_space, spaces.Box):
-                if self.policy.squash_output:
-                    clipped_actions = self.policy.unscale_action(clipped_actions)
-                else:
-                    clipped_actions = np.clip(
-                        actions, self.action_space.low, self.action_space.high
-                    )
-            new_obs, rewards, dones, infos = env.step(clipped_actions)
+            extras: dict[str, np.ndarray] = {}
+            if sharded is not None:  # the policy acts in every shard (the same sample)
+                actions, clipped_actions, values, log_probs, step = sharded.step(self._last_obs)  # type: ignore[arg-type]
+                new_obs, rewards, dones, infos = step
+            else:
+                with th.no_grad():
+                    obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
+                    noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None  # type: ignore[operator]
+                    distribution, values, _ = forward_pass(self.policy, obs_tensor, noise)
+                    chosen = self.rollout_action(obs_tensor, distribution)
+                    if noise is not None:
+                        chosen.extras.update({k: v.cpu().numpy() for k, v in noise.items()})
+                extras = chosen.extras
+                shape = (-1, *(self.action_space.shape or ()))
+                actions = chosen.actions.reshape(shape).cpu().numpy()
+                log_probs = chosen.log_prob
+                clipped_actions = actions
+                if isinstance(self.action_space, spaces.Box):
+                    if self.policy.squash_output:
+                        clipped_actions = self.policy.unscale_action(clipped_actions)
+                    else:
+                        clipped_actions = np.clip(
+                            actions, self.action_space.low, self.action_space.high
+                        )
+                new_obs, rewards, dones, infos = env.step(clipped_actions)
             self.num_timesteps += env.num_envs
             callback.update_locals(locals())
             if not callback.on_step():
@@ -267,7 +276,7 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             if isinstance(self.action_space, spaces.Discrete):
                 actions = actions.reshape(-1, 1)
             self._bootstrap_time_limits(rewards, dones, infos)
-            extra = {"extras": chosen.extras} if keeps_extras else {}
+            extra = {"extras": extras} if keeps_extras else {}
             rollout_buffer.add(
                 self._last_obs,  # type: ignore[arg-type]
                 actions,
@@ -285,6 +294,17 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         callback.update_locals(locals())
         callback.on_rollout_end()
         return True
+
+    def _sharded_rollout(self, env) -> ShardedRollout | None:
+        """The policy acting in ``env``'s shards for this rollout where that gives the same
+        sample (:mod:`~sb3_synagent.algos.sharded_rollout`), else None (the plain loop)."""
+        if why_not_sharded(self, env) is not None:
+            return None
+        sharded = getattr(self, "_sharded", None)
+        if sharded is None or sharded.env is not env:
+            sharded = self._sharded = ShardedRollout(self, env)
+        sharded.start(self.policy)
+        return sharded
 
     def _bootstrap_time_limits(self, rewards: np.ndarray, dones, infos) -> None:
         """Add ``gamma * V(terminal observation)`` to the reward of every slot cut by a time
