@@ -119,8 +119,8 @@ def measure(root: str, updates: int, threads: int | None, processes: int | None 
     timer.wrap(Scene, "step", "physics")
     timer.wrap(CoopManipulationEnv, "evaluate", "observation + reward")
     timer.wrap(vec, "step_wait", "environment step")
-    if hasattr(vec, "act_step"):  # the policy acting in the shards: the step of this process
-        timer.wrap(vec, "act_step", "environment step")
+    if hasattr(vec, "act_async"):  # the policy acting in the shards: the step of this process
+        timer.wrap(vec, "act_async", "environment step")
     timer.wrap(model, "collect_rollouts", "rollout")
     timer.wrap(model, "train", "update")
     steps = updates * model.n_steps * vec.num_envs

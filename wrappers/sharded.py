@@ -8,7 +8,7 @@ rewards on its own core. Slot ``k * N + i`` is still agent ``i`` of scene ``k``,
 options go to the same scenes as without shards, and a scene's step is the same code, so the
 observations, rewards and terminations are those of one :class:`SelfPlayVecEnv` (a test).
 
-A policy can act in the shards too (:meth:`ShardedVecEnv.set_actor`, :meth:`act_step`): each
+A policy can act in the shards too (:meth:`ShardedVecEnv.set_actor`, :meth:`act_async`): each
 worker then keeps a copy of an *actor* (any picklable object with ``act(obs, noise) ->
 {name: array}``, the key ``"clipped"`` holding the actions to execute, and ``load(weights)``)
 and, told a step, runs the actor on its slots' observations with the caller's noise and steps
@@ -56,7 +56,7 @@ def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
                 remote.send(("ok", vec.step(data)))
             elif cmd == "act":
                 if actor is None:
-                    raise RuntimeError("act_step before set_actor: this worker has no actor")
+                    raise RuntimeError("act_async before set_actor: this worker has no actor")
                 obs, noise = data
                 acted = actor.act(obs, noise)
                 remote.send(("ok", (vec.step(acted["clipped"]), acted)))
@@ -109,6 +109,7 @@ class ShardedVecEnv(VecEnv):
             self._remotes.append(remote)
             self._workers.append(worker)
         self._closed = False
+        self._acted_step: tuple | None = None
         try:  # shard 0 is made while the workers make theirs; each says whether it could
             self.local = SelfPlayVecEnv([env_fns[k] for k in shards[0]], threads=1)
             for remote in self._remotes:
@@ -161,6 +162,9 @@ class ShardedVecEnv(VecEnv):
         self.local.step_async(actions[start : start + count])
 
     def step_wait(self):
+        if self._acted_step is not None:  # stepped by act_async
+            step, self._acted_step = self._acted_step, None
+            return step
         return self._merge([self.local.step_wait()] + [self._answer(r) for r in self._remotes])
 
     # -- a policy acting in the shards -------------------------------------------------
@@ -178,11 +182,13 @@ class ShardedVecEnv(VecEnv):
         """``actor.load(weights)`` in every worker (after each policy update)."""
         self._call_all("load", [weights] * len(self._remotes))
 
-    def act_step(self, obs: dict[str, np.ndarray], noise: np.ndarray, actor: Any):
+    def act_async(self, obs: dict[str, np.ndarray], noise: np.ndarray, actor: Any) -> dict:
         """One step with the policy acting in the shards: each worker runs its actor on its
         slots' rows of ``obs`` and ``noise`` and steps its scenes, while ``actor`` (the
-        caller's) does the same for shard 0. Returns the VecEnv step's ``(obs, rewards,
-        dones, infos)`` and the actors' answers, every array in slot order."""
+        caller's) does the same for shard 0. Returns the actors' answers in slot order; the
+        step's ``(obs, rewards, dones, infos)`` is the next :meth:`step_wait`'s answer, so
+        wrappers that leave the actions alone (``VecNormalize``, ``VecMonitor``) process it
+        as any step."""
         for i, remote in enumerate(self._remotes, 1):
             start, count = self._slots[i]
             rows = slice(start, start + count)
@@ -193,9 +199,8 @@ class ShardedVecEnv(VecEnv):
         self.local.step_async(acted["clipped"])
         parts = [(self.local.step_wait(), acted)]
         parts += [self._answer(r) for r in self._remotes]
-        step = self._merge([p[0] for p in parts])
-        merged = {key: np.concatenate([p[1][key] for p in parts]) for key in acted}
-        return step, merged
+        self._acted_step = self._merge([p[0] for p in parts])
+        return {key: np.concatenate([p[1][key] for p in parts]) for key in acted}
 
     @staticmethod
     def _merge(parts: list) -> tuple:

@@ -295,6 +295,9 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         callback.on_rollout_end()
         return True
 
+    def _excluded_save_params(self) -> list[str]:
+        return [*super()._excluded_save_params(), "_sharded"]  # it holds the VecEnv's workers
+
     def _sharded_rollout(self, env) -> ShardedRollout | None:
         """The policy acting in ``env``'s shards for this rollout where that gives the same
         sample (:mod:`~sb3_synagent.algos.sharded_rollout`), else None (the plain loop)."""

@@ -31,6 +31,7 @@ from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.utils import obs_as_tensor
+from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from sb3_synagent.wrappers.sharded import ShardedVecEnv
 
@@ -92,11 +93,26 @@ def weights_of(policy: ActorCriticPolicy) -> dict[str, np.ndarray]:
     return {k: v.detach().cpu().numpy().copy() for k, v in policy.state_dict().items()}
 
 
+def sharded_base(env: Any) -> ShardedVecEnv | None:
+    """The :class:`ShardedVecEnv` under ``env`` if every wrapper on the way leaves the actions
+    alone (its ``step_async`` is ``VecEnvWrapper``'s: ``VecNormalize``, ``VecMonitor``), else
+    None."""
+    while isinstance(env, VecEnvWrapper):
+        if type(env).step_async is not VecEnvWrapper.step_async:
+            return None
+        env = env.venv
+    return env if isinstance(env, ShardedVecEnv) else None
+
+
 def why_not_sharded(algo: Any, env: Any) -> str | None:
     """None where ``algo`` can roll out with its policy acting in ``env``'s shards, else the
     reason it cannot."""
-    if not isinstance(env, ShardedVecEnv) or env.shards < 2:
-        return "the VecEnv is not a ShardedVecEnv of several shards (or it is wrapped)"
+    base = sharded_base(env)
+    if base is None or base.shards < 2:
+        return (
+            "the VecEnv is not a ShardedVecEnv of several shards (under wrappers that leave "
+            "the actions alone)"
+        )
     return why_policy_stays_home(algo)
 
 
@@ -128,27 +144,31 @@ class ShardedRollout:
 
     def __init__(self, algo: Any, env: Any):
         self.env = env
+        base = sharded_base(env)
+        assert base is not None, why_not_sharded(algo, env)
+        self.base = base
         box = algo.action_space
         self.shape = (env.num_envs, *box.shape)
         self.dtype = next(algo.policy.parameters()).dtype
         self.local = PolicyActor(algo.policy, box.low, box.high)
         self._policy = algo.policy
-        env.set_actor(self.local)
+        base.set_actor(self.local)
 
     def start(self, policy: ActorCriticPolicy) -> None:
         """Before a rollout: the workers get ``policy``'s current weights (the whole policy
         again if the algorithm's policy object was replaced)."""
         if policy is not self._policy:
             self.local.policy = self._policy = policy
-            self.env.set_actor(self.local)
-        self.env.load_actor(weights_of(policy))
+            self.base.set_actor(self.local)
+        self.base.load_actor(weights_of(policy))
 
     def step(self, last_obs: dict[str, np.ndarray]):
-        """One VecEnv step: ``(actions, clipped, values, log_prob)`` as the loop's rollout
-        names them (values and log-probabilities as tensors) and the step's ``(obs, rewards,
-        dones, infos)``."""
+        """One VecEnv step with the policy seeing ``last_obs`` (normalised where the VecEnv
+        is): ``(actions, clipped, values, log_prob)`` as the loop's rollout names them (values
+        and log-probabilities as tensors) and the step's ``(obs, rewards, dones, infos)``."""
         noise = th.empty(self.shape, dtype=self.dtype).normal_()  # as Normal.rsample draws it
-        step, acted = self.env.act_step(last_obs, noise.numpy(), self.local)
+        acted = self.base.act_async(last_obs, noise.numpy(), self.local)
+        step = self.env.step_wait()  # through the wrappers (normalisation, monitoring)
         values = th.as_tensor(acted["values"])
         log_prob = th.as_tensor(acted["log_prob"])
         return acted["actions"], acted["clipped"], values, log_prob, step

@@ -125,14 +125,13 @@ def _splits_by_default(model, env_id: str, entry: ZooEntry, total: int) -> bool:
     """Whether this training rolls out with its scenes in 2 processes, the policy acting in
     each (:mod:`~sb3_synagent.algos.sharded_rollout`: the same rollouts as one process, on
     two cores), though ``--scene-processes`` was not given: with 2 or more cores, 2 or more
-    scenes, no normalisation, at least :data:`SHARD_FROM_STEPS` steps and an algorithm whose
+    scenes, at least :data:`SHARD_FROM_STEPS` steps and an algorithm whose
     samples the shards can draw (MAPPO; not DAgger, whose teachers choose actions)."""
     return (
         chosen_scene_processes() is None
         and usable_cores() >= 2
         and env_id not in GYM_IDS
         and entry.n_envs >= 2
-        and not entry.normalize
         and total >= SHARD_FROM_STEPS
         and why_policy_stays_home(model) is None
     )

@@ -1,4 +1,4 @@
-"""The policy acting in the scene shards: the loop's rollout and training, to the bit."""
+"""The policy acting in the scene shards: the loop's rollouts and training, to the bit."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import functools
 
 import numpy as np
 import pytest
+from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_synagent.algos import MAPPO
 from sb3_synagent.algos.sharded_rollout import PolicyActor, why_not_sharded
@@ -55,14 +56,24 @@ def _trained(env, **kwargs):
     return model, out
 
 
-def test_the_policy_acting_in_the_shards_trains_exactly_as_the_loop(agent_dataset, sharded):
+def _normalised(env, normalize):
+    return VecNormalize(env, norm_obs_keys=["obs"]) if normalize else env
+
+
+@pytest.mark.parametrize("normalize", [False, True], ids=["plain", "VecNormalize"])
+def test_the_policy_acting_in_the_shards_trains_exactly_as_the_loop(
+    agent_dataset, sharded, normalize, tmp_path
+):
     loop = SelfPlayVecEnv(_fns(agent_dataset.root), threads=1)
     try:
-        _, want = _trained(loop)
+        _, want = _trained(_normalised(loop, normalize))
     finally:
         loop.close()
-    model, got = _trained(sharded)
-    assert why_not_sharded(model, sharded) is None and model._sharded is not None
+    env = _normalised(sharded, normalize)
+    model, got = _trained(env)
+    assert why_not_sharded(model, env) is None and model._sharded is not None
+    model.save(tmp_path / "model.zip")  # the workers' handles are not saved
+    assert MAPPO.load(tmp_path / "model.zip", device="cpu").num_timesteps == model.num_timesteps
     assert got["episode_starts"][1:].any()  # episodes ended inside the rollouts
     for key, value in want.items():  # the third rollout, and the weights after three updates
         np.testing.assert_allclose(got[key], value, rtol=0, atol=1e-6, err_msg=key)
@@ -78,6 +89,14 @@ def test_what_cannot_act_in_the_shards_says_why_and_rolls_out_the_plain_way(agen
     assert "chooses the executed actions" in why_not_sharded(model, sharded)
     model.learn(HP["n_steps"] * sharded.num_envs)  # the VecEnv's own step, on the shards
     assert getattr(model, "_sharded", None) is None
+
+    class ChangesActions(VecNormalize):  # a wrapper whose step_async may alter the actions
+        def step_async(self, actions):
+            super().step_async(actions)
+
+    wrapped = ChangesActions(sharded, norm_obs_keys=["obs"])
+    other = MAPPO("CentralValuePolicy", wrapped, seed=0, device="cpu", **HP)
+    assert "leave the actions alone" in why_not_sharded(other, wrapped)
     sde = MAPPO("CentralValuePolicy", sharded, seed=0, device="cpu", use_sde=True, **HP)
     assert "gSDE" in why_not_sharded(sde, sharded)
     loop = SelfPlayVecEnv(_fns(agent_dataset.root)[:1])
@@ -97,6 +116,6 @@ def test_a_worker_without_an_actor_says_so(agent_dataset):
         local = PolicyActor(model.policy, box.low, box.high)
         noise = np.zeros((env.num_envs, *box.shape), np.float32)
         with pytest.raises(RuntimeError, match="before set_actor"):
-            env.act_step(obs, noise, local)
+            env.act_async(obs, noise, local)
     finally:
         env.close()
