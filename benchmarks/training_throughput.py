@@ -19,12 +19,10 @@ agent-steps/s and where the wall time went:
         [--threads N] [--processes P]   # this checkout's physics threads, scene processes
                                         # (default: its own defaults)
 
-This checkout runs as ``synagent train`` runs a long MAPPO training by default: on 2 or more
-cores its scenes split across 2 processes with the policy acting in each
-(``sb3_synagent.algos.sharded_rollout``; ``--processes 1``: all in one process, the physics on
-``--threads``). With several processes the time split covers this process's scenes only (the
-others step in their own processes, at the same time), and its environment step includes
-this process's forward pass and its wait for the others.
+With ``--processes P`` this checkout splits its scenes across P processes, the policy acting
+in each (``sb3_synagent.algos.sharded_rollout``); the time split then covers this process's
+scenes only (the others step in their own processes, at the same time), and its environment
+step includes this process's forward pass and its wait for the others.
 """
 
 from __future__ import annotations
@@ -210,7 +208,7 @@ def main() -> None:
         "--processes",
         type=int,
         default=None,
-        help="this checkout's scene processes (default: 2 on 2 or more cores, as train's)",
+        help="this checkout's scene processes (with MAPPO the policy acts in each)",
     )
     parser.add_argument("--_measure", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -218,10 +216,7 @@ def main() -> None:
         print(json.dumps(measure(args._measure, args.updates, args.threads, args.processes)))
         return
     from sb3_synagent.motion.synthetic import synthesize
-    from sb3_synagent.wrappers.selfplay import usable_cores
 
-    if args.processes is None and usable_cores() >= 2:
-        args.processes = 2
     with tempfile.TemporaryDirectory() as tmp:
         root = f"{tmp}/bench"
         synthesize(root, seed=0, subjects=["agent"], solo_per_subject=2, pairs=0)

@@ -11,7 +11,7 @@ from sb3_synagent.envs.registry import make_scene
 from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv
 from sb3_synagent.wrappers.sharded import ShardedVecEnv
 
-_PROCESSES: int | None = None
+_PROCESSES = 1
 
 
 def set_scene_processes(n: int) -> None:
@@ -21,12 +21,6 @@ def set_scene_processes(n: int) -> None:
     if n < 1:
         raise ValueError(f"scene processes must be at least 1, got {n}")
     _PROCESSES = int(n)
-
-
-def chosen_scene_processes() -> int | None:
-    """What :func:`set_scene_processes` set, None if nothing did (then 1, and a training may
-    choose for itself: :func:`sb3_synagent.training.run.train`)."""
-    return _PROCESSES
 
 
 def make_selfplay_env(
@@ -45,7 +39,7 @@ def make_selfplay_env(
     if n_envs < 1:
         raise ValueError(f"n_envs must be at least 1, got {n_envs}")
     fn = functools.partial(make_scene, env_id, **(env_kwargs or {}))
-    processes = min((_PROCESSES or 1) if processes is None else processes, n_envs)
+    processes = min(_PROCESSES if processes is None else processes, n_envs)
     vec: VecEnv
     if processes > 1:
         vec = ShardedVecEnv([fn] * n_envs, processes)

@@ -35,18 +35,14 @@ from sb3_synagent.envs.coop_env import CoopManipulationEnv
 _PHYSICS_THREADS: int | None = None
 
 
-def usable_cores() -> int:
-    """The cores this process may run on."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except AttributeError:  # not on Linux
-        return os.cpu_count() or 1
-
-
 def default_physics_threads() -> int:
     """2 where this process may run on 2 or more cores, else 1 (more than 2 threads were not
     measured to help: the GIL-holding rest of the step stays on one)."""
-    return min(2, usable_cores())
+    try:
+        cores = len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        cores = os.cpu_count() or 1
+    return min(2, cores)
 
 
 def set_physics_threads(n: int) -> None:

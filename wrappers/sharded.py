@@ -17,9 +17,10 @@ algorithm decides when that gives what the policy would give in one process:
 :mod:`sb3_synagent.algos.sharded_rollout`).
 
 Workers start with ``spawn``, as SB3's ``SubprocVecEnv`` may: a script that makes one must
-guard its entry point with ``if __name__ == "__main__":``. With the environment alone in the
-shards, two shards trained no faster than one on a 2-core machine; with the policy acting in
-them as well they are what uses both cores there (``docs/results/throughput.md``).
+guard its entry point with ``if __name__ == "__main__":``. On a 2-core machine two shards with
+the environment alone trained no faster than one process; with the policy acting in them as
+well, as fast as one process stepping its physics on 2 threads (``docs/results/throughput.md``):
+processes are for machines with more cores, where the GIL holds threads back.
 """
 
 from __future__ import annotations

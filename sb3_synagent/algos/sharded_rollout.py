@@ -12,7 +12,9 @@ standard-normal noise of the whole batch exactly as SB3's ``DiagGaussianDistribu
 does (one ``normal_()`` of shape ``(n_envs, *action_shape)`` on torch's generator) and every
 shard executes ``mean + noise * std`` for its rows. So a sharded rollout gives the loop's
 actions, log-probabilities, values, observations and rewards to float rounding (a test), and
-training keeps its seed's course; only the forward passes run on fewer rows at a time.
+training keeps its seed's course; only the forward passes run on fewer rows at a time
+(measured: the same weights to the bit after 100 k agent steps of the tiny Stage I duo
+training, normalised; ``docs/results/throughput.md``).
 
 It applies to the algorithms that execute the policy's own sample (:func:`why_not_sharded`
 says why another does not: a hook choosing other actions, a policy keeping its sampling noise,

@@ -83,7 +83,8 @@ def add_torch_threads(parser) -> None:
         default=None,
         metavar="N",
         help="processes the multi-agent scenes are split across (default 1: all in this "
-        "one; the same results with any number)",
+        "one; the same results with any number; with MAPPO the policy acts in each, so a "
+        "rollout uses as many cores)",
     )
 
 

@@ -24,7 +24,6 @@ from stable_baselines3.common.logger import configure
 from stable_baselines3.common.vec_env import DummyVecEnv, VecEnv, VecMonitor, VecNormalize
 
 from sb3_synagent.algos import MAPPO, DAggerPPO
-from sb3_synagent.algos.sharded_rollout import why_policy_stays_home
 from sb3_synagent.callbacks.checkpoint import (
     STATS,
     ResumableCheckpoint,
@@ -43,13 +42,8 @@ from sb3_synagent.envs.registry import GYM_IDS, scene_config
 from sb3_synagent.sim.scene import LEGACY_PHYSICS
 from sb3_synagent.training.zoo import ZooEntry, load_entry
 from sb3_synagent.wrappers import make_selfplay_env
-from sb3_synagent.wrappers.factory import chosen_scene_processes
-from sb3_synagent.wrappers.selfplay import usable_cores
 
 ALGOS = {"ppo": PPO, "mappo": MAPPO, "dagger": DAggerPPO}
-#: a training of at least this many agent steps splits its scenes across 2 processes by
-#: default where it can (starting a worker takes seconds; the results are the same)
-SHARD_FROM_STEPS = 200_000
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -91,16 +85,8 @@ class TqdmProgress(BaseCallback):
         self.bar.close()
 
 
-def make_env(
-    env_id: str,
-    n_envs: int,
-    env_kwargs: dict,
-    seed: int,
-    normalize: Any,
-    processes: int | None = None,
-) -> VecEnv:
-    """The VecEnv of ``env_id``: the self-play one for several agents (its scenes split
-    across ``processes``; None: as set by ``--scene-processes``, else 1), else ``n_envs``
+def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any) -> VecEnv:
+    """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
     copies of the Gymnasium env."""
     if env_id not in SCENES:
         raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
@@ -113,28 +99,12 @@ def make_env(
         vec = VecMonitor(vec)
         keys = None
     else:
-        vec = make_selfplay_env(env_id, n_envs, env_kwargs, seed, processes=processes)
+        vec = make_selfplay_env(env_id, n_envs, env_kwargs, seed)
         keys = ["obs"]
     if normalize:
         kwargs = dict(normalize) if isinstance(normalize, dict) else {}
         vec = VecNormalize(vec, norm_obs_keys=keys, **kwargs)
     return vec
-
-
-def _splits_by_default(model, env_id: str, entry: ZooEntry, total: int) -> bool:
-    """Whether this training rolls out with its scenes in 2 processes, the policy acting in
-    each (:mod:`~sb3_synagent.algos.sharded_rollout`: the same rollouts as one process, on
-    two cores), though ``--scene-processes`` was not given: with 2 or more cores, 2 or more
-    scenes, at least :data:`SHARD_FROM_STEPS` steps and an algorithm whose
-    samples the shards can draw (MAPPO; not DAgger, whose teachers choose actions)."""
-    return (
-        chosen_scene_processes() is None
-        and usable_cores() >= 2
-        and env_id not in GYM_IDS
-        and entry.n_envs >= 2
-        and total >= SHARD_FROM_STEPS
-        and why_policy_stays_home(model) is None
-    )
 
 
 def resolve_paths(env_kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -255,10 +225,6 @@ def train(
     model = cls(
         entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs(), **(model_kwargs or {})
     )
-    if _splits_by_default(model, env_id, entry, total):
-        env.close()
-        env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize, processes=2)
-        model.set_env(env)
     if resume_run is not None:
         run_dir = Path(resume_run)
         resume(model, run_dir)

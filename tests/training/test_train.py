@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import csv
-import functools
 import json
 
 import pytest
@@ -12,8 +11,6 @@ from sb3_synagent.algos import MAPPO
 from sb3_synagent.callbacks.checkpoint import latest_checkpoint
 from sb3_synagent.cli.main import main
 from sb3_synagent.training.zoo import load_entry
-
-DUO = "SynAgent/DuoImitation-v0"
 
 
 def _conf(tmp_path, dataset, extra=""):
@@ -200,30 +197,3 @@ def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys)
     assert first.state == optuna.trial.TrialState.COMPLETE
     assert sorted(first.intermediate_values) == [32, 64]
     assert first.value == first.intermediate_values[64]
-
-
-def test_long_mappo_runs_split_their_scenes_by_default(agent_dataset, tmp_path, monkeypatch):
-    """Two processes where they give the same rollouts on two cores, never where not."""
-    from sb3_synagent.training import run as run_module
-
-    text = _conf(tmp_path, agent_dataset.root).read_text()
-    conf = tmp_path / "two.yml"
-    conf.write_text(text.replace("n_envs: 1", "n_envs: 2").replace("normalize: true", ""))
-    entry = load_entry(conf, DUO, MAPPO)
-    env = run_module.make_env(DUO, 2, entry.env_kwargs, 0, entry.normalize)
-    try:
-        model = MAPPO(entry.policy, env, device="cpu", **entry.model_kwargs())
-        monkeypatch.setattr(run_module, "usable_cores", lambda: 2)
-        splits = functools.partial(run_module._splits_by_default, model, DUO, entry)
-        assert splits(run_module.SHARD_FROM_STEPS)
-        assert not splits(run_module.SHARD_FROM_STEPS - 1)  # a worker's start would dominate
-        monkeypatch.setattr(run_module, "usable_cores", lambda: 1)
-        assert not splits(10**7)
-        monkeypatch.setattr(run_module, "usable_cores", lambda: 2)
-        monkeypatch.setattr(run_module, "chosen_scene_processes", lambda: 1)  # the user's say
-        assert not splits(10**7)
-        monkeypatch.setattr(run_module, "chosen_scene_processes", lambda: None)
-        model.use_sde = True  # a sample the shards cannot draw
-        assert not splits(10**7)
-    finally:
-        env.close()
