@@ -155,6 +155,8 @@ class ShardedVecEnv(VecEnv):
         return {key: np.concatenate([obs[key] for obs, _ in parts]) for key in parts[0][0]}
 
     def step_async(self, actions: np.ndarray) -> None:
+        if self._acted_step is not None:
+            raise RuntimeError("step_async while act_async's step is still to be collected")
         actions = np.asarray(actions)
         for i, remote in enumerate(self._remotes, 1):
             start, count = self._slots[i]

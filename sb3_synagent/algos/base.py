@@ -5,7 +5,10 @@ of the policy; DAgger executes its teacher's where its draw says so) and returns
 extras, stored in the rollout buffer under the names ``rollout_extras`` declares
 (:mod:`~sb3_synagent.algos.buffers`; the samples' ``extras``). So no algorithm copies SB3's
 ``collect_rollouts``, which this one follows step for step (same actions for the same seed, a
-test), with the time-limit bootstraps of a step in one batched value call.
+test), with the time-limit bootstraps of a step in one batched value call. With the scenes
+split across processes (``ShardedVecEnv``) and the default ``rollout_action``, the policy
+acts in every process (:mod:`~sb3_synagent.algos.sharded_rollout`): the same rollout to
+the bit, its forward passes on every core.
 
 Loss hooks: every minibatch's loss is ``w_policy * (policy_loss + ent_coef * entropy_loss) +
 w_value * vf_coef * value_loss`` plus whatever ``auxiliary_losses`` returns (DAgger's

@@ -125,6 +125,8 @@ def why_policy_stays_home(algo: Any) -> str | None:
 
     if not isinstance(algo, HookedOnPolicy):
         return f"{type(algo).__name__} rolls out with SB3's own loop"
+    if algo.policy.device.type != "cpu":
+        return f"the policy is on {algo.policy.device}; its copies in the shards would be too"
     if type(algo).rollout_action is not HookedOnPolicy.rollout_action:
         return f"{type(algo).__name__} chooses the executed actions itself (rollout_action)"
     if algo.policy_noise_shapes():
