@@ -47,6 +47,8 @@ class EnvConfig:
     :param clip_agents: which of a clip's people the agents play, in order (None: all of
         them; ``[0]`` lets one agent start from a two-person clip's first person)
     :param trajectory_horizon: T future object positions in the trajectory observation
+    :param trajectory_stride: control steps between those positions (1: the next T steps' targets;
+        k: the targets k, 2k, ..., Tk steps ahead, seeing T k / control_hz seconds of the path)
     :param control_hz: policy rate; the physics step is ``1 / (control_hz * substeps)``
     :param substeps: physics steps per control step
     :param agent_collisions: agents collide with each other (off only for Stage I)
@@ -90,6 +92,7 @@ class EnvConfig:
     task: Task = "imitation"
     clip_agents: tuple[NonNegativeInt, ...] | None = None
     trajectory_horizon: PositiveInt = 10
+    trajectory_stride: PositiveInt = 1
     control_hz: PositiveFloat = 30.0
     substeps: PositiveInt = 3
     agent_collisions: bool = False

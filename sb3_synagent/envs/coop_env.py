@@ -454,9 +454,8 @@ class CoopManipulationEnv(ParallelEnv):
     def _observe(self, state: SimState, contact: np.ndarray, ig: np.ndarray):
         ref, t = self.ref, self.t
         nxt = min(t + 1, ref.n_steps - 1)
-        horizon = np.clip(
-            np.arange(t + 1, t + 1 + self.config.trajectory_horizon), 0, ref.n_steps - 1
-        )
+        ahead = np.arange(1, self.config.trajectory_horizon + 1) * self.config.trajectory_stride
+        horizon = np.clip(t + ahead, 0, ref.n_steps - 1)
         ctx = obs_terms.ObsContext(
             state.body_pos,
             state.body_quat,

@@ -37,6 +37,7 @@ _STUDENT_ONLY_ENV = (
     "condition_terms",
     "reward_task",
     "trajectory_horizon",
+    "trajectory_stride",
     "obs_terms",
     "task",
 )

@@ -136,6 +136,29 @@ def test_trajectory_task_sees_no_agent_reference(agent_dataset):
     assert set(k for k in infos["agent_0"] if k.startswith("reward/")) == {"reward/trajectory"}
 
 
+def test_trajectory_stride_sees_every_kth_target_of_the_path(agent_dataset):
+    """Stride 3, 4 points: the targets 3, 6, 9, 12 steps ahead, i.e. every third point of
+    the 12 a stride-1 observation sees from the same state (the clip's end repeated)."""
+    dense = _env(agent_dataset, n_agents=1, task="trajectory", trajectory_horizon=12)
+    sparse = _env(
+        agent_dataset, n_agents=1, task="trajectory", trajectory_horizon=4, trajectory_stride=3
+    )
+    clip = max(agent_dataset.clips, key=lambda e: e.n_frames if e.n_agents == 1 else 0).name
+    moved = []
+    for start in ("middle", "end"):
+        got = []
+        for env in (dense, sparse):
+            env.reset(seed=0, options={"clip": clip, "start": 0})
+            n = env.ref.n_steps
+            at = n // 2 - 6 if start == "middle" else n - 8  # the end: the last target repeated
+            obs, _ = env.reset(seed=0, options={"clip": clip, "start": at})
+            a, b = env.obs_layout()["trajectory"]
+            got.append(obs["agent_0"][a:b].reshape(-1, 3))
+        np.testing.assert_allclose(got[1], got[0][2::3], atol=1e-6)
+        moved.append(float(np.abs(got[0][-1] - got[0][0]).max()))
+    assert moved[0] > 1e-3  # the object's path moves between the points compared
+
+
 def test_agent_collisions_switch(agent_dataset):
     def contacts_between_agents(collide: bool) -> int:
         env = _env(agent_dataset, n_agents=2, duplicate=True, agent_collisions=collide)
