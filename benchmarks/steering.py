@@ -6,7 +6,10 @@ routes). The policy acts from ``--start``'s first frame, told each clip's object
 the figures: the final 2-D distance to that route's end (told it), the distance from where it
 ends when told ``--start``'s own route (a policy that ignores its condition ends there whatever
 it is told), the zero-action policy's, and how far the object moved, told each route. Teachers
-off, z at its posterior mean.
+off, z at its posterior mean. Per dataset, the steering gains: how far the object's end moves,
+told a route instead of the start's own, as a share of how far that route's end lies from the
+start route's end, across (turning) and along (speed) the start route's direction (least
+squares over the routes: 1 follows the routes, 0 ignores them).
 
     python benchmarks/steering.py RUN --start CLIP DATASET [DATASET ...] [--threshold 0.3]
 """
@@ -46,21 +49,31 @@ def final_xy(env, actor, start: str, path: np.ndarray | None) -> tuple[np.ndarra
 
 def travel(run: str, dataset: str, clip: str) -> None:
     """The object's distance from its start, the policy's against the reference's."""
+    ends = teacher_ends(run, dataset, [clip], every=6)
+    print(f"{run} on {clip}, step: object moved / reference moved (m): " + ends[clip][1])
+
+
+def teacher_ends(run: str, dataset: str, clips: list[str], every: int = 0) -> dict:
+    """Per clip: the imitation policy ``run`` on it from frame 0 (its own reference), the
+    object's final 2-D position and, every ``every`` steps, how far it moved against the
+    reference."""
     info = RunInfo.read(run)
     env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": dataset}))
     actor = actor_from_run(run, env)
-    obs, _ = env.reset(options={"clip": clip, "start": 0})
-    start, rows = env.reader.read().object_pos[:2].copy(), []
-    for t in range(1, env.ref.n_steps):
-        obs, _, term, trunc, _ = env.step(actor(env, obs))
-        if t % 6 == 0:
-            moved = np.linalg.norm(env.reader.read().object_pos[:2] - start)
-            rows.append(
-                f"{t}: {moved:.2f} / {np.linalg.norm(env.ref.object_pos[t, :2] - start):.2f}"
-            )
-        if any(term.values()) or any(trunc.values()):
-            break
-    print(f"{run} on {clip}, step: object moved / reference moved (m): " + ", ".join(rows))
+    out = {}
+    for clip in clips:
+        obs, _ = env.reset(options={"clip": clip, "start": 0})
+        start, rows = env.reader.read().object_pos[:2].copy(), []
+        for t in range(1, env.ref.n_steps):
+            obs, _, term, trunc, _ = env.step(actor(env, obs))
+            if every and t % every == 0:
+                moved = np.linalg.norm(env.reader.read().object_pos[:2] - start)
+                ref = np.linalg.norm(env.ref.object_pos[t, :2] - start)
+                rows.append(f"{t}: {moved:.2f} / {ref:.2f}")
+            if any(term.values()) or any(trunc.values()):
+                break
+        out[clip] = (env.reader.read().object_pos[:2].copy(), ", ".join(rows))
+    return out
 
 
 def main() -> None:
@@ -73,7 +86,8 @@ def main() -> None:
         "--teacher",
         default=None,
         help="also an imitation run (the teacher) on --start in its own scene: how far it "
-        "moves the object against its reference, every 6 steps",
+        "moves the object against its reference, every 6 steps; and its steering gains on "
+        "the first dataset's routes, each on its own reference",
     )
     args = p.parse_args()
     warnings.simplefilter("ignore")
@@ -94,7 +108,10 @@ def main() -> None:
     print(f"{args.run}, from the first state of {args.start}; distances in metres")
     print("| route | set | told it: dist | steps | moved | told the start's route: dist | zero |")
     print("|---|---|---|---|---|---|---|")
-    rows = []
+    rows, shifts = [], []
+    start_goal = paths[args.start][1][-1, :2]
+    along = (start_goal - start_xy) / max(float(np.linalg.norm(start_goal - start_xy)), 1e-9)
+    across = np.array([-along[1], along[0]])
     for clip, (d, path) in paths.items():
         end, steps = final_xy(env, actor, args.start, path)
         zend, _ = final_xy(env, zero, args.start, path)
@@ -106,6 +123,7 @@ def main() -> None:
             float(np.linalg.norm(zend - goal)),
         )
         rows.append(row)
+        shifts.append((d, goal - start_goal, end - own_end))
         moved = float(np.linalg.norm(end - start_xy))
         route = float(np.linalg.norm(goal - start_xy))
         print(
@@ -114,15 +132,35 @@ def main() -> None:
         )
     if args.teacher:
         travel(args.teacher, args.datasets[0], args.start)
+        first = [c for c, (d, _) in paths.items() if d == args.datasets[0]]
+        ends = teacher_ends(args.teacher, args.datasets[0], first)
+        pairs = [
+            (paths[c][1][-1, :2] - start_goal, ends[c][0] - ends[args.start][0]) for c in first
+        ]
+        print(
+            f"{args.teacher} on its own routes of {args.datasets[0]} (its reference, frame 0): "
+            f"steering gain across {gain(pairs, across):.2f}, along {gain(pairs, along):.2f}"
+        )
     for d in args.datasets:
         sel = np.array([r[1:] for r in rows if r[0] == d])
         told, base, z = sel.mean(0)
         ok = (sel < args.threshold).mean(0) * 100
+        gains = [gain([(a, b) for dd, a, b in shifts if dd == d], axis) for axis in (across, along)]
         print(
             f"{d}: {len(sel)} routes; mean dist told it {told:.3f} ({ok[0]:.0f} % within "
             f"{args.threshold} m), told the start's route {base:.3f} ({ok[1]:.0f} %), "
-            f"zero action {z:.3f} ({ok[2]:.0f} %)"
+            f"zero action {z:.3f} ({ok[2]:.0f} %); steering gain across {gains[0]:.2f}, "
+            f"along {gains[1]:.2f}"
         )
+
+
+def gain(pairs: list[tuple[np.ndarray, np.ndarray]], axis: np.ndarray) -> float:
+    """Least-squares slope through 0 of the response on the shift, both projected on ``axis``
+    (nan where no route is shifted along it)."""
+    shift = np.array([a @ axis for a, _ in pairs])
+    response = np.array([b @ axis for _, b in pairs])
+    scale = float(shift @ shift)
+    return float(shift @ response) / scale if scale > 1e-8 else float("nan")
 
 
 if __name__ == "__main__":
