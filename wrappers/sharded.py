@@ -65,6 +65,8 @@ def _serve(remote, parent, fns: CloudpickleWrapper) -> None:
                 actor = data.var
                 remote.send(("ok", None))
             elif cmd == "load":
+                if actor is None:
+                    raise RuntimeError("load_actor before set_actor: this worker has no actor")
                 actor.load(data)
                 remote.send(("ok", None))
             elif cmd == "reset":
@@ -135,7 +137,26 @@ class ShardedVecEnv(VecEnv):
     def _call_all(self, cmd: str, per_remote: list) -> list:
         for remote, data in zip(self._remotes, per_remote):
             remote.send((cmd, data))
-        return [self._answer(r) for r in self._remotes]
+        return self._answers()
+
+    def _here_and_there(self, here: Callable[[], Any]) -> tuple[Any, list]:
+        """``here()`` (shard 0's part) while the workers do theirs, and their answers; if
+        ``here`` fails, the answers are still read before its error is raised."""
+        try:
+            local = here()
+        except Exception:
+            self._answers()
+            raise
+        return local, self._answers()
+
+    def _answers(self) -> list:
+        """Every worker's answer, in order; all are read before the first error is raised,
+        so no answer is left in a pipe to be taken for the next one."""
+        got = [remote.recv() for remote in self._remotes]
+        for status, value in got:
+            if status == "error":
+                raise value
+        return [value for _, value in got]
 
     def _part(self, values: Sequence, shard: int) -> list:
         start, count = self._slots[shard]
@@ -147,8 +168,8 @@ class ShardedVecEnv(VecEnv):
             remote.send(("reset", (self._part(self._seeds, i), self._part(self._options, i))))
         self.local._seeds = self._part(self._seeds, 0)
         self.local._options = self._part(self._options, 0)
-        parts = [(self.local.reset(), self.local.reset_infos)]
-        parts += [self._answer(r) for r in self._remotes]
+        local, answers = self._here_and_there(lambda: (self.local.reset(), self.local.reset_infos))
+        parts = [local, *answers]
         self.reset_infos = [info for _, infos in parts for info in infos]
         self._reset_seeds()
         self._reset_options()
@@ -168,7 +189,8 @@ class ShardedVecEnv(VecEnv):
         if self._acted_step is not None:  # stepped by act_async
             step, self._acted_step = self._acted_step, None
             return step
-        return self._merge([self.local.step_wait()] + [self._answer(r) for r in self._remotes])
+        local, answers = self._here_and_there(self.local.step_wait)
+        return self._merge([local, *answers])
 
     # -- a policy acting in the shards -------------------------------------------------
     @property
@@ -198,12 +220,16 @@ class ShardedVecEnv(VecEnv):
             remote.send(("act", ({k: v[rows] for k, v in obs.items()}, noise[rows])))
         start, count = self._slots[0]
         rows = slice(start, start + count)
-        acted = actor.act({k: v[rows] for k, v in obs.items()}, noise[rows])
-        self.local.step_async(acted["clipped"])
-        parts = [(self.local.step_wait(), acted)]
-        parts += [self._answer(r) for r in self._remotes]
+
+        def here():
+            acted = actor.act({k: v[rows] for k, v in obs.items()}, noise[rows])
+            self.local.step_async(acted["clipped"])
+            return self.local.step_wait(), acted
+
+        local, answers = self._here_and_there(here)
+        parts = [local, *answers]
         self._acted_step = self._merge([p[0] for p in parts])
-        return {key: np.concatenate([p[1][key] for p in parts]) for key in acted}
+        return {key: np.concatenate([p[1][key] for p in parts]) for key in local[1]}
 
     @staticmethod
     def _merge(parts: list) -> tuple:

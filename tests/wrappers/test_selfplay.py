@@ -213,6 +213,13 @@ def test_sharded_processes_give_the_reference_paths_steps(agent_dataset):
         act[5, 2] = np.inf
         with pytest.raises(ValueError, match=r"'agent_1'.*not finite at index 2"):
             env.step(act)
+        # and one of this process's: the workers' answers are still read, the next step works
+        act[5, 2], act[0, 4] = 0.0, np.nan
+        with pytest.raises(ValueError, match=r"'agent_0'.*not finite at index 4"):
+            env.step(act)
+        assert [len(c) for c in env.get_attr("clip_names")] == [len(clips[0])] * 4 + [1, 1]
+        obs, rewards, *_ = env.step(np.zeros_like(act))
+        assert obs["obs"].shape[0] == rewards.shape[0] == env.num_envs
     finally:
         env.close()
 
