@@ -197,3 +197,36 @@ def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys)
     assert first.state == optuna.trial.TrialState.COMPLETE
     assert sorted(first.intermediate_values) == [32, 64]
     assert first.value == first.intermediate_values[64]
+
+
+def test_scene_processes_train_the_same_weights(agent_dataset, tmp_path, monkeypatch):
+    """``--scene-processes 2`` (the policy acting in both processes) against 1: the same run."""
+    import torch
+
+    from sb3_synagent.training.runs import read_weights
+    from sb3_synagent.wrappers import factory
+
+    monkeypatch.setattr(factory, "_PROCESSES", 1)  # the flag sets it for the process
+    conf = tmp_path / "two.yml"
+    conf.write_text(
+        _conf(tmp_path, agent_dataset.root).read_text().replace("n_envs: 1", "n_envs: 2")
+    )
+    weights = []
+    for n in (1, 2):
+        logs = tmp_path / f"logs{n}"
+        args = [
+            "train",
+            "--algo",
+            "mappo",
+            "--env",
+            "SynAgent/DuoImitation-v0",
+            "-conf",
+            str(conf),
+            "-f",
+            str(logs),
+        ]
+        assert main([*args, "--scene-processes", str(n)]) == 0
+        weights.append(read_weights(logs / "mappo" / "SynAgent_DuoImitation-v0_1" / "final.zip"))
+    assert weights[0].keys() == weights[1].keys()
+    for key, value in weights[0].items():
+        assert torch.equal(value, weights[1][key]), key
