@@ -12,6 +12,7 @@ start route's end, across (turning) and along (speed) the start route's directio
 squares over the routes: 1 follows the routes, 0 ignores them).
 
     python benchmarks/steering.py RUN --start CLIP DATASET [DATASET ...] [--threshold 0.3]
+        [--teacher RUN] [--plot PNG]   # PNG: every route's path and where the object ended
 """
 
 from __future__ import annotations
@@ -89,6 +90,12 @@ def main() -> None:
         "moves the object against its reference, every 6 steps; and its steering gains on "
         "the first dataset's routes, each on its own reference",
     )
+    p.add_argument(
+        "--plot",
+        default=None,
+        help="a PNG of the routes seen from above: each path, its end, and where the object "
+        "ended told it (lines join the two)",
+    )
     args = p.parse_args()
     warnings.simplefilter("ignore")
     info = RunInfo.read(args.run)
@@ -108,7 +115,7 @@ def main() -> None:
     print(f"{args.run}, from the first state of {args.start}; distances in metres")
     print("| route | set | told it: dist | steps | moved | told the start's route: dist | zero |")
     print("|---|---|---|---|---|---|---|")
-    rows, shifts = [], []
+    rows, shifts, drawn = [], [], []
     start_goal = paths[args.start][1][-1, :2]
     along = (start_goal - start_xy) / max(float(np.linalg.norm(start_goal - start_xy)), 1e-9)
     across = np.array([-along[1], along[0]])
@@ -124,12 +131,15 @@ def main() -> None:
         )
         rows.append(row)
         shifts.append((d, goal - start_goal, end - own_end))
+        drawn.append((d, path[:, :2], end))
         moved = float(np.linalg.norm(end - start_xy))
         route = float(np.linalg.norm(goal - start_xy))
         print(
             f"| {clip} | {d} | {row[1]:.2f} | {steps} | {moved:.2f} (route {route:.2f}) "
             f"| {row[2]:.2f} | {row[3]:.2f} |"
         )
+    if args.plot:
+        plot_routes(args.plot, drawn, args.datasets, start_xy, f"{args.run} from {args.start}")
     if args.teacher:
         travel(args.teacher, args.datasets[0], args.start)
         first = [c for c, (d, _) in paths.items() if d == args.datasets[0]]
@@ -152,6 +162,33 @@ def main() -> None:
             f"zero action {z:.3f} ({ok[2]:.0f} %); steering gain across {gains[0]:.2f}, "
             f"along {gains[1]:.2f}"
         )
+
+
+def plot_routes(out: str, drawn: list, datasets: list[str], start: np.ndarray, title: str):
+    """Each route's path (thin), its end (cross) and the object's end told it (dot), trained
+    routes in blue, held-out ones in orange, from above, relative to the start."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    for d, path, end in drawn:
+        color = "tab:blue" if d == datasets[0] else "tab:orange"
+        rel, got = path - start, end - start
+        ax.plot(rel[:, 0], rel[:, 1], color=color, lw=0.8, alpha=0.6)
+        ax.plot(*rel[-1], "x", color=color)
+        ax.plot(*got, "o", color=color, ms=4)
+        ax.plot([rel[-1, 0], got[0]], [rel[-1, 1], got[1]], ":", color=color, lw=0.8)
+    ax.plot(0, 0, "ks")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title, fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    print(f"routes drawn in {out} (x: a route's end, o: the object's end told it)")
 
 
 def gain(pairs: list[tuple[np.ndarray, np.ndarray]], axis: np.ndarray) -> float:
