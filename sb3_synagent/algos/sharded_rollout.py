@@ -5,7 +5,10 @@ environment alone in the workers does not pay on a 2-core machine: each step the
 process still runs the policy for every slot while the workers wait, and waits for them in
 turn. Here each worker also holds a copy of the policy (:class:`PolicyActor`, its weights sent
 after every update) and runs it on its own slots, so a step is one message per worker and the
-forward passes, physics, observations and rewards of the shards all run at once.
+forward passes, physics, observations and rewards of the shards all run at once. On a 2-core
+machine that trains as fast as one process stepping its physics on 2 threads (the default),
+not faster: both keep the cores busy (``docs/results/throughput.md``); processes, unlike
+threads, are not held back by the GIL where there are more cores.
 
 The sample stays the one the policy would draw in one process: the calling process draws the
 standard-normal noise of the whole batch exactly as SB3's ``DiagGaussianDistribution.sample``
