@@ -15,7 +15,8 @@
 #   python benchmarks/steering.py runs/s3_steer/student pwy \
 #       --start pair_subj_longarm_subj_narrow_box_long_002_turn+000_v060
 # Measured here (15 min alone): steering gain across 0.46 (the teacher's own), along 0.55;
-# held-out routes 0.24 / 0.81; no route's end reached within 0.3 m yet.
+# held-out routes 0.24 / 0.81 (seed 0; seed 1: 0.20 / 0.69, held out 0.32 / 0.76); no route's
+# end reached within 0.3 m yet.
 
 stage3:
   switch_round: 105
