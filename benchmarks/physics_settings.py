@@ -53,6 +53,8 @@ VARIANTS: dict[str, tuple[int, dict]] = {
     "90x3-pyramidal": (3, {"cone": mujoco.mjtCone.mjCONE_PYRAMIDAL}),
     "90x3-tol1e-6": (3, {"tolerance": 1e-6}),
     "90x3-iter10": (3, {"iterations": 10, "ls_iterations": 10}),
+    "90x3-pgs": (3, {"solver": mujoco.mjtSolver.mjSOL_PGS}),
+    "90x3-cg": (3, {"solver": mujoco.mjtSolver.mjSOL_CG}),
 }
 
 
