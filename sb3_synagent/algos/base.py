@@ -37,6 +37,7 @@ from stable_baselines3.common.type_aliases import Schedule
 from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 
 from sb3_synagent.algos.buffers import ExtrasDictRolloutBuffer, ExtrasRolloutBuffer, HookedSamples
+from sb3_synagent.algos.forward import policy_latents
 from sb3_synagent.algos.sharded_rollout import ShardedRollout, why_not_sharded
 
 
@@ -73,13 +74,7 @@ def distribution_and_values(policy: ActorCriticPolicy, obs: Any) -> tuple[Distri
     own = getattr(policy, "distribution_and_values", None)
     if own is not None:
         return own(obs, None)[:2]
-    features = policy.extract_features(obs)
-    if policy.share_features_extractor:
-        latent_pi, latent_vf = policy.mlp_extractor(features)
-    else:
-        pi_features, vf_features = features
-        latent_pi = policy.mlp_extractor.forward_actor(pi_features)
-        latent_vf = policy.mlp_extractor.forward_critic(vf_features)
+    latent_pi, latent_vf = policy_latents(policy, obs)
     return policy._get_action_dist_from_latent(latent_pi), policy.value_net(latent_vf)
 
 

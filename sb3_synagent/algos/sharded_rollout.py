@@ -38,6 +38,7 @@ from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
+from sb3_synagent.algos.forward import policy_latents
 from sb3_synagent.wrappers.sharded import ShardedVecEnv
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -70,12 +71,7 @@ class PolicyActor:
         policy = self.policy
         with th.no_grad():
             obs_tensor = obs_as_tensor(obs, policy.device)  # type: ignore[arg-type]
-            features = policy.extract_features(obs_tensor)
-            if policy.share_features_extractor:
-                latent_pi, latent_vf = policy.mlp_extractor(features)
-            else:
-                latent_pi = policy.mlp_extractor.forward_actor(features[0])
-                latent_vf = policy.mlp_extractor.forward_critic(features[1])
+            latent_pi, latent_vf = policy_latents(policy, obs_tensor)
             mean = policy.action_net(latent_pi)
             std = th.ones_like(mean) * policy.log_std.exp()
             actions = mean + th.as_tensor(noise, device=mean.device) * std
@@ -93,9 +89,9 @@ class PolicyActor:
 
 
 def weights_of(policy: ActorCriticPolicy) -> dict[str, np.ndarray]:
-    """The policy's state as numpy arrays (sent to the workers without torch's shared-memory
-    file handles)."""
-    return {k: v.detach().cpu().numpy().copy() for k, v in policy.state_dict().items()}
+    """The policy's state as numpy arrays viewing its tensors (sent to the workers, pickled
+    before the next update can change them, without torch's shared-memory file handles)."""
+    return {k: v.detach().cpu().numpy() for k, v in policy.state_dict().items()}
 
 
 def sharded_base(env: Any) -> ShardedVecEnv | None:

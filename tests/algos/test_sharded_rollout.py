@@ -10,8 +10,9 @@ from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_synagent.algos import MAPPO
 from sb3_synagent.algos.sharded_rollout import PolicyActor, why_not_sharded
-from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
 from sb3_synagent.wrappers import SelfPlayVecEnv, ShardedVecEnv
+
+from ..wrappers.test_selfplay import _make  # the duplicated-agent scene of a clip folder
 
 HP = {
     "n_steps": 16,
@@ -19,18 +20,6 @@ HP = {
     "n_epochs": 2,
     "policy_kwargs": {"net_arch": {"pi": [32], "vf": [32]}},
 }
-
-
-def _make(root, max_steps=None):
-    config = EnvConfig(
-        str(root),
-        n_agents=2,
-        hands="none",
-        duplicate=True,
-        action_mode="residual",
-        max_episode_steps=max_steps,
-    )
-    return CoopManipulationEnv(config)
 
 
 def _fns(root):
