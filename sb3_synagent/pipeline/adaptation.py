@@ -56,12 +56,15 @@ def pair_groups(dataset: str | Path, per_subset: bool) -> dict[str, list[str]]:
     return subset_groups(entries, per_subset)
 
 
-def _init(kind: str, base: Path, teacher: TeacherRun):
+def _init(kind: str, base: Path, teacher: TeacherRun, refit_steps: int, run_dir: Path):
+    record = run_dir / "refit.json"
     if kind == "base":
-        return continue_from(base)
+        return continue_from(base, refit_steps, record)
     if kind == "teacher":
         one_agent = SCENES[RunInfo.read(teacher.run).env_id]["n_agents"] == 1
-        return start_from_solo(teacher.run) if one_agent else continue_from(teacher.run)
+        if one_agent:
+            return start_from_solo(teacher.run)
+        return continue_from(teacher.run, refit_steps, record)
     return None
 
 
@@ -78,9 +81,11 @@ def adapt_group(
     progress: bool,
     steps: int | None,
     centralised: bool = False,
+    refit_steps: int = 0,
 ) -> dict[str, Path]:
     """The group's adaptation runs, one per init (trained, resumed or kept), and the
-    centralised one."""
+    centralised one; ``refit_steps`` > 0 re-fits a started run's observation statistics to
+    the pair scenes (:func:`~sb3_synagent.pipeline.starts.refit_obs_statistics`)."""
     common: dict[str, Any] = dict(
         conf=conf,
         seed=seed,
@@ -91,7 +96,11 @@ def adapt_group(
     )
     runs = {
         kind: train_or_resume(
-            out / kind, algo="mappo", env_id=PAIR, init=_init(kind, base, teacher), **common
+            out / kind,
+            algo="mappo",
+            env_id=PAIR,
+            init=_init(kind, base, teacher, refit_steps, out / kind),
+            **common,
         )
         for kind in inits
     }

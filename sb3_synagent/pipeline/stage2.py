@@ -29,7 +29,7 @@ import numpy as np
 from sb3_synagent.callbacks.dagger import DAggerSchedule
 from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
-from sb3_synagent.common.schema import PositiveInt, build_dataclass
+from sb3_synagent.common.schema import NonNegativeInt, PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
@@ -64,12 +64,17 @@ class Stage2Settings:
     :param inits: the adaptation runs' starts (``base``, ``scratch``, ``teacher``)
     :param centralised: also the centralised-control run (needs an entry for
         ``SynAgent/PairImitationCentral-v0``, PPO)
+    :param refit_steps: with a value > 0, the ``base`` and ``teacher`` starts act this many
+        steps on the pair scenes first, and their observation statistics are re-fitted to
+        what they met, the change folded into their first layers so they act the same
+        (``refit.json`` in the run folder); 0: they keep the statistics they were trained with
     """
 
     eval_freq: PositiveInt = 50_000
     pair_per_subset: bool = True
     inits: tuple[Init, ...] = INITS
     centralised: bool = True
+    refit_steps: NonNegativeInt = 0
 
     def __post_init__(self):
         if not self.inits:
@@ -320,6 +325,7 @@ def _adapt(
             progress,
             steps,
             settings.centralised,
+            settings.refit_steps,
         )
         for method, eps in evaluate_group(runs, base, solo, names).items():
             episodes.setdefault(method, []).extend(eps)

@@ -2,7 +2,9 @@
 
 - :func:`start_from_solo`: the duo run from the solo run's weights and observation statistics;
 - :func:`continue_from`: a run from another of the same observations and actions (its
-  weights and statistics: a filter round, a Stage II adaptation from the base model);
+  weights and statistics: a filter round, a Stage II adaptation from the base model),
+  optionally with the observation statistics re-fitted to the new scenes
+  (:func:`refit_obs_statistics`);
 - :func:`start_at_reference_pd`: the solo actor cloned from open-loop PD tracking of the
   reference (the warm start);
 - :func:`noise_in_radians`: every joint's exploration noise in radians of PD target.
@@ -19,6 +21,7 @@ from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.normstats import read_obs_stats, read_return_stats
+from sb3_synagent.policies.renormalise import fold_normalisation
 from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.runs import RunInfo, read_weights
 
@@ -42,9 +45,10 @@ def start_from_solo(solo_dir: Path):
     return init
 
 
-def continue_from(run_dir: Path):
+def continue_from(run_dir: Path, refit_steps: int = 0, record: Path | None = None):
     """``init`` copying a run of the same observations and actions: its weights and
-    observation statistics."""
+    observation statistics; with ``refit_steps`` > 0 those statistics are then re-fitted to the
+    new run's scenes (:func:`refit_obs_statistics`, its figures written to ``record``)."""
 
     def init(model) -> None:
         info = RunInfo.read(run_dir)
@@ -52,8 +56,53 @@ def continue_from(run_dir: Path):
         norm, stats = find_vecnormalize(model.get_env()), info.normalizer_path()
         if norm is not None and stats is not None:
             load_stats(norm, stats)
+        if refit_steps > 0:
+            figures = refit_obs_statistics(model, refit_steps)
+            if record is not None:
+                atomic_write_json(record, {"source": str(run_dir), **figures})
 
     return init
+
+
+def refit_obs_statistics(model, steps: int) -> dict:
+    """The observation statistics of ``model``'s ``VecNormalize`` replaced by those of the
+    observations its policy meets acting (deterministically) for ``steps`` steps of its own
+    environment, the change folded into the policy's first layers
+    (:func:`~sb3_synagent.policies.renormalise.fold_normalisation`) so it acts as before.
+    Dimensions that do not vary in those steps keep their statistics. Returns the figures:
+    samples, and the mean square of the normalised observation (1 when the statistics fit)
+    under the old statistics and the new."""
+    norm = find_vecnormalize(model.get_env())
+    if norm is None or not norm.norm_obs or not isinstance(norm.obs_rms, dict):
+        raise ValueError(
+            "re-fitting observation statistics needs a run with 'normalize: true' on a "
+            "multi-agent scene (Dict observations)"
+        )
+    raw = norm.venv
+    rows: dict[str, list[np.ndarray]] = {key: [] for key in norm.obs_rms}
+    obs = raw.reset()
+    for _ in range(steps):
+        for key in rows:
+            rows[key].append(np.array(obs[key], np.float64))
+        action, _ = model.policy.predict(norm.normalize_obs(obs), deterministic=True)
+        obs = raw.step(action)[0]
+    figures: dict = {"steps": steps}
+    for key, rms in norm.obs_rms.items():
+        x = np.concatenate(rows[key])
+        mean, var = x.mean(axis=0), x.var(axis=0)
+        still = var < 1e-12
+        mean[still], var[still] = rms.mean[still], rms.var[still]
+        before = ((x - rms.mean) ** 2 / (rms.var + norm.epsilon)).mean(axis=0)
+        fold_normalisation(model.policy, key, (rms.mean, rms.var), (mean, var), norm.epsilon)
+        rms.mean, rms.var, rms.count = mean, var, float(len(x))
+        after = ((x - mean) ** 2 / (var + norm.epsilon)).mean(axis=0)
+        figures[key] = {
+            "samples": len(x),
+            "dims_refit": int((~still).sum()),
+            "mean_square_before": {"median": float(np.median(before)), "max": float(before.max())},
+            "mean_square_after": {"median": float(np.median(after)), "max": float(after.max())},
+        }
+    return figures
 
 
 def noise_in_radians(radians: float):

@@ -210,6 +210,8 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
     # the 'base' init puts the base model's weights into a pair-scene model, 'scratch' none
     import torch as th
 
+    from stable_baselines3.common.vec_env import VecNormalize
+
     from sb3_synagent.algos import MAPPO
     from sb3_synagent.pipeline.adaptation import _init
     from sb3_synagent.training.runs import read_weights
@@ -217,12 +219,23 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
     from sb3_synagent.wrappers import make_selfplay_env
 
     vec = make_selfplay_env(PAIR, 1, {**ENV, "dataset": str(agent_dataset.root)}, 0)
+    vec = VecNormalize(vec, norm_obs_keys=["obs"])
     model = MAPPO("CentralValuePolicy", vec, policy_kwargs=NET, device="cpu")
-    _init("base", out / "base", teacher_runs(runs)[0])(model)
+    teacher = teacher_runs(runs)[0]
+    _init("base", out / "base", teacher, 0, tmp_path)(model)
     want = read_weights(out / "base" / "final.zip")
     for name, value in model.policy.state_dict().items():
         assert th.equal(value, want[name]), name
-    assert _init("scratch", out / "base", teacher_runs(runs)[0]) is None
+    assert _init("scratch", out / "base", teacher, 0, tmp_path) is None
+    # with `refit_steps`, the statistics re-fitted to the pair scene: only the first layers
+    # that read the observation change, and the figures are recorded in the run folder
+    _init("base", out / "base", teacher, 4, tmp_path)(model)
+    first = {"mlp_extractor.policy_net.0.weight", "mlp_extractor.policy_net.0.bias"}
+    first |= {n.replace("policy_net", "value_net") for n in first}
+    for name, value in model.policy.state_dict().items():
+        assert th.equal(value, want[name]) != (name in first), name
+    refit = json.loads((tmp_path / "refit.json").read_text())
+    assert refit["source"] == str(out / "base") and refit["obs"]["samples"] == 4 * 2
     vec.close()
     # `synagent eval imitation` reads the new kinds of run as any other
     from sb3_synagent.cli.main import main
@@ -288,3 +301,18 @@ def test_a_killed_distillation_continues_from_its_checkpoint(agent_dataset, teac
     assert saved["grad_steps"] > 0
     train_or_resume(base, **args)  # the same call again, as rerunning `stage2` makes it
     assert (base / "final.zip").exists() and (base / "progress.0.csv").exists()
+
+
+@pytest.mark.parametrize("value", [-1, "many", 2.5])
+def test_a_bad_refit_steps_value_names_the_file_and_field(tmp_path, value):
+    from sb3_synagent.pipeline.stage2 import Stage2Settings
+
+    path = _stage2_conf(tmp_path)
+    conf = yaml.safe_load(path.read_text())
+    conf["stage2"]["refit_steps"] = value
+    path.write_text(yaml.safe_dump(conf))
+    with pytest.raises((TypeError, ValueError), match=r"stage2_test\.yml.*stage2\.refit_steps"):
+        Stage2Settings.from_file(path)
+    conf["stage2"]["refit_steps"] = 256
+    path.write_text(yaml.safe_dump(conf))
+    assert Stage2Settings.from_file(path).refit_steps == 256
