@@ -14,6 +14,7 @@ import torch
 from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
+from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 from sb3_synagent.policies.frozen import ObsNormalizer
 from sb3_synagent.wrappers.selfplay import slot_observations
@@ -53,15 +54,22 @@ class PolicyActor:
     agent's own observation, so a solo policy applied to a two-agent scene is the
     InterMimic-style baseline: each agent acted on its own, never trained jointly. A Box policy
     whose action is every agent's (a centralised policy) gets all agents' observations joined.
+    A policy trained in another action mode or scale (``convention``: its own) has its actions
+    converted: the PD targets it means, handed over as the scene's actions.
     """
 
     def __init__(
-        self, policy: BasePolicy, normalizer: ObsNormalizer | None = None, name: str = "policy"
+        self,
+        policy: BasePolicy,
+        normalizer: ObsNormalizer | None = None,
+        name: str = "policy",
+        convention: ActionConvention | None = None,
     ):
         self.policy = policy.eval()
         self.normalizer = normalizer
         self.name = name
         self.dict_obs = isinstance(policy.observation_space, spaces.Dict)
+        self.convention = convention
 
     def _joint(self, env: CoopManipulationEnv) -> bool:
         """Whether one action of the policy drives every agent (a centralised policy)."""
@@ -86,4 +94,6 @@ class PolicyActor:
         with torch.no_grad():
             act, _ = self.policy.predict(self.observations(env, obs), deterministic=True)
         act = np.asarray(act).reshape(len(env.possible_agents), -1)
+        if self.convention is not None:  # trained in another action mode: its PD targets
+            act = env.convert_actions(act, self.convention)
         return {a: act[i] for i, a in enumerate(env.possible_agents)}

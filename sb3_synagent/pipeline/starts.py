@@ -21,9 +21,23 @@ from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.normstats import read_obs_stats, read_return_stats
+from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.policies.renormalise import fold_normalisation
 from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.runs import RunInfo, read_weights
+
+
+def same_actions(info: RunInfo, model) -> None:
+    """Refuse to start ``model`` from the run ``info`` when their actions mean other PD
+    targets (another action mode or scale): weights of the same shape would act otherwise."""
+    own = ActionConvention.of(model.get_env().get_attr("config")[0])
+    theirs = info.action_convention()
+    if theirs != own:
+        raise ValueError(
+            f"{info.root}: its policy acts by {theirs.mode} PD targets ({theirs}), this run's "
+            f"scenes by {own.mode} ({own}); a policy cannot be continued in another action "
+            "mode (distil it into one of this mode instead: Stage II's DAgger converts)"
+        )
 
 
 def start_from_solo(solo_dir: Path):
@@ -31,6 +45,7 @@ def start_from_solo(solo_dir: Path):
 
     def init(model) -> None:
         info = RunInfo.read(solo_dir)
+        same_actions(info, model)
         transfer_weights(read_weights(info.model_path()), model.policy)
         stats, norm = info.normalizer_path(), find_vecnormalize(model.get_env())
         if stats is None or norm is None:
@@ -52,6 +67,7 @@ def continue_from(run_dir: Path, refit_steps: int = 0, record: Path | None = Non
 
     def init(model) -> None:
         info = RunInfo.read(run_dir)
+        same_actions(info, model)
         model.policy.load_state_dict(read_weights(info.model_path()))
         norm, stats = find_vecnormalize(model.get_env()), info.normalizer_path()
         if norm is not None and stats is not None:

@@ -21,6 +21,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.callbacks.checkpoint import MODEL, STATS, latest_checkpoint
+from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.training import pretrained
 from sb3_synagent.training.run import ALGOS, check_physics
 from sb3_synagent.training.zoo import policy_kwargs
@@ -102,6 +103,14 @@ class RunInfo:
         self.model = folder / MODEL  # verified once (hashing the files): keep the answer
         return self.model
 
+    def action_convention(self) -> ActionConvention:
+        """How the run's actions map to PD targets (its scene's action mode and scales; a
+        shipped model's options name no dataset, which the mapping does not depend on)."""
+        from sb3_synagent.envs.registry import scene_config
+
+        kwargs = {"dataset": "", **self.env_kwargs}
+        return ActionConvention.of(scene_config(self.env_id, **kwargs))
+
     def normalizer_path(self) -> Path | None:
         """The observation statistics that go with :meth:`model_path` (the ``vecnormalize.npz``
         beside it), None for a run trained without normalisation; a normalised run whose file
@@ -171,7 +180,8 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     """A :class:`~sb3_synagent.eval.actors.PolicyActor` of the run's policy for scene ``env``
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
     one-agent run (applied to each agent on its own when the scene has more), every agent's
-    joined for a centralised run (``SynAgent/PairImitationCentral-v0``)."""
+    joined for a centralised run (``SynAgent/PairImitationCentral-v0``); a run of another
+    action mode or scale than the scene's has its actions converted to the scene's."""
     from sb3_synagent.envs.joint import tiled
     from sb3_synagent.envs.registry import GYM_IDS, SCENES
     from sb3_synagent.eval.actors import PolicyActor
@@ -191,4 +201,6 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     policy = build_policy(info, obs_space, act)
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
-    return PolicyActor(policy, normalizer, name or f"{info.algo} {info.root.name}")
+    own = info.action_convention()
+    convention = None if own == ActionConvention.of(env.config) else own
+    return PolicyActor(policy, normalizer, name or f"{info.algo} {info.root.name}", convention)

@@ -17,7 +17,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sb3_synagent.envs.config import ActionConvention
-from sb3_synagent.envs.registry import SCENES, scene_config
+from sb3_synagent.envs.registry import SCENES
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
 from sb3_synagent.policies.teachers import TeacherBank
@@ -75,7 +75,7 @@ def frozen_from_run(
     the ``n_agents`` id columns); its actions marked for conversion where its action mode or
     scales differ from the ``student``'s."""
     info = RunInfo.read(run)
-    own_convention = ActionConvention.of(scene_config(info.env_id, **info.env_kwargs))
+    own_convention = info.action_convention()
     own = slot_space["obs"]
     width = int(np.prod(own.shape or ())) - n_agents
     if SCENES[info.env_id]["n_agents"] == 1:

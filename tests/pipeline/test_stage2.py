@@ -133,6 +133,44 @@ def test_teachers_of_another_action_mode_are_marked_for_conversion(agent_dataset
     assert all(t.convention == ActionConvention("residual", 0.25, None) for t in other.teachers)
 
 
+def test_a_run_evaluated_in_a_scene_of_another_action_mode_acts_by_its_own(agent_dataset, teachers):
+    """The distillation table evaluates residual teachers in the absolute student's scene (and
+    the adaptation's InterMimic-style row a solo teacher in the pair scene): their actions
+    are converted, so the episode is the one they make in their own scene."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.imitation import evaluate
+    from sb3_synagent.training.runs import actor_from_run
+
+    runs, clips = teachers
+    results = {}
+    for mode in ("residual", "absolute"):
+        env = make_scene(
+            DUO, **{**ENV, "action_mode": mode, "dataset": str(agent_dataset.root), "clips": clips}
+        )
+        actor = actor_from_run(runs[0], env)
+        assert (actor.convention is None) == (mode == "residual")
+        results[mode] = evaluate(env, actor, clips[:1])[0]
+        env.close()
+    own, converted = results["residual"], results["absolute"]
+    assert converted.length == own.length and converted.termination == own.termination
+    assert converted.reward == pytest.approx(own.reward, rel=1e-3)
+
+
+def test_a_policy_is_not_continued_in_another_action_mode(agent_dataset, teachers):
+    from sb3_synagent.algos import MAPPO
+    from sb3_synagent.pipeline.starts import continue_from, start_from_solo
+    from sb3_synagent.wrappers import make_selfplay_env
+
+    runs, _ = teachers
+    kwargs = {**ENV, "action_mode": "absolute", "dataset": str(agent_dataset.root)}
+    vec = make_selfplay_env(DUO, 1, kwargs, 0)
+    model = MAPPO("CentralValuePolicy", vec, policy_kwargs=NET, device="cpu")
+    for init in (continue_from(runs[0]), start_from_solo(runs[0])):
+        with pytest.raises(ValueError, match=r"t0: its policy acts by residual PD targets"):
+            init(model)
+    vec.close()
+
+
 def test_dagger_resumes_with_its_schedule_and_acts_the_same(agent_dataset, teachers, tmp_path):
     from sb3_synagent.algos import DAggerPPO
     from sb3_synagent.callbacks.checkpoint import latest_checkpoint, resume, save_checkpoint
@@ -209,7 +247,6 @@ def test_stage2_adapts_the_base_model_to_pair_scenes(agent_dataset, teachers, tm
     assert (out / "adaptation_curves.png").exists()
     # the 'base' init puts the base model's weights into a pair-scene model, 'scratch' none
     import torch as th
-
     from stable_baselines3.common.vec_env import VecNormalize
 
     from sb3_synagent.algos import MAPPO
