@@ -44,6 +44,18 @@ def settings_diff(old: dict, new: dict, limit: int = 8) -> list[str]:
     return lines
 
 
+def _same_but_added(old: dict, new: dict, defaults: dict[str, Any]) -> bool:
+    """Whether ``old`` and ``new`` differ only in settings ``old`` lacks, each at its
+    ``defaults`` value in ``new``."""
+    a, b = _flatten(old), _flatten(as_json(new))
+    added = {k for k in set(b) - set(a) if k in defaults}
+    return (
+        bool(added)
+        and all(b[k] == as_json(defaults[k]) for k in added)
+        and ({k: v for k, v in b.items() if k not in added} == a)
+    )
+
+
 def _remove(folder: Path, names: Iterable[str]) -> None:
     for name in names:
         path = folder / name
@@ -62,12 +74,16 @@ def claim_folder(
     owned: Iterable[str],
     overwrite: bool = False,
     hint: str = "",
+    defaults: dict[str, Any] | None = None,
 ) -> bool:
     """Make ``folder`` this command's, for these ``settings``; returns True when it already
     was (same kind, same settings: continue where it stopped).
 
     :param owned: names inside the folder this command writes (removed by ``overwrite``)
     :param hint: how to rerun (added to the refusal)
+    :param defaults: dotted setting -> the value a folder made before that setting existed
+        was made with (a setting added later whose default keeps the old behaviour): such a
+        folder continues when the setting is at that value, and its marker is brought up to date
     """
     folder = Path(folder)
     owned = sorted(set(owned) | {MARKER})
@@ -81,6 +97,9 @@ def claim_folder(
                 f"'{kind}' one; choose another folder"
             )
         if old.get("settings") == settings:
+            return True
+        if _same_but_added(old.get("settings", {}), settings, defaults or {}):
+            atomic_write_json(marker, {**old, "settings": settings})
             return True
         if not overwrite:
             diff = "\n  ".join(settings_diff(old.get("settings", {}), settings))

@@ -254,7 +254,13 @@ def run_stage2(
         "adaptation_curves.png",
     ]
     claim_folder(
-        out, "stage2", record, owned, overwrite, hint=" (the same 'synagent stage2' command)"
+        out,
+        "stage2",
+        record,
+        owned,
+        overwrite,
+        hint=" (the same 'synagent stage2' command)",
+        defaults={"stage2.refit_steps": 0},  # added after the first Stage II folders
     )
     scene = make_scene(DUO, **env_kwargs)
     bank = teacher_bank(
