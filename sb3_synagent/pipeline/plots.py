@@ -21,6 +21,11 @@ def read_evaluations(path: str | Path) -> tuple[list[dict], dict | None]:
     return [r for r in rows if r["actor"] == "policy"], baseline
 
 
+def steps_of(rows: list[dict], shift: int = 0, scale: int = 1) -> list[int]:
+    """The x values of evaluation ``rows``: ``shift + scale * timesteps``."""
+    return [shift + scale * int(r["timesteps"]) for r in rows]
+
+
 def last_timesteps(path: str | Path) -> int:
     """The step count of an ``evaluations.csv``'s last row (0 when there is none)."""
     if not Path(path).exists():
@@ -30,11 +35,17 @@ def last_timesteps(path: str | Path) -> int:
 
 
 def plot_curves(
-    runs: Mapping[str, str | Path], out: str | Path, offsets: dict[str, int] | None = None
+    runs: Mapping[str, str | Path],
+    out: str | Path,
+    offsets: dict[str, int] | None = None,
+    scales: dict[str, int] | None = None,
+    xlabel: str = "environment steps (agent steps for two agents)",
 ) -> Path | None:
     """One panel per metric, a line per run, the PD-tracking bar dashed; runs without an
     ``evaluations.csv`` are left out (None when no run has one). ``offsets`` shifts a run's
-    steps (a stage that continues another starts where that one ended)."""
+    steps (a stage that continues another starts where that one ended); ``scales`` multiplies
+    them (a centralised run's steps act every agent: x2 on the agent-step axis of the
+    shared-weight runs)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -48,9 +59,9 @@ def plot_curves(
         for i, (name, path) in enumerate(present.items()):
             rows, base = read_evaluations(path)
             colour = f"C{i}"
-            shift = (offsets or {}).get(name, 0)
+            shift, scale = (offsets or {}).get(name, 0), (scales or {}).get(name, 1)
             ax.plot(
-                [shift + int(r["timesteps"]) for r in rows],
+                steps_of(rows, shift, scale),
                 [float(r[key]) for r in rows],
                 color=colour,
                 marker=".",
@@ -58,7 +69,7 @@ def plot_curves(
             )
             if base is not None:
                 ax.axhline(float(base[key]), color=colour, ls="--", lw=0.8)
-        ax.set_xlabel("environment steps (agent steps for two agents)")
+        ax.set_xlabel(xlabel)
         ax.set_title(label)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, title="dashed: open-loop PD", title_fontsize=7)

@@ -32,7 +32,7 @@ from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import NonNegativeInt, PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
 from sb3_synagent.envs.config import ActionConvention
-from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.envs.registry import SCENES, scene_config
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.pipeline.adaptation import (
     CENTRAL,
@@ -345,5 +345,12 @@ def _adapt(
         curves.update({f"{group} {k}": r / "evaluations.csv" for k, r in runs.items()})
     tables = {m: imitation_table(e) for m, e in episodes.items()}
     write_tables(tables, episodes, out / "adaptation")
-    plot_curves(curves, out / "adaptation_curves.png")
+    n = SCENES[PAIR]["n_agents"]  # a centralised step acts them all
+    central = {name: n for name in curves if name.endswith(" centralised")}
+    plot_curves(
+        curves,
+        out / "adaptation_curves.png",
+        scales=central,
+        xlabel="agent steps (a centralised step, acting both agents, counts as two)",
+    )
     return {"teacher_init": teacher.name, "intermimic_solo": str(solo), "groups": groups}
