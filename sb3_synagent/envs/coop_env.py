@@ -308,6 +308,10 @@ class CoopManipulationEnv(ParallelEnv):
         ref = self.ref
         return ref.joint_angles[min(self.t + 1, ref.n_steps - 1)]
 
+    def action_convention(self) -> ActionConvention:
+        """How this scene's actions map to PD targets (its action mode and scales)."""
+        return ActionConvention.of(self.config)
+
     def action_radians(self) -> np.ndarray:
         """``(N, A)`` radians of PD target per unit of action: ``residual_scale`` in residual
         mode; in absolute mode ``absolute_scale``, or half of each hinge's range without it."""

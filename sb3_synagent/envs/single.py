@@ -40,6 +40,11 @@ class SingleAgentEnv(gym.Env):
         :meth:`CoopManipulationEnv.action_radians`)."""
         return self.scene.action_radians()[0]
 
+    def action_convention(self):
+        """How the actions map to PD targets (see
+        :meth:`CoopManipulationEnv.action_convention`)."""
+        return self.scene.action_convention()
+
     def reference_action(self):
         """The action of open-loop PD tracking of the reference at this step (see
         :meth:`CoopManipulationEnv.reference_action`)."""

@@ -21,7 +21,6 @@ from sb3_synagent.algos.cloning import fit_actor, reference_samples
 from sb3_synagent.callbacks.checkpoint import find_vecnormalize, load_stats
 from sb3_synagent.common.io import atomic_write_json
 from sb3_synagent.common.normstats import read_obs_stats, read_return_stats
-from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.policies.renormalise import fold_normalisation
 from sb3_synagent.policies.transfer import transfer_weights
 from sb3_synagent.training.runs import RunInfo, read_weights
@@ -30,7 +29,7 @@ from sb3_synagent.training.runs import RunInfo, read_weights
 def same_actions(info: RunInfo, model) -> None:
     """Refuse to start ``model`` from the run ``info`` when their actions mean other PD
     targets (another action mode or scale): weights of the same shape would act otherwise."""
-    own = ActionConvention.of(model.get_env().get_attr("config")[0])
+    own = model.get_env().env_method("action_convention")[0]
     theirs = info.action_convention()
     if theirs != own:
         raise ValueError(
