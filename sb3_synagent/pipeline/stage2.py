@@ -351,6 +351,6 @@ def _adapt(
         curves,
         out / "adaptation_curves.png",
         scales=central,
-        xlabel="agent steps (a centralised step, acting both agents, counts as two)",
+        xlabel=f"agent steps (a centralised step, acting all {n} agents, counts as {n})",
     )
     return {"teacher_init": teacher.name, "intermimic_solo": str(solo), "groups": groups}
