@@ -202,5 +202,5 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     own = info.action_convention()
-    convention = None if own == ActionConvention.of(env.config) else own
+    convention = None if own == env.action_convention() else own
     return PolicyActor(policy, normalizer, name or f"{info.algo} {info.root.name}", convention)
