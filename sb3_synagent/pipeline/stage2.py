@@ -260,7 +260,8 @@ def run_stage2(
         owned,
         overwrite,
         hint=" (the same 'synagent stage2' command)",
-        defaults={"stage2.refit_steps": 0},  # added after the first Stage II folders
+        # a folder made before a setting existed continues at that setting's default
+        defaults={f"stage2.{k}": v for k, v in asdict(Stage2Settings()).items()},
     )
     scene = make_scene(DUO, **env_kwargs)
     bank = teacher_bank(

@@ -36,29 +36,17 @@ SynAgent/DuoImitation-v0:
     return path
 
 
+def _train(conf, *more: str) -> int:
+    """``synagent train`` of MAPPO on the duplicated scene with file ``conf`` and ``more``."""
+    return main(
+        ["train", "--algo", "mappo", "--env", "SynAgent/DuoImitation-v0", "-conf", str(conf), *more]
+    )
+
+
 def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     conf = _conf(tmp_path, agent_dataset.root)
     logs = tmp_path / "logs"
-    assert (
-        main(
-            [
-                "train",
-                "--algo",
-                "mappo",
-                "--env",
-                "SynAgent/DuoImitation-v0",
-                "-conf",
-                str(conf),
-                "-f",
-                str(logs),
-                "--seed",
-                "3",
-                "--save-freq",
-                "32",
-            ]
-        )
-        == 0
-    )
+    assert _train(conf, "-f", str(logs), "--seed", "3", "--save-freq", "32") == 0
     run = logs / "mappo" / "SynAgent_DuoImitation-v0_1"
     assert str(run) in capsys.readouterr().out
     config = json.loads((run / "config.json").read_text())
@@ -83,26 +71,7 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
     rows = list(csv.DictReader(open(run / "progress.csv")))
     assert steps == [int(r["time/total_timesteps"]) for r in rows]
     # continue the same run to 128 steps: history kept, steps continue
-    assert (
-        main(
-            [
-                "train",
-                "--algo",
-                "mappo",
-                "--env",
-                "SynAgent/DuoImitation-v0",
-                "-conf",
-                str(conf),
-                "-n",
-                "128",
-                "--resume",
-                str(run),
-                "--save-freq",
-                "32",
-            ]
-        )
-        == 0
-    )
+    assert _train(conf, "-n", "128", "--resume", str(run), "--save-freq", "32") == 0
     state = json.loads((latest_checkpoint(run) / "state.json").read_text())
     assert state["num_timesteps"] == 128
     first = list(csv.DictReader(open(run / "progress.0.csv")))
@@ -133,22 +102,7 @@ def test_python_strings_are_never_evaluated(tmp_path):
     conf.write_text('default:\n  policy_kwargs: "dict(net_arch=[64])"\n')
     with pytest.raises(ValueError, match="not a Python string"):
         load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
-    assert (
-        main(
-            [
-                "train",
-                "--algo",
-                "mappo",
-                "--env",
-                "SynAgent/DuoImitation-v0",
-                "-conf",
-                str(conf),
-                "-f",
-                str(tmp_path),
-            ]
-        )
-        == 2
-    )
+    assert _train(conf, "-f", str(tmp_path)) == 2
 
 
 def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys):
@@ -157,33 +111,25 @@ def test_a_two_trial_sweep_lands_in_its_storage(agent_dataset, tmp_path, capsys)
     conf = _conf(tmp_path, agent_dataset.root)
     storage = f"sqlite:///{tmp_path / 'study.db'}"
     assert (
-        main(
-            [
-                "train",
-                "--algo",
-                "mappo",
-                "--env",
-                "SynAgent/DuoImitation-v0",
-                "-conf",
-                str(conf),
-                "-optimize",
-                "--n-trials",
-                "2",
-                "-n",
-                "64",
-                "--sampler",
-                "random",
-                "--pruner",
-                "median",
-                "--storage",
-                storage,
-                "--study-name",
-                "tiny",
-                "--n-evaluations",
-                "2",
-                "-f",
-                str(tmp_path),
-            ]
+        _train(
+            conf,
+            "-optimize",
+            "--n-trials",
+            "2",
+            "-n",
+            "64",
+            "--sampler",
+            "random",
+            "--pruner",
+            "median",
+            "--storage",
+            storage,
+            "--study-name",
+            "tiny",
+            "--n-evaluations",
+            "2",
+            "-f",
+            str(tmp_path),
         )
         == 0
     )
@@ -214,18 +160,7 @@ def test_scene_processes_train_the_same_weights(agent_dataset, tmp_path, monkeyp
     weights = []
     for n in (1, 2):
         logs = tmp_path / f"logs{n}"
-        args = [
-            "train",
-            "--algo",
-            "mappo",
-            "--env",
-            "SynAgent/DuoImitation-v0",
-            "-conf",
-            str(conf),
-            "-f",
-            str(logs),
-        ]
-        assert main([*args, "--scene-processes", str(n)]) == 0
+        assert _train(conf, "-f", str(logs), "--scene-processes", str(n)) == 0
         weights.append(read_weights(logs / "mappo" / "SynAgent_DuoImitation-v0_1" / "final.zip"))
     assert weights[0].keys() == weights[1].keys()
     for key, value in weights[0].items():
