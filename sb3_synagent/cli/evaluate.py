@@ -7,6 +7,8 @@ import argparse
 import os
 from pathlib import Path
 
+from sb3_synagent.cli.options import add_pace_options
+
 
 def register(sub) -> None:
     p = sub.add_parser("eval", help="evaluate trained policies")
@@ -63,7 +65,7 @@ def register(sub) -> None:
         help="commanded paths after each clip's own (line:DX,DY, arc:R,DEG or a .json/.csv "
         "of way-points), from:SPEC instead of it from the object's start, or turn:DEG",
     )
-    c.add_argument("--speed", type=float, default=0.5, help="m/s along a commanded path")
+    add_pace_options(c)
     c.add_argument("--threshold", type=float, default=0.3, help="metres of the Markdown's success")
     c.add_argument("--zero", action="store_true", help="also the zero-action policy")
     c.add_argument(
@@ -184,13 +186,13 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
             raise ValueError(f"{run}: not a trajectory- or goal-task run ({info.env_id})")
         actor = actor_from_run(run, env, str(model))
         episodes[str(model)] = evaluate_control(
-            env, actor, None, paths, args.speed, progress=True, trained=trained
+            env, actor, None, paths, args.speed, args.hold, True, args.accel, trained
         )
         env.close()
     if args.zero:
         env = make_scene(infos[0].env_id, **first)
         episodes["zero action"] = evaluate_control(
-            env, ZeroAction(), None, paths, args.speed, trained=trained
+            env, ZeroAction(), None, paths, args.speed, args.hold, False, args.accel, trained
         )
         env.close()
     tables = {name: control_table(e) for name, e in episodes.items()}

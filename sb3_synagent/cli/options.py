@@ -37,6 +37,26 @@ def _number(kind: type, low: float, strict: bool, what: str):
 positive_int = _number(int, 0, True, "a positive integer")
 nonnegative_int = _number(int, 0, False, "an integer >= 0")
 positive_float = _number(float, 0.0, True, "a positive number")
+nonnegative_float = _number(float, 0.0, False, "a number >= 0")
+
+
+def add_pace_options(parser) -> None:
+    """How a commanded path is walked (:func:`~sb3_synagent.motion.paths.sample_path`):
+    ``--speed``, ``--accel`` and ``--hold``."""
+    parser.add_argument(
+        "--speed", type=positive_float, default=0.5, help="m/s along a commanded path"
+    )
+    parser.add_argument(
+        "--accel",
+        type=nonnegative_float,
+        default=0.0,
+        help="m/s^2: a commanded path starts from rest and speeds up at this rate to --speed "
+        "(what a carried object can follow; the clips' own carries start so); 0: at --speed "
+        "from the first step",
+    )
+    parser.add_argument(
+        "--hold", type=nonnegative_float, default=1.0, help="seconds a commanded path's end is held"
+    )
 
 
 def add_stage_options(parser, stage: str, config_help: str) -> None:

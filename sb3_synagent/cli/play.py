@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_synagent.cli.options import positive_int
+from sb3_synagent.cli.options import add_pace_options, positive_int
 
 
 def register(sub) -> None:
@@ -56,7 +56,7 @@ def register(sub) -> None:
         "from the object's start instead; turn:DEG the clip's own path turned",
     )
     p.add_argument("--object", default=None, help="take the dataset's first clip of this object")
-    p.add_argument("--speed", type=float, default=0.5, help="m/s along --path")
+    add_pace_options(p)
     p.add_argument("--every", type=positive_int, default=1, help="render every k-th step")
     p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
     p.set_defaults(func=cmd_play)
@@ -172,7 +172,15 @@ def _play_model(args: argparse.Namespace, clip: str) -> int:
             frames.append(e.render())
 
     ep = run_control_episode(
-        env, actor, clip, args.path, args.path or "clip", frame_hook=grab, speed=args.speed
+        env,
+        actor,
+        clip,
+        args.path,
+        args.path or "clip",
+        frame_hook=grab,
+        speed=args.speed,
+        hold=args.hold,
+        accel=args.accel,
     )
     env.close()
     write_video(frames, args.out, env.config.control_hz / args.every)

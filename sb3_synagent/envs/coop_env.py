@@ -134,7 +134,10 @@ class CoopManipulationEnv(ParallelEnv):
         self._load(name)
         if options.get("path") is not None:  # a commanded object path for this episode
             path = self._object_path(
-                options["path"], options.get("path_speed", 0.5), options.get("path_hold", 1.0)
+                options["path"],
+                options.get("path_speed", 0.5),
+                options.get("path_hold", 1.0),
+                options.get("path_accel", 0.0),
             )
             self.ref = self.ref.with_object_path(path)
         ref = self.ref
@@ -325,15 +328,15 @@ class CoopManipulationEnv(ParallelEnv):
         body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
         return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
 
-    def _object_path(self, path: Any, speed: float, hold: float) -> np.ndarray:
+    def _object_path(self, path: Any, speed: float, hold: float, accel: float) -> np.ndarray:
         """``(T, 3)`` targets of ``reset(options={"path": ..., "path_speed": m/s,
-        "path_hold": s})``: an array as given, or a shape / way-point file
+        "path_hold": s, "path_accel": m/s^2})``: an array as given, or a shape / way-point file
         (:mod:`~sb3_synagent.motion.paths`) walked after the clip's own object path, or a
         ``turn:DEG`` of that path."""
         from sb3_synagent.motion.paths import commanded_path
 
         if isinstance(path, (str, bytes)) or hasattr(path, "__fspath__"):
-            return commanded_path(self.ref.object_pos, path, self.ref.dt, speed, hold)  # type: ignore[arg-type]
+            return commanded_path(self.ref.object_pos, path, self.ref.dt, speed, hold, accel)  # type: ignore[arg-type]
         return np.asarray(path, np.float64)
 
     def teacher_observation(self) -> np.ndarray | None:

@@ -46,12 +46,14 @@ def run_control_episode(
     frame_hook: Callable[[CoopManipulationEnv], None] | None = None,
     speed: float = 0.5,
     hold: float = 1.0,
+    accel: float = 0.0,
 ) -> ControlEpisode:
     """One episode of ``clip`` from frame 0 along ``path`` (None: the clip's own object path;
-    a shape spec or a way-point file walked at ``speed`` m/s after it, its end held ``hold``
-    s; or a ``(T, 3)`` array), acted by ``actor`` to its end; ``frame_hook`` sees the first
-    state and every step's."""
+    a shape spec or a way-point file walked at ``speed`` m/s after it, from rest at ``accel``
+    m/s^2 where it is > 0, its end held ``hold`` s; or a ``(T, 3)`` array), acted by ``actor``
+    to its end; ``frame_hook`` sees the first state and every step's."""
     options = {"clip": clip, "start": 0, "path": path, "path_speed": speed, "path_hold": hold}
+    options["path_accel"] = accel
     obs, _ = env.reset(options=options)
     if frame_hook is not None:
         frame_hook(env)  # the first state too
@@ -108,6 +110,7 @@ def evaluate_control(
     speed: float = 0.5,
     hold: float = 1.0,
     progress: bool = False,
+    accel: float = 0.0,
     trained: Callable[[str], bool] | None = None,
 ) -> list[ControlEpisode]:
     """Every clip along its own path, and along each of ``paths`` (name -> spec). A clip's own
@@ -124,7 +127,7 @@ def evaluate_control(
 
         jobs = tqdm(jobs, desc=f"control {getattr(actor, 'name', '')}".strip(), unit="ep")
     return [
-        run_control_episode(env, actor, c, spec, name, speed=speed, hold=hold)
+        run_control_episode(env, actor, c, spec, name, speed=speed, hold=hold, accel=accel)
         for c, spec, name in jobs
     ]
 

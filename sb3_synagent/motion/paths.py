@@ -16,10 +16,13 @@ A path is given in the world's ground plane relative to the object's start, in m
   ``from:arc:1,45`` or ``from:route.csv``: a route of the user's own from where the clip
   begins.
 
-:func:`sample_path` walks the polyline at a constant ``speed`` at the control rate, at the
-start's height, and holds the last point for ``hold`` seconds. :func:`continued_path` puts it
-after a clip's own object path (Stage III's new trajectories: lift and carry as the clip does,
-then go where the command says); :func:`commanded_path` either that or a turned route.
+:func:`sample_path` walks the polyline at ``speed`` at the control rate, at the start's
+height, and holds the last point for ``hold`` seconds; with ``accel`` the walk starts from rest
+and speeds up at ``accel`` m/s^2 until it reaches ``speed`` (what a carried object can follow:
+the clips' own carries start so), without it at ``speed`` from the first step.
+:func:`continued_path` puts it after a clip's own object path (Stage III's new trajectories:
+lift and carry as the clip does, then go where the command says); :func:`commanded_path`
+either that or a turned route.
 """
 
 from __future__ import annotations
@@ -149,33 +152,58 @@ def sample_path(
     dt: float,
     speed: float = 0.5,
     hold: float = 1.0,
+    accel: float = 0.0,
 ) -> np.ndarray:
     """``(T, 3)`` per-step targets: ``start`` ``(3,)`` plus the way-points walked at ``speed``
-    m/s every ``dt`` s at ``start``'s height, the last point held ``hold`` s."""
-    if speed <= 0 or dt <= 0 or hold < 0:
-        raise ValueError(f"need speed > 0, dt > 0, hold >= 0; got {speed}, {dt}, {hold}")
+    m/s every ``dt`` s at ``start``'s height, the last point held ``hold`` s; ``accel`` > 0
+    m/s^2: from rest, speeding up at that rate to ``speed`` (0: at ``speed`` from the start)."""
+    if speed <= 0 or dt <= 0 or hold < 0 or accel < 0:
+        raise ValueError(
+            f"need speed > 0, dt > 0, hold >= 0, accel >= 0; got {speed}, {dt}, {hold}, {accel}"
+        )
     waypoints = np.asarray(waypoints, np.float64)
     seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
     total = float(arc[-1])
-    moving = int(np.ceil(total / (speed * dt))) + 1 if total > 0 else 1
-    s = np.minimum(np.arange(moving + int(round(hold / dt))) * speed * dt, total)
+    ramp = speed / accel if accel > 0 else 0.0  # seconds to reach ``speed``
+    ramp_dist = 0.5 * speed * ramp
+    if total <= 0:
+        moving = 1
+    elif accel == 0:
+        moving = int(np.ceil(total / (speed * dt))) + 1
+    elif total <= ramp_dist:
+        moving = int(np.ceil(np.sqrt(2 * total / accel) / dt)) + 1
+    else:
+        moving = int(np.ceil((ramp + (total - ramp_dist) / speed) / dt)) + 1
+    t = np.arange(moving + int(round(hold / dt))) * dt
+    walked = np.where(t < ramp, 0.5 * accel * t**2, ramp_dist + speed * (t - ramp))
+    s = np.minimum(walked, total)
     xy = np.stack([np.interp(s, arc, waypoints[:, k]) for k in (0, 1)], 1)
     return np.column_stack([start[0] + xy[:, 0], start[1] + xy[:, 1], np.full(len(s), start[2])])
 
 
 def continued_path(
-    clip_path: np.ndarray, spec: str | Path, dt: float, speed: float = 0.5, hold: float = 1.0
+    clip_path: np.ndarray,
+    spec: str | Path,
+    dt: float,
+    speed: float = 0.5,
+    hold: float = 1.0,
+    accel: float = 0.0,
 ) -> np.ndarray:
     """``(T, 3)``: a clip's own object path ``(T_c, 3)``, then the commanded path ``spec``
     from its last point."""
     clip_path = np.asarray(clip_path, np.float64)
-    tail = sample_path(parse_path(spec), clip_path[-1], dt, speed, hold)
+    tail = sample_path(parse_path(spec), clip_path[-1], dt, speed, hold, accel)
     return np.concatenate([clip_path, tail[1:]])
 
 
 def commanded_path(
-    clip_path: np.ndarray, spec: str | Path, dt: float, speed: float = 0.5, hold: float = 1.0
+    clip_path: np.ndarray,
+    spec: str | Path,
+    dt: float,
+    speed: float = 0.5,
+    hold: float = 1.0,
+    accel: float = 0.0,
 ) -> np.ndarray:
     """``(T, 3)`` targets of a commanded path ``spec`` for a clip whose own object path is
     ``clip_path``: a ``turn:DEG`` spec turns that path (:func:`turned_path`), a ``from:SPEC``
@@ -187,5 +215,5 @@ def commanded_path(
     inner = from_start(spec)
     if inner is not None:
         start = np.asarray(clip_path, np.float64)[0]
-        return sample_path(parse_path(inner), start, dt, speed, hold)
-    return continued_path(clip_path, spec, dt, speed, hold)
+        return sample_path(parse_path(inner), start, dt, speed, hold, accel)
+    return continued_path(clip_path, spec, dt, speed, hold, accel)

@@ -59,6 +59,14 @@ def test_episodes_along_the_clip_and_a_commanded_path(agent_dataset, tmp_path):
     )
     # PD tracking the clip never walks the extra 1.5 m: it ends at least ~1 m short
     assert line.final_dist_2d > 1.0
+    # from rest at 0.5 m/s^2 to 0.5 m/s: 0.25 m in the first second, then 1.25 m in 2.5 s
+    ramped = run_control_episode(env, ReferencePD(), clip, "line:1.5,0", "line", accel=0.5)
+    hold = round(1.0 / env.ref.dt)
+    tail = env.ref.object_pos[clip_steps - 1 :, 0] - env.ref.object_pos[clip_steps - 1, 0]
+    half = round(0.5 / env.ref.dt)
+    assert ramped.planned - line.planned == half  # 3.5 s against 3 s
+    np.testing.assert_allclose(tail[: 2 * half + 1 : half], [0, 0.0625, 0.25], atol=1e-9)
+    assert tail[-hold - 1] == pytest.approx(1.5)
     turned = run_control_episode(env, ReferencePD(), clip, "turn:90", "turn")
     own_path = env.library.refs[clip].object_pos
     assert turned.planned == own.planned  # the clip's timing, another route

@@ -63,6 +63,26 @@ def test_walked_at_its_speed_and_held():
     np.testing.assert_allclose(out[:, 1:], [[3.0, 0.8]] * len(out))
 
 
+def test_from_rest_it_speeds_up_at_accel_then_walks_at_speed():
+    # accel 1 m/s^2 to 1 m/s every 0.5 s: s = t^2 / 2 up to t = 1 s (0.5 m), then 0.5 + (t - 1):
+    # 0, 0.125, 0.5, 1.0, 1.5 m; the 1.5 m line ends at t = 2 s (5 samples), then 0.5 s held
+    out = sample_path(np.array([[0, 0], [1.5, 0]]), np.zeros(3), 0.5, 1.0, 0.5, accel=1.0)
+    np.testing.assert_allclose(out[:, 0], [0, 0.125, 0.5, 1.0, 1.5, 1.5])
+    # shorter than the ramp: s = t^2 / 2 reaches 0.3 m after sqrt(0.6) = 0.77 s, 2 steps of 0.5
+    short = sample_path(np.array([[0, 0], [0.3, 0]]), np.zeros(3), 0.5, 1.0, 0.0, accel=1.0)
+    np.testing.assert_allclose(short[:, 0], [0, 0.125, 0.3])
+    # accel 0 is the constant walk
+    np.testing.assert_allclose(
+        sample_path(np.array([[0, 0], [1.5, 0]]), np.zeros(3), 0.5, 1.0, 0.0, accel=0.0)[:, 0],
+        [0, 0.5, 1.0, 1.5],
+    )
+    with pytest.raises(ValueError, match="accel >= 0"):
+        sample_path(np.array([[0, 0], [1, 0]]), np.zeros(3), 0.5, accel=-1.0)
+    clip = np.array([[1.0, 1.0, 0.5], [2.0, 1.0, 0.6]])
+    ramped = commanded_path(clip, "from:line:0,1.5", dt=0.5, speed=1.0, hold=0.0, accel=1.0)
+    np.testing.assert_allclose(ramped[:, 1], [1, 1.125, 1.5, 2.0, 2.5])
+
+
 def test_continued_after_the_clip():
     clip = np.array([[0, 0, 0.1], [0.1, 0, 0.5], [0.2, 0, 0.9]])
     out = continued_path(clip, "line:0,1", dt=0.5, speed=1.0, hold=0.0)
