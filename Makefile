@@ -60,10 +60,21 @@ demo: install
 	    --lead -1.5 --subsets pair_box --overwrite
 	$(BIN)/synagent play --dataset runs/demo/tiny_pairs --object box_long \
 	    --model pretrained:stage3-tiny --every 2 --out runs/demo/stage3/own_path.mp4
-	$(BIN)/synagent play --dataset runs/demo/tiny_pairs --object box_long \
-	    --model pretrained:stage3-tiny --path line:1,0 --every 2 --out runs/demo/stage3/line_1m.mp4
+	@# The shipped steering student, told only a path of the user's: 0.8 m along the pair's
+	@# heading (45 degrees on the world's ground plane), from rest, from the start it knows
+	$(BIN)/synagent data synth --out runs/demo/branch_people --solo-per-subject 0 --pairs 6 \
+	    --seed 2 --branches 0 --branch-speeds 0.6 --overwrite
+	$(BIN)/synagent retarget runs/demo/branch_people --out runs/demo/branch_agent --pair \
+	    --hands none --workers 1 --overwrite \
+	    --clips pair_subj_longarm_subj_narrow_box_long_002_turn+000_v060
+	$(BIN)/synagent data excerpt runs/demo/branch_agent --out runs/demo/branch_start \
+	    --seconds 2.5 --lead -1.8 --overwrite
+	$(BIN)/synagent play --dataset runs/demo/branch_start --object box_long \
+	    --model pretrained:stage3-tiny-steering --path from:line:0.566,0.566 --speed 0.7 \
+	    --accel 0.27 --hold 0 --every 2 --out runs/demo/stage3/commanded_line.mp4
 	@echo "shipped Stage I model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
 	@echo "shipped Stage III model along the box's path: runs/demo/stage3/own_path.mp4 (.png)"
+	@echo "shipped steering model along a commanded line: runs/demo/stage3/commanded_line.mp4 (.png)"
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py

@@ -1,7 +1,9 @@
-# Stage III on this 2-core CPU, the steering student: stage3_tiny.yml with a condition that
-# looks 1.67 s along the path (trajectory_stride 5) and a DAgger phase three times as long
-# (bc_rounds and switch_round 105 of ~220 rounds: the student's own states labelled by the
-# teacher from round 25 to 105), no ablations or baselines. Made for one start state and many
+# Stage III on this 2-core CPU, the steering student (`pretrained:stage3-tiny-steering` is this
+# entry with --seed 1): stage3_tiny.yml with a condition that looks 1.67 s along the path
+# (trajectory_stride 5), a DAgger phase three times as long (bc_rounds and switch_round 105 of
+# ~220 rounds: the student's own states labelled by the teacher from round 25 to 105) and 15
+# epochs a round (with 5 its BC error on its own states stayed at 4.2-4.7 from round 40 on:
+# under-fitted; with 15, 3.2-3.5), no ablations or baselines. Made for one start state and many
 # routes (synagent data synth --branches / --branch-speeds), excerpted long enough that the
 # routes part by more than the teacher's error, with a teacher trained on those excerpts:
 #   synagent data synth --out pw --solo-per-subject 0 --pairs 6 --seed 2 \
@@ -9,14 +11,15 @@
 #   synagent retarget pw --out pwa --pair --hands none --workers 2 --clips <the 15 long-box clips>
 #   synagent data excerpt pwa --out pwy --seconds 2.5 --lead -1.8
 #   (the teacher: the Stage II pair policy trained on with MAPPO on these routes, object 0.25 m
-#    / body 0.3 m termination; docs/results/stage3.md, "Steering gains")
-#   synagent stage3 --teachers runs/tY --dataset pwy --config zoo_configs/stage3_tiny_steering.yml \
+#    / body 0.3 m termination; docs/results/stage3.md, "Steering gains" and "The better teacher")
+#   synagent stage3 --teachers runs/tY2 --dataset pwy --config zoo_configs/stage3_tiny_steering.yml \
 #       --out runs/s3_steer
 #   python benchmarks/steering.py runs/s3_steer/student pwy \
 #       --start pair_subj_longarm_subj_narrow_box_long_002_turn+000_v060
-# Measured here (15 min alone): steering gain across 0.46 (the teacher's own), along 0.55;
-# held-out routes 0.24 / 0.81 (seed 0; seed 1: 0.20 / 0.69, held out 0.32 / 0.76); no route's
-# end reached within 0.3 m yet.
+# Measured here (23-26 min each beside another training), seeds 0 / 1 / 2: told a trained route
+# the box ends within 0.3 m of its end on 73 / 67 / 73 % of the 15 (5 epochs a round: 20 / 13 %
+# for seeds 0 / 1), on 62 / 75 / 62 % of 8 held-out ones; of 16 commanded lines and arcs walked
+# from rest (--accel 0.27) 7 / 9 / 8 end within 0.3 m (5 epochs: 3 / 5).
 
 stage3:
   switch_round: 105
@@ -44,7 +47,7 @@ SynAgent/PairTrajectory-v0:
   normalize: true
   n_steps: 512
   batch_size: 1024
-  n_epochs: 5
+  n_epochs: 15              # 5 under-fits the teacher's labels on the student's own states
   learning_rate: 1.0e-4
   gamma: 0.99
   gae_lambda: 0.95

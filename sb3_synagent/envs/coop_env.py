@@ -385,13 +385,17 @@ class CoopManipulationEnv(ParallelEnv):
 
     def path_markers(self) -> list:
         """What ``render()`` draws over the trajectory task: the object's path (small light
-        green spheres every 10 steps), its end (dark green) and the current target (the
-        paper's green ball); the goal task's without the current target (it is told only the
-        end); nothing in the imitation task."""
+        green spheres every 10 steps), its end (dark green), both also on the floor below
+        (where the carried object does not hide them), and the current target (the paper's
+        green ball); the goal task's without the current target (it is told only the end);
+        nothing in the imitation task."""
         if self.config.task == "imitation":
             return []
         path = self.ref.object_pos
+        floor = np.column_stack([path[:, :2], np.full(len(path), 0.02)])
         out: list = [(p, 0.025, (0.55, 0.9, 0.55, 0.6)) for p in path[::10]]
+        out += [(p, 0.02, (0.3, 0.75, 0.3, 0.9)) for p in floor[::3]]
+        out.append((floor[-1], 0.05, (0.05, 0.45, 0.1, 0.95)))
         out.append((path[-1], 0.06, (0.05, 0.45, 0.1, 0.9)))
         if self.config.task == "trajectory":  # the goal task is told only the end
             out.append((path[min(self.t, len(path) - 1)], 0.09, (0.1, 0.85, 0.2, 0.7)))

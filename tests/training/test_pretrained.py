@@ -102,3 +102,50 @@ def test_stage3_tiny_ends_the_box_where_its_card_says(tmp_path):
     for clip, want in card["final_distance_2d_own_path_m"].items():
         got = run_control_episode(env, actor, clip).final_dist_2d
         assert got == pytest.approx(want, abs=0.006), clip
+
+
+@pytest.mark.slow
+def test_stage3_tiny_steering_carries_along_its_cards_commanded_path(tmp_path):
+    """The branch start made again as the card's recipe says; told the card's commanded
+    path (walked from rest), the shipped steering student carries the box to the path's end
+    without a termination and ends as far from it as the card says (to the centimetre)."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.control import run_control_episode
+    from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.motion import Dataset
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.retarget.batch import retarget_dataset
+    from sb3_synagent.retarget.pipeline import RetargetConfig
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    card = pretrained.card("stage3-tiny-steering")
+    start, command = card["start_clip"], card["demo_path"]
+    people = synthesize(
+        tmp_path / "people", seed=2, solo_per_subject=0, pairs=6, branches=[0], branch_speeds=[0.6]
+    )
+    retarget_dataset(
+        people.root,
+        tmp_path / "agent",
+        config=RetargetConfig(hands="none"),
+        pair=True,
+        clips=[start],
+        progress=False,
+    )
+    agent = Dataset.load(tmp_path / "agent")
+    starts, _ = excerpt_dataset(agent.root, tmp_path / "start", 2.5, lead=-1.8)
+    assert starts.names() == [start]
+    info = RunInfo.read("pretrained:stage3-tiny-steering")
+    env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": str(starts.root)}))
+    actor = actor_from_run("pretrained:stage3-tiny-steering", env)
+    ep = run_control_episode(
+        env,
+        actor,
+        start,
+        command["path"],
+        speed=command["speed"],
+        hold=command["hold"],
+        accel=command["accel"],
+    )
+    assert (ep.steps, ep.termination) == (ep.planned, "clip_end")  # carried to the path's end
+    assert ep.final_dist_2d == pytest.approx(command["final_distance_2d_m"], abs=0.006)
