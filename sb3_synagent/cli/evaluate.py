@@ -186,13 +186,21 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
             raise ValueError(f"{run}: not a trajectory- or goal-task run ({info.env_id})")
         actor = actor_from_run(run, env, str(model))
         episodes[str(model)] = evaluate_control(
-            env, actor, None, paths, args.speed, args.hold, True, args.accel, trained
+            env,
+            actor,
+            None,
+            paths,
+            args.speed,
+            args.hold,
+            progress=True,
+            accel=args.accel,
+            trained=trained,
         )
         env.close()
     if args.zero:
         env = make_scene(infos[0].env_id, **first)
         episodes["zero action"] = evaluate_control(
-            env, ZeroAction(), None, paths, args.speed, args.hold, False, args.accel, trained
+            env, ZeroAction(), None, paths, args.speed, args.hold, accel=args.accel, trained=trained
         )
         env.close()
     tables = {name: control_table(e) for name, e in episodes.items()}

@@ -52,8 +52,14 @@ def run_control_episode(
     a shape spec or a way-point file walked at ``speed`` m/s after it, from rest at ``accel``
     m/s^2 where it is > 0, its end held ``hold`` s; or a ``(T, 3)`` array), acted by ``actor``
     to its end; ``frame_hook`` sees the first state and every step's."""
-    options = {"clip": clip, "start": 0, "path": path, "path_speed": speed, "path_hold": hold}
-    options["path_accel"] = accel
+    options = {
+        "clip": clip,
+        "start": 0,
+        "path": path,
+        "path_speed": speed,
+        "path_hold": hold,
+        "path_accel": accel,
+    }
     obs, _ = env.reset(options=options)
     if frame_hook is not None:
         frame_hook(env)  # the first state too
