@@ -192,15 +192,15 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
             paths,
             args.speed,
             args.hold,
+            args.accel,
             progress=True,
-            accel=args.accel,
             trained=trained,
         )
         env.close()
     if args.zero:
         env = make_scene(infos[0].env_id, **first)
         episodes["zero action"] = evaluate_control(
-            env, ZeroAction(), None, paths, args.speed, args.hold, accel=args.accel, trained=trained
+            env, ZeroAction(), None, paths, args.speed, args.hold, args.accel, trained=trained
         )
         env.close()
     tables = {name: control_table(e) for name, e in episodes.items()}

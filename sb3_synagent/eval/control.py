@@ -115,8 +115,8 @@ def evaluate_control(
     paths: dict[str, Any] | None = None,
     speed: float = 0.5,
     hold: float = 1.0,
-    progress: bool = False,
     accel: float = 0.0,
+    progress: bool = False,
     trained: Callable[[str], bool] | None = None,
 ) -> list[ControlEpisode]:
     """Every clip along its own path, and along each of ``paths`` (name -> spec). A clip's own

@@ -69,36 +69,48 @@ def test_an_exported_model_keeps_its_physics_and_acts_like_its_run(agent_dataset
         np.testing.assert_allclose(a[agent], b[agent], atol=1e-6)
 
 
-@pytest.mark.slow
-def test_stage3_tiny_ends_the_box_where_its_card_says(tmp_path):
-    """The recipe's two box excerpts made again; the shipped student along each clip's own
-    object path ends as far from its end as the card says (to the centimetre)."""
-    from sb3_synagent.envs import make_scene
-    from sb3_synagent.eval.control import run_control_episode
-    from sb3_synagent.eval.imitation import eval_kwargs
-    from sb3_synagent.motion import Dataset
+def _pair_excerpts(tmp_path, clips, seconds, lead, subsets=None, **synth):
+    """Two-person clips made again as a shipped card's recipe says: synthesised (seed 2, six
+    pairs, ``synth`` added), ``clips`` retarget onto the agent, excerpted."""
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
     from sb3_synagent.retarget.batch import retarget_dataset
     from sb3_synagent.retarget.pipeline import RetargetConfig
-    from sb3_synagent.training.runs import RunInfo, actor_from_run
 
-    card = pretrained.card("stage3-tiny")
-    people = synthesize(tmp_path / "people", seed=2, solo_per_subject=0, pairs=6)
+    people = synthesize(tmp_path / "people", seed=2, solo_per_subject=0, pairs=6, **synth)
     retarget_dataset(
         people.root,
         tmp_path / "agent",
         config=RetargetConfig(hands="none"),
         pair=True,
-        clips=card["clips"],
+        clips=clips,
         progress=False,
     )
-    agent = Dataset.load(tmp_path / "agent")
-    pairs, _ = excerpt_dataset(agent.root, tmp_path / "pairs", 2.0, lead=-1.5, subsets=["pair_box"])
+    out, _ = excerpt_dataset(tmp_path / "agent", tmp_path / "pairs", seconds, lead, subsets=subsets)
+    return out
+
+
+def _shipped_on(name: str, dataset):
+    """The scene of shipped model ``name`` on ``dataset``, and the model acting in it."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    info = RunInfo.read(pretrained.PREFIX + name)
+    env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": str(dataset.root)}))
+    return env, actor_from_run(pretrained.PREFIX + name, env)
+
+
+@pytest.mark.slow
+def test_stage3_tiny_ends_the_box_where_its_card_says(tmp_path):
+    """The recipe's two box excerpts made again; the shipped student along each clip's own
+    object path ends as far from its end as the card says (to the centimetre)."""
+    from sb3_synagent.eval.control import run_control_episode
+
+    card = pretrained.card("stage3-tiny")
+    pairs = _pair_excerpts(tmp_path, card["clips"], 2.0, -1.5, subsets=["pair_box"])
     assert sorted(pairs.names()) == card["clips"]
-    info = RunInfo.read("pretrained:stage3-tiny")
-    env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": str(pairs.root)}))
-    actor = actor_from_run("pretrained:stage3-tiny", env)
+    env, actor = _shipped_on("stage3-tiny", pairs)
     for clip, want in card["final_distance_2d_own_path_m"].items():
         got = run_control_episode(env, actor, clip).final_dist_2d
         assert got == pytest.approx(want, abs=0.006), clip
@@ -109,35 +121,13 @@ def test_stage3_tiny_steering_carries_along_its_cards_commanded_path(tmp_path):
     """The branch start made again as the card's recipe says; told the card's commanded
     path (walked from rest), the shipped steering student carries the box to the path's end
     without a termination and ends as far from it as the card says (to the centimetre)."""
-    from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.control import run_control_episode
-    from sb3_synagent.eval.imitation import eval_kwargs
-    from sb3_synagent.motion import Dataset
-    from sb3_synagent.motion.excerpt import excerpt_dataset
-    from sb3_synagent.motion.synthetic import synthesize
-    from sb3_synagent.retarget.batch import retarget_dataset
-    from sb3_synagent.retarget.pipeline import RetargetConfig
-    from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     card = pretrained.card("stage3-tiny-steering")
     start, command = card["start_clip"], card["demo_path"]
-    people = synthesize(
-        tmp_path / "people", seed=2, solo_per_subject=0, pairs=6, branches=[0], branch_speeds=[0.6]
-    )
-    retarget_dataset(
-        people.root,
-        tmp_path / "agent",
-        config=RetargetConfig(hands="none"),
-        pair=True,
-        clips=[start],
-        progress=False,
-    )
-    agent = Dataset.load(tmp_path / "agent")
-    starts, _ = excerpt_dataset(agent.root, tmp_path / "start", 2.5, lead=-1.8)
+    starts = _pair_excerpts(tmp_path, [start], 2.5, -1.8, branches=[0], branch_speeds=[0.6])
     assert starts.names() == [start]
-    info = RunInfo.read("pretrained:stage3-tiny-steering")
-    env = make_scene(info.env_id, **eval_kwargs({**info.env_kwargs, "dataset": str(starts.root)}))
-    actor = actor_from_run("pretrained:stage3-tiny-steering", env)
+    env, actor = _shipped_on("stage3-tiny-steering", starts)
     ep = run_control_episode(
         env,
         actor,
