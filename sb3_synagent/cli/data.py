@@ -70,6 +70,11 @@ def register(sub) -> None:
         metavar="M_PER_S",
         help="likewise one two-person clip per carry speed (with --branches: per turn and speed)",
     )
+    s.add_argument(
+        "--solo-backward",
+        action="store_true",
+        help="carry the solo clips walking backwards (as a pair's front carrier walks)",
+    )
     s.add_argument("--fps", type=positive_float, default=30.0)
     s.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     s.set_defaults(func=cmd_synth)
@@ -174,6 +179,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         pair_objects=args.pair_objects,
         branches=args.branches,
         branch_speeds=args.branch_speeds,
+        solo_backward=args.solo_backward,
     )
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0

@@ -216,3 +216,36 @@ def test_branch_speeds_walk_the_carry_at_their_speed(tmp_path):
         top = 1.875 * length / (length / v * 1.6 + 0.4)
         assert step.max() * clip.fps == pytest.approx(top, rel=0.02)
     np.testing.assert_array_equal(slow.object_pos[0], fast.object_pos[0])
+
+
+def test_a_backward_solo_carry_walks_away_from_the_object_it_holds(tmp_path):
+    from sb3_synagent.common.rotations import quat_to_matrix as q2m
+
+    ds = synthesize(
+        tmp_path / "b",
+        subjects=["agent"],
+        solo_per_subject=1,
+        pairs=0,
+        solo_objects=["box_medium"],
+        seed=1,
+        solo_backward=True,
+    )
+    (name,) = ds.names()
+    assert name == "agent_box_medium_back_000"
+    assert ds.created_by["solo_backward"] is True
+    clip = ds.clip(name)
+    assert clip.meta["backward"] is True
+    forward = make_clip("f", "box_medium", [np.zeros(10)], seed=clip.meta["seed"])
+    for c, sign in ((clip, -1.0), (forward, 1.0)):
+        a = c.agents[0]
+        heading = q2m(a.root_quat)[:, :2, 0]
+        vel = np.gradient(a.root_pos[:, :2], axis=0) * c.fps
+        speed = np.linalg.norm(vel, axis=1)
+        held = (c.object_pos[:, 2] > c.object_pos[0, 2] + 0.1) & (speed > 0.3)
+        assert held.sum() > 20  # the carry itself: the object up, the person walking
+        along = np.sum(vel * heading, axis=1)[held] / speed[held]
+        assert np.all(sign * along > 0.9)  # backwards while carrying, or forwards
+        ahead = np.sum((c.object_pos[:, :2] - a.root_pos[:, :2]) * heading, axis=1)[held]
+        assert np.all(ahead > 0.2)  # the object stays in front either way
+    with pytest.raises(ValueError, match="solo"):
+        make_clip("p", "box_long", [np.zeros(10)] * 2, seed=1, backward=True)

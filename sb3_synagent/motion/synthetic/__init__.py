@@ -91,12 +91,14 @@ def make_clip(
     subset: str = "default",
     turn: float | None = None,
     carry_speed: float | None = None,
+    backward: bool = False,
 ) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
 
     :param turn: the carry's change of heading in radians (+ to the left); None draws it from
         the seed. Clips of one seed and other turns share everything up to the carry.
     :param carry_speed: the carry's walking speed in m/s (None: the scripts' default)
+    :param backward: a solo carry walked backwards (as the front carrier of a pair walks)
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
     """
@@ -104,7 +106,9 @@ def make_clip(
     asset = make_object(object_name)
     skels = [Skeleton.from_shape(np.asarray(s, float), "full") for s in shapes]
     if len(skels) == 1:
-        tl, grasps = solo_script(skels[0], asset, rng, fps, turn, carry_speed)
+        tl, grasps = solo_script(skels[0], asset, rng, fps, turn, carry_speed, backward)
+    elif backward:
+        raise ValueError("backward is a solo carry's option: a pair's front carrier walks so")
     elif len(skels) == 2:
         tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn, carry_speed)
     else:
@@ -130,6 +134,7 @@ def make_clip(
             "script": "solo_carry" if len(skels) == 1 else "pair_carry",
             **({} if turn is None else {"turn": float(turn)}),
             **({} if carry_speed is None else {"carry_speed": float(carry_speed)}),
+            **({"backward": True} if backward else {}),
         },
     )
 
@@ -148,6 +153,7 @@ def synthesize(
     pair_objects: Sequence[str] | None = None,
     branches: Sequence[float] | None = None,
     branch_speeds: Sequence[float] | None = None,
+    solo_backward: bool = False,
 ) -> Dataset:
     """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
     :func:`~sb3_synagent.motion.dataset.dataset_writer`).
@@ -165,6 +171,8 @@ def synthesize(
         routes: what makes a trajectory-conditioned student read its condition)
     :param branch_speeds: carry speeds in m/s: likewise one clip per speed (``..._v075`` for
         0.75 m/s), with ``branches`` one per turn and speed
+    :param solo_backward: every solo carry walked backwards (named ``..._back_000``), as the
+        front carrier of a two-person carry walks; forward ones are the default
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -196,7 +204,8 @@ def synthesize(
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
-            jobs.append((f"{s}_{{obj}}_{j:03d}", [shapes[s]], s, cands, None, None))
+            back = "_back" if solo_backward else ""
+            jobs.append((f"{s}_{{obj}}{back}_{j:03d}", [shapes[s]], s, cands, None, None))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(pair_pool), -k)
@@ -224,9 +233,10 @@ def synthesize(
                 **({"pair_objects": list(pair_pool)} if pair_objects else {}),
                 **({"branches": turns} if branches is not None else {}),
                 **({"branch_speeds": speeds} if branch_speeds is not None else {}),
+                **({"solo_backward": True} if solo_backward else {}),
             ),
         )
-        _play_jobs(ds, jobs, fps, progress)
+        _play_jobs(ds, jobs, fps, progress, solo_backward)
         ds.save()
     return Dataset.load(out)
 
@@ -256,7 +266,7 @@ def _known(names: Sequence[str] | None, pool: tuple[str, ...], what: str) -> tup
     return chosen
 
 
-def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
+def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool, backward: bool) -> None:
     """Each job's first (object, seed) candidate that can be played, as a clip of ``ds``."""
     used: set[tuple[str, ...]] = set()
     items = jobs
@@ -272,7 +282,8 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
             sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
             try:
                 name = pattern.format(obj=obj)
-                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn, speed)
+                back = backward and len(body_shapes) == 1
+                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back)
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
                 continue

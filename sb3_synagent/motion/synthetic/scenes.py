@@ -155,9 +155,10 @@ def solo_script(
     fps: float,
     turn: float | None = None,
     speed: float | None = None,
+    backward: bool = False,
 ):
     """One person walks to ``asset``, lifts it by its sides, carries it and puts it down
-    (``turn``, ``speed``: see :func:`_hold_lift_carry`)."""
+    (``turn``, ``speed``, ``backward``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     # face the object across its shallower side, provided the other side fits between the hands
@@ -186,7 +187,7 @@ def solo_script(
     xy, hd = walk(hermite(start, _dir(head0) * dist, stance, _dir(psi_p) * dist), WALK_SPEED, fps)
     tl.add([xy], [hd], np.zeros(len(xy)), c0, psi_o)
     args = (tl, fps, rng, [stance], [psi_p], c0, psi_o, offset, yaw_rel)
-    _hold_lift_carry(*args, solo=True, turn=turn, speed=speed)
+    _hold_lift_carry(*args, solo=True, turn=turn, speed=speed, backward=backward)
     return tl, [grasps]
 
 
@@ -204,13 +205,16 @@ def _hold_lift_carry(
     pair_offsets=None,
     turn: float | None = None,
     speed: float | None = None,
+    backward: bool = False,
 ) -> None:
     """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts.
 
     ``turn``: the carry's change of heading (radians, + to the left); None draws it. The draw
     is made either way, so clips of one seed differ only in their carry (branches from one
     start: :func:`~sb3_synagent.motion.synthetic.synthesize`'s ``branches``). ``speed``: the
-    carry's walking speed (m/s; None: :data:`CARRY_SPEED`)."""
+    carry's walking speed (m/s; None: :data:`CARRY_SPEED`). ``backward`` (solo only): the
+    person carries walking backwards, the object still in front of them, as the front carrier
+    of a two-person carry does."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
     n = _frames(1.5, fps)
@@ -227,17 +231,18 @@ def _hold_lift_carry(
     turn = drawn if turn is None else float(turn)
     length = rng.uniform(2.2, 3.5)
     if solo:
-        p0, h0 = stances[0], headings[0]
+        p0, h0 = stances[0], headings[0] + (np.pi if backward else 0.0)
     else:
         p0, h0 = c0[:2], psi_o + (np.pi if rng.random() < 0.5 else 0.0)
     p1 = p0 + _dir(h0 + turn / 2) * length
     curve = hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length)
     xy, hd = walk(curve, speed or CARRY_SPEED, fps)
     if solo:
+        face = hd - np.pi if backward else hd  # the heading starts where the lift left it
         obj = np.concatenate([xy, np.zeros((len(xy), 1))], 1) + np.einsum(
-            "tij,j->ti", yaw_matrix(hd), offset
+            "tij,j->ti", yaw_matrix(face), offset
         )
-        tl.add([xy], [hd], np.ones(len(xy)), obj, hd - (headings[0] - psi_o))
+        tl.add([xy], [face], np.ones(len(xy)), obj, face - (headings[0] - psi_o))
     else:
         yaw = psi_o + (hd - hd[0])
         people = [xy + np.einsum("tij,j->ti", yaw_matrix(yaw)[:, :2, :2], o) for o in pair_offsets]
