@@ -45,11 +45,10 @@ def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
             if not groups:
                 raise ValueError(f"{summary}: field 'groups' is empty (the stage did not finish)")
             for group, g in groups.items():
-                found.append(
-                    TeacherRun(
-                        f"{path.name}/{group}", Path(g["duo"]), tuple(g["kept"]), Path(g["solo"])
-                    )
-                )
+                # the runs lie in the folder's own layout (<folder>/<group>/<run>): found from
+                # there, not from the paths recorded, which were relative to where it was made
+                duo, solo = (path / group / Path(g[k]).name for k in ("duo", "solo"))
+                found.append(TeacherRun(f"{path.name}/{group}", duo, tuple(g["kept"]), solo))
             continue
         info = RunInfo.read(path)
         clips = info.env_kwargs.get("clips")
