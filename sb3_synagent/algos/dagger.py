@@ -64,6 +64,7 @@ class DAggerPPO(MAPPO):
     :param critic_rounds: ``intermimic``: rounds over which the critic's weight ramps to 1
     :param ev_decay: ``intermimic``: decay of the explained variance's moving average
     :param ev_threshold: ``intermimic``: the average at which the PPO actor loss may enter
+        (above 1 it never does: a critic learning the return beside an actor trained by BC only)
     :param actor_steps: ``intermimic``: gradient steps over which it ramps in
     :param bc_floor: ``intermimic``: the BC weight's floor, as a fraction of ``bc_coef``
     :param surrogate: ``"all"`` samples in the PPO surrogate, or only those the ``"student"``

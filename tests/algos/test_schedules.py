@@ -77,6 +77,23 @@ def test_the_gate_does_not_open_during_the_bc_rounds():
     assert gate.opened_at == 6
 
 
+def test_a_threshold_above_one_trains_the_critic_beside_a_bc_only_actor():
+    # explained variance is at most 1: the gate never opens, the critic ramps in regardless
+    s = DAggerSettings("intermimic", bc_rounds=20, critic_rounds=5, ev_decay=0.0, ev_threshold=2.0)
+    gate = GateState()
+    got = []
+    for round_ in (20, 22, 25, 60):
+        gate.update(s, round_, 1.0, round_ * 10)
+        got.append(loss_weights(s, round_, round_ * 10, gate))
+    assert gate.opened_at is None
+    assert [(w.policy, w.value, w.bc) for w in got] == [
+        (0.0, 0.0, 1.0),
+        (0.0, 0.4, 1.0),
+        (0.0, 1.0, 1.0),
+        (0.0, 1.0, 1.0),
+    ]
+
+
 @pytest.mark.parametrize(
     ("field", "value", "match"),
     [
