@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_pace_options
+from sb3_synagent.cli.options import add_pace_options, positive_int
 
 
 def register(sub) -> None:
@@ -72,6 +72,20 @@ def register(sub) -> None:
         "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/control)"
     )
     c.set_defaults(func=cmd_eval_control)
+    v = esub.add_parser(
+        "coverage",
+        help="how far a scene's observations lie outside a run's observation statistics",
+    )
+    v.add_argument("--model", required=True, type=Path, help="a run folder trained normalised")
+    v.add_argument("--dataset", type=Path, default=None, help="default: the run's")
+    v.add_argument("--env", default=None, help="scene id (default: the run's)")
+    v.add_argument("--clips", nargs="+", default=None, help="only these clips")
+    v.add_argument("--steps", type=positive_int, default=300, help="control steps of PD tracking")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument(
+        "--out", type=Path, default=None, help="report files prefix (default: <run>/eval/coverage)"
+    )
+    v.set_defaults(func=cmd_eval_coverage)
 
 
 def cmd_eval_imitation(args: argparse.Namespace) -> int:
@@ -121,11 +135,44 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
     return 0
 
 
-def _scene_kwargs(env_kwargs: dict, args: argparse.Namespace, model) -> dict:
-    """A run's scene options for evaluation, on ``--dataset`` / ``--clips`` where given."""
+def cmd_eval_coverage(args: argparse.Namespace) -> int:
+    from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+    from sb3_synagent.common.normstats import read_obs_stats
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.coverage import coverage, format_coverage
+    from sb3_synagent.training.runs import RunInfo
+
+    info = RunInfo.read(args.model)
+    stats = info.root / "vecnormalize.npz"
+    if not stats.exists():
+        raise FileNotFoundError(
+            f"{stats}: no observation statistics (a run trained with normalize: false reads "
+            "its observations as they are: nothing to compare)"
+        )
+    mean, var, _ = read_obs_stats(stats, "obs")
+    kwargs = _scene_kwargs(info.env_kwargs, args, args.model, evaluation=False)
+    env = make_scene(args.env or info.env_id, **kwargs)
+    report = coverage(env, mean, var, args.steps, args.seed)
+    env.close()
+    report.update(model=str(args.model), env_id=args.env or info.env_id, steps=args.steps)
+    out = args.out or info.root / "eval" / "coverage"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_json(Path(f"{out}.json"), report)
+    text = format_coverage(report)
+    atomic_write_text(Path(f"{out}.md"), text + "\n")
+    print(text)
+    print(f"report: {out}.json / .md")
+    return 0
+
+
+def _scene_kwargs(
+    env_kwargs: dict, args: argparse.Namespace, model, evaluation: bool = True
+) -> dict:
+    """A run's scene options, on ``--dataset`` / ``--clips`` where given; for ``evaluation``
+    every episode from frame 0 to the clip's end, else the run's own resets."""
     from sb3_synagent.eval.imitation import eval_kwargs
 
-    kwargs = eval_kwargs(env_kwargs)
+    kwargs = eval_kwargs(env_kwargs) if evaluation else dict(env_kwargs)
     if args.dataset is not None:
         kwargs["dataset"] = str(args.dataset)
         kwargs.pop("clips", None)
