@@ -150,11 +150,11 @@ def cmd_eval_coverage(args: argparse.Namespace) -> int:
             "its observations as they are: nothing to compare)"
         )
     mean, var, _ = read_obs_stats(stats, "obs")
-    kwargs = _scene_kwargs(info.env_kwargs, args, args.model, evaluation=False)
-    env = make_scene(args.env or info.env_id, **kwargs)
+    env_id = args.env or info.env_id
+    env = make_scene(env_id, **_scene_kwargs(info.env_kwargs, args, args.model, evaluation=False))
     report = coverage(env, mean, var, args.steps, args.seed)
     env.close()
-    report.update(model=str(args.model), env_id=args.env or info.env_id, steps=args.steps)
+    report.update(model=str(args.model), env_id=env_id, steps=args.steps)
     out = args.out or info.root / "eval" / "coverage"
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_json(Path(f"{out}.json"), report)

@@ -219,8 +219,6 @@ def test_branch_speeds_walk_the_carry_at_their_speed(tmp_path):
 
 
 def test_a_backward_solo_carry_walks_away_from_the_object_it_holds(tmp_path):
-    from sb3_synagent.common.rotations import quat_to_matrix as q2m
-
     ds = synthesize(
         tmp_path / "b",
         subjects=["agent"],
@@ -238,7 +236,7 @@ def test_a_backward_solo_carry_walks_away_from_the_object_it_holds(tmp_path):
     forward = make_clip("f", "box_medium", [np.zeros(10)], seed=clip.meta["seed"])
     for c, sign in ((clip, -1.0), (forward, 1.0)):
         a = c.agents[0]
-        heading = q2m(a.root_quat)[:, :2, 0]
+        heading = quat_to_matrix(a.root_quat)[:, :2, 0]
         vel = np.gradient(a.root_pos[:, :2], axis=0) * c.fps
         speed = np.linalg.norm(vel, axis=1)
         held = (c.object_pos[:, 2] > c.object_pos[0, 2] + 0.1) & (speed > 0.3)

@@ -196,16 +196,19 @@ def synthesize(
             "(turns are named by whole degrees, speeds by cm/s): make them differ by more"
         )
     rng = np.random.default_rng(seed)
-    # per job: candidate (object, seed) pairs, tried in turn until one can be played, and the
-    # carry's turn (radians; None: drawn) and speed (m/s; None: the default)
-    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None, float | None]] = []
+    # per job: candidate (object, seed) pairs, tried in turn until one can be played, the
+    # carry's turn (radians; None: drawn) and speed (m/s; None: the default), and whether it is
+    # walked backwards
+    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None, float | None, bool]]
+    jobs = []
     for s in subjects:
         order = rng.permutation(solo_pool)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
             back = "_back" if solo_backward else ""
-            jobs.append((f"{s}_{{obj}}{back}_{j:03d}", [shapes[s]], s, cands, None, None))
+            name = f"{s}_{{obj}}{back}_{j:03d}"
+            jobs.append((name, [shapes[s]], s, cands, None, None, solo_backward))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(pair_pool), -k)
@@ -215,7 +218,7 @@ def synthesize(
             for v in speeds:
                 name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + _branch_suffix(t, v)
                 rad = None if t is None else float(np.radians(t))
-                jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad, v))
+                jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad, v, False))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -236,7 +239,7 @@ def synthesize(
                 **({"solo_backward": True} if solo_backward else {}),
             ),
         )
-        _play_jobs(ds, jobs, fps, progress, solo_backward)
+        _play_jobs(ds, jobs, fps, progress)
         ds.save()
     return Dataset.load(out)
 
@@ -266,7 +269,7 @@ def _known(names: Sequence[str] | None, pool: tuple[str, ...], what: str) -> tup
     return chosen
 
 
-def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool, backward: bool) -> None:
+def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
     """Each job's first (object, seed) candidate that can be played, as a clip of ``ds``."""
     used: set[tuple[str, ...]] = set()
     items = jobs
@@ -274,7 +277,7 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool, backward: bo
         from tqdm import tqdm
 
         items = tqdm(jobs, desc="synth", unit="clip")
-    for pattern, body_shapes, subset, cands, turn, speed in items:
+    for pattern, body_shapes, subset, cands, turn, speed, back in items:
         for obj, clip_seed in cands:
             key = (subset, obj) if subset != "pair" else (pattern, obj)
             if key in used:
@@ -282,7 +285,6 @@ def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool, backward: bo
             sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
             try:
                 name = pattern.format(obj=obj)
-                back = backward and len(body_shapes) == 1
                 clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back)
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
