@@ -17,7 +17,8 @@ shard executes ``mean + noise * std`` for its rows. So a sharded rollout gives t
 actions, log-probabilities, values, observations and rewards to float rounding (a test), and
 training keeps its seed's course; only the forward passes run on fewer rows at a time
 (measured: the same weights to the bit after 100 k agent steps of the tiny Stage I duo
-training, normalised; ``docs/results/throughput.md``).
+training, normalised, on one machine; on another a BLAS rounded rows differently with the
+batch's size, 1e-7-1e-6 apart in the tests; ``docs/results/throughput.md``).
 
 It applies to the algorithms that execute the policy's own sample (:func:`why_not_sharded`
 says why another does not: a hook choosing other actions, a policy keeping its sampling noise,

@@ -1,4 +1,10 @@
-"""The policy acting in the scene shards: the loop's rollouts and training, to the bit."""
+"""The policy acting in the scene shards: the loop's rollouts and training, to float32 rounding.
+
+A shard runs the forward pass on its own rows, and a BLAS may round a row differently with
+the batch's size: on one machine the buffers and weights matched to the bit, on another
+(2026-12-17) the actions by 2.4e-7 and, through 48 physics steps and ``VecNormalize``'s
+scaling, the observations by 1.4e-6. A wrong noise row, shard order or weight would differ
+by orders of magnitude more."""
 
 from __future__ import annotations
 
@@ -65,7 +71,7 @@ def test_the_policy_acting_in_the_shards_trains_exactly_as_the_loop(
     assert MAPPO.load(tmp_path / "model.zip", device="cpu").num_timesteps == model.num_timesteps
     assert got["episode_starts"][1:].any()  # episodes ended inside the rollouts
     for key, value in want.items():  # the third rollout, and the weights after three updates
-        np.testing.assert_allclose(got[key], value, rtol=0, atol=1e-6, err_msg=key)
+        np.testing.assert_allclose(got[key], value, rtol=0, atol=1e-5, err_msg=key)
 
 
 class ChoosesItsOwn(MAPPO):
