@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -139,6 +140,21 @@ def make_clip(
     )
 
 
+class _Job(NamedTuple):
+    """One clip to make: its name pattern (``{obj}`` filled in), the bodies' shapes, the
+    subset (the subject's name, or ``pair``), the candidate (object, seed) pairs tried in turn
+    until one can be played, the carry's turn (radians; None: drawn) and speed (m/s; None: the
+    default), and whether it is walked backwards."""
+
+    pattern: str
+    shapes: list
+    subset: str
+    candidates: list[tuple[str, int]]
+    turn: float | None
+    speed: float | None
+    backward: bool
+
+
 def synthesize(
     out: str | Path,
     seed: int = 0,
@@ -196,19 +212,15 @@ def synthesize(
             "(turns are named by whole degrees, speeds by cm/s): make them differ by more"
         )
     rng = np.random.default_rng(seed)
-    # per job: candidate (object, seed) pairs, tried in turn until one can be played, the
-    # carry's turn (radians; None: drawn) and speed (m/s; None: the default), and whether it is
-    # walked backwards
-    jobs: list[tuple[str, list, str, list[tuple[str, int]], float | None, float | None, bool]]
-    jobs = []
+    jobs: list[_Job] = []
+    back = "_back" if solo_backward else ""
     for s in subjects:
         order = rng.permutation(solo_pool)
         seeds = rng.integers(0, 2**31 - 1, size=len(order))
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
-            back = "_back" if solo_backward else ""
             name = f"{s}_{{obj}}{back}_{j:03d}"
-            jobs.append((name, [shapes[s]], s, cands, None, None, solo_backward))
+            jobs.append(_Job(name, [shapes[s]], s, cands, None, None, solo_backward))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(pair_pool), -k)
@@ -218,7 +230,7 @@ def synthesize(
             for v in speeds:
                 name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + _branch_suffix(t, v)
                 rad = None if t is None else float(np.radians(t))
-                jobs.append((name, [shapes[a], shapes[b]], "pair", cands, rad, v, False))
+                jobs.append(_Job(name, [shapes[a], shapes[b]], "pair", cands, rad, v, False))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -269,7 +281,7 @@ def _known(names: Sequence[str] | None, pool: tuple[str, ...], what: str) -> tup
     return chosen
 
 
-def _play_jobs(ds: Dataset, jobs: list, fps: float, progress: bool) -> None:
+def _play_jobs(ds: Dataset, jobs: list[_Job], fps: float, progress: bool) -> None:
     """Each job's first (object, seed) candidate that can be played, as a clip of ``ds``."""
     used: set[tuple[str, ...]] = set()
     items = jobs
