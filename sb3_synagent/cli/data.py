@@ -1,4 +1,4 @@
-"""``synagent data synth | excerpt | import | info | check``."""
+"""``synagent data synth | excerpt | merge | filter | import | info | check``."""
 
 from __future__ import annotations
 
@@ -108,6 +108,33 @@ def register(sub) -> None:
     m.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     m.set_defaults(func=cmd_merge)
 
+    flt = dsub.add_parser(
+        "filter",
+        help="keep the clips open-loop PD tracking holds for a while but does not complete",
+    )
+    flt.add_argument("dataset", type=Path)
+    flt.add_argument("--out", required=True, type=Path, help="new dataset folder")
+    flt.add_argument(
+        "--pd-min-steps",
+        required=True,
+        type=positive_int,
+        help="keep a clip when PD tracking from frame 0 lasts at least this many steps",
+    )
+    flt.add_argument(
+        "--keep-complete",
+        action="store_true",
+        help="also keep clips PD tracking completes (default: dropped, nothing to learn)",
+    )
+    flt.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=[],
+        metavar="KEY:VALUE",
+        help="the scene's options, as the training config's env_kwargs (e.g. hands:none)",
+    )
+    flt.add_argument("--overwrite", action="store_true", help=OVERWRITE)
+    flt.set_defaults(func=cmd_filter)
+
     i = dsub.add_parser("import", help="import real motion data into a native dataset")
     i.add_argument("source", choices=("intermimic", "omomo", "core4d"))
     i.add_argument("src", type=Path, help="file or folder to import")
@@ -209,6 +236,29 @@ def cmd_merge(args: argparse.Namespace) -> int:
 
     ds = merge_datasets(args.datasets, args.out, args.overwrite)
     print(f"wrote {len(ds)} clips of {len(args.datasets)} datasets to {args.out}")
+    return 0
+
+
+def cmd_filter(args: argparse.Namespace) -> int:
+    from sb3_synagent.cli.options import parse_env_kwargs
+    from sb3_synagent.eval.pd_filter import PDRule, filter_record, pd_episodes
+    from sb3_synagent.motion.dataset import check_output
+    from sb3_synagent.motion.merge import select_clips
+
+    check_output(args.out, args.overwrite)  # before minutes of physics
+    rule = PDRule(args.pd_min_steps, incomplete=not args.keep_complete)
+    env_kwargs = parse_env_kwargs(args.env_kwargs)
+    results = pd_episodes(args.dataset, env_kwargs, progress=True)
+    kept = [r.clip for r in results if rule.keeps(r)]
+    for r in results:
+        verdict = "keep" if rule.keeps(r) else "drop"
+        print(f"{verdict}  {r.clip}  PD {r.length} steps, {r.termination}")
+    if not kept:
+        print(f"no clip of {args.dataset} passes: nothing written", file=sys.stderr)
+        return 1
+    why = {"pd_filter": filter_record(rule, env_kwargs, results)}
+    select_clips(args.dataset, kept, args.out, args.overwrite, why)
+    print(f"wrote {len(kept)} of {len(results)} clips to {args.out}")
     return 0
 
 

@@ -1,4 +1,5 @@
-"""Several datasets as one: every clip and object of each, in a new dataset folder.
+"""Several datasets as one, or one dataset's chosen clips: every clip and object needed, in a
+new dataset folder.
 
 Stage II distils teachers of one- and two-person clips of several recipes, and Stage III
 trains on every teacher's clips: each stage reads one dataset. Clip files are copied as they
@@ -6,6 +7,8 @@ are (byte for byte); a clip name in two sources, or an object name with two diff
 definitions (or two different files under ``objects/``), is an error naming both sources and
 nothing is written. The manifest's ``created_by`` records the sources (their folders and
 ``created_by``), so the merged folder's fingerprint changes with any of them.
+:func:`select_clips` writes the named clips of one dataset the same way (``synagent data
+filter`` keeps those that open-loop PD tracking holds).
 """
 
 from __future__ import annotations
@@ -78,3 +81,39 @@ def _copy_object_files(src: Path, dst: Path) -> None:
             continue
         target.parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(path, target)
+
+
+def select_clips(
+    source: str | Path,
+    names: Sequence[str],
+    out: str | Path,
+    overwrite: bool = False,
+    why: dict | None = None,
+) -> Dataset:
+    """Write the clips ``names`` of ``source`` (in its order) into a new dataset ``out`` with
+    the objects they use; ``why`` (how they were chosen) goes into ``created_by``."""
+    ds = Dataset.load(source)
+    unknown = sorted(set(names) - set(ds.names()))
+    if unknown:
+        raise KeyError(f"'{unknown[0]}' is not a clip of {ds.root}; it has {', '.join(ds.names())}")
+    if not names:
+        raise ValueError(f"no clips of {ds.root} chosen: nothing to write to {out}")
+    kept = [e for e in ds.clips if e.name in set(names)]
+    with dataset_writer(out, overwrite) as root:
+        dest = Dataset.create(
+            root,
+            name=Path(out).name,
+            description=f"{len(kept)} of the {len(ds)} clips of {ds.name}",
+            created_by={
+                "select": {"source": str(ds.root), "created_by": ds.created_by, **(why or {})}
+            },
+        )
+        _copy_object_files(ds.root / "objects", dest.root / "objects")
+        for entry in kept:
+            target = dest.root / entry.file
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ds.root / entry.file, target)
+            dest.clips.append(entry)
+        dest.objects = {e.object: ds.objects[e.object] for e in kept}
+        dest.save()
+    return Dataset.load(out)
