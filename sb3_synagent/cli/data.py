@@ -9,7 +9,12 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from sb3_synagent.cli.options import nonnegative_int, positive_float, positive_int
+from sb3_synagent.cli.options import (
+    add_env_kwargs,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+)
 from sb3_synagent.common.io import atomic_write_json
 
 OVERWRITE = (
@@ -125,12 +130,8 @@ def register(sub) -> None:
         action="store_true",
         help="also keep clips PD tracking completes (default: dropped, nothing to learn)",
     )
-    flt.add_argument(
-        "--env-kwargs",
-        nargs="*",
-        default=[],
-        metavar="KEY:VALUE",
-        help="the scene's options, as the training config's env_kwargs (e.g. hands:none)",
+    add_env_kwargs(
+        flt, "the scene's options, as the training config's env_kwargs (e.g. hands:none)"
     )
     flt.add_argument("--overwrite", action="store_true", help=OVERWRITE)
     flt.set_defaults(func=cmd_filter)

@@ -7,7 +7,7 @@ import argparse
 import os
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_pace_options, positive_int
+from sb3_synagent.cli.options import add_env_kwargs, add_pace_options, positive_int
 
 
 def register(sub) -> None:
@@ -43,7 +43,7 @@ def register(sub) -> None:
         "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/imitation)"
     )
     i.add_argument("--video", default=None, metavar="CLIP", help="render this clip to mp4")
-    i.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE")
+    add_env_kwargs(i)
     i.set_defaults(func=cmd_eval_imitation)
     c = esub.add_parser(
         "control",

@@ -19,6 +19,11 @@ def parse_env_kwargs(items: list[str]) -> dict:
     return out
 
 
+def add_env_kwargs(parser, help_text: str | None = None) -> None:
+    """``--env-kwargs KEY:VALUE ...``, read by :func:`parse_env_kwargs`."""
+    parser.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY:VALUE", help=help_text)
+
+
 def _number(kind: type, low: float, strict: bool, what: str):
     def parse(text: str):
         try:

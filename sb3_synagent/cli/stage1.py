@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_env_kwargs,
     add_stage_options,
     add_torch_threads,
     apply_torch_threads,
@@ -24,12 +25,9 @@ def register(sub) -> None:
     add_stage_options(
         p, "Stage I", "zoo_configs/stage1_<size>.yml (entries for both scenes + 'stage1:')"
     )
-    p.add_argument(
-        "--env-kwargs",
-        nargs="*",
-        default=[],
-        metavar="KEY:VALUE",
-        help="environment options over the file's (values read as YAML), e.g. "
+    add_env_kwargs(
+        p,
+        "environment options over the file's (values read as YAML), e.g. "
         "action_mode:absolute transfer:direct",
     )
     p.add_argument(

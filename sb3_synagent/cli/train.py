@@ -5,7 +5,12 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_torch_threads, apply_torch_threads, positive_int
+from sb3_synagent.cli.options import (
+    add_env_kwargs,
+    add_torch_threads,
+    apply_torch_threads,
+    positive_int,
+)
 
 
 def register(sub) -> None:
@@ -29,12 +34,9 @@ def register(sub) -> None:
         help="total environment steps (overrides the file's n_timesteps)",
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument(
-        "--env-kwargs",
-        nargs="*",
-        default=[],
-        metavar="KEY:VALUE",
-        help="environment options over the file's env_kwargs (values read as "
+    add_env_kwargs(
+        p,
+        "environment options over the file's env_kwargs (values read as "
         "YAML), e.g. dataset:runs/demo/data action_mode:residual",
     )
     p.add_argument("-f", "--log-folder", dest="log_folder", type=Path, default=Path("logs"))

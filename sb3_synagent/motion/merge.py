@@ -18,7 +18,7 @@ import shutil
 from collections.abc import Sequence
 from pathlib import Path
 
-from sb3_synagent.motion.dataset import Dataset, dataset_writer
+from sb3_synagent.motion.dataset import ClipEntry, Dataset, dataset_writer
 
 
 def merge_datasets(
@@ -57,13 +57,18 @@ def merge_datasets(
         for ds in loaded:
             _copy_object_files(ds.root / "objects", dest.root / "objects")
             for entry in ds.clips:
-                target = dest.root / entry.file
-                target.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copy2(ds.root / entry.file, target)
-                dest.clips.append(entry)
+                _copy_clip(ds, entry, dest)
         dest.objects = {name: spec for name, (spec, _) in objects.items()}
         dest.save()
     return Dataset.load(out)
+
+
+def _copy_clip(source: Dataset, entry: ClipEntry, dest: Dataset) -> None:
+    """``entry``'s clip file copied byte for byte from ``source`` and listed in ``dest``."""
+    target = dest.root / entry.file
+    target.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copy2(source.root / entry.file, target)
+    dest.clips.append(entry)
 
 
 def _copy_object_files(src: Path, dst: Path) -> None:
@@ -110,10 +115,7 @@ def select_clips(
         )
         _copy_object_files(ds.root / "objects", dest.root / "objects")
         for entry in kept:
-            target = dest.root / entry.file
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ds.root / entry.file, target)
-            dest.clips.append(entry)
+            _copy_clip(ds, entry, dest)
         dest.objects = {e.object: ds.objects[e.object] for e in kept}
         dest.save()
     return Dataset.load(out)
