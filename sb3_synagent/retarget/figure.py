@@ -13,8 +13,9 @@ from sb3_synagent.motion.clip import Clip
 
 def contact_frame(clip: Clip) -> int:
     """The frame with the most wrists labelled +1 (the middle one among ties)."""
-    counts = sum(
-        (a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1).sum(1) for a in clip.agents
+    counts = np.sum(
+        [(a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1).sum(1) for a in clip.agents],
+        axis=0,
     )
     best = np.flatnonzero(counts == counts.max())
     return int(best[len(best) // 2])

@@ -76,3 +76,31 @@ def test_when_every_clip_fails_nothing_is_written_and_the_summary_says_so(
     assert main(["retarget", str(agent_dataset.root), "--out", str(out)]) == 2
     assert "no clip could be retargeted" in capsys.readouterr().err
     assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_contact_frame_counts_wrists_over_every_agent_and_takes_the_middle_tie():
+    """Two people over five frames, wrist contacts (+1) at: A's first wrist frames 1-2, B's
+    first wrist frames 2-3 and second wrist frame 3 (a -1 label at frame 0 is no contact):
+    counts 0, 1, 2, 2, 0 over both people; the tie at frames 2 and 3 gives its middle, 3."""
+    from sb3_synagent.body.kinematics import Skeleton
+    from sb3_synagent.body.skeleton import HAND_BODIES
+    from sb3_synagent.motion.clip import AgentMotion, Clip
+    from sb3_synagent.retarget.figure import contact_frame
+
+    skel = Skeleton.from_shape(None, "none")
+    n, t = len(skel.names), 5
+    first, second = (skel.names.index(h) for h in HAND_BODIES[:2])
+    contact_a = np.zeros((t, n), np.int8)
+    contact_a[[1, 2], first] = 1
+    contact_a[0, first] = -1
+    contact_b = np.zeros((t, n), np.int8)
+    contact_b[[2, 3], first] = 1
+    contact_b[3, second] = 1
+    pos = np.zeros((t, n, 3))
+    quat = np.tile([1.0, 0.0, 0.0, 0.0], (t, n, 1))
+    agents = [
+        AgentMotion(skel.names, pos, quat, c, skeleton="synagent", shape=np.zeros(10))
+        for c in (contact_a, contact_b)
+    ]
+    clip = Clip("c", 30.0, agents, "box", np.zeros((t, 3)), np.tile([1.0, 0, 0, 0], (t, 1)))
+    assert contact_frame(clip) == 3
