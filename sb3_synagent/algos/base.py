@@ -80,12 +80,11 @@ def distribution_and_values(policy: ActorCriticPolicy, obs: Any) -> tuple[Distri
 
 class HookedOnPolicy(OnPolicyAlgorithm):
     """:param batch_size: minibatch size; ``n_epochs``: passes over each rollout;
-    ``normalize_advantage``: per minibatch; ``target_kl``: stop an update early past it;
-    ``rollout_threads``: torch threads while collecting rollouts (None: as set). Policy
-    inference on a few observations gains nothing from more, and torch's idle threads spin on
-    the cores the scenes' physics threads need (measured: a 2-thread physics pool with torch
-    on 2 threads ran at 0.74x the loop; with 1 thread in the rollout at 1.2x); the update
-    keeps every thread."""
+    ``normalize_advantage``: per minibatch, over the samples the surrogate reads;
+    ``target_kl``: stop an update early past it; ``rollout_threads``: torch threads while
+    collecting rollouts (None: as set). Policy inference on a few observations gains nothing
+    from more, and torch's idle threads spin on the cores the scenes' physics threads need
+    (``docs/results/throughput.md``); the update keeps every thread."""
 
     def __init__(
         self,
@@ -338,13 +337,30 @@ class HookedOnPolicy(OnPolicyAlgorithm):
         logs: dict[str, list],
     ) -> th.Tensor:
         """The policy surrogate to minimise (default: the plain policy gradient). ``out``:
-        ``values``, ``log_prob``, ``entropy``, ``distribution`` of the minibatch."""
+        ``values``, ``log_prob``, ``entropy``, ``distribution`` of the minibatch and ``mask``
+        (:meth:`surrogate_mask`'s, the samples the surrogate reads; None: all)."""
+        mask = out.get("mask")
+        if mask is not None:
+            return -(advantages[mask] * out["log_prob"][mask]).sum() / max(int(mask.sum()), 1)
         return -(advantages * out["log_prob"]).mean()
 
     def surrogate_mask(self, batch: HookedSamples) -> th.Tensor | None:
-        """The samples the policy surrogate (and the logged KL) reads, as a bool tensor; None:
-        all (default; DAgger can leave out those its teachers executed)."""
+        """The samples the policy surrogate reads (its advantage statistics and the logged KL
+        too), as a bool tensor; None: all (default; DAgger leaves out those its teachers
+        executed)."""
         return None
+
+    def normalised_advantages(self, advantages: th.Tensor, mask: th.Tensor | None) -> th.Tensor:
+        """The minibatch's advantages standardised (with ``normalize_advantage``) by the mean
+        and std of the samples that enter the surrogate (``mask``; None: all), so the
+        surrogate's samples are centred on themselves, not on a mixture with samples it
+        never reads."""
+        if not self.normalize_advantage:
+            return advantages
+        read = advantages if mask is None else advantages[mask]
+        if len(read) < 2:
+            return advantages
+        return (advantages - read.mean()) / (read.std() + 1e-8)
 
     def value_loss(
         self, batch: HookedSamples, values: th.Tensor, logs: dict[str, list]
@@ -396,14 +412,14 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                 values = values.flatten()
                 log_prob = distribution.log_prob(actions)
                 entropy = distribution.entropy()
-                advantages = batch.advantages
-                if self.normalize_advantage and len(advantages) > 1:
-                    advantages = (advantages - advantages.mean()) / (advantages.std() + 1e-8)
+                mask = self.surrogate_mask(batch)
+                advantages = self.normalised_advantages(batch.advantages, mask)
                 out = {
                     "values": values,
                     "log_prob": log_prob,
                     "entropy": entropy,
                     "distribution": distribution,
+                    "mask": mask,
                 }
                 ent = -th.mean(-log_prob) if entropy is None else -th.mean(entropy)
                 pg = self.policy_loss(batch, advantages, out, logs)
@@ -434,7 +450,6 @@ class HookedOnPolicy(OnPolicyAlgorithm):
                     logs.setdefault(name, []).append(float(term.detach()))
                 with th.no_grad():
                     log_ratio = log_prob - batch.old_log_prob
-                    mask = self.surrogate_mask(batch)
                     if mask is not None:  # the KL of the samples the surrogate reads
                         log_ratio = log_ratio[mask] if bool(mask.any()) else log_ratio[:0]
                     kl = (th.exp(log_ratio) - 1) - log_ratio

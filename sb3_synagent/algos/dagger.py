@@ -8,23 +8,26 @@ mean (the label) and whether the teacher acted. The BC term, ``sum over action d
 (student mean - label)^2``, batch mean, is on every sample whoever acted.
 
 PPO on teacher-executed samples: the buffer keeps the student's log-prob of the action actually
-executed (not of its own sample, InterMimic's flaw), so the ratio starts at 1 for every sample
-and the clipped surrogate is PPO's on the executed actions (a test). With ``surrogate=
-"student"`` the surrogate (and the logged KL) reads only the samples the student executed: a
-teacher's action deep in the student's tail (a log-prob of -1e4 when the student is far from
-it, in absolute targets) gives ratios whose changes overflow; the critic and BC still read
-every sample. Rounds are counted from
-``num_timesteps``, so a resumed run continues the schedule; the teacher draws of a round come
-from a generator seeded by (seed, round).
+executed (not of its own sample, InterMimic's flaw), so the ratio starts at 1 for every sample.
+By default (``surrogate="student"``) the PPO surrogate, its advantage normalisation and the
+logged KL read only the samples the student executed: a teacher's action is off-policy for
+the student, and one deep in the student's tail (a log-prob of -1e4 in absolute targets)
+gives ratios whose changes overflow; the critic and BC still read every sample.
+``surrogate="all"`` puts every sample in the surrogate (PPO's clipped surrogate on the
+executed actions). Rounds are counted from ``num_timesteps``, so a resumed run continues the
+schedule; the teacher draws of a round come from a generator seeded by (seed, round).
 
 Hyperparameters: MAPPO's (PPO's names) plus ``teachers``, ``teacher_std`` (InterMimic:
 exp(-2.9) = 0.055) and the schedule's (:class:`~sb3_synagent.algos.schedules.DAggerSettings`):
 ``schedule`` (``"prose"`` | ``"intermimic"``), ``kappa``, ``eps``, ``bc_coef``, ``bc_rounds``,
 ``critic_rounds``, ``ev_decay``, ``ev_threshold``, ``actor_steps``, ``bc_floor``; and
-``surrogate``. The
-round's beta and weights are set at each rollout's start by :meth:`DAggerPPO.begin_round`
-(the ``DAggerSchedule`` callback logs them); logs add ``train/bc_mse`` (unweighted) and
-``train/bc_loss`` (weighted).
+``surrogate``. The schedule is an object the algorithm holds
+(:class:`~sb3_synagent.algos.schedules.RoundSchedule`; the built-in one from those numbers, or
+``round_schedule=`` your own): it sets the round's beta and weights at each rollout's start
+(:meth:`DAggerPPO.begin_round`) and again at each update's, and those are the weights used
+(``model.weights``; the ``DAggerSchedule`` callback logs the rollout's as ``dagger/*``, the
+update logs its own as ``train/w_policy``, ``train/w_value``, ``train/w_bc``). Logs add
+``train/bc_mse`` (unweighted) and ``train/bc_loss`` (weighted).
 """
 
 from __future__ import annotations
@@ -40,7 +43,13 @@ from stable_baselines3.common.utils import explained_variance
 from sb3_synagent.algos.base import RolloutAction
 from sb3_synagent.algos.buffers import HookedSamples
 from sb3_synagent.algos.mappo import MAPPO
-from sb3_synagent.algos.schedules import DAggerSettings, GateState, LossWeights, loss_weights
+from sb3_synagent.algos.schedules import (
+    DAggerSettings,
+    GateState,
+    LossWeights,
+    RoundSchedule,
+    SettingsSchedule,
+)
 from sb3_synagent.common.schema import (
     NonNegativeFloat,
     NonNegativeInt,
@@ -67,8 +76,11 @@ class DAggerPPO(MAPPO):
         (above 1 it never does: a critic learning the return beside an actor trained by BC only)
     :param actor_steps: ``intermimic``: gradient steps over which it ramps in
     :param bc_floor: ``intermimic``: the BC weight's floor, as a fraction of ``bc_coef``
-    :param surrogate: ``"all"`` samples in the PPO surrogate, or only those the ``"student"``
-        executed
+    :param surrogate: only the samples the ``"student"`` executed in the PPO surrogate (its
+        advantage normalisation and KL included), or ``"all"`` samples
+    :param round_schedule: the schedule object (default: the built-in one of ``schedule`` and
+        its numbers); an object, never read from files (saved with the model as SB3 saves
+        its other attributes)
     """
 
     def __init__(
@@ -87,11 +99,16 @@ class DAggerPPO(MAPPO):
         ev_threshold: float = 0.6,
         actor_steps: NonNegativeInt = 4000,
         bc_floor: NonNegativeFloat = 0.1,
-        surrogate: Literal["all", "student"] = "all",
+        surrogate: Literal["all", "student"] = "student",
+        round_schedule: RoundSchedule | None = None,
         **kwargs: Any,
     ):
         if teacher_std < 0:
             raise ValueError(f"teacher_std must be >= 0, got {teacher_std}")
+        if round_schedule is not None and not isinstance(round_schedule, RoundSchedule):
+            raise TypeError(
+                f"round_schedule must be a RoundSchedule, got {type(round_schedule).__name__}"
+            )
         if surrogate not in ("all", "student"):
             raise ValueError(f"surrogate must be 'all' or 'student', got {surrogate!r}")
         self.teachers = teachers
@@ -109,22 +126,30 @@ class DAggerPPO(MAPPO):
             actor_steps,
             bc_floor,
         )
-        self.gate = GateState()
+        self.round_schedule = round_schedule or SettingsSchedule(self.dagger)
         self.grad_steps = 0
         self.round = 0
-        self.weights = loss_weights(self.dagger, 0, 0, self.gate)
+        self.weights = self.round_schedule.weights(0, 0)
         self._dagger_rng = np.random.default_rng(0)
         super().__init__(policy, env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
         return [*super()._excluded_save_params(), "teachers", "_dagger_rng"]
 
+    @property
+    def gate(self) -> GateState:
+        """The built-in ``intermimic`` schedule's gate (a custom schedule has none)."""
+        schedule = self.round_schedule
+        if not isinstance(schedule, SettingsSchedule):
+            raise AttributeError(f"{type(schedule).__name__} has no actor gate")
+        return schedule.gate
+
     # -- the schedule ----------------------------------------------------------------------
     def begin_round(self) -> LossWeights:
         """This rollout's round (rollouts collected so far), its beta and weights, and its
         teacher draws' generator. Idempotent within a round."""
         self.round = self.num_timesteps // (self.n_steps * self.n_envs)
-        self.weights = loss_weights(self.dagger, self.round, self.grad_steps, self.gate)
+        self.weights = self.round_schedule.weights(self.round, self.grad_steps)
         self._dagger_rng = np.random.default_rng([self.seed or 0, self.round])
         return self.weights
 
@@ -136,22 +161,21 @@ class DAggerPPO(MAPPO):
         super().begin_update()
         buf = self.rollout_buffer
         ev = explained_variance(buf.values.flatten(), buf.returns.flatten())
-        self.gate.update(self.dagger, self.round, float(ev), self.grad_steps)
-        self.weights = loss_weights(self.dagger, self.round, self.grad_steps, self.gate)
+        self.round_schedule.observe(self.round, float(ev), self.grad_steps)
+        self.weights = self.round_schedule.weights(self.round, self.grad_steps)
+        for name, value in self.weights.as_dict().items():  # the weights this update uses
+            if name != "beta":
+                self.logger.record(f"train/w_{name}", value)
 
     def loss_weights(self) -> tuple[float, float]:
         return self.weights.policy, self.weights.value
 
     def checkpoint_state(self) -> dict[str, Any]:
-        return {
-            "grad_steps": self.grad_steps,
-            "ev_ema": self.gate.ev_ema,
-            "gate_opened_at": self.gate.opened_at,
-        }
+        return {"grad_steps": self.grad_steps, **self.round_schedule.state()}
 
     def restore_checkpoint_state(self, state: dict[str, Any]) -> None:
         self.grad_steps = int(state.get("grad_steps", 0))
-        self.gate = GateState(float(state.get("ev_ema", 0.0)), state.get("gate_opened_at"))
+        self.round_schedule.restore(state)
 
     # -- rollout ---------------------------------------------------------------------------
     def rollout_extras(self) -> dict[str, tuple[int, ...]]:

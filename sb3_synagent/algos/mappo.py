@@ -128,7 +128,7 @@ class MAPPO(HookedOnPolicy):
         # log-ratios capped at +20 (a ratio of 5e8, clipped anyway): a teacher-executed sample
         # far in the student's tail has a log-prob of -1e4, and exp of its change overflows
         ratio = th.exp(th.clamp(out["log_prob"] - batch.old_log_prob, max=MAX_LOG_RATIO))
-        mask = self.surrogate_mask(batch)
+        mask = out.get("mask")
         if mask is not None:
             if not bool(mask.any()):
                 return (out["log_prob"] * 0.0).sum()  # no sample to read: a zero with a graph

@@ -19,6 +19,7 @@ Two loss schedules (``../shared/design/SYNAGENT.md``, "Algorithm 1"):
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import asdict, dataclass
 from typing import Literal
 
@@ -104,3 +105,56 @@ def loss_weights(s: DAggerSettings, round_: int, grad_steps: int, gate: GateStat
     ramp = (grad_steps - gate.opened_at) / s.actor_steps if s.actor_steps else 1.0
     p = float(np.clip(ramp, 0.0, 1.0))
     return LossWeights(beta, p, value, s.bc_coef * (1.0 - p * (1.0 - s.bc_floor)))
+
+
+class RoundSchedule(ABC):
+    """A DAgger schedule as an object the algorithm holds: each round's teacher probability
+    and loss weights. :class:`~sb3_synagent.algos.dagger.DAggerPPO` asks it at the start of
+    every rollout (``weights(round_, grad_steps)``) and again at the start of every update,
+    after :meth:`observe` (the rollout's critic explained variance); what it answers is what
+    the rollout, the losses and the logs use. Subclass it and override :meth:`weights` (and
+    :meth:`observe`, :meth:`state`, :meth:`restore` for a schedule with memory), then pass it
+    as ``DAggerPPO(..., round_schedule=...)``."""
+
+    @abstractmethod
+    def weights(self, round_: int, grad_steps: int) -> LossWeights:
+        """Round ``round_``'s beta and weights (``grad_steps``: gradient steps so far)."""
+
+    def observe(self, round_: int, explained_variance: float, grad_steps: int) -> None:
+        """Fold in one rollout's explained variance (default: nothing to remember)."""
+        return None
+
+    def state(self) -> dict[str, float | int | None]:
+        """What a resumed run needs (JSON values; default: nothing)."""
+        return {}
+
+    def restore(self, state: dict) -> None:
+        """Put back what :meth:`state` saved (default: nothing)."""
+        return None
+
+    def log_values(self) -> dict[str, float]:
+        """Extra figures logged as ``dagger/<name>`` each round (default: none)."""
+        return {}
+
+
+class SettingsSchedule(RoundSchedule):
+    """The built-in schedules (``prose``, ``intermimic``) of a :class:`DAggerSettings`."""
+
+    def __init__(self, settings: DAggerSettings):
+        self.settings = settings
+        self.gate = GateState()
+
+    def weights(self, round_: int, grad_steps: int) -> LossWeights:
+        return loss_weights(self.settings, round_, grad_steps, self.gate)
+
+    def observe(self, round_: int, explained_variance: float, grad_steps: int) -> None:
+        self.gate.update(self.settings, round_, explained_variance, grad_steps)
+
+    def state(self) -> dict[str, float | int | None]:
+        return {"ev_ema": self.gate.ev_ema, "gate_opened_at": self.gate.opened_at}
+
+    def restore(self, state: dict) -> None:
+        self.gate = GateState(float(state.get("ev_ema", 0.0)), state.get("gate_opened_at"))
+
+    def log_values(self) -> dict[str, float]:
+        return {"ev_ema": self.gate.ev_ema, "actor_gate": float(self.gate.opened_at is not None)}

@@ -10,6 +10,7 @@ import torch as th
 
 from sb3_synagent.algos import DAggerPPO
 from sb3_synagent.algos.base import distribution_and_values
+from sb3_synagent.algos.schedules import LossWeights, RoundSchedule
 from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
 from sb3_synagent.policies.frozen import FrozenPolicy
 from sb3_synagent.policies.teachers import TeacherBank
@@ -270,7 +271,70 @@ def test_the_surrogate_can_leave_out_the_teachers_samples(vec):
     student = acted < 0.5
     assert 0 < int(student.sum()) < len(acted)
     # ratio 1 on the first minibatch: the surrogate is minus the student samples' mean advantage
-    assert float(loss) == pytest.approx(-float(adv[student].mean()), rel=1e-5)
-    assert float(loss) != pytest.approx(-float(adv.mean()), rel=1e-3)
+    assert float(loss) == pytest.approx(-float(adv[student].mean()), abs=1e-6)
     with pytest.raises(ValueError, match="surrogate"):
         DAggerPPO("CentralValuePolicy", vec, teachers=_bank(vec), surrogate="teachers")
+
+
+def test_advantages_are_normalised_over_the_samples_the_surrogate_reads(vec):
+    """With teacher and student samples in one minibatch, the student's advantages are
+    standardised among themselves (mean 0, std 1), not centred on the mixture."""
+    model = _model(vec, RecordedLoss, surrogate="student")
+    model.learn(model.n_steps * model.n_envs)
+    _, adv, acted = model.first
+    student = acted < 0.5
+    assert 0 < int(student.sum()) < len(acted)
+    assert float(adv[student].mean()) == pytest.approx(0.0, abs=1e-5)
+    assert float(adv[student].std()) == pytest.approx(1.0, rel=1e-4)
+    everything = _model(vec, RecordedLoss, surrogate="all")
+    everything.learn(everything.n_steps * everything.n_envs)
+    _, adv_all, _ = everything.first
+    assert float(adv_all.mean()) == pytest.approx(0.0, abs=1e-5)
+
+
+def test_the_student_surrogate_is_the_default():
+    import inspect
+
+    assert inspect.signature(DAggerPPO.__init__).parameters["surrogate"].default == "student"
+
+
+class FixedSchedule(RoundSchedule):
+    """A custom schedule: the same beta and weights every round."""
+
+    def weights(self, round_, grad_steps):
+        return LossWeights(beta=0.25, policy=0.7, value=0.4, bc=0.3)
+
+
+class WeightsSeen(DAggerPPO):
+    def train(self):
+        self.used = self.loss_weights()
+        super().train()
+
+    def auxiliary_losses(self, batch, out, logs):
+        terms = super().auxiliary_losses(batch, out, logs)
+        self.bc_ratio = float(terms["bc"].detach()) / logs["bc_mse"][-1]
+        return terms
+
+
+def test_a_custom_schedule_drives_the_rollout_the_losses_and_the_logs(vec, tmp_path):
+    import csv
+
+    from stable_baselines3.common.logger import configure
+
+    from sb3_synagent.callbacks.dagger import DAggerSchedule
+
+    model = _model(vec, WeightsSeen, round_schedule=FixedSchedule())
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(3 * model.n_steps * model.n_envs, callback=DAggerSchedule())
+    assert model.used == (0.7, 0.4)  # actor and critic weights of the update
+    assert model.bc_ratio == pytest.approx(0.3, rel=1e-5)  # the BC weight of the update
+    rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
+    assert all(float(r["dagger/beta"]) == 0.25 for r in rows)
+    assert all(float(r["dagger/w_policy"]) == 0.7 for r in rows)
+    assert all(float(r["dagger/w_bc"]) == 0.3 for r in rows)
+    updates = [r for r in rows if r["train/w_policy"]]
+    assert updates and all(float(r["train/w_value"]) == 0.4 for r in updates)
+    acted = np.mean([float(r["dagger/teacher_fraction"]) for r in rows])  # 360 draws at 0.25
+    assert abs(acted - 0.25) < 3 * np.sqrt(0.25 * 0.75 / 360)
+    with pytest.raises(TypeError, match="RoundSchedule"):
+        _model(vec, round_schedule="prose")
