@@ -20,7 +20,7 @@ from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
 
-from sb3_synagent.common.normstats import read_obs_stats
+from sb3_synagent.common.normstats import read_obs_stats, read_settings
 from sb3_synagent.envs.config import ActionConvention
 
 
@@ -34,10 +34,12 @@ class ObsNormalizer:
     epsilon: float = 1e-8
 
     @classmethod
-    def load(cls, path: str | Path, key: str = "", clip: float = 10.0) -> ObsNormalizer:
-        """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box)."""
+    def load(cls, path: str | Path, key: str = "") -> ObsNormalizer:
+        """From a checkpoint's ``vecnormalize.npz`` (``key`` = the Dict key, or '' for a Box),
+        with the clip and epsilon the run was normalised with."""
         mean, var, _ = read_obs_stats(path, key)
-        return cls(mean, var, clip)
+        settings = read_settings(path)
+        return cls(mean, var, settings["clip_obs"], settings["epsilon"])
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         return np.clip(
@@ -53,6 +55,9 @@ class FrozenPolicy:
     :param name: for messages and logs
     :param convention: its actions' mode and scales where they differ from the student's
         (None: the same); the student's scene converts them (``convert_actions``)
+    :param id_columns: a Box (one-agent) policy reading self-play slots: the slot's one-hot
+        id columns after its own observation, left out (a slot is ``own + id_columns`` wide);
+        any other width is refused
     """
 
     def __init__(
@@ -61,8 +66,10 @@ class FrozenPolicy:
         normalizer: ObsNormalizer | None = None,
         name: str = "",
         convention: ActionConvention | None = None,
+        id_columns: int = 0,
     ):
         self.policy = policy.eval()
+        self.id_columns = int(id_columns)
         for p in self.policy.parameters():
             p.requires_grad_(False)
         self.normalizer = normalizer
@@ -75,13 +82,15 @@ class FrozenPolicy:
 
     def _inputs(self, obs: np.ndarray, state: np.ndarray | None) -> Any:
         own = np.asarray(obs, np.float32)
-        if own.shape[1] < self.obs_dim:
+        extra = 0 if self.dict_obs else self.id_columns
+        if own.shape[1] != self.obs_dim + extra:
+            ids = f" + {extra} id columns" if extra else ""
             raise ValueError(
                 f"{self.name}: observations of width {own.shape[1]}, the policy reads "
-                f"{self.obs_dim}"
+                f"{self.obs_dim}{ids}: it was trained on another observation (terms, body, "
+                "hands) than this scene hands out"
             )
         if self.dict_obs:
-            own = own[:, : self.obs_dim]  # a slot's own observation and one-hot id
             x = own if self.normalizer is None else self.normalizer(own)
             out = {"obs": th.as_tensor(x)}  # an actor reads "obs" only
             if state is not None:
@@ -91,9 +100,10 @@ class FrozenPolicy:
         return th.as_tensor(own if self.normalizer is None else self.normalizer(own))
 
     def mean_actions(self, obs: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
-        """``(B, A)`` deterministic actions (the Gaussian's mean) for raw ``obs`` ``(B, D)``
-        (a self-play slot's ``"obs"``, or a one-agent observation; wider rows are cut to the
-        policy's width, so a solo policy reads a slot's own observation without its id)."""
+        """``(B, A)`` deterministic actions (the Gaussian's mean, unclipped: the label a
+        student learns; the scene clips what it executes) for raw ``obs`` ``(B, D)`` (a
+        self-play slot's ``"obs"``, or a one-agent observation; with ``id_columns`` a slot's
+        own observation and id, the id left out)."""
         policy = self.policy
         with th.no_grad():
             inputs = self._inputs(obs, state)

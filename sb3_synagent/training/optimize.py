@@ -95,7 +95,10 @@ def optimize(
 
     def objective(trial: optuna.Trial) -> float:
         hp = {**base, **sample_mappo(trial)}
-        env = make_env(env_id, entry.n_envs, env_kwargs, seed + trial.number, entry.normalize)
+        gamma = float(hp.get("gamma", entry.gamma))  # the trial's discount, its normaliser's too
+        env = make_env(
+            env_id, entry.n_envs, env_kwargs, seed + trial.number, entry.normalize, gamma
+        )
         evaluation = TrialEval(trial, env_id, env_kwargs, n_timesteps // n_evaluations)
         try:
             model = cls(entry.policy, env, seed=seed + trial.number, device="cpu", **hp)

@@ -85,9 +85,25 @@ class TqdmProgress(BaseCallback):
         self.bar.close()
 
 
-def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: Any) -> VecEnv:
+def make_env(
+    env_id: str,
+    n_envs: int,
+    env_kwargs: dict,
+    seed: int,
+    normalize: Any,
+    gamma: float | None = None,
+) -> VecEnv:
     """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
-    copies of the Gymnasium env."""
+    copies of the Gymnasium env; normalised (``normalize``: True or ``VecNormalize``'s
+    arguments) with the algorithm's discount ``gamma`` for the return statistics (a
+    ``normalize.gamma`` that differs from it is refused)."""
+    if normalize and gamma is not None and isinstance(normalize, dict):
+        if "gamma" in normalize and float(normalize["gamma"]) != float(gamma):
+            raise ValueError(
+                f"field 'normalize.gamma' = {normalize['gamma']}: differs from the algorithm's "
+                f"gamma {gamma}; the reward scale is the algorithm's discounted return, so "
+                "leave normalize.gamma out (it follows gamma)"
+            )
     if env_id not in SCENES:
         raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
     vec: VecEnv
@@ -103,6 +119,8 @@ def make_env(env_id: str, n_envs: int, env_kwargs: dict, seed: int, normalize: A
         keys = ["obs"]
     if normalize:
         kwargs = dict(normalize) if isinstance(normalize, dict) else {}
+        if gamma is not None:
+            kwargs["gamma"] = float(gamma)
         vec = VecNormalize(vec, norm_obs_keys=keys, **kwargs)
     return vec
 
@@ -221,7 +239,7 @@ def train(
     else:
         env_kwargs = given
     physics = scene_config(env_id, **env_kwargs).physics()  # every option checked first
-    env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize)
+    env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize, entry.gamma)
     model = cls(
         entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs(), **(model_kwargs or {})
     )

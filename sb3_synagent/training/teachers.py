@@ -79,9 +79,9 @@ def frozen_from_run(
     width = int(np.prod(own.shape or ())) - n_agents
     if SCENES[info.env_id]["n_agents"] == 1:
         obs_space: spaces.Space = spaces.Box(-np.inf, np.inf, (width,), np.float32)
-        key = ""
+        key, ids = "", n_agents
     else:
-        obs_space, key = slot_space, "obs"
+        obs_space, key, ids = slot_space, "obs", 0
     try:
         policy = build_policy(info, obs_space, action_space)
     except RuntimeError as exc:  # weights of other shapes: another body or observation
@@ -92,7 +92,7 @@ def frozen_from_run(
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     convention = None if student in (None, own_convention) else own_convention
-    return FrozenPolicy(policy, normalizer, info.root.name, convention)  # type: ignore[arg-type]
+    return FrozenPolicy(policy, normalizer, info.root.name, convention, ids)  # type: ignore[arg-type]
 
 
 def teacher_bank(

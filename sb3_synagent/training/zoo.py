@@ -18,16 +18,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import yaml
+from annotated_types import Gt, Le
 from stable_baselines3.common.vec_env import VecNormalize
 from torch import nn
 
 from sb3_synagent.common.schema import (
     ConfigValueError,
+    NonNegativeFloat,
     NonNegativeInt,
+    PositiveFloat,
     PositiveInt,
+    Probability,
     check_fields,
     check_value,
     signature_types,
@@ -60,6 +64,26 @@ _NOT_FROM_FILES = {
     "teachers",  # objects, given by the stage that builds them (DAgger-PPO)
 }
 _POLICY_SKIP = {"self", "observation_space", "action_space", "lr_schedule"}
+
+_UNIT = Annotated[float, Gt(0), Le(1)]
+#: The allowed range of every numeric on-policy hyperparameter, whichever algorithm takes it
+#: (SB3's signatures type them as plain numbers); a schedule ``lin_<x>`` is checked at ``x``.
+BOUNDS: dict[str, Any] = {
+    "n_steps": PositiveInt,
+    "batch_size": PositiveInt,
+    "n_epochs": PositiveInt,
+    "gamma": _UNIT,
+    "gae_lambda": Probability,
+    "learning_rate": PositiveFloat,
+    "clip_range": PositiveFloat,
+    "clip_range_vf": PositiveFloat,
+    "ent_coef": NonNegativeFloat,
+    "vf_coef": NonNegativeFloat,
+    "max_grad_norm": PositiveFloat,
+    "target_kl": PositiveFloat,
+    "rollout_threads": PositiveInt,
+    "stats_window_size": PositiveInt,
+}
 
 
 def _inits(cls: type) -> list:
@@ -137,6 +161,8 @@ class ZooEntry:
     :param env_kwargs: environment options (checked against ``EnvConfig``)
     :param normalize: False, True or ``VecNormalize``'s arguments
     :param algo_kwargs: the algorithm's other arguments (checked, schedules built)
+    :param gamma: the algorithm's discount (the file's, else its default); the observation
+        normaliser's return statistics use it too
     """
 
     name: str
@@ -148,6 +174,7 @@ class ZooEntry:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     normalize: Any = False
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
+    gamma: float = 0.99
 
     def model_kwargs(self) -> dict[str, Any]:
         """Keyword arguments for the algorithm's constructor besides policy, env and seed."""
@@ -219,9 +246,43 @@ def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEn
     for name, value in raw.items():
         if name in RUN_KEYS:
             continue
+        if name in BOUNDS and value is not None:  # the number, or a schedule's start
+            start = value[4:] if isinstance(value, str) and value.startswith("lin_") else value
+            if not isinstance(start, bool):
+                _check_bound(name, start, value, source, f"{key}.{name}")
         value = _schedule(value, f"{source}: field '{key}.{name}'")
         entry.algo_kwargs[name] = check_value(types[name], value, source, f"{key}.{name}")
+    entry.gamma = float(entry.algo_kwargs.get("gamma", _default(algo, "gamma", 0.99)))
+    if isinstance(entry.normalize, dict) and "gamma" in entry.normalize:
+        if float(entry.normalize["gamma"]) != entry.gamma:
+            raise ConfigValueError(
+                f"{source}: field '{key}.normalize.gamma' = {entry.normalize['gamma']}: differs "
+                f"from the algorithm's gamma {entry.gamma}; the normaliser scales rewards by "
+                "the algorithm's discounted return: leave it out (it follows gamma)"
+            )
     return entry
+
+
+def _check_bound(name: str, number: Any, value: Any, source: str, where: str) -> None:
+    from sb3_synagent.common.schema import describe_type
+
+    try:
+        check_value(BOUNDS[name], number, source, where)
+    except ConfigValueError:
+        raise ConfigValueError(
+            f"{source}: field '{where}' = {value!r}: expected {describe_type(BOUNDS[name])}"
+        ) from None
+
+
+def _default(algo: type, name: str, fallback: Any) -> Any:
+    """The default of constructor argument ``name`` of ``algo`` (through its bases)."""
+    import inspect
+
+    for init in _inits(algo):
+        p = inspect.signature(init).parameters.get(name)
+        if p is not None and p.default is not inspect.Parameter.empty:
+            return p.default
+    return fallback
 
 
 def _int_like(value: Any) -> Any:

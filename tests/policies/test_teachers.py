@@ -34,13 +34,31 @@ def test_frozen_policy_normalises_with_its_own_statistics_and_cuts_slot_ids():
         policy.action_net.weight.zero_()
         policy.action_net.weight[:, 0] = 1.0
         policy.action_net.bias.zero_()
-    frozen = FrozenPolicy(policy, ObsNormalizer(np.array([1.0, 0.0]), np.array([4.0, 1.0])))
+    norm = ObsNormalizer(np.array([1.0, 0.0]), np.array([4.0, 1.0]))
+    frozen = FrozenPolicy(policy, norm, id_columns=2)
     assert not any(p.requires_grad for p in frozen.policy.parameters())
     # a slot row: own observation (2) + one-hot id (2); the solo policy reads the first 2
     rows = np.array([[5.0, 0.0, 1.0, 0.0], [-3.0, 9.0, 0.0, 1.0]], np.float32)
     np.testing.assert_allclose(frozen.mean_actions(rows), [[2.0] * 3, [-2.0] * 3], rtol=1e-6)
-    with pytest.raises(ValueError, match="width 1"):
+    with pytest.raises(ValueError, match="width 1, the policy reads 2 \\+ 2 id columns"):
         frozen.mean_actions(rows[:, :1])
+
+
+def test_a_frozen_policy_refuses_observations_wider_than_it_was_trained_on():
+    """No silent cut: a slot observation of another width names both widths."""
+    space = spaces.Dict(
+        {
+            "obs": spaces.Box(-np.inf, np.inf, (4,), np.float32),
+            "state": spaces.Box(-np.inf, np.inf, (6,), np.float32),
+        }
+    )
+    frozen = FrozenPolicy(constant_policy(0.3, space), name="t")
+    np.testing.assert_allclose(frozen.mean_actions(np.zeros((2, 4))), 0.3, rtol=1e-6)
+    with pytest.raises(ValueError, match="t: observations of width 5, the policy reads 4"):
+        frozen.mean_actions(np.zeros((2, 5)))
+    solo = FrozenPolicy(constant_policy(0.3), name="solo")  # no id columns declared
+    with pytest.raises(ValueError, match="width 6, the policy reads 4"):
+        solo.mean_actions(np.zeros((2, 6)))
 
 
 def test_each_row_gets_its_own_groups_teacher_and_teachers_run_on_their_rows_only():

@@ -88,13 +88,47 @@ def test_train_writes_a_run_folder_and_resumes(agent_dataset, tmp_path, capsys):
             "field 'SynAgent/DuoImitation-v0.gamma_typo' = 0.9: unknown hyperparameter",
         ),
         ("  callback: my.module.Callback", "not supported"),
+        ("  n_steps: 0", r"field 'SynAgent/DuoImitation-v0.n_steps' = 0: expected int > 0"),
+        ("  n_epochs: 0", r"n_epochs' = 0: expected int > 0"),
+        ("  learning_rate: -1", r"learning_rate' = -1: expected float > 0"),
+        ("  learning_rate: lin_-3e-4", r"learning_rate' = 'lin_-3e-4': expected float > 0"),
+        ("  gamma: 2", r"gamma' = 2: expected float > 0 <= 1"),
+        ("  gae_lambda: 1.5", r"gae_lambda' = 1.5: expected float >= 0 <= 1"),
+        ("  clip_range: 0", r"clip_range' = 0: expected float > 0"),
+        ("  ent_coef: -0.1", r"ent_coef' = -0.1: expected float >= 0"),
+        ("  max_grad_norm: 0", r"max_grad_norm' = 0: expected float > 0"),
+        (
+            "  gamma: 0.9\n  normalize: {gamma: 0.99}",
+            r"normalize.gamma' = 0.99: differs from the algorithm's gamma 0.9",
+        ),
     ],
 )
 def test_bad_hyperparameters_are_named_with_their_file(agent_dataset, tmp_path, extra, message):
-    conf = _conf(tmp_path, agent_dataset.root, extra)
+    extra = extra.replace("\\n", "\n")
+    if "normalize:" in extra:  # in place of the file's own line
+        conf = _conf(tmp_path, agent_dataset.root, extra.split("\n")[0])
+        conf.write_text(conf.read_text().replace("  normalize: true", extra.split("\n")[1]))
+    else:
+        conf = _conf(tmp_path, agent_dataset.root, extra)
     with pytest.raises(ValueError, match=message) as err:
         load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
     assert "tiny.yml" in str(err.value)
+
+
+def test_the_normaliser_discounts_returns_with_the_algorithms_gamma(agent_dataset, tmp_path):
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from sb3_synagent.training.run import make_env
+
+    conf = _conf(tmp_path, agent_dataset.root, "  gamma: 0.9")
+    entry = load_entry(conf, "SynAgent/DuoImitation-v0", MAPPO)
+    assert entry.gamma == 0.9
+    kwargs = {**entry.env_kwargs, "dataset": str(agent_dataset.root)}
+    vec = make_env("SynAgent/DuoImitation-v0", 1, kwargs, 0, entry.normalize, entry.gamma)
+    assert isinstance(vec, VecNormalize) and vec.gamma == 0.9
+    vec.close()
+    default = load_entry(_conf(tmp_path, agent_dataset.root), "SynAgent/DuoImitation-v0", MAPPO)
+    assert default.gamma == 0.99
 
 
 def test_python_strings_are_never_evaluated(tmp_path):
