@@ -5,7 +5,8 @@ key (``""`` for a Box observation), ``obs_mean__<key>``, ``obs_var__<key>``,
 ``obs_count__<key>``; and the transform's settings, ``setting__<name>`` for ``clip_obs``,
 ``clip_reward``, ``epsilon``, ``gamma``, ``norm_obs`` and ``norm_reward`` (a file written
 before they were saved reads as ``VecNormalize``'s defaults, what every run then used).
-Written atomically, read with ``allow_pickle=False``. Checkpoints, run folders, shipped models, frozen teachers and the stage starts all go through these functions.
+Written atomically, read with ``allow_pickle=False``. Checkpoints, run folders, shipped
+models, frozen teachers and the stage starts all go through these functions.
 The ``VecNormalize`` is duck-typed (its ``obs_rms`` and ``ret_rms``): no SB3 import here.
 """
 
