@@ -7,7 +7,12 @@ import argparse
 import os
 from pathlib import Path
 
-from sb3_synagent.cli.options import add_env_kwargs, add_pace_options, positive_int
+from sb3_synagent.cli.options import (
+    add_env_kwargs,
+    add_pace_options,
+    positive_float,
+    positive_int,
+)
 
 
 def register(sub) -> None:
@@ -40,7 +45,11 @@ def register(sub) -> None:
     )
     i.add_argument("--no-pd", action="store_true", help="leave out open-loop PD tracking")
     i.add_argument(
-        "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/imitation)"
+        "--out",
+        type=Path,
+        default=None,
+        help="table files prefix, each file PREFIX.csv/.json/.md (default: <run>/eval/imitation; "
+        "for a shipped model eval/<name>/imitation here)",
     )
     i.add_argument("--video", default=None, metavar="CLIP", help="render this clip to mp4")
     add_env_kwargs(i)
@@ -66,10 +75,20 @@ def register(sub) -> None:
         "of way-points), from:SPEC instead of it from the object's start, or turn:DEG",
     )
     add_pace_options(c)
-    c.add_argument("--threshold", type=float, default=0.3, help="metres of the Markdown's success")
+    c.add_argument(
+        "--threshold",
+        type=positive_float,
+        default=0.3,
+        help="metres of the Markdown's success (any positive number; the CSV has it beside "
+        "0.2, 0.3 and 0.5)",
+    )
     c.add_argument("--zero", action="store_true", help="also the zero-action policy")
     c.add_argument(
-        "--out", type=Path, default=None, help="table files prefix (default: <run>/eval/control)"
+        "--out",
+        type=Path,
+        default=None,
+        help="table files prefix, each file PREFIX.csv/.json/.md/.png (default: "
+        "<run>/eval/control; for a shipped model eval/<name>/control here)",
     )
     c.set_defaults(func=cmd_eval_control)
     v = esub.add_parser(
@@ -83,7 +102,11 @@ def register(sub) -> None:
     v.add_argument("--steps", type=positive_int, default=300, help="control steps of PD tracking")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument(
-        "--out", type=Path, default=None, help="report files prefix (default: <run>/eval/coverage)"
+        "--out",
+        type=Path,
+        default=None,
+        help="report files prefix (default: <run>/eval/coverage; for a shipped model "
+        "eval/<name>/coverage here)",
     )
     v.set_defaults(func=cmd_eval_coverage)
 
@@ -119,7 +142,7 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         actors["reference PD"] = ReferencePD()
     episodes = {name: evaluate(env, a, progress=True) for name, a in actors.items()}
     tables = {name: imitation_table(e) for name, e in episodes.items()}
-    out = args.out or info.root / "eval" / "imitation"
+    out = args.out or default_out(info.root, "imitation")
     write_tables(tables, episodes, out)
     print(format_table(tables))
     print(f"tables: {out}.csv / .json / .md")
@@ -155,7 +178,7 @@ def cmd_eval_coverage(args: argparse.Namespace) -> int:
     report = coverage(env, mean, var, args.steps, args.seed)
     env.close()
     report.update(model=str(args.model), env_id=env_id, steps=args.steps)
-    out = args.out or info.root / "eval" / "coverage"
+    out = args.out or default_out(info.root, "coverage")
     out.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_json(Path(f"{out}.json"), report)
     text = format_coverage(report)
@@ -163,6 +186,17 @@ def cmd_eval_coverage(args: argparse.Namespace) -> int:
     print(text)
     print(f"report: {out}.json / .md")
     return 0
+
+
+def default_out(run: Path, kind: str) -> Path:
+    """Where an evaluation writes without ``--out``: ``<run>/eval/<kind>`` for a run folder
+    of the user's, ``eval/<name>/<kind>`` under the current folder for a shipped model (never
+    into the installed package)."""
+    from sb3_synagent.training.pretrained import ROOT
+
+    if Path(run).resolve().is_relative_to(ROOT.resolve()):
+        return Path("eval") / Path(run).name / kind
+    return Path(run) / "eval" / kind
 
 
 def _scene_kwargs(
@@ -208,6 +242,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     from sb3_synagent.eval.actors import ZeroAction
     from sb3_synagent.eval.control import (
         control_table,
+        control_thresholds,
         evaluate_control,
         trained_clips,
         write_control,
@@ -250,8 +285,9 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
             env, ZeroAction(), None, paths, args.speed, args.hold, args.accel, trained=trained
         )
         env.close()
-    tables = {name: control_table(e) for name, e in episodes.items()}
-    out = args.out or runs[0] / "eval" / "control"
+    thresholds = control_thresholds(args.threshold)
+    tables = {name: control_table(e, thresholds) for name, e in episodes.items()}
+    out = args.out or default_out(runs[0], "control")
     write_control(tables, episodes, out, args.threshold)
     plot_control(episodes, Path(f"{out}.png"), args.threshold)
     print(Path(f"{out}.md").read_text(), end="")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 
@@ -30,7 +31,7 @@ def _number(kind: type, low: float, strict: bool, what: str):
             value = kind(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"'{text}' is not {what}") from None
-        if value < low or (strict and value == low):
+        if not math.isfinite(value) or value < low or (strict and value == low):
             raise argparse.ArgumentTypeError(f"'{text}' is not {what}")
         return value
 
@@ -45,22 +46,40 @@ positive_float = _number(float, 0.0, True, "a positive number")
 nonnegative_float = _number(float, 0.0, False, "a number >= 0")
 
 
+def pace(name: str):
+    """The argparse type of pace option ``name``: a number within its range
+    (:data:`~sb3_synagent.motion.paths.PACE`), else an error naming the range."""
+
+    def parse(text: str) -> float:
+        from sb3_synagent.motion.paths import pace_error
+
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+        why = pace_error(name, value)
+        if why:
+            raise argparse.ArgumentTypeError(why.replace(f"{name} = {value}", f"'{text}'"))
+        return value
+
+    parse.__name__ = f"{name} value"
+    return parse
+
+
 def add_pace_options(parser) -> None:
     """How a commanded path is walked (:func:`~sb3_synagent.motion.paths.sample_path`):
-    ``--speed``, ``--accel`` and ``--hold``."""
-    parser.add_argument(
-        "--speed", type=positive_float, default=0.5, help="m/s along a commanded path"
-    )
+    ``--speed``, ``--accel`` and ``--hold``, each within its range."""
+    parser.add_argument("--speed", type=pace("speed"), default=0.5, help="m/s along a commanded path")
     parser.add_argument(
         "--accel",
-        type=nonnegative_float,
+        type=pace("accel"),
         default=0.0,
         help="m/s^2: a commanded path starts from rest and speeds up at this rate to --speed "
         "(what a carried object can follow; the clips' own carries start so); 0: at --speed "
         "from the first step",
     )
     parser.add_argument(
-        "--hold", type=nonnegative_float, default=1.0, help="seconds a commanded path's end is held"
+        "--hold", type=pace("hold"), default=1.0, help="seconds a commanded path's end is held"
     )
 
 

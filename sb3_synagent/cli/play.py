@@ -51,6 +51,7 @@ def register(sub) -> None:
     p.add_argument(
         "--path",
         default=None,
+        type=path_spec,
         help="with --model: line:DX,DY, arc:R,DEG or a .json/.csv of way-points (metres, "
         "world ground plane, from where the clip leaves the object); from:SPEC walks SPEC "
         "from the object's start instead; turn:DEG the clip's own path turned",
@@ -58,8 +59,35 @@ def register(sub) -> None:
     p.add_argument("--object", default=None, help="take the dataset's first clip of this object")
     add_pace_options(p)
     p.add_argument("--every", type=positive_int, default=1, help="render every k-th step")
-    p.add_argument("--size", default="480x360", help="frame size WIDTHxHEIGHT")
+    p.add_argument(
+        "--size", type=frame_size, default=(480, 360), help="frame size WIDTHxHEIGHT (pixels)"
+    )
     p.set_defaults(func=cmd_play)
+
+
+def path_spec(text: str) -> str:
+    """A commanded path spec, read now (:func:`~sb3_synagent.motion.paths.check_path`)."""
+    from sb3_synagent.motion.paths import check_path
+
+    try:
+        check_path(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def frame_size(text: str) -> tuple[int, int]:
+    """``WIDTHxHEIGHT`` as two pixel counts (16 to 4096 each)."""
+    width, sep, height = text.lower().partition("x")
+    try:
+        size = (int(width), int(height))
+    except ValueError:
+        size = None
+    if not sep or size is None or not all(16 <= v <= 4096 for v in size):
+        raise argparse.ArgumentTypeError(
+            f"'{text}' is not WIDTHxHEIGHT in pixels, each 16 to 4096 (e.g. 480x360)"
+        )
+    return size
 
 
 def _pick(dataset, clip: str | None, pick: str | None, obj: str | None = None) -> str:
@@ -98,7 +126,7 @@ def cmd_play(args: argparse.Namespace) -> int:
     entry = next((e for e in ds.clips if e.name == name), None)
     if entry is None:
         raise KeyError(f"{args.dataset}: no clip named '{name}'")
-    width, height = (int(v) for v in args.size.lower().split("x"))
+    width, height = args.size
     never = TerminationThresholds(
         body_error=1e9, object_error=1e9, root_height=-1e9, hand_mismatch_frames=10**9
     )
@@ -154,7 +182,7 @@ def _play_model(args: argparse.Namespace, clip: str) -> int:
 
     run = resolve(args.model)
     info = RunInfo.read(run)
-    width, height = (int(v) for v in args.size.lower().split("x"))
+    width, height = args.size
     kwargs = {
         **eval_kwargs(info.env_kwargs),
         "dataset": str(args.dataset),

@@ -125,3 +125,10 @@ def file_sha256(path: str | os.PathLike, chunk: int = 1 << 20) -> str:
         while block := f.read(chunk):
             h.update(block)
     return h.hexdigest()
+
+
+def prefixed(prefix: str | os.PathLike, ext: str) -> Path:
+    """The file ``<prefix><ext>`` of a table-files prefix: the extension is appended, never
+    put in place of a dot the prefix has (``wp_three.csv`` -> ``wp_three.csv.md``), so every
+    file of one prefix follows one rule."""
+    return Path(f"{os.fspath(prefix)}{ext}")

@@ -18,11 +18,19 @@ from typing import Any
 
 import numpy as np
 
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text, prefixed
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
 Actor = Callable[[CoopManipulationEnv, dict], dict]
 THRESHOLDS = (0.2, 0.3, 0.5)
+
+
+def control_thresholds(*asked: float) -> tuple[float, ...]:
+    """The standard thresholds and the ones ``asked`` for (any positive metres), sorted."""
+    bad = [t for t in asked if not (np.isfinite(t) and t > 0)]
+    if bad:
+        raise ValueError(f"a success threshold must be a positive number of metres, got {bad[0]}")
+    return tuple(sorted({*THRESHOLDS, *(float(t) for t in asked)}))
 
 
 @dataclass
@@ -208,7 +216,7 @@ def format_splits(episodes: dict[str, list[ControlEpisode]], threshold: float = 
         cells = []
         for part in parts:
             if part:
-                row = summarize_control(part, "")
+                row = summarize_control(part, "", control_thresholds(threshold))
                 cells.append(f"{row['dist_2d']:.2f} | {100 * row[key]:.1f} %")
             else:
                 cells.append("- | -")
@@ -228,15 +236,22 @@ def write_control(
     every episode) and ``<out>.md`` (the paper's layout at ``threshold``, then each method on
     the training paths and on the new ones)."""
     out = Path(out)
+    key = f"succ_2d@{threshold:g}"
+    short = [m for m, rows in tables.items() if any(key not in r for r in rows)]
+    if short:
+        raise ValueError(
+            f"the table of {short[0]!r} has no success at {threshold:g} m: make it with "
+            f"control_table(episodes, control_thresholds({threshold:g}))"
+        )
     out.parent.mkdir(parents=True, exist_ok=True)
     columns = list(next(iter(tables.values()))[0])
     buf = [",".join(["method", *columns])]
     for method, rows in tables.items():
         for r in rows:
             buf.append(",".join([method] + [str(r[c]) for c in columns]))
-    atomic_write_text(out.with_suffix(".csv"), "\n".join(buf) + "\n")
+    atomic_write_text(prefixed(out, ".csv"), "\n".join(buf) + "\n")
     atomic_write_json(
-        out.with_suffix(".json"),
+        prefixed(out, ".json"),
         {
             "tables": tables,
             "episodes": {m: [asdict(e) for e in eps] for m, eps in episodes.items()},
@@ -249,4 +264,4 @@ def write_control(
         + "\n\nOn the training clips' own object paths and on new ones (commanded paths, and the "
         "own paths of clips not trained on):\n\n" + format_splits(episodes, threshold) + "\n"
     )
-    atomic_write_text(out.with_suffix(".md"), text)
+    atomic_write_text(prefixed(out, ".md"), text)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text, prefixed
 from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
 Actor = Callable[[CoopManipulationEnv, dict], dict]
@@ -150,9 +150,9 @@ def write_tables(
     for method, rows in tables.items():
         for r in rows:
             buf.append(",".join([method] + [str(r[c]) for c in COLUMNS]))
-    atomic_write_text(out.with_suffix(".csv"), "\n".join(buf) + "\n")
+    atomic_write_text(prefixed(out, ".csv"), "\n".join(buf) + "\n")
     atomic_write_json(
-        out.with_suffix(".json"),
+        prefixed(out, ".json"),
         {
             "tables": {
                 m: [
@@ -168,4 +168,4 @@ def write_tables(
             "note": "e_h_cm / e_o_cm null = inf (nothing succeeded)",
         },
     )
-    atomic_write_text(out.with_suffix(".md"), format_table(tables) + "\n")
+    atomic_write_text(prefixed(out, ".md"), format_table(tables) + "\n")

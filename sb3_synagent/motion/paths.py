@@ -37,6 +37,35 @@ SHAPES = ("line", "arc")
 TURN = "turn"
 FROM = "from"
 
+#: The longest path (m) a spec may describe: far beyond any carry (the anchors': 10 m).
+MAX_LENGTH = 1000.0
+#: The most control steps a walked path may take (about 55 min at 30 Hz).
+MAX_STEPS = 100_000
+#: The pace options' allowed ranges: (low, high, whether low itself is allowed, unit).
+PACE = {
+    "speed": (0.0, 10.0, False, "m/s"),
+    "accel": (0.0, 20.0, True, "m/s^2"),
+    "hold": (0.0, 600.0, True, "s"),
+}
+
+
+def pace_error(name: str, value: float) -> str | None:
+    """Why ``value`` is not allowed for pace option ``name`` (None: it is)."""
+    low, high, closed, unit = PACE[name]
+    ok = np.isfinite(value) and (value >= low if closed else value > low) and value <= high
+    if ok:
+        return None
+    bracket = "[" if closed else "("
+    return f"{name} = {value}: must be a number in {bracket}{low:g}, {high:g}] {unit}"
+
+
+def check_pace(speed: float, hold: float, accel: float) -> None:
+    """Every pace value within :data:`PACE`, or a ``ValueError`` naming it and its range."""
+    for name, value in (("speed", speed), ("hold", hold), ("accel", accel)):
+        why = pace_error(name, float(value))
+        if why:
+            raise ValueError(why)
+
 
 def _argument(spec: str | Path, kind: str) -> str | None:
     """What follows ``kind:`` in ``spec`` (None where ``spec`` is not of that kind)."""
@@ -51,9 +80,12 @@ def turn_degrees(spec: str | Path) -> float | None:
     if arg is None:
         return None
     try:
-        return float(arg)
+        degrees = float(arg)
     except ValueError:
         raise ValueError(f"path {str(spec)!r}: 'turn:' takes one number of degrees") from None
+    if not np.isfinite(degrees):
+        raise ValueError(f"path {str(spec)!r}: 'turn:' takes a finite number of degrees")
+    return degrees
 
 
 def check_path(spec: str | Path) -> None:
@@ -95,11 +127,18 @@ def parse_path(spec: str | Path) -> np.ndarray:
             raise ValueError(f"path {text!r}: the numbers after '{kind}:' must be floats") from None
         if len(values) != 2:
             raise ValueError(f"path {text!r}: '{kind}' takes two numbers, got {len(values)}")
+        if not np.isfinite(values).all():
+            raise ValueError(f"path {text!r}: the numbers after '{kind}:' must be finite")
         if kind == "line":
-            return np.array([[0.0, 0.0], values])
+            return _within_length(np.array([[0.0, 0.0], values]), text)
         radius, degrees = values
         if radius <= 0:
             raise ValueError(f"path {text!r}: the arc's radius must be > 0")
+        if radius * abs(np.radians(degrees)) > MAX_LENGTH:
+            raise ValueError(
+                f"path {text!r}: {radius * abs(np.radians(degrees)):.4g} m long; at most "
+                f"{MAX_LENGTH:g} m"
+            )
         turn = np.radians(degrees)
         n = max(2, int(np.ceil(abs(turn) * radius / 0.05)) + 1)  # a point every 5 cm
         a = np.linspace(0.0, turn, n)
@@ -111,7 +150,14 @@ def parse_path(spec: str | Path) -> np.ndarray:
             f"path {text!r}: neither a shape ({', '.join(s + ':A,B' for s in SHAPES)}) nor an "
             "existing .json/.csv file of way-points"
         )
-    return _read_waypoints(path)
+    return _within_length(_read_waypoints(path), text)
+
+
+def _within_length(points: np.ndarray, text: str) -> np.ndarray:
+    length = float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
+    if length > MAX_LENGTH:
+        raise ValueError(f"path {text!r}: {length:.4g} m long; at most {MAX_LENGTH:g} m")
+    return points
 
 
 def _read_waypoints(path: Path) -> np.ndarray:
@@ -157,10 +203,9 @@ def sample_path(
     """``(T, 3)`` per-step targets: ``start`` ``(3,)`` plus the way-points walked at ``speed``
     m/s every ``dt`` s at ``start``'s height, the last point held ``hold`` s; ``accel`` > 0
     m/s^2: from rest, speeding up at that rate to ``speed`` (0: at ``speed`` from the start)."""
-    if speed <= 0 or dt <= 0 or hold < 0 or accel < 0:
-        raise ValueError(
-            f"need speed > 0, dt > 0, hold >= 0, accel >= 0; got {speed}, {dt}, {hold}, {accel}"
-        )
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"need a finite dt > 0, got {dt}")
+    check_pace(speed, hold, accel)
     waypoints = np.asarray(waypoints, np.float64)
     seg = np.linalg.norm(np.diff(waypoints, axis=0), axis=1)
     arc = np.concatenate([[0.0], np.cumsum(seg)])
@@ -175,7 +220,13 @@ def sample_path(
         moving = int(np.ceil(np.sqrt(2 * total / accel) / dt)) + 1
     else:
         moving = int(np.ceil((ramp + (total - ramp_dist) / speed) / dt)) + 1
-    t = np.arange(moving + int(round(hold / dt))) * dt
+    steps = moving + int(round(hold / dt))
+    if steps > MAX_STEPS:
+        raise ValueError(
+            f"a path of {total:.4g} m at {speed:g} m/s, held {hold:g} s, takes {steps} control "
+            f"steps; at most {MAX_STEPS} (shorten it, or walk it faster)"
+        )
+    t = np.arange(steps) * dt
     walked = np.where(t < ramp, 0.5 * accel * t**2, ramp_dist + speed * (t - ramp))
     s = np.minimum(walked, total)
     xy = np.stack([np.interp(s, arc, waypoints[:, k]) for k in (0, 1)], 1)

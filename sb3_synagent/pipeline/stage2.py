@@ -209,7 +209,7 @@ def run_stage2(
     conf, out = Path(conf), Path(out)
     dataset = Path(dataset).expanduser().resolve()
     settings = Stage2Settings.from_file(conf)
-    runs = teacher_runs(teachers)
+    runs = teacher_runs(teachers, dataset)
     clips = sorted({c for t in runs for c in t.clips})
     entry = load_entry(conf, DUO, DAggerPPO)
     env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}

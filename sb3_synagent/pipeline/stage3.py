@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 from gymnasium import spaces
 
-from sb3_synagent.common.io import atomic_write_json, atomic_write_text
+from sb3_synagent.common.io import atomic_write_json, atomic_write_text, prefixed
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import (
     NonNegativeInt,
@@ -97,7 +97,8 @@ class Stage3Settings:
     :param paths: the commanded paths of the control table (name -> shape or way-point file,
         :mod:`~sb3_synagent.motion.paths`), each run after every training clip's own path
     :param speed: m/s along a commanded path; ``hold``: seconds its end is held
-    :param threshold: metres of the Markdown table's success (the CSV has 0.2, 0.3 and 0.5)
+    :param threshold: metres of the Markdown table's success, any positive number (the CSV
+        has it beside 0.2, 0.3 and 0.5)
     :param baselines: the baselines trained beside the student (``coohoi``: the CooHOI-style
         one, :mod:`~sb3_synagent.pipeline.coohoi`), the same step budget each
     :param coohoi_solo_share: the part of the baseline's budget spent on its one-agent run
@@ -114,7 +115,14 @@ class Stage3Settings:
     threshold: PositiveFloat = 0.3
 
     def __post_init__(self):
-        from sb3_synagent.motion.paths import check_path
+        from sb3_synagent.motion.paths import check_path, pace_error
+
+        for name in ("speed", "hold"):
+            why = pace_error(name, getattr(self, name))
+            if why:  # "speed = x: must be ..." -> "field 'speed' = x: must be ..."
+                raise ValueError(f"field '{name}'{why[len(name) :]}")
+        if not np.isfinite(self.threshold):
+            raise ValueError(f"field 'threshold' = {self.threshold}: must be a finite number (m)")
 
         if self.coohoi_solo_share >= 1:
             raise ValueError(
@@ -230,7 +238,7 @@ def run_stage3(
     settings = Stage3Settings.from_file(conf)
     raw = read_zoo_file(conf)[TRAJ] or {}
     entry = check_entry(raw, TRAJ, DAggerPPO, str(conf))
-    runs = teacher_runs(teachers)
+    runs = teacher_runs(teachers, dataset)
     clips = trained_clips(runs, entry.env_kwargs.get("clips"), str(conf))
     env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
     config = scene_config(TRAJ, **env_kwargs)
@@ -319,7 +327,12 @@ def control_tables(
     """Every run, the zero-action policy and the untrained student along the clips' own and
     the commanded paths, and the ``goal_runs`` (the goal task's baselines) in a goal scene of
     the same clips; written as ``out.{csv,json,md}``."""
-    from sb3_synagent.eval.control import control_table, evaluate_control, write_control
+    from sb3_synagent.eval.control import (
+        control_table,
+        control_thresholds,
+        evaluate_control,
+        write_control,
+    )
     from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.runs import actor_from_run
 
@@ -348,9 +361,10 @@ def control_tables(
             settings.hold,
         )
         goal_env.close()
-    tables = {m: control_table(e) for m, e in episodes.items()}
+    thresholds = control_thresholds(settings.threshold)
+    tables = {m: control_table(e, thresholds) for m, e in episodes.items()}
     write_control(tables, episodes, out, settings.threshold)
-    plot_control(episodes, out.with_suffix(".png"), settings.threshold)
+    plot_control(episodes, prefixed(out, ".png"), settings.threshold)
     return tables
 
 

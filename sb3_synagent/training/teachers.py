@@ -3,7 +3,10 @@
 A teacher is named by what was given: a Stage I folder (``stage1.json``) gives one teacher
 per group, its duo run, named ``<folder>/<group>`` and teaching the group's kept clips; a run
 folder gives one teacher named after the folder, teaching the clips its ``env_kwargs`` name
-(all of its dataset's when it names none).
+(all of its dataset's when it names none); a shipped imitation model (``pretrained:<name>``,
+which records no clips) teaches every clip of the stage's own dataset. A teacher is an
+imitation policy: a trajectory- or goal-task run (a Stage III student, the CooHOI-style
+baseline) is refused.
 """
 
 from __future__ import annotations
@@ -35,10 +38,20 @@ class TeacherRun:
     solo: Path | None = None
 
 
-def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
-    """The teachers the given folders hold (see the module's text); names must not repeat."""
+def teacher_runs(
+    paths: Sequence[str | Path], dataset: str | Path | None = None
+) -> list[TeacherRun]:
+    """The teachers the given folders (or ``pretrained:<name>``) hold (see the module's
+    text); names must not repeat. ``dataset``: the stage's dataset, whose clips a shipped
+    model teaches."""
+    from sb3_synagent.training.pretrained import PREFIX
+
     found: list[TeacherRun] = []
-    for path in map(Path, paths):
+    for given in paths:
+        path = Path(given)
+        if str(given).startswith(PREFIX):
+            found.append(_shipped_teacher(str(given), dataset))
+            continue
         summary = path / "stage1.json"
         if summary.exists():
             groups = json.loads(summary.read_text()).get("groups") or {}
@@ -50,7 +63,7 @@ def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
                 duo, solo = (path / group / Path(g[k]).name for k in ("duo", "solo"))
                 found.append(TeacherRun(f"{path.name}/{group}", duo, tuple(g["kept"]), solo))
             continue
-        info = RunInfo.read(path)
+        info = _imitation_run(path)
         clips = info.env_kwargs.get("clips")
         if not clips:
             clips = [e.name for e in Dataset.load(info.env_kwargs["dataset"]).clips]
@@ -60,6 +73,28 @@ def teacher_runs(paths: Sequence[str | Path]) -> list[TeacherRun]:
     if repeated:
         raise ValueError(f"teachers {repeated} given twice (each teacher once)")
     return found
+
+
+def _imitation_run(path: str | Path) -> RunInfo:
+    info = RunInfo.read(path)
+    task = SCENES[info.env_id]["task"]
+    if task != "imitation":
+        raise ValueError(
+            f"{path}: a {task}-task run ({info.env_id}) cannot teach: a teacher is an imitation "
+            "policy (a Stage I folder, or a Stage I/II run folder, or pretrained:stage1-tiny)"
+        )
+    return info
+
+
+def _shipped_teacher(spec: str, dataset: str | Path | None) -> TeacherRun:
+    info = _imitation_run(spec)
+    if dataset is None:
+        raise ValueError(
+            f"{spec}: a shipped model records no clips; it teaches the stage's dataset's, "
+            "and none was given"
+        )
+    clips = tuple(e.name for e in Dataset.load(dataset).clips)
+    return TeacherRun(info.root.name, info.root, clips)
 
 
 def frozen_from_run(

@@ -76,7 +76,7 @@ def test_from_rest_it_speeds_up_at_accel_then_walks_at_speed():
         sample_path(np.array([[0, 0], [1.5, 0]]), np.zeros(3), 0.5, 1.0, 0.0, accel=0.0)[:, 0],
         [0, 0.5, 1.0, 1.5],
     )
-    with pytest.raises(ValueError, match="accel >= 0"):
+    with pytest.raises(ValueError, match=r"accel = -1.0: must be a number in \[0, 20\]"):
         sample_path(np.array([[0, 0], [1, 0]]), np.zeros(3), 0.5, accel=-1.0)
     clip = np.array([[1.0, 1.0, 0.5], [2.0, 1.0, 0.6]])
     ramped = commanded_path(clip, "from:line:0,1.5", dt=0.5, speed=1.0, hold=0.0, accel=1.0)
@@ -123,3 +123,32 @@ def test_from_walks_the_spec_from_the_clip_start_instead_of_after_it(tmp_path):
         check_path("from:")
     with pytest.raises(ValueError, match="neither a shape"):
         check_path("from:spiral:1,2")
+
+
+@pytest.mark.parametrize(
+    "spec, match",
+    [
+        ("line:inf,0", "must be finite"),
+        ("line:nan,0", "must be finite"),
+        ("arc:nan,45", "must be finite"),
+        ("line:1e9,0", r"1e\+09 m long; at most 1000 m"),
+        ("arc:1000,90", r"1571 m long; at most 1000 m"),
+        ("turn:nan", "finite number of degrees"),
+        ("turn:inf", "finite number of degrees"),
+        ("from:line:0,inf", "must be finite"),
+    ],
+)
+def test_non_finite_and_absurd_paths_are_refused_when_read(spec, match):
+    with pytest.raises(ValueError, match=match):
+        check_path(spec)
+
+
+def test_a_walk_longer_than_the_step_limit_says_the_limit():
+    from sb3_synagent.motion.paths import MAX_STEPS
+
+    # 999 m at 0.01 m/s: 2,997,001 steps at 30 Hz
+    with pytest.raises(ValueError, match=rf"takes 2997001 control steps; at most {MAX_STEPS}"):
+        sample_path(np.array([[0.0, 0.0], [999.0, 0.0]]), np.zeros(3), 1 / 30, 0.01, 0.0)
+    for bad in ({"speed": float("nan")}, {"hold": float("inf")}, {"accel": float("nan")}):
+        with pytest.raises(ValueError, match=f"{next(iter(bad))} = "):
+            sample_path(np.array([[0.0, 0.0], [1.0, 0.0]]), np.zeros(3), 1 / 30, **bad)

@@ -118,7 +118,7 @@ def test_the_coohoi_runs_take_the_students_budget_and_scene_not_its_groups():
 @pytest.fixture(scope="module")
 def stage3(agent_dataset, pair_teacher, tmp_path_factory):
     tmp = tmp_path_factory.mktemp("stage3")
-    conf, out = _conf(tmp), tmp / "s3"
+    conf, out = _conf(tmp, threshold=0.25), tmp / "s3"  # not a standard threshold
     run_stage3([pair_teacher], agent_dataset.root, conf, out, progress=False)
     return conf, out
 
@@ -159,6 +159,8 @@ def test_stage3_trains_the_student_and_its_ablations_and_tables_control(
     assert sorted({e["trajectory"] for e in episodes}) == ["clip", "line"]
     md = (out / "control.md").read_text()
     assert "training paths Dist." in md and LABELS["zero"] in md
+    assert "success within 0.25 m" in md
+    assert all("succ_2d@0.25" in r and "succ_2d@0.3" in r for r in tables[LABELS["student"]])
     assert (out / "control.png").stat().st_size > 1000
     # the same command again keeps everything; other settings are refused
     stamp = (out / "student" / "final.zip").stat().st_mtime_ns
@@ -208,6 +210,13 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert next(iter(tables.values()))[-1]["trials"] == 2  # one pair clip: own path + fwd
     assert main(args + ["--paths", "line:1,0"]) != 0
     assert "is not NAME=SPEC" in capsys.readouterr().err
+    # any positive threshold; a prefix with a dot: every file is PREFIX + extension
+    dotted = tmp_path / "wp_three.csv"
+    assert main(args + ["--threshold", "0.25", "--out", str(dotted)]) == 0
+    for ext in (".csv", ".json", ".md", ".png"):
+        assert (tmp_path / f"wp_three.csv{ext}").exists(), ext
+    assert not (tmp_path / "wp_three.json").exists()
+    assert "success within 0.25 m" in (tmp_path / "wp_three.csv.md").read_text()
 
 
 def test_a_bad_commanded_path_is_named_before_any_training(agent_dataset, pair_teacher, tmp_path):
