@@ -69,7 +69,9 @@ def pace(name: str):
 def add_pace_options(parser) -> None:
     """How a commanded path is walked (:func:`~sb3_synagent.motion.paths.sample_path`):
     ``--speed``, ``--accel`` and ``--hold``, each within its range."""
-    parser.add_argument("--speed", type=pace("speed"), default=0.5, help="m/s along a commanded path")
+    parser.add_argument(
+        "--speed", type=pace("speed"), default=0.5, help="m/s along a commanded path"
+    )
     parser.add_argument(
         "--accel",
         type=pace("accel"),
