@@ -93,6 +93,13 @@ def add_stage_options(parser, stage: str, config_help: str) -> None:
         "--out", required=True, type=Path, help="output folder (an existing one is resumed)"
     )
     parser.add_argument("--seed", type=int, default=0)
+    add_device(parser)
+    parser.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="resolve and check everything (configs, teachers, datasets, paths, device), "
+        "print the plan and exit: nothing is trained or written",
+    )
     parser.add_argument(
         "--overwrite",
         action="store_true",
@@ -157,3 +164,33 @@ def interrupted(exc: KeyboardInterrupt, command: str) -> KeyboardInterrupt:
     return KeyboardInterrupt(
         f"interrupted: {saved}run the same 'synagent {command}' command again to continue"
     )
+
+
+def add_device(parser) -> None:
+    """``--device auto|cpu|cuda[:N]``, resolved when parsed
+    (:func:`~sb3_synagent.training.devices.resolve_device`)."""
+    from sb3_synagent.training.devices import device_option
+
+    parser.add_argument(
+        "--device",
+        type=device_option,
+        default="auto",
+        help="where policies, teachers and updates run: auto (the GPU where torch sees one, "
+        "else the CPU), cpu, cuda or cuda:N (the scenes' physics run on the CPU)",
+    )
+
+
+def run_stage_command(args, command: str, plan, execute) -> Path | None:
+    """What every ``synagent stageN`` does with its resolved ``plan``: with ``--dry-run``
+    print it and return None; else claim the folder and ``execute`` it (a Ctrl-C says how to
+    continue) and return the folder."""
+    from sb3_synagent.pipeline.plan import run_plan
+
+    if args.dry_run:
+        print(plan.describe(), end="")
+        print(f"dry run: nothing trained or written ({command} would write {plan.out})")
+        return None
+    try:
+        return run_plan(plan, execute, args.overwrite, progress=True)
+    except KeyboardInterrupt as exc:
+        raise interrupted(exc, command) from None

@@ -10,8 +10,8 @@ from sb3_synagent.cli.options import (
     add_stage_options,
     add_torch_threads,
     apply_torch_threads,
-    interrupted,
     positive_int,
+    run_stage_command,
 )
 
 
@@ -51,22 +51,22 @@ def register(sub) -> None:
 def cmd_stage1(args: argparse.Namespace) -> int:
     from sb3_synagent.cli.options import parse_env_kwargs
     from sb3_synagent.eval.imitation import format_table
-    from sb3_synagent.pipeline.stage1 import run_stage1
+    from sb3_synagent.pipeline.stage1 import execute_stage1, plan_stage1
 
     apply_torch_threads(args)
-    try:
-        out = run_stage1(
-            args.dataset,
-            args.config,
-            args.out,
-            args.seed,
-            parse_env_kwargs(args.env_kwargs),
-            steps=args.steps,
-            clips=args.clips,
-            overwrite=args.overwrite,
-        )
-    except KeyboardInterrupt as exc:
-        raise interrupted(exc, "stage1") from None
+    plan = plan_stage1(
+        args.dataset,
+        args.config,
+        args.out,
+        args.seed,
+        parse_env_kwargs(args.env_kwargs),
+        steps=args.steps,
+        clips=args.clips,
+        device=args.device,
+    )
+    out = run_stage_command(args, "stage1", plan, execute_stage1)
+    if out is None:
+        return 0
     import json
 
     tables = json.loads((out / "imitation.json").read_text())["tables"]

@@ -10,8 +10,8 @@ from sb3_synagent.cli.options import (
     add_teachers,
     add_torch_threads,
     apply_torch_threads,
-    interrupted,
     positive_int,
+    run_stage_command,
 )
 
 
@@ -53,23 +53,23 @@ def register(sub) -> None:
 
 
 def cmd_stage2(args: argparse.Namespace) -> int:
-    from sb3_synagent.pipeline.stage2 import run_stage2
+    from sb3_synagent.pipeline.stage2 import execute_stage2, plan_stage2
 
     apply_torch_threads(args)
-    try:
-        out = run_stage2(
-            args.teachers,
-            args.dataset,
-            args.config,
-            args.out,
-            args.seed,
-            steps=args.steps,
-            overwrite=args.overwrite,
-            pairs=args.pairs,
-            adapt_steps=args.adapt_steps,
-        )
-    except KeyboardInterrupt as exc:
-        raise interrupted(exc, "stage2") from None
+    plan = plan_stage2(
+        args.teachers,
+        args.dataset,
+        args.config,
+        args.out,
+        args.seed,
+        steps=args.steps,
+        pairs=args.pairs,
+        adapt_steps=args.adapt_steps,
+        device=args.device,
+    )
+    out = run_stage_command(args, "stage2", plan, execute_stage2)
+    if out is None:
+        return 0
     print((out / "distillation.md").read_text(), end="")
     if (out / "adaptation.md").exists() and args.pairs is not None:
         print((out / "adaptation.md").read_text(), end="")

@@ -11,8 +11,8 @@ from sb3_synagent.cli.options import (
     add_teachers,
     add_torch_threads,
     apply_torch_threads,
-    interrupted,
     positive_int,
+    run_stage_command,
 )
 
 
@@ -45,21 +45,21 @@ def register(sub) -> None:
 
 
 def cmd_stage3(args: argparse.Namespace) -> int:
-    from sb3_synagent.pipeline.stage3 import run_stage3
+    from sb3_synagent.pipeline.stage3 import execute_stage3, plan_stage3
 
     apply_torch_threads(args)
-    try:
-        out = run_stage3(
-            args.teachers,
-            args.dataset,
-            args.config,
-            args.out,
-            args.seed,
-            steps=args.steps,
-            overwrite=args.overwrite,
-        )
-    except KeyboardInterrupt as exc:
-        raise interrupted(exc, "stage3") from None
+    plan = plan_stage3(
+        args.teachers,
+        args.dataset,
+        args.config,
+        args.out,
+        args.seed,
+        steps=args.steps,
+        device=args.device,
+    )
+    out = run_stage_command(args, "stage3", plan, execute_stage3)
+    if out is None:
+        return 0
     print((out / "control.md").read_text(), end="")
     print(f"Stage III results in {out} (control.*, stage3.json, a folder per run)")
     return 0

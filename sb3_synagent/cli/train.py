@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_device,
     add_env_kwargs,
     add_torch_threads,
     apply_torch_threads,
@@ -65,6 +66,7 @@ def register(sub) -> None:
         help="continue the run in RUN_DIR from its last checkpoint",
     )
     add_torch_threads(p)
+    add_device(p)
     o = p.add_argument_group("hyperparameter search (Optuna)")
     o.add_argument(
         "-optimize",
@@ -120,6 +122,7 @@ def cmd_train(args: argparse.Namespace) -> int:
             args.seed,
             parse_env_kwargs(args.env_kwargs),
             args.n_evaluations,
+            device=args.device,
         )
         done = [t for t in study.trials if t.state == t.state.COMPLETE]
         print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")
@@ -138,6 +141,7 @@ def cmd_train(args: argparse.Namespace) -> int:
         args.save_freq,
         progress=args.progress,
         env_overrides=parse_env_kwargs(args.env_kwargs),
+        device=args.device,
     )
     print(f"run folder: {run}")
     return 0

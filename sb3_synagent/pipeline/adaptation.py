@@ -82,6 +82,7 @@ def adapt_group(
     steps: int | None,
     centralised: bool = False,
     refit_steps: int = 0,
+    device: str = "cpu",
 ) -> dict[str, Path]:
     """The group's adaptation runs, one per init (trained, resumed or kept), and the
     centralised one; ``refit_steps`` > 0 re-fits a started run's observation statistics to
@@ -89,6 +90,7 @@ def adapt_group(
     common: dict[str, Any] = dict(
         conf=conf,
         seed=seed,
+        device=device,
         env_overrides={"dataset": str(pairs), "clips": names},
         eval_freq=eval_freq,
         progress=progress,

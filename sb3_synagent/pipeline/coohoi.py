@@ -88,6 +88,7 @@ def train_coohoi(
     overrides: dict[str, Any],
     seed: int,
     progress: bool,
+    device: str = "cpu",
 ) -> Path:
     """Train (or resume, or keep) the runs of :func:`coohoi_entries` under ``out``, each from
     its resolved entry written to ``out/configs/<run>.yml``; returns the two-agent run."""
@@ -105,5 +106,6 @@ def train_coohoi(
             env_overrides=overrides,
             progress=progress,
             init=start_from_solo(solo) if name == "coohoi" and solo is not None else None,
+            device=device,
         )
     return trained["coohoi"]

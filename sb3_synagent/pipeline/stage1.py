@@ -40,6 +40,7 @@ from sb3_synagent.envs import make_scene
 from sb3_synagent.eval.actors import ReferencePD
 from sb3_synagent.eval.imitation import eval_kwargs, evaluate, imitation_table, write_tables
 from sb3_synagent.motion.dataset import Dataset
+from sb3_synagent.pipeline.plan import StagePlan, run_plan
 from sb3_synagent.pipeline.runs import dataset_fingerprint, subset_groups, train_or_resume
 from sb3_synagent.pipeline.starts import (
     continue_from,
@@ -174,6 +175,7 @@ def train_to_filter(
     settings: Stage1Settings,
     seed: int,
     progress: bool,
+    device: str = "cpu",
 ) -> list[str]:
     """The train-to-filter driver: continue the solo run in ``solo_filter/`` with the
     :class:`~sb3_synagent.callbacks.filtering.TrainToFilter` callback and write its report
@@ -205,6 +207,7 @@ def train_to_filter(
         init=continue_from(solo_dir),
         callbacks=[callback],
         progress=progress,
+        device=device,
     )
     kept = callback.pool
     atomic_write_json(
@@ -283,6 +286,55 @@ def stage1_settings(
     }
 
 
+@dataclass(kw_only=True)
+class Stage1Plan(StagePlan):
+    """Stage I resolved: the settings, the clip groups and the scene options."""
+
+    conf: Path
+    dataset: Path
+    settings: Stage1Settings
+    groups: dict[str, list[str]]
+    env_overrides: dict[str, Any]
+    steps: tuple[int, int] | None
+
+
+def plan_stage1(
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    env_overrides: dict[str, Any] | None = None,
+    steps: tuple[int, int] | None = None,
+    clips: list[str] | None = None,
+    device: str = "cpu",
+) -> Stage1Plan:
+    """Every input read and checked (nothing written)."""
+    conf, out = Path(conf), Path(out)
+    dataset = Path(dataset).expanduser().resolve()
+    env_overrides = dict(env_overrides or {})
+    settings = Stage1Settings.from_file(conf)
+    if clips:
+        settings = replace(settings, clips=tuple(clips))
+    groups = clip_groups(dataset, settings)
+    record = stage1_settings(dataset, conf, seed, env_overrides, steps, settings)
+    owned = [*groups, "stage1.json", "curves.png", "imitation.csv", "imitation.json"]
+    return Stage1Plan(
+        kind="stage1",
+        out=out,
+        record=record,
+        owned=[*owned, "imitation.md"],
+        seed=seed,
+        device=device,
+        resolved={"groups": {g: len(n) for g, n in groups.items()}},
+        conf=conf,
+        dataset=dataset,
+        settings=settings,
+        groups=groups,
+        env_overrides=env_overrides,
+        steps=steps,
+    )
+
+
 def run_stage1(
     dataset: str | Path,
     conf: str | Path,
@@ -293,39 +345,30 @@ def run_stage1(
     steps: tuple[int, int] | None = None,
     clips: list[str] | None = None,
     overwrite: bool = False,
+    device: str = "cpu",
 ) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
     ``curves.png``, a folder per group).
 
-    A rerun into the same folder with the same settings continues it (finished runs kept, a
-    started one resumed); with other settings it is refused, showing the difference
+    Everything is checked first (:func:`plan_stage1`). A rerun into the same folder with the
+    same settings continues it (finished runs kept, a started one resumed); with other
+    settings it is refused, showing the difference
     (:func:`~sb3_synagent.common.folders.claim_folder`), unless ``overwrite``.
 
     :param steps: (solo, duo) environment steps instead of the file's ``n_timesteps``
     :param clips: train only these clips (instead of the file's ``stage1.clips``)
     """
-    from sb3_synagent.common.folders import claim_folder
+    plan = plan_stage1(dataset, conf, out, seed, env_overrides, steps, clips, device)
+    return run_plan(plan, execute_stage1, overwrite, progress)
+
+
+def execute_stage1(plan: Stage1Plan, progress: bool = True) -> Path:
+    """Every group's runs and tables, as planned, into the claimed folder."""
     from sb3_synagent.pipeline.plots import last_timesteps, plot_curves
 
-    conf, out = Path(conf), Path(out)
-    dataset = Path(dataset).expanduser().resolve()
-    env_overrides = dict(env_overrides or {})
-    settings = Stage1Settings.from_file(conf)
-    if clips:
-        settings = replace(settings, clips=tuple(clips))
-    groups = clip_groups(dataset, settings)
-    record = stage1_settings(dataset, conf, seed, env_overrides, steps, settings)
-    owned = [
-        *groups,
-        "stage1.json",
-        "curves.png",
-        "imitation.csv",
-        "imitation.json",
-        "imitation.md",
-    ]
-    claim_folder(
-        out, "stage1", record, owned, overwrite, hint=" (the same 'synagent stage1' command)"
-    )
+    out, seed, conf, dataset = plan.out, plan.seed, plan.conf, plan.dataset
+    settings, groups, steps = plan.settings, plan.groups, plan.steps
+    env_overrides = plan.env_overrides
     summary = {
         "dataset": str(dataset),
         "conf": str(conf),
@@ -341,7 +384,12 @@ def run_stage1(
         gdir = out / group
         env = {**(env_overrides or {}), "dataset": str(dataset), "clips": names}
         common = dict(
-            conf=conf, seed=seed, env_overrides=env, eval_freq=settings.eval_freq, progress=progress
+            conf=conf,
+            seed=seed,
+            env_overrides=env,
+            eval_freq=settings.eval_freq,
+            progress=progress,
+            device=plan.device,
         )
         solo = train_or_resume(
             gdir / "solo",
@@ -354,7 +402,7 @@ def run_stage1(
         )
         kept = names
         if settings.filter_rounds > 0:
-            kept = train_to_filter(solo, conf, names, env, settings, seed, progress)
+            kept = train_to_filter(solo, conf, names, env, settings, seed, progress, plan.device)
             solo = gdir / "solo_filter"
             env = {**env, "clips": kept}
             common["env_overrides"] = env

@@ -45,6 +45,7 @@ from sb3_synagent.pipeline.adaptation import (
     last_evaluations,
     pair_groups,
 )
+from sb3_synagent.pipeline.plan import StagePlan, run_plan
 from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
 from sb3_synagent.training.runs import RunInfo, actor_from_run
 from sb3_synagent.training.teachers import TeacherRun, teacher_bank, teacher_runs
@@ -184,27 +185,37 @@ def _evaluate(base: Path, teachers: list[TeacherRun]) -> dict[str, dict[str, lis
     return out
 
 
-def run_stage2(
+@dataclass(kw_only=True)
+class Stage2Plan(StagePlan):
+    """Stage II resolved: the settings, the teachers (their bank built, so every weight file
+    was read), the distillation's entry and scene options and, with pairs, the pair dataset
+    and its groups."""
+
+    conf: Path
+    dataset: Path
+    settings: Stage2Settings
+    runs: list[TeacherRun]
+    bank: Any
+    clips: list[str]
+    steps: int | None
+    pairs: Path | None
+    pair_groups: dict[str, list[str]]
+    adapt_steps: int | None
+
+
+def plan_stage2(
     teachers: list[str | Path],
     dataset: str | Path,
     conf: str | Path,
     out: str | Path,
     seed: int = 0,
-    progress: bool = True,
     steps: int | None = None,
-    overwrite: bool = False,
     pairs: str | Path | None = None,
     adapt_steps: int | None = None,
-) -> Path:
-    """Distil the ``teachers`` (Stage I folders or run folders) into ``out/base`` on the
-    one-person ``dataset`` they were trained on, then, given a two-person dataset ``pairs``,
-    adapt it; returns ``out`` (``stage2.json``, ``distillation.{json,md}``, ``bc.png``, and
-    with ``pairs`` ``adaptation.{csv,json,md}``, ``adaptation_curves.png``).
-
-    :param steps: agent steps of the distillation (default: the file's ``n_timesteps``)
-    :param adapt_steps: agent steps of each adaptation run (default: the file's)"""
+    device: str = "cpu",
+) -> Stage2Plan:
+    """Every input of both parts read and checked (nothing written)."""
     from sb3_synagent.algos import DAggerPPO
-    from sb3_synagent.common.folders import claim_folder
 
     conf, out = Path(conf), Path(out)
     dataset = Path(dataset).expanduser().resolve()
@@ -223,10 +234,12 @@ def run_stage2(
         "steps": steps,
         "teachers": teacher_records(runs),
     }
+    groups: dict[str, list[str]] = {}
     if pairs is not None:
         from sb3_synagent.algos import MAPPO
 
         pairs = Path(pairs).expanduser().resolve()
+        groups = pair_groups(pairs, settings.pair_per_subset)  # two-person clips, now
         pair_entry = load_entry(conf, PAIR, MAPPO)
         scene_config(PAIR, **{**pair_entry.env_kwargs, "dataset": str(pairs)})
         record["pairs"] = {
@@ -241,6 +254,18 @@ def run_stage2(
             central = load_entry(conf, CENTRAL, PPO)
             scene_config(CENTRAL, **{**central.env_kwargs, "dataset": str(pairs)})
             record["pairs"]["central_entry"] = central.raw
+    scene = make_scene(DUO, **env_kwargs)
+    try:
+        bank = teacher_bank(
+            runs,
+            slot_space(scene),
+            scene.action_space(scene.possible_agents[0]),
+            config.n_agents,
+            ActionConvention.of(config),
+            device,
+        )
+    finally:
+        scene.close()
     owned = [
         "base",
         "adapt",
@@ -253,86 +278,114 @@ def run_stage2(
         "adaptation.md",
         "adaptation_curves.png",
     ]
-    claim_folder(
-        out,
-        "stage2",
-        record,
-        owned,
-        overwrite,
-        hint=" (the same 'synagent stage2' command)",
+    return Stage2Plan(
+        kind="stage2",
+        out=out,
+        record=record,
+        owned=owned,
+        seed=seed,
+        device=device,
         # a folder made before a setting existed continues at that setting's default
         defaults={f"stage2.{k}": v for k, v in asdict(Stage2Settings()).items()},
+        resolved={
+            "teachers": {t.name: len(t.clips) for t in runs},
+            "distillation clips": len(clips),
+            "pair groups": {g: len(n) for g, n in groups.items()},
+        },
+        conf=conf,
+        dataset=dataset,
+        settings=settings,
+        runs=runs,
+        bank=bank,
+        clips=clips,
+        steps=steps,
+        pairs=pairs,
+        pair_groups=groups,
+        adapt_steps=adapt_steps,
     )
-    scene = make_scene(DUO, **env_kwargs)
-    bank = teacher_bank(
-        runs,
-        slot_space(scene),
-        scene.action_space(scene.possible_agents[0]),
-        config.n_agents,
-        ActionConvention.of(config),
-    )
-    scene.close()
+
+
+def run_stage2(
+    teachers: list[str | Path],
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    progress: bool = True,
+    steps: int | None = None,
+    overwrite: bool = False,
+    pairs: str | Path | None = None,
+    adapt_steps: int | None = None,
+    device: str = "cpu",
+) -> Path:
+    """Distil the ``teachers`` (Stage I folders, run folders or shipped imitation models)
+    into ``out/base`` on the one-person ``dataset`` they were trained on, then, given a
+    two-person dataset ``pairs``, adapt it; returns ``out`` (``stage2.json``,
+    ``distillation.{json,md}``, ``bc.png``, and with ``pairs`` ``adaptation.{csv,json,md}``,
+    ``adaptation_curves.png``). Everything is checked first (:func:`plan_stage2`).
+
+    :param steps: agent steps of the distillation (default: the file's ``n_timesteps``)
+    :param adapt_steps: agent steps of each adaptation run (default: the file's)"""
+    plan = plan_stage2(teachers, dataset, conf, out, seed, steps, pairs, adapt_steps, device)
+    return run_plan(plan, execute_stage2, overwrite, progress)
+
+
+def execute_stage2(plan: Stage2Plan, progress: bool = True) -> Path:
+    """Distil, evaluate and (with pairs) adapt, as planned, into the claimed folder."""
+    out, seed = plan.out, plan.seed
     base = train_or_resume(
         out / "base",
         algo="dagger",
         env_id=DUO,
-        conf=conf,
+        conf=plan.conf,
         seed=seed,
-        env_overrides={"dataset": str(dataset), "clips": clips},
-        eval_freq=settings.eval_freq,
+        env_overrides={"dataset": str(plan.dataset), "clips": plan.clips},
+        eval_freq=plan.settings.eval_freq,
         progress=progress,
-        n_timesteps=steps,
-        model_kwargs={"teachers": bank},
+        n_timesteps=plan.steps,
+        model_kwargs={"teachers": plan.bank},
         callbacks=[DAggerSchedule()],
+        device=plan.device,
     )
-    rows = distillation_rows(_evaluate(base, runs))
+    rows = distillation_rows(_evaluate(base, plan.runs))
     atomic_write_json(out / "distillation.json", {"rows": rows})
     atomic_write_text(out / "distillation.md", distillation_markdown(rows))
     plot_bc(base, out / "bc.png")
-    summary = {**record, "base": str(base), "distillation": rows, **provenance(seed=seed)}
-    if pairs is not None:
-        summary["adaptation"] = _adapt(
-            out, base, runs, conf, pairs, seed, settings, progress, adapt_steps
-        )
+    summary = {**plan.record, "base": str(base), "distillation": rows, **provenance(seed=seed)}
+    if plan.pairs is not None:
+        summary["adaptation"] = _adapt(plan, base, progress)
     atomic_write_json(out / "stage2.json", summary)
     return out
 
 
-def _adapt(
-    out: Path,
-    base: Path,
-    teachers: list[TeacherRun],
-    conf: Path,
-    pairs: Path,
-    seed: int,
-    settings: Stage2Settings,
-    progress: bool,
-    steps: int | None,
-) -> dict[str, Any]:
+def _adapt(plan: Stage2Plan, base: Path, progress: bool) -> dict[str, Any]:
     """Part 2 for every pair group: the runs, the table over all groups, the curves."""
     from sb3_synagent.eval.imitation import write_tables
     from sb3_synagent.pipeline.plots import plot_curves
 
-    teacher = teachers[0]
+    settings, out = plan.settings, plan.out
+    assert plan.pairs is not None
+    teacher = plan.runs[0]
     solo = teacher.solo or teacher.run
     episodes: dict[str, list] = {}
     groups: dict[str, Any] = {}
     curves: dict[str, Path] = {}
-    for group, names in pair_groups(pairs, settings.pair_per_subset).items():
+    for group, names in plan.pair_groups.items():
         runs = adapt_group(
             out / "adapt" / group,
             names,
             settings.inits,
             base,
             teacher,
-            conf,
-            pairs,
-            seed,
+            plan.conf,
+            plan.pairs,
+            plan.seed,
             settings.eval_freq,
             progress,
-            steps,
+            plan.adapt_steps,
             settings.centralised,
             settings.refit_steps,
+            plan.device,
         )
         for method, eps in evaluate_group(runs, base, solo, names).items():
             episodes.setdefault(method, []).extend(eps)

@@ -48,6 +48,7 @@ from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
 from sb3_synagent.pipeline import coohoi
+from sb3_synagent.pipeline.plan import StagePlan, run_plan
 from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
 from sb3_synagent.policies import CVAEPolicy
 from sb3_synagent.training.runs import RunInfo
@@ -214,23 +215,37 @@ def teacher_slot_space(slot: spaces.Dict, n_agents: int) -> spaces.Dict:
     )
 
 
-def run_stage3(
+@dataclass(kw_only=True)
+class Stage3Plan(StagePlan):
+    """Stage III resolved: the settings (paths, pace and threshold read), the teachers and
+    their bank, the student's scene options and every run's algorithm and entry."""
+
+    conf: Path
+    dataset: Path
+    settings: Stage3Settings
+    runs: list[Any]
+    bank: Any
+    env_kwargs: dict[str, Any]
+    clips: list[str]
+    steps: int | None
+    variants: dict[str, tuple[str, dict[str, Any]]]
+    names: list[str]
+    baseline_runs: dict[str, Any]
+
+
+def plan_stage3(
     teachers: list[str | Path],
     dataset: str | Path,
     conf: str | Path,
     out: str | Path,
     seed: int = 0,
-    progress: bool = True,
     steps: int | None = None,
-    overwrite: bool = False,
-) -> Path:
-    """Train the student and its ablations from the ``teachers`` (Stage I folders or run
-    folders, Stage II runs included) on ``dataset`` (holding every teacher's clips), then the
-    control table; returns ``out`` (``stage3.json``, ``control.{csv,json,md}``)."""
+    device: str = "cpu",
+) -> Stage3Plan:
+    """Every input of the student, its ablations, the baseline and the control table read and
+    checked (nothing written)."""
     from sb3_synagent.algos import DAggerPPO
-    from sb3_synagent.callbacks.dagger import DAggerSchedule
-    from sb3_synagent.callbacks.reward_switch import RewardSwitch
-    from sb3_synagent.common.folders import claim_folder
+    from sb3_synagent.training.run import ALGOS
     from sb3_synagent.training.zoo import check_entry
 
     conf, out = Path(conf), Path(out)
@@ -245,6 +260,9 @@ def run_stage3(
     _check_groups(config, str(conf))
     variants = variant_entries(raw)
     names = ["student", *settings.ablations]
+    for name in names:  # every run's entry checked now, not when its turn comes
+        algo, variant = variants[name]
+        check_entry(variant, TRAJ, ALGOS[algo], f"{conf} ({name} run)")
     record: dict[str, Any] = {
         "dataset": str(dataset),
         "dataset_content": dataset_fingerprint(dataset),
@@ -263,31 +281,86 @@ def run_stage3(
     baseline_runs = coohoi.coohoi_entries(
         raw, dagger_keys(), int(budget or 0), settings.coohoi_solo_share
     )
+    for name, (algo, env_id, variant) in baseline_runs.items():
+        check_entry(variant, env_id, ALGOS[algo], f"{conf} ({name} run)")
+    scene = make_scene(TRAJ, **env_kwargs)
+    try:
+        bank = teacher_bank(
+            runs,
+            teacher_slot_space(slot_space(scene), config.n_agents),
+            scene.action_space(scene.possible_agents[0]),
+            config.n_agents,
+            ActionConvention.of(config),
+            device,
+        )
+    finally:
+        scene.close()
     owned = [*names, *baseline_runs, "configs", "stage3.json"]
     owned += ["control.csv", "control.json", "control.md", "control.png"]
-    claim_folder(
-        out, "stage3", record, owned, overwrite, hint=" (the same 'synagent stage3' command)"
+    return Stage3Plan(
+        kind="stage3",
+        out=out,
+        record=record,
+        owned=owned,
+        seed=seed,
+        device=device,
+        resolved={
+            "teachers": {t.name: len(t.clips) for t in runs},
+            "student clips": clips,
+            "runs": {n: variants[n][0] for n in names},
+            "baselines": list(baseline_runs),
+            "control paths": dict(settings.paths),
+        },
+        conf=conf,
+        dataset=dataset,
+        settings=settings,
+        runs=runs,
+        bank=bank,
+        env_kwargs=env_kwargs,
+        clips=clips,
+        steps=steps,
+        variants=variants,
+        names=names,
+        baseline_runs=baseline_runs,
     )
-    scene = make_scene(TRAJ, **env_kwargs)
-    bank = teacher_bank(
-        runs,
-        teacher_slot_space(slot_space(scene), config.n_agents),
-        scene.action_space(scene.possible_agents[0]),
-        config.n_agents,
-        ActionConvention.of(config),
-    )
-    scene.close()
+
+
+def run_stage3(
+    teachers: list[str | Path],
+    dataset: str | Path,
+    conf: str | Path,
+    out: str | Path,
+    seed: int = 0,
+    progress: bool = True,
+    steps: int | None = None,
+    overwrite: bool = False,
+    device: str = "cpu",
+) -> Path:
+    """Train the student and its ablations from the ``teachers`` (Stage I folders or run
+    folders, Stage II runs included) on ``dataset`` (holding every teacher's clips), then the
+    control table; returns ``out`` (``stage3.json``, ``control.{csv,json,md}``). Everything
+    is checked first (:func:`plan_stage3`)."""
+    plan = plan_stage3(teachers, dataset, conf, out, seed, steps, device)
+    return run_plan(plan, execute_stage3, overwrite, progress)
+
+
+def execute_stage3(plan: Stage3Plan, progress: bool = True) -> Path:
+    """The runs, the baseline and the control table, as planned, into the claimed folder."""
+    from sb3_synagent.callbacks.dagger import DAggerSchedule
+    from sb3_synagent.callbacks.reward_switch import RewardSwitch
+
+    out, seed, settings = plan.out, plan.seed, plan.settings
     trained: dict[str, Path] = {}
-    overrides = {"dataset": str(dataset), "clips": clips}
-    for name in names:
-        algo, variant = variants[name]
+    overrides = {"dataset": str(plan.dataset), "clips": plan.clips}
+    for name in plan.names:
+        algo, variant = plan.variants[name]
         path = out / "configs" / f"{name}.yml"
         atomic_write_text(path, yaml.safe_dump({TRAJ: variant}, sort_keys=False))
         callbacks: list[Any] = []
         model_kwargs: dict[str, Any] = {}
         if algo == "dagger":
             callbacks.append(DAggerSchedule())
-            model_kwargs["teachers"] = bank
+            model_kwargs["teachers"] = plan.bank
         if name != "no_switch" and algo == "dagger":
             callbacks.append(RewardSwitch(settings.switch_round))
         trained[name] = train_or_resume(
@@ -298,16 +371,19 @@ def run_stage3(
             seed=seed,
             env_overrides=overrides,
             progress=progress,
-            n_timesteps=steps,
+            n_timesteps=plan.steps,
             model_kwargs=model_kwargs,
             callbacks=callbacks,
+            device=plan.device,
         )
     goal_runs = {}
     if "coohoi" in settings.baselines:
-        goal_runs["coohoi"] = coohoi.train_coohoi(out, baseline_runs, overrides, seed, progress)
-    rows = control_tables(trained, env_kwargs, settings, out / "control", seed, goal_runs)
+        goal_runs["coohoi"] = coohoi.train_coohoi(
+            out, plan.baseline_runs, overrides, seed, progress, plan.device
+        )
+    rows = control_tables(trained, plan.env_kwargs, settings, out / "control", seed, goal_runs)
     summary = {
-        **record,
+        **plan.record,
         "runs": {k: str(v) for k, v in {**trained, **goal_runs}.items()},
         "control": rows,
         **provenance(seed=seed),

@@ -58,6 +58,8 @@ class FrozenPolicy:
     :param id_columns: a Box (one-agent) policy reading self-play slots: the slot's one-hot
         id columns after its own observation, left out (a slot is ``own + id_columns`` wide);
         any other width is refused
+    :param device: the torch device it acts on (its weights are moved there; answers come
+        back as numpy arrays)
     """
 
     def __init__(
@@ -67,8 +69,10 @@ class FrozenPolicy:
         name: str = "",
         convention: ActionConvention | None = None,
         id_columns: int = 0,
+        device: str | th.device = "cpu",
     ):
-        self.policy = policy.eval()
+        self.device = th.device(device)
+        self.policy = policy.to(self.device).eval()
         self.id_columns = int(id_columns)
         for p in self.policy.parameters():
             p.requires_grad_(False)
@@ -92,12 +96,13 @@ class FrozenPolicy:
             )
         if self.dict_obs:
             x = own if self.normalizer is None else self.normalizer(own)
-            out = {"obs": th.as_tensor(x)}  # an actor reads "obs" only
+            out = {"obs": th.as_tensor(x, device=self.device)}  # an actor reads "obs" only
             if state is not None:
-                out["state"] = th.as_tensor(np.asarray(state, np.float32))
+                out["state"] = th.as_tensor(np.asarray(state, np.float32), device=self.device)
             return out
         own = own[:, : self.obs_dim]  # a solo policy: the own observation without the id
-        return th.as_tensor(own if self.normalizer is None else self.normalizer(own))
+        x = own if self.normalizer is None else self.normalizer(own)
+        return th.as_tensor(x, device=self.device)
 
     def mean_actions(self, obs: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
         """``(B, A)`` deterministic actions (the Gaussian's mean, unclipped: the label a

@@ -62,11 +62,13 @@ def optimize(
     seed: int = 0,
     env_overrides: dict | None = None,
     n_evaluations: int = 4,
+    device: str = "cpu",
 ) -> optuna.Study:
     """Run ``n_trials`` trials (added to the study if it exists) and return the study.
 
     :param n_evaluations: evaluations per trial (every ``n_timesteps // n_evaluations`` steps),
-        the points where the pruner may stop it"""
+        the points where the pruner may stop it
+    :param device: the torch device of every trial's policy"""
     if n_evaluations < 1 or n_timesteps // n_evaluations < 1:
         raise ValueError(
             f"n_evaluations must be between 1 and the trial's {n_timesteps} "
@@ -101,7 +103,7 @@ def optimize(
         )
         evaluation = TrialEval(trial, env_id, env_kwargs, n_timesteps // n_evaluations)
         try:
-            model = cls(entry.policy, env, seed=seed + trial.number, device="cpu", **hp)
+            model = cls(entry.policy, env, seed=seed + trial.number, device=device, **hp)
             model.set_logger(Logger(None, []))  # no files; Optuna's storage keeps the results
             model.learn(n_timesteps, callback=evaluation)
             return evaluation.last

@@ -208,6 +208,7 @@ def train(
     init: Callable[[Any], None] | None = None,
     callbacks: Sequence[BaseCallback] = (),
     model_kwargs: dict[str, Any] | None = None,
+    device: str = "cpu",
 ) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
@@ -218,6 +219,8 @@ def train(
     :param init: called with the new model before training (e.g. to load weights)
     :param model_kwargs: constructor arguments that are objects, not file values (DAgger-PPO's
         ``teachers``)
+    :param device: the torch device of the policy and its updates (resolved:
+        :func:`~sb3_synagent.training.devices.resolve_device`; a resumed run may move)
     """
     if algo not in ALGOS:
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
@@ -241,7 +244,7 @@ def train(
     physics = scene_config(env_id, **env_kwargs).physics()  # every option checked first
     env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize, entry.gamma)
     model = cls(
-        entry.policy, env, seed=seed, device="cpu", **entry.model_kwargs(), **(model_kwargs or {})
+        entry.policy, env, seed=seed, device=device, **entry.model_kwargs(), **(model_kwargs or {})
     )
     if resume_run is not None:
         run_dir = Path(resume_run)

@@ -103,6 +103,7 @@ def frozen_from_run(
     action_space: spaces.Box,
     n_agents: int,
     student: ActionConvention | None = None,
+    device: str = "cpu",
 ) -> FrozenPolicy:
     """The run's policy frozen, for students acting on self-play slots of ``slot_space``: a
     self-play run reads the slot's Dict, a one-agent run the slot's own observation (without
@@ -127,7 +128,7 @@ def frozen_from_run(
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     convention = None if student in (None, own_convention) else own_convention
-    return FrozenPolicy(policy, normalizer, info.root.name, convention, ids)  # type: ignore[arg-type]
+    return FrozenPolicy(policy, normalizer, info.root.name, convention, ids, device)  # type: ignore[arg-type]
 
 
 def teacher_bank(
@@ -136,11 +137,15 @@ def teacher_bank(
     action_space: spaces.Box,
     n_agents: int,
     student: ActionConvention,
+    device: str = "cpu",
 ) -> TeacherBank:
     """The bank of these teachers for students on ``slot_space`` acting by ``student``'s
     convention (a teacher of another action mode or scale is converted at each step: its PD
     targets handed over as the student's actions)."""
     return TeacherBank(
-        {t.name: frozen_from_run(t.run, slot_space, action_space, n_agents, student) for t in runs},
+        {
+            t.name: frozen_from_run(t.run, slot_space, action_space, n_agents, student, device)
+            for t in runs
+        },
         {t.name: list(t.clips) for t in runs},
     )

@@ -99,6 +99,8 @@ def algorithm_types(algo: type) -> dict[str, Any]:
 
 
 def _schedule(value: Any, where: str):
+    if callable(value):
+        return value
     if isinstance(value, str) and value.startswith("lin_"):
         try:
             start = float(value[4:])
@@ -247,9 +249,10 @@ def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEn
         if name in RUN_KEYS:
             continue
         if name in BOUNDS and value is not None:  # the number, or a schedule's start
-            start = value[4:] if isinstance(value, str) and value.startswith("lin_") else value
+            value = _schedule(value, f"{source}: field '{key}.{name}'")  # "lin_x": x a number
+            start = value(1.0) if callable(value) else value
             if not isinstance(start, bool):
-                _check_bound(name, start, value, source, f"{key}.{name}")
+                _check_bound(name, start, raw[name], source, f"{key}.{name}")
         value = _schedule(value, f"{source}: field '{key}.{name}'")
         entry.algo_kwargs[name] = check_value(types[name], value, source, f"{key}.{name}")
     entry.gamma = float(entry.algo_kwargs.get("gamma", _default(algo, "gamma", 0.99)))

@@ -72,3 +72,54 @@ def test_evaluating_a_shipped_model_never_writes_into_the_package(tmp_path):
     assert out == Path("eval") / "stage3-tiny" / "control" and not out.is_absolute()
     assert not out.resolve().is_relative_to(ROOT.resolve())
     assert default_out(tmp_path / "run", "imitation") == tmp_path / "run" / "eval" / "imitation"
+
+
+def test_device_auto_is_the_cpu_here_and_cuda_without_a_gpu_is_a_clear_error(capsys):
+    import torch
+
+    from sb3_synagent.training.devices import resolve_device
+
+    if torch.cuda.is_available():
+        pytest.skip("a CUDA GPU is visible: the refusal is for machines without one")
+    assert resolve_device("auto") == "cpu" and resolve_device("CPU") == "cpu"
+    with pytest.raises(ValueError, match="torch sees no CUDA GPU on this machine"):
+        resolve_device("cuda")
+    with pytest.raises(ValueError, match="not one of auto, cpu, cuda or cuda:N"):
+        resolve_device("gpu0")
+    for command in (["train", "--algo", "mappo", "--env", "x", "-conf", "c"], ["stage1"]):
+        err = _refused([*command, "--device", "cuda:1"], capsys)
+        assert "argument --device: device 'cuda:1': torch sees no CUDA GPU" in err
+
+
+def test_policies_and_teachers_follow_the_device_given(agent_dataset, tmp_path):
+    """``train(..., device=...)`` builds the model there (no CPU hard-coded)."""
+    import json
+
+    import yaml
+
+    from sb3_synagent.algos import MAPPO
+    from sb3_synagent.training.run import train
+
+    conf = tmp_path / "c.yml"
+    entry = {"n_timesteps": 32, "n_steps": 16, "batch_size": 16, "n_epochs": 1, "n_envs": 1}
+    entry |= {"policy": "CentralValuePolicy", "policy_kwargs": {"net_arch": [8]}}
+    entry["env_kwargs"] = {"hands": "none", "max_episode_steps": 10}
+    conf.write_text(yaml.safe_dump({"SynAgent/DuoImitation-v0": entry}))
+    seen = []
+
+    class Spy(MAPPO):
+        def _setup_model(self):
+            super()._setup_model()
+            seen.append(str(self.device))
+
+    import sb3_synagent.training.run as run_module
+
+    original = run_module.ALGOS["mappo"]
+    run_module.ALGOS["mappo"] = Spy
+    try:
+        env = {"dataset": str(agent_dataset.root)}
+        run = train("mappo", "SynAgent/DuoImitation-v0", conf, env_overrides=env,
+                    run_dir=tmp_path / "r", progress=False, device="cpu")  # fmt: skip
+    finally:
+        run_module.ALGOS["mappo"] = original
+    assert seen == ["cpu"] and json.loads((run / "config.json").read_text())["algo"] == "mappo"

@@ -353,3 +353,37 @@ def test_a_bad_refit_steps_value_names_the_file_and_field(tmp_path, value):
     conf["stage2"]["refit_steps"] = 256
     path.write_text(yaml.safe_dump(conf))
     assert Stage2Settings.from_file(path).refit_steps == 256
+
+
+def test_every_input_of_both_parts_is_checked_before_the_folder_is_claimed(
+    agent_dataset, teachers, tmp_path, capsys
+):
+    """A pair dataset without two-person clips is found before distillation trains, and the
+    failed start leaves no folder, so the corrected command is not refused as 'made with
+    other settings' (items 7, 8 of the day-two issue)."""
+    from sb3_synagent.cli.main import main
+    from sb3_synagent.motion.merge import select_clips
+
+    runs, clips = teachers
+    solo_only = tmp_path / "solo_only"
+    select_clips(agent_dataset.root, clips, solo_only)
+    conf, out = _stage2_conf(tmp_path), tmp_path / "s2"
+    with pytest.raises(ValueError, match="no two-person clips to adapt the base model to"):
+        run_stage2(runs, agent_dataset.root, conf, out, progress=False, pairs=solo_only)
+    assert not out.exists()
+    # an entry value out of range in the adaptation's entry: also before anything
+    (tmp_path / "bad").mkdir()
+    bad = _stage2_conf(tmp_path / "bad")
+    data = yaml.safe_load(bad.read_text())
+    data[PAIR]["n_steps"] = 0
+    bad.write_text(yaml.safe_dump(data))
+    with pytest.raises(ValueError, match=r"PairImitation-v0.n_steps' = 0: expected int > 0"):
+        run_stage2(runs, agent_dataset.root, bad, out, progress=False, pairs=agent_dataset.root)
+    assert not out.exists()
+    # --dry-run prints the resolved plan and writes nothing
+    argv = ["stage2", "--teachers", *map(str, runs), "--dataset", str(agent_dataset.root)]
+    argv += ["--config", str(conf), "--out", str(out), "--pairs", str(agent_dataset.root)]
+    assert main([*argv, "--dry-run", "--device", "cpu"]) == 0
+    text = capsys.readouterr().out
+    assert "stage: stage2" in text and "pair groups:" in text and "device: cpu" in text
+    assert "dry run: nothing trained or written" in text and not out.exists()
