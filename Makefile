@@ -8,10 +8,11 @@ export MUJOCO_GL ?= egl
 .PHONY: venv install test test-fast demo bench check clean system-deps
 
 system-deps:
-	@# Headless rendering (software EGL); needs root, skipped quietly otherwise.
+	@# Headless rendering (software EGL) and the PostgreSQL server the sweep test starts;
+	@# needs root, skipped quietly otherwise.
 	@if command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = "0" ]; then \
-	  dpkg -s libegl1 libegl-mesa0 libgl1 >/dev/null 2>&1 || \
-	  (apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1 >/dev/null); \
+	  dpkg -s libegl1 libegl-mesa0 libgl1 postgresql >/dev/null 2>&1 || \
+	  (apt-get update -qq && apt-get install -y -qq libegl1 libegl-mesa0 libgl1 postgresql >/dev/null); \
 	fi
 
 $(BIN)/python:

@@ -8,6 +8,7 @@ import os
 from pathlib import Path
 
 from sb3_synagent.cli.options import (
+    add_device,
     add_env_kwargs,
     add_pace_options,
     positive_float,
@@ -53,6 +54,7 @@ def register(sub) -> None:
     )
     i.add_argument("--video", default=None, metavar="CLIP", help="render this clip to mp4")
     add_env_kwargs(i)
+    add_device(i)
     i.set_defaults(func=cmd_eval_imitation)
     c = esub.add_parser(
         "control",
@@ -83,6 +85,7 @@ def register(sub) -> None:
         "0.2, 0.3 and 0.5)",
     )
     c.add_argument("--zero", action="store_true", help="also the zero-action policy")
+    add_device(c)
     c.add_argument(
         "--out",
         type=Path,
@@ -135,9 +138,9 @@ def cmd_eval_imitation(args: argparse.Namespace) -> int:
         {**info.env_kwargs, **parse_env_kwargs(args.env_kwargs)}, args, args.model
     )
     env = make_scene(env_id, render_mode="rgb_array" if args.video else None, **kwargs)
-    actors = {"policy": actor_from_run(args.model, env)}
+    actors = {"policy": actor_from_run(args.model, env, device=args.device)}
     if args.intermimic is not None:
-        actors["InterMimic-style"] = actor_from_run(args.intermimic, env)
+        actors["InterMimic-style"] = actor_from_run(args.intermimic, env, device=args.device)
     if not args.no_pd:
         actors["reference PD"] = ReferencePD()
     episodes = {name: evaluate(env, a, progress=True) for name, a in actors.items()}
@@ -266,7 +269,7 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
         env = make_scene(info.env_id, **kwargs)
         if env.config.task not in ("trajectory", "goal"):
             raise ValueError(f"{run}: not a trajectory- or goal-task run ({info.env_id})")
-        actor = actor_from_run(run, env, str(model))
+        actor = actor_from_run(run, env, str(model), device=args.device)
         episodes[str(model)] = evaluate_control(
             env,
             actor,

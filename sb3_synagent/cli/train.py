@@ -10,6 +10,7 @@ from sb3_synagent.cli.options import (
     add_env_kwargs,
     add_torch_threads,
     apply_torch_threads,
+    nonnegative_int,
     positive_int,
 )
 
@@ -94,6 +95,21 @@ def register(sub) -> None:
         "shares one study between machines",
     )
     o.add_argument("--study-name", default=None)
+    o.add_argument(
+        "--max-total-trials",
+        type=positive_int,
+        default=None,
+        help="stop once the study has this many finished trials over all workers (each "
+        "worker runs at most --n-trials)",
+    )
+    o.add_argument(
+        "--heartbeat",
+        type=nonnegative_int,
+        default=60,
+        metavar="SECONDS",
+        help="seconds between a running trial's heartbeats: a trial whose worker died is "
+        "marked failed after twice that (0: no heartbeats)",
+    )
     p.set_defaults(func=cmd_train)
 
 
@@ -123,6 +139,8 @@ def cmd_train(args: argparse.Namespace) -> int:
             parse_env_kwargs(args.env_kwargs),
             args.n_evaluations,
             device=args.device,
+            heartbeat=args.heartbeat,
+            max_total_trials=args.max_total_trials,
         )
         done = [t for t in study.trials if t.state == t.state.COMPLETE]
         print(f"study '{study.study_name}': {len(study.trials)} trial(s), {len(done)} complete")

@@ -6,11 +6,20 @@ Each trial trains from the file's entry with sampled hyperparameters; an evaluat
 environment's own rewards, deterministic actions) to Optuna, whose pruner stops poor trials
 early. The trial's value is its last evaluation's return.
 The study lives in an embedded SQLite file in the log folder unless ``storage`` names another
-(any SQLAlchemy URL: several machines then share one study).
+(any SQLAlchemy URL: with a database server, e.g. PostgreSQL,
+``postgresql+psycopg://user@host/db`` with the ``postgres`` extra, several workers on several
+machines share one study). Every worker's trials send Optuna heartbeats (``heartbeat``
+seconds apart): a trial whose worker died (killed, its machine lost) stops beating and is
+marked failed by the next trial any worker starts once ``grace`` seconds have passed, so a
+study never waits on a dead trial. ``max_total_trials`` bounds the study's finished trials
+over all workers (rl-zoo's option of that name): each worker stops once the study has that
+many. Every trial records the ``host`` and ``pid`` that ran it.
 """
 
 from __future__ import annotations
 
+import os
+import socket
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -63,12 +72,18 @@ def optimize(
     env_overrides: dict | None = None,
     n_evaluations: int = 4,
     device: str = "cpu",
+    heartbeat: int = 60,
+    max_total_trials: int | None = None,
 ) -> optuna.Study:
     """Run ``n_trials`` trials (added to the study if it exists) and return the study.
 
     :param n_evaluations: evaluations per trial (every ``n_timesteps // n_evaluations`` steps),
         the points where the pruner may stop it
-    :param device: the torch device of every trial's policy"""
+    :param device: the torch device of every trial's policy
+    :param heartbeat: seconds between a running trial's heartbeats (0: none); a trial silent
+        for twice that is failed by the next trial started
+    :param max_total_trials: stop once the study holds this many finished (complete or
+        pruned) trials, counting every worker's (None: ``n_trials`` here, whatever others do)"""
     if n_evaluations < 1 or n_timesteps // n_evaluations < 1:
         raise ValueError(
             f"n_evaluations must be between 1 and the trial's {n_timesteps} "
@@ -85,10 +100,10 @@ def optimize(
     scene_config(env_id, **env_kwargs)  # every option checked before the study is made
     log_folder = Path(log_folder)
     log_folder.mkdir(parents=True, exist_ok=True)
-    storage = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
+    url = storage or f"sqlite:///{(log_folder / 'optuna.db').resolve()}"
     study = optuna.create_study(
         study_name=study_name or f"{algo}_{env_id.replace('/', '_')}",
-        storage=storage,
+        storage=study_storage(url, heartbeat),
         load_if_exists=True,
         direction="maximize",
         sampler=SAMPLERS[sampler](seed=seed),
@@ -96,6 +111,8 @@ def optimize(
     )
 
     def objective(trial: optuna.Trial) -> float:
+        trial.set_user_attr("host", socket.gethostname())
+        trial.set_user_attr("pid", os.getpid())
         hp = {**base, **sample_mappo(trial)}
         gamma = float(hp.get("gamma", entry.gamma))  # the trial's discount, its normaliser's too
         env = make_env(
@@ -111,5 +128,34 @@ def optimize(
             evaluation.close()
             env.close()
 
-    study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs)
+    callbacks = []
+    if max_total_trials is not None:
+        from optuna.study import MaxTrialsCallback
+        from optuna.trial import TrialState
+
+        finished = (TrialState.COMPLETE, TrialState.PRUNED)
+        callbacks.append(MaxTrialsCallback(max_total_trials, states=finished))
+    study.optimize(objective, n_trials=n_trials, n_jobs=n_jobs, callbacks=callbacks)
     return study
+
+
+def study_storage(url: str, heartbeat: int = 60) -> optuna.storages.BaseStorage:
+    """The RDB storage at ``url`` with heartbeats every ``heartbeat`` s (0: none) and a grace
+    of twice that; a server the URL names that does not answer is an error naming it."""
+    import sqlalchemy.exc
+
+    kwargs: dict[str, Any] = {}
+    if heartbeat > 0:
+        kwargs = {"heartbeat_interval": heartbeat, "grace_period": 2 * heartbeat}
+    try:
+        return optuna.storages.RDBStorage(url, **kwargs)
+    except ModuleNotFoundError as exc:
+        raise ValueError(
+            f"--storage {url}: its database driver is not installed ({exc.name}); for "
+            "PostgreSQL: pip install 'sb3-synagent[postgres]'"
+        ) from None
+    except sqlalchemy.exc.OperationalError as exc:
+        raise ValueError(
+            f"--storage {url}: the database does not answer "
+            f"({str(exc.orig).strip().splitlines()[0] if exc.orig else exc})"
+        ) from None

@@ -176,12 +176,13 @@ def build_policy(
     return policy
 
 
-def actor_from_run(run: str | Path, env, name: str | None = None):
+def actor_from_run(run: str | Path, env, name: str | None = None, device: str = "cpu"):
     """A :class:`~sb3_synagent.eval.actors.PolicyActor` of the run's policy for scene ``env``
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
     one-agent run (applied to each agent on its own when the scene has more), every agent's
     joined for a centralised run (``SynAgent/PairImitationCentral-v0``); a run of another
-    action mode or scale than the scene's has its actions converted to the scene's."""
+    action mode or scale than the scene's has its actions converted to the scene's; the
+    policy acts on ``device``."""
     from sb3_synagent.envs.joint import tiled
     from sb3_synagent.envs.registry import GYM_IDS, SCENES
     from sb3_synagent.eval.actors import PolicyActor
@@ -198,7 +199,7 @@ def actor_from_run(run: str | Path, env, name: str | None = None):
             obs_space, act = tiled(obs_space, n), tiled(act, n)
     else:
         obs_space, key = slot_space(env), "obs"
-    policy = build_policy(info, obs_space, act)
+    policy = build_policy(info, obs_space, act).to(device)
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     own = info.action_convention()
