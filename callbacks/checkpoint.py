@@ -10,14 +10,23 @@ new checkpoint or none of it. :func:`resume` takes the newest checkpoint whose m
 its files, warns about any newer one that does not, and removes the temporary leftovers of a
 killed write. The newest ``keep`` checkpoints are kept. The old ``progress.csv`` is kept as
 ``progress.<n>.csv`` so a resumed run loses no logged history.
+
+Checkpoints are taken at rollout boundaries only (every rollout's start, before its first
+step, once ``every`` steps have passed since the last), so a resumed run does the same rounds
+as an uninterrupted one: the same round count, schedule and reward switch, and no steps past
+its total. A run interrupted in the middle of a rollout (Ctrl-C) is saved as it was at that
+rollout's start (:meth:`ResumableCheckpoint.rewind`): weights, optimiser, counters and
+normalisation statistics; the part of the rollout it had collected is done again.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import shutil
 import warnings
 from pathlib import Path
+from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
@@ -202,7 +211,9 @@ def resume(model: BaseAlgorithm, run_dir: str | Path) -> BaseAlgorithm:
 
 
 class ResumableCheckpoint(BaseCallback):
-    """Checkpoint every ``every`` environment steps and when training ends."""
+    """Checkpoint at the first rollout boundary ``every`` environment steps after the last
+    one, and when training ends; :meth:`rewind` puts the model back to the last boundary (an
+    interrupted run is saved from there)."""
 
     def __init__(self, run_dir: str | Path, every: int, keep: int = 2, verbose: int = 0):
         super().__init__(verbose)
@@ -212,15 +223,57 @@ class ResumableCheckpoint(BaseCallback):
         self.every = every
         self.keep = keep
         self._last = 0
+        self._boundary: dict[str, Any] | None = None
 
     def _on_training_start(self) -> None:
         self._last = self.model.num_timesteps
 
-    def _on_step(self) -> bool:
+    def _on_rollout_start(self) -> None:
+        self._boundary = _snapshot(self.model)
         if self.model.num_timesteps - self._last >= self.every:
             self._last = self.model.num_timesteps
             save_checkpoint(self.model, self.run_dir, self.keep)
+
+    def _on_step(self) -> bool:
         return True
 
     def _on_training_end(self) -> None:
         save_checkpoint(self.model, self.run_dir, self.keep)
+
+    def rewind(self) -> bool:
+        """Put the model back as it was at the start of the rollout in progress (weights,
+        optimiser, step and update counts, the algorithm's counters, the normalisation
+        statistics); False where no rollout started yet."""
+        if self._boundary is None:
+            return False
+        _restore(self.model, self._boundary)
+        return True
+
+
+def _snapshot(model: BaseAlgorithm) -> dict[str, Any]:
+    """What a rollout and its update change, copied (the rollout's start)."""
+    norm = find_vecnormalize(model.get_env())
+    return {
+        "policy": copy.deepcopy(model.policy.state_dict()),
+        "optimizer": copy.deepcopy(model.policy.optimizer.state_dict()),
+        "num_timesteps": model.num_timesteps,
+        "n_updates": getattr(model, "_n_updates", 0),
+        "algorithm": copy.deepcopy(model.checkpoint_state())
+        if hasattr(model, "checkpoint_state")
+        else {},
+        "norm": None
+        if norm is None
+        else (copy.deepcopy(norm.obs_rms), copy.deepcopy(norm.ret_rms), norm.returns.copy()),
+    }
+
+
+def _restore(model: BaseAlgorithm, snap: dict[str, Any]) -> None:
+    model.policy.load_state_dict(snap["policy"])
+    model.policy.optimizer.load_state_dict(snap["optimizer"])
+    model.num_timesteps = snap["num_timesteps"]
+    model._n_updates = snap["n_updates"]
+    if hasattr(model, "restore_checkpoint_state"):
+        model.restore_checkpoint_state(snap["algorithm"])
+    norm = find_vecnormalize(model.get_env())
+    if norm is not None and snap["norm"] is not None:
+        norm.obs_rms, norm.ret_rms, norm.returns = copy.deepcopy(snap["norm"])

@@ -313,7 +313,8 @@ def _learn(
 ) -> None:
     model.set_logger(configure(str(run_dir), ["csv", "tensorboard"]))
     every = save_freq or max(total // 10, 1)
-    chain: list[BaseCallback] = [ResumableCheckpoint(run_dir, every), EpisodeTerms(), *callbacks]
+    checkpoints = ResumableCheckpoint(run_dir, every)
+    chain: list[BaseCallback] = [checkpoints, EpisodeTerms(), *callbacks]
     if eval_freq:
         chain.append(ImitationEval(env_id, env_kwargs, eval_freq, run_dir))
     if progress:
@@ -324,5 +325,6 @@ def _learn(
     except KeyboardInterrupt as exc:
         if isinstance(exc, TrainingInterrupted):
             raise
+        checkpoints.rewind()  # saved as at the rollout's start: a resumed run keeps its rounds
         checkpoint = save_checkpoint(model, run_dir)
         raise TrainingInterrupted(run_dir, checkpoint) from None

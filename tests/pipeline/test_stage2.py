@@ -387,3 +387,65 @@ def test_every_input_of_both_parts_is_checked_before_the_folder_is_claimed(
     text = capsys.readouterr().out
     assert "stage: stage2" in text and "pair groups:" in text and "device: cpu" in text
     assert "dry run: nothing trained or written" in text and not out.exists()
+
+
+def test_an_interrupted_and_resumed_run_does_the_rounds_of_an_uninterrupted_one(
+    agent_dataset, teachers, tmp_path
+):
+    """Ctrl-C in the middle of a rollout: the checkpoint is the rollout's start, so the
+    resumed run ends at its total (not past it) with the same rounds and DAgger weights per
+    round as a run never stopped (item 11 of the day-two issue)."""
+    import csv
+
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from sb3_synagent.callbacks.dagger import DAggerSchedule
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.envs.config import ActionConvention
+    from sb3_synagent.pipeline.runs import train_or_resume
+    from sb3_synagent.training.run import TrainingInterrupted
+    from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+    from sb3_synagent.wrappers.selfplay import slot_space
+
+    runs, clips = teachers
+    env = {"dataset": str(agent_dataset.root), "clips": clips}
+    scene = make_scene(DUO, **{**ENV, **env})
+    bank = teacher_bank(
+        teacher_runs(runs), slot_space(scene), scene.action_space("agent_0"), 2,
+        ActionConvention("residual", 0.25, None),
+    )  # fmt: skip
+    scene.close()
+    # a rollout is 2 scenes x 2 agents x 32 steps = 128 agent steps; 512 in all: 4 rounds
+    conf = _stage2_conf(tmp_path, n_timesteps=512, schedule="prose", kappa=0, eps=4)
+
+    class CtrlC(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps == 200:  # round 1, 72 steps into its rollout
+                raise KeyboardInterrupt
+            return True
+
+    def rows(run):
+        out = []
+        for path in sorted(run.glob("progress*.csv"), key=lambda p: p.name != "progress.0.csv"):
+            out += [r for r in csv.DictReader(open(path)) if r.get("dagger/round")]
+        return [
+            (int(float(r["dagger/round"])), float(r["dagger/beta"]), float(r["dagger/w_policy"]))
+            for r in out
+        ]
+
+    args = dict(algo="dagger", env_id=DUO, conf=conf, seed=0, env_overrides=env,
+                progress=False, save_freq=10_000, model_kwargs={"teachers": bank})  # fmt: skip
+    whole = train_or_resume(tmp_path / "whole", callbacks=[DAggerSchedule()], **args)
+    stopped = tmp_path / "stopped"
+    with pytest.raises(TrainingInterrupted):
+        train_or_resume(stopped, callbacks=[DAggerSchedule(), CtrlC()], **args)
+    state = json.loads(sorted((stopped / "checkpoints").glob("step_*/state.json"))[-1].read_text())
+    assert state["num_timesteps"] == 128  # the interrupted rollout's start
+    train_or_resume(stopped, callbacks=[DAggerSchedule()], **args)
+    final = json.loads(sorted((stopped / "checkpoints").glob("step_*/state.json"))[-1].read_text())
+    assert final["num_timesteps"] == 512  # its total, not past it
+    assert (
+        rows(stopped)
+        == rows(whole)
+        == [(0, 1.0, 0.0), (1, 0.75, 0.25), (2, 0.5, 0.5), (3, 0.25, 0.75)]
+    )

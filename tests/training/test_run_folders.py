@@ -120,7 +120,8 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_130(agent_dataset, tmp_path, monkey
             "mappo", DUO, conf, log_folder=tmp_path / "logs", progress=False, callbacks=[CtrlC()]
         )
     run, ckpt = err.value.run_dir, err.value.checkpoint
-    assert json.loads((ckpt / "state.json").read_text())["num_timesteps"] >= 40
+    # 2 slots x 16 steps a rollout: stopped at 40, saved as at its rollout's start
+    assert json.loads((ckpt / "state.json").read_text())["num_timesteps"] == 32
     assert f"--resume {run}" in str(err.value)
     run_module.train("mappo", DUO, conf, resume_run=run, progress=False)
     assert (run / "final.zip").exists()
