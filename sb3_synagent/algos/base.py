@@ -39,6 +39,7 @@ from stable_baselines3.common.utils import explained_variance, obs_as_tensor
 from sb3_synagent.algos.buffers import ExtrasDictRolloutBuffer, ExtrasRolloutBuffer, HookedSamples
 from sb3_synagent.algos.forward import policy_latents
 from sb3_synagent.algos.sharded_rollout import ShardedRollout, why_not_sharded
+from sb3_synagent.policies.protocols import NoisePolicy
 
 
 @dataclass
@@ -53,16 +54,15 @@ class RolloutAction:
 
 
 def forward_pass(
-    policy: ActorCriticPolicy, obs: Any, extras: dict[str, th.Tensor] | None = None
+    policy: ActorCriticPolicy, obs: Any, noise: dict[str, th.Tensor] | None = None
 ) -> tuple[Distribution, th.Tensor, dict[str, th.Tensor]]:
     """The action distribution, the values and the policy's own loss terms (name -> scalar
-    tensor, e.g. the cVAE's ``"kl"``) in one pass. A policy with its own
-    ``distribution_and_values(obs, extras)`` (one whose sampling keeps noise in the rollout
-    ``extras``: :class:`~sb3_synagent.policies.cvae.CVAEPolicy`) answers itself; any other SB3
-    actor-critic as its ``forward`` and ``evaluate_actions`` do, with no terms."""
-    own = getattr(policy, "distribution_and_values", None)
-    if own is not None:
-        return own(obs, extras)
+    tensor, e.g. the cVAE's ``"kl"``) in one pass. A
+    :class:`~sb3_synagent.policies.protocols.NoisePolicy` (its sampling noise kept in the
+    rollout and handed back as ``noise``) answers itself; any other SB3 actor-critic as its
+    ``forward`` and ``evaluate_actions`` do, with no terms."""
+    if isinstance(policy, NoisePolicy):
+        return policy.distribution_and_values(obs, noise)
     dist, values = distribution_and_values(policy, obs)
     return dist, values, {}
 
@@ -70,10 +70,9 @@ def forward_pass(
 def distribution_and_values(policy: ActorCriticPolicy, obs: Any) -> tuple[Distribution, th.Tensor]:
     """The action distribution and values of an SB3 actor-critic policy, computed as its own
     ``forward`` and ``evaluate_actions`` do (one pass, the distribution kept; a policy with
-    its own ``distribution_and_values`` at its deterministic latent)."""
-    own = getattr(policy, "distribution_and_values", None)
-    if own is not None:
-        return own(obs, None)[:2]
+    noise at its deterministic point)."""
+    if isinstance(policy, NoisePolicy):
+        return policy.distribution_and_values(obs, None)[:2]
     latent_pi, latent_vf = policy_latents(policy, obs)
     return policy._get_action_dist_from_latent(latent_pi), policy.value_net(latent_vf)
 
@@ -189,16 +188,18 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             )
 
     def policy_noise_shapes(self) -> dict[str, tuple[int, ...]]:
-        """The per-sample sampling noise the policy keeps in the rollout buffer (its
-        ``noise_shapes()``; none for SB3's policies)."""
-        shapes = getattr(self.policy, "noise_shapes", None)
-        return dict(shapes()) if shapes is not None else {}
+        """The per-sample sampling noise the policy keeps in the rollout buffer (a
+        :class:`~sb3_synagent.policies.protocols.NoisePolicy`'s ``noise_shapes()``; none for
+        SB3's policies)."""
+        policy = getattr(self, "policy", None)
+        return dict(policy.noise_shapes()) if isinstance(policy, NoisePolicy) else {}
 
     def policy_term_weight(self, name: str) -> float:
-        """The weight of the policy's own loss term ``name`` now: its ``<name>_weight(
-        timesteps)`` (the cVAE's KL schedule), else 1."""
-        weight = getattr(self.policy, f"{name}_weight", None)
-        return float(weight(self.num_timesteps)) if weight is not None else 1.0
+        """The weight of the policy's own loss term ``name`` now (its
+        ``loss_term_weight(name, timesteps)``: the cVAE's KL schedule; an unknown name is an
+        error)."""
+        assert isinstance(self.policy, NoisePolicy), "only a NoisePolicy has loss terms"
+        return float(self.policy.loss_term_weight(name, self.num_timesteps))
 
     # -- rollout hooks ---------------------------------------------------------------------
     def rollout_extras(self) -> dict[str, tuple[int, ...]]:
@@ -246,7 +247,8 @@ class HookedOnPolicy(OnPolicyAlgorithm):
             else:
                 with th.no_grad():
                     obs_tensor = obs_as_tensor(self._last_obs, self.device)  # type: ignore[arg-type]
-                    noise = self.policy.sample_noise(env.num_envs) if sampling_noise else None  # type: ignore[operator]
+                    policy: Any = self.policy
+                    noise = policy.sample_noise(env.num_envs) if sampling_noise else None
                     distribution, values, _ = forward_pass(self.policy, obs_tensor, noise)
                     chosen = self.rollout_action(obs_tensor, distribution)
                     if noise is not None:

@@ -40,6 +40,7 @@ from stable_baselines3.common.utils import obs_as_tensor
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from sb3_synagent.algos.forward import policy_latents
+from sb3_synagent.policies.protocols import NoisePolicy
 from sb3_synagent.wrappers.sharded import ShardedVecEnv
 
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
@@ -137,7 +138,7 @@ def why_policy_stays_home(algo: Any) -> str | None:
         return "only unsquashed Box actions are sampled as mean + noise * std"
     if not isinstance(algo.policy.action_dist, DiagGaussianDistribution):
         return f"{type(algo.policy.action_dist).__name__} is not a diagonal Gaussian"
-    if getattr(algo.policy, "distribution_and_values", None) is not None:
+    if isinstance(algo.policy, NoisePolicy):
         return f"{type(algo.policy).__name__} computes its own distribution"
     return None
 

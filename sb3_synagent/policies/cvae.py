@@ -177,6 +177,13 @@ class CVAEPolicy(CentralValuePolicy):
         """The KL term's weight after ``timesteps`` environment steps."""
         return ramp(timesteps, *self.kl_coef, self.kl_window)
 
+    def loss_term_weight(self, name: str, timesteps: float) -> float:
+        """:class:`~sb3_synagent.policies.protocols.NoisePolicy`'s weight of a loss term: the
+        KL's schedule for ``"kl"``, its only term."""
+        if name != "kl":
+            raise KeyError(f"CVAEPolicy has no loss term {name!r} (its terms: kl)")
+        return self.kl_weight(timesteps)
+
     # -- acting ----------------------------------------------------------------------------
     def _actor(self, obs: Any, noise: th.Tensor | None):
         own, condition = self.actor_features(obs)
@@ -188,12 +195,13 @@ class CVAEPolicy(CentralValuePolicy):
         return dist, gaussian_kl(mu, logvar, prior_mu, prior_logvar)
 
     def distribution_and_values(
-        self, obs: Any, extras: dict[str, th.Tensor] | None = None
+        self, obs: Any, noise: dict[str, th.Tensor] | None = None
     ) -> tuple[Distribution, th.Tensor, dict[str, th.Tensor]]:
-        """The action distribution for the stored latent noise ``extras["z_noise"]`` (None:
+        """The action distribution for the stored latent noise ``noise["z_noise"]`` (None:
         the posterior mean), the values and the policy's terms (``"kl"``: batch mean)."""
-        noise = None if extras is None else extras.get(NOISE)
-        dist, kl = self._actor(obs, noise)
+        if noise is not None and NOISE not in noise:
+            raise KeyError(f"CVAEPolicy: no {NOISE!r} among the noise given ({sorted(noise)})")
+        dist, kl = self._actor(obs, None if noise is None else noise[NOISE])
         values = self.predict_values(obs)
         return dist, values, {"kl": kl.mean()}
 
@@ -215,9 +223,19 @@ class CVAEPolicy(CentralValuePolicy):
         actions = dist.get_actions(deterministic=deterministic)
         return actions, self.predict_values(obs), dist.log_prob(actions)
 
-    def evaluate_actions(self, obs: Any, actions: th.Tensor):
-        """SB3's API, at the posterior mean of z (our algorithms use the stored noise)."""
-        dist, _ = self._actor(obs, None)
+    def evaluate_actions(
+        self, obs: Any, actions: th.Tensor, noise: dict[str, th.Tensor] | None = None
+    ):
+        """SB3's API for PPO's ratios, with the latent noise each action was sampled with
+        (``noise``, as ``RecurrentPPO`` passes its ``lstm_states``): without it the ratios
+        would be wrong, so it is refused."""
+        if noise is None:
+            raise ValueError(
+                "CVAEPolicy.evaluate_actions needs the latent noise each action was sampled "
+                f"with (noise={{{NOISE!r}: ...}}); SB3's PPO does not keep it: train this "
+                "policy with sb3_synagent's MAPPO or DAggerPPO"
+            )
+        dist, _, _ = self.distribution_and_values(obs, noise)
         return self.predict_values(obs), dist.log_prob(actions), dist.entropy()
 
     @staticmethod

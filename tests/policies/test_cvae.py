@@ -180,3 +180,38 @@ def test_a_space_without_the_condition_group_is_refused():
     )
     with pytest.raises(KeyError, match="condition_terms"):
         CVAEPolicy(policy_space, Slots.action_space, lambda _: 0.0)
+
+
+def test_the_noise_contract_is_a_protocol_and_sb3s_api_refuses_to_guess_the_noise():
+    """``isinstance(policy, NoisePolicy)``, not attribute strings; ``evaluate_actions``
+    without the stored noise raises (SB3's PPO would get wrong ratios); with it, its
+    log-probs are the ones the rollout's sample had; an unknown loss-term name is an error."""
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.policies import ActorCriticPolicy
+
+    from sb3_synagent.policies.protocols import NoisePolicy
+
+    model = _model()
+    policy = model.policy
+    assert isinstance(policy, NoisePolicy)
+    plain = ActorCriticPolicy(Slots.observation_space["obs"], Slots.action_space, lambda _: 0.0)
+    assert not isinstance(plain, NoisePolicy)
+    obs = {
+        k: th.as_tensor(np.stack([Slots().observation_space[k].sample()] * 5))
+        for k in Slots.observation_space
+    }
+    noise = policy.sample_noise(5)
+    with th.no_grad():
+        dist, _, _ = policy.distribution_and_values(obs, noise)
+        actions = dist.get_actions()
+        _, log_prob, _ = policy.evaluate_actions(obs, actions, noise)
+    np.testing.assert_allclose(log_prob.numpy(), dist.log_prob(actions).numpy(), rtol=1e-6)
+    with pytest.raises(ValueError, match="needs the latent noise"):
+        policy.evaluate_actions(obs, actions)
+    with pytest.raises(KeyError, match="no loss term 'kl_wieght'"):
+        policy.loss_term_weight("kl_wieght", 0)
+    assert policy.loss_term_weight("kl", 0) == pytest.approx(0.5)
+    sb3 = PPO(CVAEPolicy, model.env, n_steps=16, batch_size=32, n_epochs=1, device="cpu",
+              policy_kwargs=KW)  # fmt: skip
+    with pytest.raises(ValueError, match="SB3's PPO does not keep it"):
+        sb3.learn(64)
