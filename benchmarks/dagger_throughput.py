@@ -28,7 +28,7 @@ from training_throughput import ENV, HP, SCENES, time_updates
 def measure(root: str, teachers: int, updates: int) -> float:
     from sb3_synagent.algos import MAPPO, DAggerPPO
     from sb3_synagent.policies import CentralValuePolicy
-    from sb3_synagent.policies.frozen import FrozenPolicy
+    from sb3_synagent.policies.frozen import PolicyActor
     from sb3_synagent.policies.teachers import TeacherBank
     from sb3_synagent.wrappers import make_selfplay_env
 
@@ -47,7 +47,7 @@ def measure(root: str, teachers: int, updates: int) -> float:
                 vec.observation_space, vec.action_space, lambda _: 0.0, **kwargs
             )
             copy.load_state_dict(model.policy.state_dict())
-            frozen[f"t{i}"] = FrozenPolicy(copy)
+            frozen[f"t{i}"] = PolicyActor(copy)
         groups = {f"t{i}": clips[i::teachers] for i in range(teachers) if clips[i::teachers]}
         model.teachers = TeacherBank(frozen, groups)
     return time_updates(model, vec, updates)

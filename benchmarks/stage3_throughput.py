@@ -36,7 +36,7 @@ def measure(root: str, stage3: bool, updates: int) -> float:
     from sb3_synagent.algos import MAPPO, DAggerPPO
     from sb3_synagent.pipeline.stage3 import teacher_slot_space
     from sb3_synagent.policies import CentralValuePolicy
-    from sb3_synagent.policies.frozen import FrozenPolicy
+    from sb3_synagent.policies.frozen import PolicyActor
     from sb3_synagent.policies.teachers import TeacherBank
     from sb3_synagent.wrappers import make_selfplay_env
 
@@ -48,7 +48,7 @@ def measure(root: str, stage3: bool, updates: int) -> float:
         model = MAPPO("CentralValuePolicy", vec, seed=0, device="cpu", **HP)
     else:
         space = teacher_slot_space(vec.observation_space, 2)
-        teacher = FrozenPolicy(CentralValuePolicy(space, vec.action_space, lambda _: 0.0, **net))
+        teacher = PolicyActor(CentralValuePolicy(space, vec.action_space, lambda _: 0.0, **net))
         clips = list(vec.get_attr("clip_names")[0])
         hp = {**HP, "policy_kwargs": {**net, "latent_dim": 32, "encoder_arch": [256, 256]}}
         model = DAggerPPO(

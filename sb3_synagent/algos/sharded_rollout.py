@@ -3,7 +3,7 @@
 With the scenes split across processes (:class:`~sb3_synagent.wrappers.ShardedVecEnv`), the
 environment alone in the workers does not pay on a 2-core machine: each step the calling
 process still runs the policy for every slot while the workers wait, and waits for them in
-turn. Here each worker also holds a copy of the policy (:class:`PolicyActor`, its weights sent
+turn. Here each worker also holds a copy of the policy (:class:`ShardPolicy`, its weights sent
 after every update) and runs it on its own slots, so a step is one message per worker and the
 forward passes, physics, observations and rewards of the shards all run at once. On a 2-core
 machine that trains as fast as one process stepping its physics on 2 threads (the default),
@@ -46,7 +46,7 @@ from sb3_synagent.wrappers.sharded import ShardedVecEnv
 _LOG_SQRT_2PI = math.log(math.sqrt(2 * math.pi))
 
 
-class PolicyActor:
+class ShardPolicy:
     """A policy's rollout sample for some slots given the noise (see the module).
 
     :param policy: the actor-critic; in a worker, a copy made by unpickling this object
@@ -155,7 +155,7 @@ class ShardedRollout:
         box = algo.action_space
         self.shape = (env.num_envs, *box.shape)
         self.dtype = next(algo.policy.parameters()).dtype
-        self.local = PolicyActor(algo.policy, box.low, box.high)
+        self.local = ShardPolicy(algo.policy, box.low, box.high)
         self._policy = algo.policy
         base.set_actor(self.local)
 

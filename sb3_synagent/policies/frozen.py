@@ -1,11 +1,16 @@
-"""A trained policy frozen for acting beside another: its weights fixed, its observations
-normalised with its own saved statistics.
+"""A trained policy acting: the one class teachers (Stage II, III) and evaluations use.
 
-Teachers (Stage II, III) and evaluation actors both need this: a policy trained under
-``VecNormalize`` must see observations transformed with the statistics saved with it, not with
-those of the run that uses it. :class:`ObsNormalizer` is that transform (``VecNormalize``'s,
-from a ``vecnormalize.npz``); :class:`FrozenPolicy` its pairing with a policy, answering mean
-actions for batches of raw observations.
+A policy trained under ``VecNormalize`` must see observations transformed with the statistics
+saved with it, not with those of the run that uses it: :class:`ObsNormalizer` is that
+transform (``VecNormalize``'s, from a ``vecnormalize.npz``, with its saved clip and epsilon);
+:class:`PolicyActor` pairs it with a policy.
+
+One convention: a policy's action is its deterministic action, the Gaussian's mean (for the
+cVAE at the posterior mean of z). :meth:`PolicyActor.mean_actions` answers it as it is, the
+label a student learns (InterMimic's BC label is the teacher's mean); what a scene executes
+(:meth:`PolicyActor.__call__`) is that mean clipped to the policy's action space, as SB3's
+``predict`` and our rollout clip what they execute, then converted where the policy was
+trained in another action mode.
 """
 
 from __future__ import annotations
@@ -18,7 +23,7 @@ import numpy as np
 import torch as th
 from gymnasium import spaces
 from stable_baselines3.common.distributions import DiagGaussianDistribution
-from stable_baselines3.common.policies import ActorCriticPolicy, BasePolicy
+from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.common.normstats import read_obs_stats, read_settings
 from sb3_synagent.envs.config import ActionConvention
@@ -47,44 +52,50 @@ class ObsNormalizer:
         ).astype(np.float32)
 
 
-class FrozenPolicy:
-    """A policy that acts but never learns: eval mode, no gradients, its own normaliser.
+class PolicyActor:
+    """A trained SB3 policy acting, never learning (answers come from ``torch.no_grad``).
 
-    :param policy: an SB3 actor-critic policy on Box or Dict (``{"obs", ...}``) observations
+    Observations it reads: a policy with a Dict observation space (trained on the self-play
+    VecEnv) gets each agent's slot ``{"obs": own + one-hot id, "state": scene state, ...}``
+    (and the ``"condition"`` group a cVAE reads); a Box policy trained alone gets the agent's
+    own observation, so a solo policy applied to a two-agent scene is the InterMimic-style
+    baseline (each agent acted on its own, never trained jointly); a Box policy whose action
+    is every agent's (a centralised policy) gets all agents' observations joined.
+
+    :param policy: an SB3 actor-critic policy on Box or Dict observations
     :param normalizer: applied to the ``"obs"`` rows (or the Box observation) before acting
-    :param name: for messages and logs
-    :param convention: its actions' mode and scales where they differ from the student's
-        (None: the same); the student's scene converts them (``convert_actions``)
-    :param id_columns: a Box (one-agent) policy reading self-play slots: the slot's one-hot
-        id columns after its own observation, left out (a slot is ``own + id_columns`` wide);
-        any other width is refused
-    :param device: the torch device it acts on (its weights are moved there; answers come
-        back as numpy arrays)
+    :param name: for messages, logs and tables
+    :param convention: its actions' mode and scales where they differ from the scene's or the
+        student's (None: the same); the scene converts them (``convert_actions``)
+    :param id_columns: a Box (one-agent) policy reading self-play slot rows: the slot's
+        one-hot id columns after its own observation, left out (a row is ``own +
+        id_columns`` wide); any other width is refused
+    :param device: the torch device it acts on (its weights moved there; None: where they
+        are, for a policy still training); answers come back as numpy arrays
     """
 
     def __init__(
         self,
-        policy: ActorCriticPolicy,
+        policy: BasePolicy,
         normalizer: ObsNormalizer | None = None,
         name: str = "",
         convention: ActionConvention | None = None,
         id_columns: int = 0,
-        device: str | th.device = "cpu",
+        device: str | th.device | None = None,
     ):
-        self.device = th.device(device)
-        self.policy = policy.to(self.device).eval()
-        self.id_columns = int(id_columns)
-        for p in self.policy.parameters():
-            p.requires_grad_(False)
+        self.policy = policy if device is None else policy.to(th.device(device))
+        self.policy.set_training_mode(False)
+        self.device = self.policy.device
         self.normalizer = normalizer
         self.name = name or type(policy).__name__
         self.convention = convention
+        self.id_columns = int(id_columns)
         space = policy.observation_space
         self.dict_obs = isinstance(space, spaces.Dict)
         box = space["obs"] if self.dict_obs else space  # type: ignore[index]
         self.obs_dim = int(np.prod(box.shape or ()))
 
-    def _inputs(self, obs: np.ndarray, state: np.ndarray | None) -> Any:
+    def _inputs(self, obs: np.ndarray, state: np.ndarray | None, groups: dict) -> Any:
         own = np.asarray(obs, np.float32)
         extra = 0 if self.dict_obs else self.id_columns
         if own.shape[1] != self.obs_dim + extra:
@@ -94,24 +105,32 @@ class FrozenPolicy:
                 f"{self.obs_dim}{ids}: it was trained on another observation (terms, body, "
                 "hands) than this scene hands out"
             )
+        tensor = self._tensor
         if self.dict_obs:
             x = own if self.normalizer is None else self.normalizer(own)
-            out = {"obs": th.as_tensor(x, device=self.device)}  # an actor reads "obs" only
+            out = {"obs": tensor(x)}
             if state is not None:
-                out["state"] = th.as_tensor(np.asarray(state, np.float32), device=self.device)
+                out["state"] = tensor(state)
+            read = self.policy.observation_space.spaces  # type: ignore[attr-defined]
+            out.update({k: tensor(v) for k, v in groups.items() if k in read and v is not None})
             return out
         own = own[:, : self.obs_dim]  # a solo policy: the own observation without the id
-        x = own if self.normalizer is None else self.normalizer(own)
-        return th.as_tensor(x, device=self.device)
+        return tensor(own if self.normalizer is None else self.normalizer(own))
 
-    def mean_actions(self, obs: np.ndarray, state: np.ndarray | None = None) -> np.ndarray:
-        """``(B, A)`` deterministic actions (the Gaussian's mean, unclipped: the label a
-        student learns; the scene clips what it executes) for raw ``obs`` ``(B, D)`` (a
-        self-play slot's ``"obs"``, or a one-agent observation; with ``id_columns`` a slot's
-        own observation and id, the id left out)."""
-        policy = self.policy
+    def _tensor(self, x: np.ndarray) -> th.Tensor:
+        # contiguous and writable (a slot's state is a broadcast view of the scene's)
+        return th.as_tensor(np.ascontiguousarray(x, np.float32), device=self.device)
+
+    def mean_actions(
+        self, obs: np.ndarray, state: np.ndarray | None = None, **groups: np.ndarray
+    ) -> np.ndarray:
+        """``(B, A)`` deterministic actions, unclipped (the label a student learns), for raw
+        ``obs`` ``(B, D)``: self-play slot rows (and ``state``, and the other groups a Dict
+        policy reads, e.g. ``condition``), or one-agent observations (with ``id_columns``
+        slot rows, the id left out)."""
+        policy: Any = self.policy  # an actor-critic: its heads read by name
         with th.no_grad():
-            inputs = self._inputs(obs, state)
+            inputs = self._inputs(obs, state, groups)
             own = getattr(policy, "mean_actions", None)  # a cVAE: z at its posterior mean
             if own is not None:
                 return own(inputs).cpu().numpy()
@@ -122,3 +141,36 @@ class FrozenPolicy:
                 return policy.action_net(latent).cpu().numpy()
             dist = policy.get_distribution(inputs)
             return dist.get_actions(deterministic=True).cpu().numpy()
+
+    def executed(self, means: np.ndarray) -> np.ndarray:
+        """What a scene executes of these means: clipped to the policy's action space (or
+        unscaled, for a squashing policy), as SB3's ``predict`` does."""
+        space = self.policy.action_space
+        if not isinstance(space, spaces.Box):
+            return means
+        if self.policy.squash_output:
+            return self.policy.unscale_action(means)
+        return np.clip(means, space.low, space.high)
+
+    def _joint(self, env) -> bool:
+        """Whether one action of the policy drives every agent (a centralised policy)."""
+        n = len(env.possible_agents)
+        per_agent = env.action_space(env.possible_agents[0]).shape[0]
+        return n > 1 and self.policy.action_space.shape[0] == n * per_agent  # type: ignore[index]
+
+    def __call__(self, env, obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """The scene's actions ``{agent: (A,)}`` for its observations ``{agent: (D,)}``."""
+        from sb3_synagent.wrappers.selfplay import slot_observations
+
+        agents = env.possible_agents
+        if self.dict_obs:
+            slots = slot_observations(env, obs)
+            groups = {k: v for k, v in slots.items() if k not in ("obs", "state")}
+            means = self.mean_actions(slots["obs"], slots["state"], **groups)
+        else:
+            own = np.stack([obs[a] for a in agents]).astype(np.float32)
+            means = self.mean_actions(own.reshape(1, -1) if self._joint(env) else own)
+        act = self.executed(means).reshape(len(agents), -1)
+        if self.convention is not None:  # trained in another action mode: its PD targets
+            act = env.convert_actions(act, self.convention)
+        return {a: act[i] for i, a in enumerate(agents)}

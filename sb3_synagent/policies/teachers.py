@@ -5,7 +5,7 @@ distils the imitation policies into the cVAE. In both, a slot's label comes from
 of the group its current clip belongs to (InterMimic routes a clip to its subject's teacher
 the same way). Each teacher runs once per call on the rows routed to it, batched, never on
 every slot; it reads the observation it was trained on, normalised with its own statistics
-(:class:`~sb3_synagent.policies.frozen.FrozenPolicy`).
+(:class:`~sb3_synagent.policies.frozen.PolicyActor`).
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from sb3_synagent.policies.frozen import FrozenPolicy
+from sb3_synagent.policies.frozen import PolicyActor
 
 
 class TeacherBank:
@@ -22,7 +22,7 @@ class TeacherBank:
     :param groups: group name -> the clip names it teaches (each clip in one group only)
     """
 
-    def __init__(self, teachers: Mapping[str, FrozenPolicy], groups: Mapping[str, Sequence[str]]):
+    def __init__(self, teachers: Mapping[str, PolicyActor], groups: Mapping[str, Sequence[str]]):
         if not teachers:
             raise ValueError("a teacher bank needs at least one teacher")
         unknown = sorted(set(groups) - set(teachers))

@@ -22,7 +22,7 @@ from gymnasium import spaces
 from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import SCENES
 from sb3_synagent.motion.dataset import Dataset
-from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
+from sb3_synagent.policies.frozen import ObsNormalizer, PolicyActor
 from sb3_synagent.policies.teachers import TeacherBank
 from sb3_synagent.training.runs import RunInfo, build_policy
 
@@ -104,7 +104,7 @@ def frozen_from_run(
     n_agents: int,
     student: ActionConvention | None = None,
     device: str = "cpu",
-) -> FrozenPolicy:
+) -> PolicyActor:
     """The run's policy frozen, for students acting on self-play slots of ``slot_space``: a
     self-play run reads the slot's Dict, a one-agent run the slot's own observation (without
     the ``n_agents`` id columns); its actions marked for conversion where its action mode or
@@ -128,7 +128,7 @@ def frozen_from_run(
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     convention = None if student in (None, own_convention) else own_convention
-    return FrozenPolicy(policy, normalizer, info.root.name, convention, ids, device)  # type: ignore[arg-type]
+    return PolicyActor(policy, normalizer, info.root.name, convention, ids, device)  # type: ignore[arg-type]
 
 
 def teacher_bank(

@@ -12,7 +12,7 @@ from sb3_synagent.algos import DAggerPPO
 from sb3_synagent.algos.base import distribution_and_values
 from sb3_synagent.algos.schedules import LossWeights, RoundSchedule
 from sb3_synagent.envs import CoopManipulationEnv, EnvConfig
-from sb3_synagent.policies.frozen import FrozenPolicy
+from sb3_synagent.policies.frozen import PolicyActor
 from sb3_synagent.policies.teachers import TeacherBank
 from sb3_synagent.wrappers import SelfPlayVecEnv
 from sb3_synagent.wrappers.selfplay import slot_space
@@ -35,7 +35,7 @@ def _bank(vec) -> TeacherBank:
     space = slot_space(scene)
     teachers = {}
     for g, value in CONST.items():
-        teachers[g] = FrozenPolicy(constant_policy(value, space, vec.action_space), name=g)
+        teachers[g] = PolicyActor(constant_policy(value, space, vec.action_space), name=g)
     return TeacherBank(teachers, {"a": clips[:1], "b": clips[1:]})
 
 
@@ -173,7 +173,7 @@ def test_residual_teachers_hand_an_absolute_student_their_pd_targets(agent_datas
     vec = SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 2, threads=1)
     residual = ActionConvention("residual", 0.25, None)
     space = slot_space(vec.scenes[0])
-    teacher = FrozenPolicy(constant_policy(0.4, space, vec.action_space), convention=residual)
+    teacher = PolicyActor(constant_policy(0.4, space, vec.action_space), convention=residual)
     bank = TeacherBank({"r": teacher}, {"r": list(vec.scenes[0].clip_names)})
     expected = []
 
@@ -230,7 +230,7 @@ def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_d
         policy.action_net.weight.zero_()
         policy.action_net.weight[:, column] = 1.0
         policy.action_net.bias.zero_()
-    bank = TeacherBank({"t": FrozenPolicy(policy)}, {"t": list(scene.clip_names)})
+    bank = TeacherBank({"t": PolicyActor(policy)}, {"t": list(scene.clip_names)})
     model = Recorded(
         "CVAEPolicy", vec, teachers=bank, teacher_std=0.0, kappa=100, eps=10, n_steps=6,
         batch_size=24, n_epochs=1, seed=0, device="cpu",

@@ -15,7 +15,7 @@ import pytest
 from stable_baselines3.common.vec_env import VecNormalize
 
 from sb3_synagent.algos import MAPPO
-from sb3_synagent.algos.sharded_rollout import PolicyActor, why_not_sharded
+from sb3_synagent.algos.sharded_rollout import ShardPolicy, why_not_sharded
 from sb3_synagent.wrappers import SelfPlayVecEnv, ShardedVecEnv
 
 from ..wrappers.test_selfplay import _make  # the duplicated-agent scene of a clip folder
@@ -108,7 +108,7 @@ def test_a_worker_without_an_actor_says_so(agent_dataset):
         obs = env.reset()
         model = MAPPO("CentralValuePolicy", env, seed=0, device="cpu", **HP)
         box = env.action_space
-        local = PolicyActor(model.policy, box.low, box.high)
+        local = ShardPolicy(model.policy, box.low, box.high)
         noise = np.zeros((env.num_envs, *box.shape), np.float32)
         with pytest.raises(RuntimeError, match="before set_actor"):
             env.act_async(obs, noise, local)

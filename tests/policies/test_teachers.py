@@ -9,7 +9,7 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import ActorCriticPolicy
 
 from sb3_synagent.policies import CentralValuePolicy
-from sb3_synagent.policies.frozen import FrozenPolicy, ObsNormalizer
+from sb3_synagent.policies.frozen import ObsNormalizer, PolicyActor
 from sb3_synagent.policies.teachers import TeacherBank
 
 ACT = spaces.Box(-1, 1, (3,), np.float32)
@@ -35,8 +35,7 @@ def test_frozen_policy_normalises_with_its_own_statistics_and_cuts_slot_ids():
         policy.action_net.weight[:, 0] = 1.0
         policy.action_net.bias.zero_()
     norm = ObsNormalizer(np.array([1.0, 0.0]), np.array([4.0, 1.0]))
-    frozen = FrozenPolicy(policy, norm, id_columns=2)
-    assert not any(p.requires_grad for p in frozen.policy.parameters())
+    frozen = PolicyActor(policy, norm, id_columns=2)
     # a slot row: own observation (2) + one-hot id (2); the solo policy reads the first 2
     rows = np.array([[5.0, 0.0, 1.0, 0.0], [-3.0, 9.0, 0.0, 1.0]], np.float32)
     np.testing.assert_allclose(frozen.mean_actions(rows), [[2.0] * 3, [-2.0] * 3], rtol=1e-6)
@@ -52,11 +51,11 @@ def test_a_frozen_policy_refuses_observations_wider_than_it_was_trained_on():
             "state": spaces.Box(-np.inf, np.inf, (6,), np.float32),
         }
     )
-    frozen = FrozenPolicy(constant_policy(0.3, space), name="t")
+    frozen = PolicyActor(constant_policy(0.3, space), name="t")
     np.testing.assert_allclose(frozen.mean_actions(np.zeros((2, 4))), 0.3, rtol=1e-6)
     with pytest.raises(ValueError, match="t: observations of width 5, the policy reads 4"):
         frozen.mean_actions(np.zeros((2, 5)))
-    solo = FrozenPolicy(constant_policy(0.3), name="solo")  # no id columns declared
+    solo = PolicyActor(constant_policy(0.3), name="solo")  # no id columns declared
     with pytest.raises(ValueError, match="width 6, the policy reads 4"):
         solo.mean_actions(np.zeros((2, 6)))
 
@@ -64,7 +63,7 @@ def test_a_frozen_policy_refuses_observations_wider_than_it_was_trained_on():
 def test_each_row_gets_its_own_groups_teacher_and_teachers_run_on_their_rows_only():
     calls = []
 
-    class Counting(FrozenPolicy):
+    class Counting(PolicyActor):
         def mean_actions(self, obs, state=None):
             calls.append((self.name, len(obs)))
             return super().mean_actions(obs, state)
@@ -93,13 +92,13 @@ def test_dict_teachers_read_the_slot_observation():
             "state": spaces.Box(-np.inf, np.inf, (5,), np.float32),
         }
     )
-    bank = TeacherBank({"g": FrozenPolicy(constant_policy(0.5, space))}, {"g": ["c"]})
+    bank = TeacherBank({"g": PolicyActor(constant_policy(0.5, space))}, {"g": ["c"]})
     out = bank.labels(np.ones((2, 4), np.float32), np.zeros(2, int), np.ones((2, 5), np.float32))
     np.testing.assert_allclose(out, 0.5, rtol=1e-6)
 
 
 def test_bad_banks_and_routes_are_errors():
-    t = FrozenPolicy(constant_policy(0.0))
+    t = PolicyActor(constant_policy(0.0))
     with pytest.raises(ValueError, match="at least one teacher"):
         TeacherBank({}, {})
     with pytest.raises(KeyError, match="no teacher"):
@@ -125,4 +124,4 @@ def test_the_fast_mean_is_the_distributions_mean():
     obs = np.random.default_rng(0).normal(size=(6, 4)).astype(np.float32)
     with th.no_grad():
         want = policy.get_distribution({"obs": th.as_tensor(obs)}).mode().numpy()
-    np.testing.assert_allclose(FrozenPolicy(policy).mean_actions(obs), want, rtol=1e-6)
+    np.testing.assert_allclose(PolicyActor(policy).mean_actions(obs), want, rtol=1e-6)
