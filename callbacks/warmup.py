@@ -2,12 +2,8 @@
 
 A warm-started or distilled actor meets a critic that knows nothing, whose first advantages are
 noise. Holding the actor (its layers and ``log_std``) still until the critic has seen a few
-rollouts of it keeps those updates off the actor. Measured here (Stage I tiny, absolute
-targets): four critic-only updates took the critic's explained variance from 0.01 to 0.89,
-but they did not save an actor cloned from noise-free tracking alone (the first free update
-still moved it by a KL of 4.1: that clone was brittle off its samples, see
-:mod:`~sb3_synagent.algos.cloning`), and a clone from noisy tracking needs no warm-up (first
-update KL 0.18, later 0.07-0.1, as a residual run's).
+rollouts of it keeps those updates off the actor. What it did and did not do on the tiny
+Stage I runs is in ``docs/results/log/stage1.md``.
 """
 
 from __future__ import annotations

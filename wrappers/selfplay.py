@@ -12,9 +12,9 @@ scene after scene, the physics of all scenes, then each scene's observation, rew
 terminations), the PettingZoo ``step`` of each scene being the reference path (``batched=
 False``; the same numbers, a test). ``threads=n`` splits the scenes' physics between the
 calling thread and ``n - 1`` others (``mj_step`` releases the GIL), by default 2 where the
-process may use 2 cores: 1.40x over 0.2.0 in training on this 2-core machine against the
-loop's 1.30x (``docs/results/throughput.md``). :class:`~sb3_synagent.wrappers.sharded.
-ShardedVecEnv` splits the scenes across processes instead.
+process may use 2 cores (what that gains: ``docs/results/throughput.md``).
+:class:`~sb3_synagent.wrappers.sharded.ShardedVecEnv` splits the scenes across processes
+instead.
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ _PHYSICS_THREADS: int | None = None
 
 
 def default_physics_threads() -> int:
-    """2 where this process may run on 2 or more cores, else 1 (more than 2 threads were not
-    measured to help: the GIL-holding rest of the step stays on one)."""
+    """2 where this process may run on 2 or more cores, else 1 (the GIL-holding rest of the
+    step stays on one thread whatever the count)."""
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # not on Linux
@@ -225,7 +225,7 @@ class SelfPlayVecEnv(VecEnv):
         threads: a share of the scenes per thread, :meth:`_map`; ``mj_step`` releases the
         GIL), then each scene concluded. The Python work of concluding is kept
         out of the physics phase: a thread returning from ``mj_step`` while another runs
-        Python would wait for the GIL (measured: slower than the loop)."""
+        Python would wait for the GIL."""
         n = self.n_agents
         acts = np.asarray(self._actions, np.float64)
         for k, env in enumerate(self.scenes):

@@ -17,10 +17,9 @@ algorithm decides when that gives what the policy would give in one process:
 :mod:`sb3_synagent.algos.sharded_rollout`).
 
 Workers start with ``spawn``, as SB3's ``SubprocVecEnv`` may: a script that makes one must
-guard its entry point with ``if __name__ == "__main__":``. On a 2-core machine two shards with
-the environment alone trained no faster than one process; with the policy acting in them as
-well, as fast as one process stepping its physics on 2 threads (``docs/results/throughput.md``):
-processes are for machines with more cores, where the GIL holds threads back.
+guard its entry point with ``if __name__ == "__main__":``. Processes are for machines with
+more cores, where the GIL holds threads back (how they compare on 2 cores:
+``docs/results/throughput.md``).
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 # Stage I on this 2-core CPU in under 30 minutes: no fingers (22 bodies, 63 action dims), a
 # few short clips, small networks, CPU-sized minibatches. Measured here (see
-# docs/results/stage1.md). Made for the carry excerpts the README's recipe makes:
+# docs/results/log/stage1.md). Made for the carry excerpts the README's recipe makes:
 #   synagent data synth --out data/tiny_full --subjects agent \
 #       --objects woodchair suitcase monitor --solo-per-subject 3 --pairs 0 --seed 0
 #   synagent data excerpt data/tiny_full --out data/tiny_carry --seconds 2 --lead -1.5

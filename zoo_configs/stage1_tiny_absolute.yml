@@ -6,7 +6,7 @@
 # the residual config's 0.02 rad of exploration noise on every joint (noise_radians; a unit of
 # action is half a joint's range here, a quarter radian there), and learning rates that keep
 # the per-update KL near the residual run's. Same data recipe and command
-# (--config zoo_configs/stage1_tiny_absolute.yml). Measured here (docs/results/stage1.md): 22.8 min, the duo
+# (--config zoo_configs/stage1_tiny_absolute.yml). Measured here (docs/results/log/stage1.md): 22.8 min, the duo
 # policy completes 2 of the 3 carries at its last evaluations, PD tracking none.
 
 stage1:

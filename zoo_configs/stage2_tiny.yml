@@ -16,7 +16,7 @@
 #       --subsets pair_box
 #   synagent stage2 --teachers runs/tA runs/tB --dataset data/tiny_carry \
 #       --pairs data/tiny_pairs --config zoo_configs/stage2_tiny.yml --out runs/s2
-# Measured here: docs/results/stage2.md.
+# Measured here: docs/results/log/stage2.md.
 
 stage2:
   eval_freq: 50000

@@ -1,4 +1,4 @@
-# Stage II on this 2-core CPU, the recipe of docs/results/stage2.md's thirteenth try: the
+# Stage II on this 2-core CPU, the recipe of docs/results/log/stage2.md's thirteenth try: the
 # distillation twice as long as stage2_tiny.yml's (400 k agent steps) with the critic learning
 # the imitation return from round 40 while the actor stays DAgger only (intermimic schedule,
 # bc_rounds 40, critic_rounds 5, ev_threshold 2.0: above 1 the PPO actor's gate never opens),
@@ -7,7 +7,7 @@
 # pair subjects' own solo box carries and pair excerpts filtered by open-loop PD tracking:
 #   synagent stage2 --teachers runs/teacherF2 runs/teacherG2 --dataset data/rbx \
 #       --pairs data/held_pairs --config zoo_configs/stage2_tiny_critic.yml --out runs/s2c
-# (the data and teacher commands: docs/results/stage2.md, "Twelfth try" and "Thirteenth try").
+# (the data and teacher commands: docs/results/log/stage2.md, "Twelfth try" and "Thirteenth try").
 # About 70 minutes here with another training beside it.
 
 stage2:

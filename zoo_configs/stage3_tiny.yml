@@ -8,11 +8,11 @@
 # explained variance (EMA 0.9) reaches 0.6, ramped in over 200 gradient steps (10 rounds)
 # while BC falls to a floor of 0.1 (the teachers still label the student's states); the PPO
 # surrogate on the student's own samples. The paper's prose schedule (BC weight beta, gone at
-# round 35) was tried first and collapsed once BC was gone (docs/results/stage3.md).
+# round 35) was tried first and collapsed once BC was gone (docs/results/log/stage3.md).
 # Made for:
 #   synagent stage3 --teachers runs/s2/adapt/all/teacher --dataset data/tiny_pairs \
 #       --config zoo_configs/stage3_tiny.yml --out runs/s3
-# Measured here: docs/results/stage3.md.
+# Measured here: docs/results/log/stage3.md.
 
 stage3:
   switch_round: 35

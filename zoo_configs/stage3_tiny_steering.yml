@@ -11,7 +11,7 @@
 #   synagent retarget pw --out pwa --pair --hands none --workers 2 --clips <the 15 long-box clips>
 #   synagent data excerpt pwa --out pwy --seconds 2.5 --lead -1.8
 #   (the teacher: the Stage II pair policy trained on with MAPPO on these routes, object 0.25 m
-#    / body 0.3 m termination; docs/results/stage3.md, "Steering gains" and "The better teacher")
+#    / body 0.3 m termination; docs/results/log/stage3.md, "Steering gains" and "The better teacher")
 #   synagent stage3 --teachers runs/tY2 --dataset pwy --config zoo_configs/stage3_tiny_steering.yml \
 #       --out runs/s3_steer
 #   python benchmarks/steering.py runs/s3_steer/student pwy \

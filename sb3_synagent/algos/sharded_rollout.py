@@ -5,20 +5,17 @@ environment alone in the workers does not pay on a 2-core machine: each step the
 process still runs the policy for every slot while the workers wait, and waits for them in
 turn. Here each worker also holds a copy of the policy (:class:`ShardPolicy`, its weights sent
 after every update) and runs it on its own slots, so a step is one message per worker and the
-forward passes, physics, observations and rewards of the shards all run at once. On a 2-core
-machine that trains as fast as one process stepping its physics on 2 threads (the default),
-not faster: both keep the cores busy (``docs/results/throughput.md``); processes, unlike
-threads, are not held back by the GIL where there are more cores.
+forward passes, physics, observations and rewards of the shards all run at once; processes,
+unlike threads, are not held back by the GIL where there are more cores (how it compares:
+``docs/results/throughput.md``).
 
 The sample stays the one the policy would draw in one process: the calling process draws the
 standard-normal noise of the whole batch exactly as SB3's ``DiagGaussianDistribution.sample``
 does (one ``normal_()`` of shape ``(n_envs, *action_shape)`` on torch's generator) and every
 shard executes ``mean + noise * std`` for its rows. So a sharded rollout gives the loop's
 actions, log-probabilities, values, observations and rewards to float rounding (a test), and
-training keeps its seed's course; only the forward passes run on fewer rows at a time
-(measured: the same weights to the bit after 100 k agent steps of the tiny Stage I duo
-training, normalised, on one machine; on another a BLAS rounded rows differently with the
-batch's size, 1e-7-1e-6 apart in the tests; ``docs/results/throughput.md``).
+training keeps its seed's course; only the forward passes run on fewer rows at a time (a BLAS
+may round rows differently with the batch's size: float rounding, not another course).
 
 It applies to the algorithms that execute the policy's own sample (:func:`why_not_sharded`
 says why another does not: a hook choosing other actions, a policy keeping its sampling noise,

@@ -159,7 +159,7 @@ def build_humanoid(config: HumanoidConfig) -> HumanoidParts:
 
 
 #: The physics step, seconds: 1/90 s, three steps per 30 Hz control step. Settled in issue 12
-#: (docs/results/physics_settings.md): 1/60 s (InterMimic's rate) blew the humanoid up under
+#: (docs/results/log/physics_settings.md): 1/60 s (InterMimic's rate) blew the humanoid up under
 #: ``implicitfast`` whatever the armature, solver or contact settings, and MuJoCo's full
 #: ``implicit`` integrator, which fixed that, cost nearly all the gain (its velocity
 #: derivatives of a 144-dof scene) and let carried objects slip out of the hands: a tiny
