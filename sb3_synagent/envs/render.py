@@ -49,6 +49,16 @@ def _add_markers(scene: mujoco.MjvScene, markers: list[Marker]) -> None:
         scene.ngeom += 1
 
 
+def _sun_above(view: mujoco.MjvScene, lookat: np.ndarray) -> None:
+    """Directional lights moved to stand 5 m above ``lookat``: a directional light's shadow
+    map covers only a box around the light (``Scene``'s ``shadowclip``, small for depth
+    precision), so it must stand where the agents are."""
+    for i in range(view.nlight):
+        light = view.lights[i]
+        if light.type == mujoco.mjtLightType.mjLIGHT_DIRECTIONAL:
+            light.pos[:] = (lookat[0], lookat[1], 5.0)
+
+
 def render_scene(
     scene: Scene,
     existing: SceneRenderer | None,
@@ -69,6 +79,7 @@ def render_scene(
     existing.camera.lookat[:] = _look_at(scene)
     existing.camera.lookat[2] = 0.8
     existing.renderer.update_scene(scene.data, existing.camera)
+    _sun_above(existing.renderer.scene, existing.camera.lookat)
     if markers:
         _add_markers(existing.renderer.scene, markers)
     existing.frame = existing.renderer.render().copy()

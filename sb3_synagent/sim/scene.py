@@ -105,6 +105,11 @@ class AgentSlots:
     geom_body: dict[int, int] = field(default_factory=dict)  # geom id -> index in body_ids
 
 
+#: Half-width (m) of the box around the sun (kept above the agents) that casts and takes
+#: shadows.
+SHADOW_BOX = 3.0
+
+
 def _scene_xml(config: SceneConfig, obj: ObjectAsset) -> tuple[str, list[HumanoidConfig]]:
     n = config.n_agents
     all_agents = sum(agent_bit(i) for i in range(n))
@@ -131,10 +136,18 @@ def _scene_xml(config: SceneConfig, obj: ObjectAsset) -> tuple[str, list[Humanoi
     )
     ET.SubElement(assets, "material", {"name": "grid", "texture": "grid", "texrepeat": "8 8"})
     world = ET.SubElement(root, "worldbody")
+    # the sun; its shadow map spans a box of SHADOW_BOX metres around where it stands, and
+    # the renderer keeps it above the agents (envs/render.py)
     ET.SubElement(
         world,
         "light",
-        {"pos": "0 0 5", "dir": "0 0 -1", "directional": "true", "diffuse": "0.8 0.8 0.8"},
+        {
+            "name": "sun",
+            "pos": "0 0 5",
+            "dir": "0 0 -1",
+            "directional": "true",
+            "diffuse": "0.8 0.8 0.8",
+        },
     )
     ET.SubElement(
         world,
@@ -187,6 +200,14 @@ class Scene:
         self.model = mujoco.MjModel.from_xml_string(xml)
         self.data = mujoco.MjData(self.model)
         m = self.model
+        # A directional light's shadow map spans shadowclip x the model's extent, its depth
+        # znear..zfar x the extent (9 m and more with the floor's plane: 460 m of depth): at
+        # that scale the map is too coarse and the floor and bodies shadow themselves in
+        # speckles (shadow acne). Set in metres instead (the camera's clip planes too: 0.1 to
+        # 30 m); rendering only, physics never reads them.
+        extent = max(float(m.stat.extent), 1e-6)
+        m.vis.map.shadowclip = SHADOW_BOX / extent
+        m.vis.map.znear, m.vis.map.zfar = 0.1 / extent, 30.0 / extent
         self.object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "object")
         jnt = m.body_jntadr[self.object_body]
         self.object_qpos = slice(m.jnt_qposadr[jnt], m.jnt_qposadr[jnt] + 7)
