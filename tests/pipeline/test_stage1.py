@@ -12,6 +12,8 @@ from sb3_synagent.pipeline.starts import noise_in_radians, start_at_reference_pd
 from sb3_synagent.training.run import ALGOS, make_env
 from sb3_synagent.training.runs import actor_from_run
 
+pytestmark = pytest.mark.slow  # trains every stage's runs end to end
+
 NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
 ENTRY = {
     "n_timesteps": 512,

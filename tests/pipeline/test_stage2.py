@@ -14,6 +14,8 @@ from sb3_synagent.pipeline.adaptation import CENTRAL, LABELS, PAIR
 from sb3_synagent.pipeline.stage2 import DUO, run_stage2
 from sb3_synagent.training.run import train
 
+pytestmark = pytest.mark.slow  # trains every stage's runs end to end
+
 NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
 ENV = {"action_mode": "residual", "max_episode_steps": 40}
 

@@ -14,6 +14,8 @@ from sb3_synagent.pipeline.coohoi import PAIR_GOAL, SOLO_GOAL, coohoi_entries
 from sb3_synagent.pipeline.stage3 import LABELS, TRAJ, dagger_keys, run_stage3, variant_entries
 from sb3_synagent.training.run import train
 
+pytestmark = pytest.mark.slow  # trains every stage's runs end to end
+
 NET = {"log_std_init": -1.6, "net_arch": {"pi": [32], "vf": [32]}}
 
 
@@ -219,11 +221,25 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert "success within 0.25 m" in (tmp_path / "wp_three.csv.md").read_text()
 
 
-def test_a_bad_commanded_path_is_named_before_any_training(agent_dataset, pair_teacher, tmp_path):
+@pytest.mark.parametrize(
+    "stage3, match",
+    [
+        ({"paths": {"wiggle": "zigzag:1,2"}}, r"'stage3.paths.wiggle'.*zigzag"),
+        ({"paths": {"far": "line:nan,0"}}, r"'stage3.paths.far' = 'line:nan,0'.*must be finite"),
+        ({"paths": {"far": "line:1e9,0"}}, r"'stage3.paths.far'.*at most 1000 m"),
+        ({"paths": {"t": "turn:nan"}}, r"'stage3.paths.t'.*finite number of degrees"),
+        ({"hold": float("inf")}, r"'stage3.hold' = inf: must be a number in \[0, 600\] s"),
+        ({"speed": 50.0}, r"'stage3.speed' = 50.0: must be a number in \(0, 10\] m/s"),
+        ({"threshold": float("inf")}, r"'stage3.threshold' = inf: must be a finite number"),
+    ],
+)
+def test_a_bad_commanded_path_or_pace_is_named_before_any_training(
+    agent_dataset, pair_teacher, tmp_path, stage3, match
+):
     from sb3_synagent.common.schema import ConfigValueError
 
-    conf = _conf(tmp_path, paths={"wiggle": "zigzag:1,2"})
-    with pytest.raises(ConfigValueError, match=r"stage3_test.yml.*'stage3.paths.wiggle'.*zigzag"):
+    conf = _conf(tmp_path, **stage3)
+    with pytest.raises(ConfigValueError, match=r"stage3_test.yml: field " + match):
         run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()
 
