@@ -70,3 +70,29 @@ def dataset_fingerprint(dataset: Path) -> str:
         default=str,
     )
     return hashlib.sha256(text.encode()).hexdigest()
+
+
+def scene_teacher_bank(runs, env_id: str, env_kwargs: dict[str, Any], device: str, space=None):
+    """The :class:`~sb3_synagent.policies.teachers.TeacherBank` of the teachers ``runs`` for
+    students on ``env_id``'s slots (one scene made to read its spaces, then closed); every
+    teacher's weights are read, so a teacher that does not fit is named now. ``space(scene,
+    n_agents)``: the slot space the teachers read (default: the scene's slots)."""
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.envs.config import ActionConvention
+    from sb3_synagent.training.teachers import teacher_bank
+    from sb3_synagent.wrappers.selfplay import slot_space
+
+    scene = make_scene(env_id, **env_kwargs)
+    try:
+        config = scene.config
+        slots = slot_space(scene) if space is None else space(scene, config.n_agents)
+        return teacher_bank(
+            runs,
+            slots,
+            scene.action_space(scene.possible_agents[0]),
+            config.n_agents,
+            ActionConvention.of(config),
+            device,
+        )
+    finally:
+        scene.close()

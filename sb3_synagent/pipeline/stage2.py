@@ -31,7 +31,6 @@ from sb3_synagent.common.io import atomic_write_json, atomic_write_text
 from sb3_synagent.common.provenance import provenance
 from sb3_synagent.common.schema import NonNegativeInt, PositiveInt, build_dataclass
 from sb3_synagent.envs import make_scene
-from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import SCENES, scene_config
 from sb3_synagent.eval.imitation import EpisodeResult, eval_kwargs, evaluate, imitation_table
 from sb3_synagent.pipeline.adaptation import (
@@ -46,11 +45,15 @@ from sb3_synagent.pipeline.adaptation import (
     pair_groups,
 )
 from sb3_synagent.pipeline.plan import StagePlan, run_plan
-from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
+from sb3_synagent.pipeline.runs import (
+    dataset_fingerprint,
+    scene_teacher_bank,
+    teacher_records,
+    train_or_resume,
+)
 from sb3_synagent.training.runs import RunInfo, actor_from_run
-from sb3_synagent.training.teachers import TeacherRun, teacher_bank, teacher_runs
+from sb3_synagent.training.teachers import TeacherRun, teacher_runs
 from sb3_synagent.training.zoo import load_entry, read_zoo_file
-from sb3_synagent.wrappers.selfplay import slot_space
 
 DUO = "SynAgent/DuoImitation-v0"
 
@@ -224,7 +227,7 @@ def plan_stage2(
     clips = sorted({c for t in runs for c in t.clips})
     entry = load_entry(conf, DUO, DAggerPPO)
     env_kwargs = {**entry.env_kwargs, "dataset": str(dataset), "clips": clips}
-    config = scene_config(DUO, **env_kwargs)  # every option checked before anything is made
+    scene_config(DUO, **env_kwargs)  # every option checked before anything is made
     record: dict[str, Any] = {
         "dataset": str(dataset),
         "dataset_content": dataset_fingerprint(dataset),
@@ -254,18 +257,7 @@ def plan_stage2(
             central = load_entry(conf, CENTRAL, PPO)
             scene_config(CENTRAL, **{**central.env_kwargs, "dataset": str(pairs)})
             record["pairs"]["central_entry"] = central.raw
-    scene = make_scene(DUO, **env_kwargs)
-    try:
-        bank = teacher_bank(
-            runs,
-            slot_space(scene),
-            scene.action_space(scene.possible_agents[0]),
-            config.n_agents,
-            ActionConvention.of(config),
-            device,
-        )
-    finally:
-        scene.close()
+    bank = scene_teacher_bank(runs, DUO, env_kwargs, device)
     owned = [
         "base",
         "adapt",

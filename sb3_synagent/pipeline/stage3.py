@@ -43,16 +43,20 @@ from sb3_synagent.common.schema import (
     build_dataclass,
 )
 from sb3_synagent.envs import make_scene
-from sb3_synagent.envs.config import ActionConvention
 from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
 from sb3_synagent.pipeline import coohoi
 from sb3_synagent.pipeline.plan import StagePlan, run_plan
-from sb3_synagent.pipeline.runs import dataset_fingerprint, teacher_records, train_or_resume
+from sb3_synagent.pipeline.runs import (
+    dataset_fingerprint,
+    scene_teacher_bank,
+    teacher_records,
+    train_or_resume,
+)
 from sb3_synagent.policies import CVAEPolicy
 from sb3_synagent.training.runs import RunInfo
-from sb3_synagent.training.teachers import teacher_bank, teacher_runs
+from sb3_synagent.training.teachers import teacher_runs
 from sb3_synagent.training.zoo import read_zoo_file
 from sb3_synagent.wrappers.selfplay import slot_space
 
@@ -283,18 +287,9 @@ def plan_stage3(
     )
     for name, (algo, env_id, variant) in baseline_runs.items():
         check_entry(variant, env_id, ALGOS[algo], f"{conf} ({name} run)")
-    scene = make_scene(TRAJ, **env_kwargs)
-    try:
-        bank = teacher_bank(
-            runs,
-            teacher_slot_space(slot_space(scene), config.n_agents),
-            scene.action_space(scene.possible_agents[0]),
-            config.n_agents,
-            ActionConvention.of(config),
-            device,
-        )
-    finally:
-        scene.close()
+    bank = scene_teacher_bank(
+        runs, TRAJ, env_kwargs, device, lambda scene, n: teacher_slot_space(slot_space(scene), n)
+    )
     owned = [*names, *baseline_runs, "configs", "stage3.json"]
     owned += ["control.csv", "control.json", "control.md", "control.png"]
     return Stage3Plan(
