@@ -18,6 +18,15 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 
 class DAggerSchedule(BaseCallback):
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "weights" in cls.__dict__:  # the old way to drive a schedule: it would be ignored
+            raise TypeError(
+                f"{cls.__name__} overrides DAggerSchedule.weights, which no longer drives the "
+                "schedule: subclass sb3_synagent.algos.schedules.RoundSchedule and pass it as "
+                "DAggerPPO(round_schedule=...)"
+            )
+
     def _on_rollout_end(self) -> None:
         model = self.model
         w = model.weights  # type: ignore[attr-defined]

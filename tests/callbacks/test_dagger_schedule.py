@@ -27,3 +27,11 @@ def test_schedule_callback_logs_every_weight(agent_dataset, tmp_path):
         assert 0.3 < float(r["dagger/teacher_fraction"]) < 0.7
     # SB3 writes an update's figures with the next rollout's row
     assert rows[0]["train/bc_mse"] == "" and float(rows[1]["train/bc_mse"]) > 0
+
+
+def test_the_old_way_to_drive_a_schedule_is_refused_saying_the_new_one():
+    with pytest.raises(TypeError, match="subclass sb3_synagent.algos.schedules.RoundSchedule"):
+
+        class Mine(DAggerSchedule):
+            def weights(self):
+                return None
