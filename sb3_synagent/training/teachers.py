@@ -4,7 +4,8 @@ A teacher is named by what was given: a Stage I folder (``stage1.json``) gives o
 per group, its duo run, named ``<folder>/<group>`` and teaching the group's kept clips; a run
 folder gives one teacher named after the folder, teaching the clips its ``env_kwargs`` name
 (all of its dataset's when it names none); a shipped imitation model (``pretrained:<name>``,
-which records no clips) teaches every clip of the stage's own dataset. A teacher is an
+which records no clips) teaches every clip of the stage's own dataset with as many people
+as it was trained on (one, for a duplicated scene). A teacher is an
 imitation policy: a trajectory- or goal-task run (a Stage III student, the CooHOI-style
 baseline) is refused.
 """
@@ -93,7 +94,13 @@ def _shipped_teacher(spec: str, dataset: str | Path | None) -> TeacherRun:
             f"{spec}: a shipped model records no clips; it teaches the stage's dataset's, "
             "and none was given"
         )
-    clips = tuple(e.name for e in Dataset.load(dataset).clips)
+    scene = SCENES[info.env_id]  # the clips of its people: one person (duplicated or alone)
+    people = 1 if scene.get("duplicate") or scene["n_agents"] == 1 else scene["n_agents"]
+    clips = tuple(e.name for e in Dataset.load(dataset).clips if e.n_agents == people)
+    if not clips:
+        raise ValueError(
+            f"{spec}: {dataset} has no {people}-person clips for it to teach ({info.env_id})"
+        )
     return TeacherRun(info.root.name, info.root, clips)
 
 

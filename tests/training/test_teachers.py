@@ -39,8 +39,8 @@ def test_a_shipped_imitation_model_teaches_the_stages_dataset(agent_dataset):
 
     (run,) = teacher_runs(["pretrained:stage1-tiny"], agent_dataset.root)
     assert run.name == "stage1-tiny"
-    assert run.clips == tuple(e.name for e in agent_dataset.clips)
     solo = [e.name for e in agent_dataset.clips if e.n_agents == 1]
+    assert run.clips == tuple(solo)  # a duo model teaches the one-person clips
     env = make_scene(
         "SynAgent/DuoImitation-v0",
         dataset=str(agent_dataset.root),
