@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import socket
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -148,7 +149,9 @@ def study_storage(url: str, heartbeat: int = 60) -> optuna.storages.BaseStorage:
     if heartbeat > 0:
         kwargs = {"heartbeat_interval": heartbeat, "grace_period": 2 * heartbeat}
     try:
-        return optuna.storages.RDBStorage(url, **kwargs)
+        with warnings.catch_warnings():  # heartbeats are "experimental" to Optuna since 2.9
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            return optuna.storages.RDBStorage(url, **kwargs)
     except ModuleNotFoundError as exc:
         raise ValueError(
             f"--storage {url}: its database driver is not installed ({exc.name}); for "
