@@ -125,3 +125,19 @@ def test_the_fast_mean_is_the_distributions_mean():
     with th.no_grad():
         want = policy.get_distribution({"obs": th.as_tensor(obs)}).mode().numpy()
     np.testing.assert_allclose(PolicyActor(policy).mean_actions(obs), want, rtol=1e-6)
+
+
+def test_one_class_one_convention_labels_are_means_executed_actions_are_clipped():
+    """The same ``PolicyActor`` labels a student (its mean, as it is) and acts in a scene
+    (that mean clipped to its action space, as SB3's ``predict`` does)."""
+    from types import SimpleNamespace
+
+    from sb3_synagent.eval.actors import PolicyActor as EvalActor
+    from sb3_synagent.policies.frozen import PolicyActor
+
+    assert EvalActor is PolicyActor  # one class, whichever layer names it
+    actor = PolicyActor(constant_policy(2.5), name="c")  # a mean past the bound of 1
+    np.testing.assert_allclose(actor.mean_actions(np.zeros((2, 4))), 2.5, rtol=1e-6)
+    scene = SimpleNamespace(possible_agents=["a0", "a1"], action_space=lambda agent: ACT)
+    acts = actor(scene, {"a0": np.zeros(4), "a1": np.ones(4)})
+    np.testing.assert_allclose(np.stack([acts["a0"], acts["a1"]]), 1.0)
