@@ -175,7 +175,7 @@ def train_to_filter(
     settings: Stage1Settings,
     seed: int,
     progress: bool,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> list[str]:
     """The train-to-filter driver: continue the solo run in ``solo_filter/`` with the
     :class:`~sb3_synagent.callbacks.filtering.TrainToFilter` callback and write its report
@@ -306,9 +306,12 @@ def plan_stage1(
     env_overrides: dict[str, Any] | None = None,
     steps: tuple[int, int] | None = None,
     clips: list[str] | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Stage1Plan:
     """Every input read and checked (nothing written)."""
+    from sb3_synagent.training.devices import resolve_device
+
+    device = resolve_device(device)
     conf, out = Path(conf), Path(out)
     dataset = Path(dataset).expanduser().resolve()
     env_overrides = dict(env_overrides or {})
@@ -345,7 +348,7 @@ def run_stage1(
     steps: tuple[int, int] | None = None,
     clips: list[str] | None = None,
     overwrite: bool = False,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Path:
     """Run Stage I into ``out`` and return it (``stage1.json``, ``imitation.{csv,json,md}``,
     ``curves.png``, a folder per group).

@@ -215,9 +215,12 @@ def plan_stage2(
     steps: int | None = None,
     pairs: str | Path | None = None,
     adapt_steps: int | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Stage2Plan:
     """Every input of both parts read and checked (nothing written)."""
+    from sb3_synagent.training.devices import resolve_device
+
+    device = resolve_device(device)
     from sb3_synagent.algos import DAggerPPO
 
     conf, out = Path(conf), Path(out)
@@ -308,7 +311,7 @@ def run_stage2(
     overwrite: bool = False,
     pairs: str | Path | None = None,
     adapt_steps: int | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Path:
     """Distil the ``teachers`` (Stage I folders, run folders or shipped imitation models)
     into ``out/base`` on the one-person ``dataset`` they were trained on, then, given a

@@ -244,10 +244,13 @@ def plan_stage3(
     out: str | Path,
     seed: int = 0,
     steps: int | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Stage3Plan:
     """Every input of the student, its ablations, the baseline and the control table read and
     checked (nothing written)."""
+    from sb3_synagent.training.devices import resolve_device
+
+    device = resolve_device(device)
     from sb3_synagent.algos import DAggerPPO
     from sb3_synagent.training.run import ALGOS
     from sb3_synagent.training.zoo import check_entry
@@ -329,7 +332,7 @@ def run_stage3(
     progress: bool = True,
     steps: int | None = None,
     overwrite: bool = False,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Path:
     """Train the student and its ablations from the ``teachers`` (Stage I folders or run
     folders, Stage II runs included) on ``dataset`` (holding every teacher's clips), then the

@@ -30,6 +30,7 @@ from stable_baselines3.common.logger import Logger
 
 from sb3_synagent.callbacks.evaluation import TrialEval
 from sb3_synagent.envs.registry import scene_config
+from sb3_synagent.training.devices import resolve_device
 from sb3_synagent.training.run import ALGOS, make_env, resolve_paths
 from sb3_synagent.training.zoo import load_entry
 
@@ -72,7 +73,7 @@ def optimize(
     seed: int = 0,
     env_overrides: dict | None = None,
     n_evaluations: int = 4,
-    device: str = "cpu",
+    device: str = "auto",
     heartbeat: int = 60,
     max_total_trials: int | None = None,
 ) -> optuna.Study:
@@ -94,6 +95,7 @@ def optimize(
         raise KeyError(f"unknown sampler '{sampler}'; known: {', '.join(SAMPLERS)}")
     if pruner not in PRUNERS:
         raise KeyError(f"unknown pruner '{pruner}'; known: {', '.join(PRUNERS)}")
+    device = resolve_device(device)
     cls = ALGOS[algo]
     entry = load_entry(conf, env_id, cls)
     base = entry.model_kwargs()

@@ -40,6 +40,7 @@ from sb3_synagent.envs import SCENES
 from sb3_synagent.envs.config import EnvConfig
 from sb3_synagent.envs.registry import GYM_IDS, scene_config
 from sb3_synagent.sim.scene import LEGACY_PHYSICS
+from sb3_synagent.training.devices import resolve_device
 from sb3_synagent.training.zoo import ZooEntry, load_entry
 from sb3_synagent.wrappers import make_selfplay_env
 
@@ -208,7 +209,7 @@ def train(
     init: Callable[[Any], None] | None = None,
     callbacks: Sequence[BaseCallback] = (),
     model_kwargs: dict[str, Any] | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> Path:
     """Train (or, with ``resume_run``, continue) and return the run folder.
 
@@ -219,11 +220,13 @@ def train(
     :param init: called with the new model before training (e.g. to load weights)
     :param model_kwargs: constructor arguments that are objects, not file values (DAgger-PPO's
         ``teachers``)
-    :param device: the torch device of the policy and its updates (resolved:
-        :func:`~sb3_synagent.training.devices.resolve_device`; a resumed run may move)
+    :param device: the torch device of the policy and its updates (``auto``, ``cpu``,
+        ``cuda[:N]``: :func:`~sb3_synagent.training.devices.resolve_device`; a resumed run may
+        move)
     """
     if algo not in ALGOS:
         raise KeyError(f"unknown algorithm '{algo}'; known: {', '.join(ALGOS)}")
+    device = resolve_device(device)
     cls = ALGOS[algo]
     entry = load_entry(conf, env_id, cls)
     total = int(n_timesteps or entry.n_timesteps)

@@ -176,7 +176,7 @@ def build_policy(
     return policy
 
 
-def actor_from_run(run: str | Path, env, name: str | None = None, device: str = "cpu"):
+def actor_from_run(run: str | Path, env, name: str | None = None, device: str = "auto"):
     """A :class:`~sb3_synagent.eval.actors.PolicyActor` of the run's policy for scene ``env``
     (a ``CoopManipulationEnv``): Dict observations for a self-play run, the agent's own for a
     one-agent run (applied to each agent on its own when the scene has more), every agent's
@@ -199,7 +199,9 @@ def actor_from_run(run: str | Path, env, name: str | None = None, device: str = 
             obs_space, act = tiled(obs_space, n), tiled(act, n)
     else:
         obs_space, key = slot_space(env), "obs"
-    policy = build_policy(info, obs_space, act).to(device)
+    from sb3_synagent.training.devices import resolve_device
+
+    policy = build_policy(info, obs_space, act).to(resolve_device(device))
     stats = info.normalizer_path()
     normalizer = ObsNormalizer.load(stats, key) if stats is not None else None
     own = info.action_convention()

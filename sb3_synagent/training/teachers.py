@@ -110,12 +110,15 @@ def frozen_from_run(
     action_space: spaces.Box,
     n_agents: int,
     student: ActionConvention | None = None,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> PolicyActor:
     """The run's policy frozen, for students acting on self-play slots of ``slot_space``: a
     self-play run reads the slot's Dict, a one-agent run the slot's own observation (without
     the ``n_agents`` id columns); its actions marked for conversion where its action mode or
     scales differ from the ``student``'s."""
+    from sb3_synagent.training.devices import resolve_device
+
+    device = resolve_device(device)
     info = RunInfo.read(run)
     own_convention = info.action_convention()
     own = slot_space["obs"]
@@ -144,7 +147,7 @@ def teacher_bank(
     action_space: spaces.Box,
     n_agents: int,
     student: ActionConvention,
-    device: str = "cpu",
+    device: str = "auto",
 ) -> TeacherBank:
     """The bank of these teachers for students on ``slot_space`` acting by ``student``'s
     convention (a teacher of another action mode or scale is converted at each step: its PD

@@ -71,7 +71,7 @@ def test_the_policy_acting_in_the_shards_trains_exactly_as_the_loop(
     assert MAPPO.load(tmp_path / "model.zip", device="cpu").num_timesteps == model.num_timesteps
     assert got["episode_starts"][1:].any()  # episodes ended inside the rollouts
     for key, value in want.items():  # the third rollout, and the weights after three updates
-        np.testing.assert_allclose(got[key], value, rtol=0, atol=1e-5, err_msg=key)
+        np.testing.assert_allclose(got[key], value, rtol=1e-6, atol=1e-5, err_msg=key)  # float32
 
 
 class ChoosesItsOwn(MAPPO):

@@ -65,7 +65,10 @@ def test_agents_of_a_scene_share_the_actor(vec):
     # the same observation (id included) gives the same action in either slot: one network
     same = {k: np.stack([v[0], v[0]]) for k, v in obs.items()}
     actions, _ = model.predict(same, deterministic=True)
-    np.testing.assert_array_equal(actions[0], actions[1])
+    # to float rounding: run after other tests in one process (seen: after the shipped
+    # students' tests) the BLAS may round two rows of one batch differently; two networks
+    # would differ by far more
+    np.testing.assert_allclose(actions[0], actions[1], rtol=0, atol=1e-6)
     assert sum(1 for m in model.policy.modules() if isinstance(m, th.nn.Linear)) == 4
 
 
