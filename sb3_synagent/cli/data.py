@@ -76,6 +76,16 @@ def register(sub) -> None:
         help="likewise one two-person clip per carry speed (with --branches: per turn and speed)",
     )
     s.add_argument(
+        "--routes",
+        nargs="+",
+        type=route_spec,
+        default=None,
+        metavar="IN,TURN,RADIUS,OUT[,HOLD]",
+        help="one two-person clip per carry route (instead of --branches): IN m straight, a "
+        "TURN-degree turn (+ left) on a RADIUS m circle, OUT m straight, then the object held "
+        "HOLD s before it is put down; e.g. 1.5,90,1.0,1.0,1.0",
+    )
+    s.add_argument(
         "--solo-backward",
         action="store_true",
         help="carry the solo clips walking backwards (as a pair's front carrier walks)",
@@ -190,6 +200,16 @@ def register(sub) -> None:
     c.set_defaults(func=cmd_check)
 
 
+def route_spec(text: str):
+    """A carry route ``IN,TURN,RADIUS,OUT[,HOLD]``, read when parsed."""
+    from sb3_synagent.motion.synthetic.scenes import Route
+
+    try:
+        return Route.parse(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def cmd_synth(args: argparse.Namespace) -> int:
     from sb3_synagent.motion.synthetic import synthesize
 
@@ -208,6 +228,7 @@ def cmd_synth(args: argparse.Namespace) -> int:
         branches=args.branches,
         branch_speeds=args.branch_speeds,
         solo_backward=args.solo_backward,
+        routes=args.routes,
     )
     print(f"wrote {len(ds)} clips to {args.out}")
     return 0

@@ -247,3 +247,49 @@ def test_a_backward_solo_carry_walks_away_from_the_object_it_holds(tmp_path):
         assert np.all(ahead > 0.2)  # the object stays in front either way
     with pytest.raises(ValueError, match="solo"):
         make_clip("p", "box_long", [np.zeros(10)] * 2, seed=1, backward=True)
+
+
+def test_a_route_by_hand():
+    from sb3_synagent.motion.synthetic.scenes import Route
+
+    left = Route.parse("1,90,1,1")
+    pts = left.polyline(np.zeros(2), 0.0)
+    np.testing.assert_allclose(pts[0], [0, 0])
+    np.testing.assert_allclose(pts[-1], [2, 2], atol=1e-9)  # (1, 0), arc about (1, 1), up 1
+    steps = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    assert steps.max() <= 0.0101 and steps.sum() == pytest.approx(2 + np.pi / 2, rel=1e-4)
+    assert left.length == pytest.approx(2 + np.pi / 2)
+    right = Route.parse("1,-90,1,1,0.5").polyline(np.array([1.0, 1.0]), np.pi / 2)
+    np.testing.assert_allclose(right[-1], [3, 3], atol=1e-9)  # north 1, right onto east, 1
+    assert Route.parse("1.5,90,1.0,1.0,1.0").suffix() == "_s150t+090r100s100h10"
+    for bad, why in [("1,90,1", "IN,TURN"), ("1,nan,1,1", "finite"), ("1,90,0,1", "radius"),
+                     ("1,270,1,1", "180"), ("0.1,0,1,0.1", "at least 0.3 m")]:  # fmt: skip
+        with pytest.raises(ValueError, match=why):
+            Route.parse(bad)
+
+
+def test_routes_carry_their_path_then_hold_the_object_still(tmp_path):
+    """Each route's clip: the same start, then the object carried along the route (its end
+    where the route says, turned by its turn) and held still before it is put down."""
+    routes = ["1.0,90,1.0,1.0,1.0", "1.0,-90,1.0,1.0,1.0", "2.0,0,1.0,0.0,0.5"]
+    ds = _branched(tmp_path, routes=routes, branch_speeds=[0.6])
+    left, right, straight = (ds.clip(n) for n in ds.names())
+    assert left.name.endswith("_s100t+090r100s100h10_v060") and left.meta["route"] == "1,90,1,1,1"
+    np.testing.assert_array_equal(left.object_pos[0], right.object_pos[0])
+    for clip, want, turn, hold in ((left, 2**1.5, 90, 1.0), (right, 2**1.5, -90, 1.0),
+                                   (straight, 2.0, 0, 0.5)):  # fmt: skip
+        z = clip.object_pos[:, 2]
+        carried = np.flatnonzero(z > z.max() - 1e-6)  # at carry height: lifted, carried, held
+        a, b = carried[0], carried[-1]
+        assert np.linalg.norm(clip.object_pos[b, :2] - clip.object_pos[a, :2]) == pytest.approx(
+            want, abs=0.02
+        )
+        yaw = _yaw(clip.object_quat)
+        assert np.degrees(yaw[b] - yaw[a]) == pytest.approx(turn, abs=1.0)
+        still = np.linalg.norm(np.diff(clip.object_pos[a : b + 1], axis=0), axis=1) < 1e-9
+        held = len(still) - np.flatnonzero(~still)[-1] - 1  # still frames before the put-down
+        assert held >= round(hold * clip.fps) - 1
+    with pytest.raises(ValueError, match="routes and branches"):
+        synthesize(tmp_path / "e", pairs=1, routes=routes, branches=[0])
+    with pytest.raises(ValueError, match="distinct"):
+        synthesize(tmp_path / "e", pairs=1, routes=[routes[0], routes[0]])

@@ -22,7 +22,13 @@ from sb3_synagent.common.rotations import matrix_to_quat
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import labels_from_distance, surface_distances
 from sb3_synagent.motion.dataset import Dataset, dataset_writer
-from sb3_synagent.motion.synthetic.scenes import ScriptError, pair_script, play, solo_script
+from sb3_synagent.motion.synthetic.scenes import (
+    Route,
+    ScriptError,
+    pair_script,
+    play,
+    solo_script,
+)
 from sb3_synagent.objects.catalogue import CATALOGUE, make_object
 
 log = logging.getLogger(__name__)
@@ -93,6 +99,7 @@ def make_clip(
     turn: float | None = None,
     carry_speed: float | None = None,
     backward: bool = False,
+    route: Route | None = None,
 ) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
 
@@ -100,18 +107,22 @@ def make_clip(
         the seed. Clips of one seed and other turns share everything up to the carry.
     :param carry_speed: the carry's walking speed in m/s (None: the scripts' default)
     :param backward: a solo carry walked backwards (as the front carrier of a pair walks)
+    :param route: a two-person carry along this :class:`~.scenes.Route` (straight, turn at a
+        radius, straight, a held stop) instead of the drawn curve
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
     """
     rng = np.random.default_rng(seed)
     asset = make_object(object_name)
     skels = [Skeleton.from_shape(np.asarray(s, float), "full") for s in shapes]
+    if route is not None and (len(skels) != 2 or turn is not None):
+        raise ValueError("a route is a two-person carry's, in place of a turn")
     if len(skels) == 1:
         tl, grasps = solo_script(skels[0], asset, rng, fps, turn, carry_speed, backward)
     elif backward:
         raise ValueError("backward is a solo carry's option: a pair's front carrier walks so")
     elif len(skels) == 2:
-        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn, carry_speed)
+        tl, grasps = pair_script((skels[0], skels[1]), asset, rng, fps, turn, carry_speed, route)
     else:
         raise ValueError(f"synthetic clips have 1 or 2 people, got {len(skels)}")
     bodies, obj_pos, obj_rot, _ = play(skels, tl, grasps, fps)
@@ -136,6 +147,7 @@ def make_clip(
             **({} if turn is None else {"turn": float(turn)}),
             **({} if carry_speed is None else {"carry_speed": float(carry_speed)}),
             **({"backward": True} if backward else {}),
+            **({} if route is None else {"route": route.spec()}),
         },
     )
 
@@ -153,6 +165,7 @@ class _Job(NamedTuple):
     turn: float | None
     speed: float | None
     backward: bool
+    route: Route | None = None
 
 
 def synthesize(
@@ -170,6 +183,7 @@ def synthesize(
     branches: Sequence[float] | None = None,
     branch_speeds: Sequence[float] | None = None,
     solo_backward: bool = False,
+    routes: Sequence[Route | str] | None = None,
 ) -> Dataset:
     """Write a synthetic dataset to ``out`` (built aside and moved into place at the end:
     :func:`~sb3_synagent.motion.dataset.dataset_writer`).
@@ -189,6 +203,10 @@ def synthesize(
         0.75 m/s), with ``branches`` one per turn and speed
     :param solo_backward: every solo carry walked backwards (named ``..._back_000``), as the
         front carrier of a two-person carry walks; forward ones are the default
+    :param routes: carry routes (:class:`~.scenes.Route`, or their ``IN,TURN,RADIUS,OUT[,HOLD]``
+        specs): every two-person clip becomes one clip per route (and per speed of
+        ``branch_speeds``), identical up to its carry, named by the route
+        (``..._s150t+090r100s100h10``); instead of ``branches``
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}
@@ -201,6 +219,15 @@ def synthesize(
             raise KeyError(f"unknown subject '{s}'; known: {', '.join(SUBJECT_SHAPES)}, agent")
     solo_pool = _known(solo_objects, SOLO_OBJECTS, "solo carry object")
     pair_pool = _known(pair_objects, PAIR_OBJECTS, "two-person carry object")
+    if routes is not None and branches is not None:
+        raise ValueError("routes and branches both set a two-person carry's path: give one")
+    paths: list[Route | None] = [None]
+    if routes is not None:
+        given = [r if isinstance(r, Route) else Route.parse(r) for r in routes]
+        names = [r.suffix() for r in given]
+        paths = list(given)
+        if not paths or len(set(names)) != len(names):
+            raise ValueError(f"routes must be distinct and at least one, got {list(routes)}")
     turns = _distinct(branches, "branches", "turns in degrees")
     speeds = _distinct(branch_speeds, "branch_speeds", "speeds in m/s")
     if any(v is not None and v <= 0 for v in speeds):
@@ -228,9 +255,12 @@ def synthesize(
         cands = [(str(o), int(sd)) for o, sd in zip(order, seeds)]
         for t in turns:
             for v in speeds:
-                name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + _branch_suffix(t, v)
-                rad = None if t is None else float(np.radians(t))
-                jobs.append(_Job(name, [shapes[a], shapes[b]], "pair", cands, rad, v, False))
+                for route in paths:
+                    suffix = (route.suffix() if route else "") + _branch_suffix(t, v)
+                    name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + suffix
+                    rad = None if t is None else float(np.radians(t))
+                    pair = [shapes[a], shapes[b]]
+                    jobs.append(_Job(name, pair, "pair", cands, rad, v, False, route))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -249,6 +279,7 @@ def synthesize(
                 **({"branches": turns} if branches is not None else {}),
                 **({"branch_speeds": speeds} if branch_speeds is not None else {}),
                 **({"solo_backward": True} if solo_backward else {}),
+                **({"routes": [r.spec() for r in paths if r]} if routes is not None else {}),
             ),
         )
         _play_jobs(ds, jobs, fps, progress)
@@ -289,7 +320,7 @@ def _play_jobs(ds: Dataset, jobs: list[_Job], fps: float, progress: bool) -> Non
         from tqdm import tqdm
 
         items = tqdm(jobs, desc="synth", unit="clip")
-    for pattern, body_shapes, subset, cands, turn, speed, back in items:
+    for pattern, body_shapes, subset, cands, turn, speed, back, route in items:
         for obj, clip_seed in cands:
             key = (subset, obj) if subset != "pair" else (pattern, obj)
             if key in used:
@@ -297,7 +328,9 @@ def _play_jobs(ds: Dataset, jobs: list[_Job], fps: float, progress: bool) -> Non
             sub = subset if subset != "pair" else f"pair_{CATALOGUE[obj].category}"
             try:
                 name = pattern.format(obj=obj)
-                clip = make_clip(name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back)
+                clip = make_clip(
+                    name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back, route
+                )
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
                 continue

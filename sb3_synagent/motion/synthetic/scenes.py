@@ -77,6 +77,83 @@ def _dir(a: float) -> np.ndarray:
     return np.array([np.cos(a), np.sin(a)])
 
 
+@dataclass(frozen=True)
+class Route:
+    """A carry's route, from where the carriers stand with the object lifted: ``straight_in``
+    metres ahead, a turn of ``turn_deg`` degrees (+ to the left) on a circle of ``radius``
+    metres, ``straight_out`` metres; there they stop and hold the object for ``hold``
+    seconds before putting it down. Written ``IN,TURN,RADIUS,OUT[,HOLD]``
+    (:meth:`parse`), e.g. ``1.5,90,1.0,1.0,1.0``."""
+
+    straight_in: float
+    turn_deg: float
+    radius: float
+    straight_out: float
+    hold: float = 0.0
+
+    def __post_init__(self):
+        values = (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
+        if not np.isfinite(values).all():
+            raise ValueError(f"route {self.spec()}: every number must be finite")
+        if min(self.straight_in, self.straight_out, self.hold) < 0 or self.radius <= 0:
+            raise ValueError(
+                f"route {self.spec()}: straight stretches and hold >= 0, radius > 0 (m)"
+            )
+        if abs(self.turn_deg) > 180:
+            raise ValueError(f"route {self.spec()}: a turn of at most 180 degrees either way")
+        if self.length < 0.3:
+            raise ValueError(f"route {self.spec()}: {self.length:.2f} m; a carry of at least 0.3 m")
+
+    @classmethod
+    def parse(cls, spec: str) -> Route:
+        try:
+            values = [float(v) for v in str(spec).split(",")]
+        except ValueError:
+            raise ValueError(f"route {spec!r}: not IN,TURN,RADIUS,OUT[,HOLD] numbers") from None
+        if len(values) not in (4, 5):
+            raise ValueError(f"route {spec!r}: IN,TURN,RADIUS,OUT[,HOLD], got {len(values)}")
+        return cls(*values)
+
+    def spec(self) -> str:
+        return ",".join(
+            f"{v:g}"
+            for v in (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
+        )
+
+    @property
+    def length(self) -> float:
+        """Metres walked: both stretches and the arc."""
+        return self.straight_in + abs(np.radians(self.turn_deg)) * self.radius + self.straight_out
+
+    def suffix(self) -> str:
+        """The clip-name suffix: ``_s150t+090r100s100`` (cm, degrees), ``h10`` (tenths of a
+        second) where it holds."""
+        cm = lambda v: f"{round(v * 100):03d}"  # noqa: E731
+        hold = f"h{round(self.hold * 10):02d}" if self.hold else ""
+        turn = f"t{self.turn_deg:+04.0f}"
+        return f"_s{cm(self.straight_in)}{turn}r{cm(self.radius)}s{cm(self.straight_out)}{hold}"
+
+    def polyline(self, p0: np.ndarray, h0: float, step: float = 0.01) -> np.ndarray:
+        """``(K, 2)`` points every ``step`` metres or closer, from ``p0`` heading ``h0``."""
+        pts = [np.asarray(p0, float)[None]]
+        n = max(2, int(np.ceil(self.straight_in / step)) + 1)
+        pts.append(p0 + np.linspace(0, self.straight_in, n)[1:, None] * _dir(h0))
+        corner = pts[-1][-1]
+        turn = np.radians(self.turn_deg)
+        if turn:
+            side = np.sign(turn)
+            centre = corner + side * self.radius * _dir(h0 + np.pi / 2)
+            m = max(2, int(np.ceil(abs(turn) * self.radius / step)) + 1)
+            a = h0 - side * np.pi / 2 + np.linspace(0, turn, m)[1:]
+            pts.append(centre + self.radius * np.stack([np.cos(a), np.sin(a)], 1))
+        end, h1 = pts[-1][-1], h0 + turn
+        n = max(2, int(np.ceil(self.straight_out / step)) + 1)
+        pts.append(end + np.linspace(0, self.straight_out, n)[1:, None] * _dir(h1))
+        out = np.concatenate(pts)
+        keep = np.r_[True, np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9]
+        return out[keep]
+
+
 @dataclass
 class Timeline:
     """Per-frame tracks of every person and of the object, grown phase by phase."""
@@ -206,6 +283,7 @@ def _hold_lift_carry(
     turn: float | None = None,
     speed: float | None = None,
     backward: bool = False,
+    route: Route | None = None,
 ) -> None:
     """Reach, lift, carry along a curve, put down, release, stand: shared by both scripts.
 
@@ -214,7 +292,8 @@ def _hold_lift_carry(
     start: :func:`~sb3_synagent.motion.synthetic.synthesize`'s ``branches``). ``speed``: the
     carry's walking speed (m/s; None: :data:`CARRY_SPEED`). ``backward`` (solo only): the
     person carries walking backwards, the object still in front of them, as the front carrier
-    of a two-person carry does."""
+    of a two-person carry does. ``route``: the carry along that :class:`Route` (its stop
+    held) instead of the drawn curve (pairs only; the draws are made either way)."""
     n = _frames(0.4, fps)
     tl.add(stances, headings, np.zeros(n), c0, psi_o)
     n = _frames(1.5, fps)
@@ -234,8 +313,11 @@ def _hold_lift_carry(
         p0, h0 = stances[0], headings[0] + (np.pi if backward else 0.0)
     else:
         p0, h0 = c0[:2], psi_o + (np.pi if rng.random() < 0.5 else 0.0)
-    p1 = p0 + _dir(h0 + turn / 2) * length
-    curve = hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length)
+    if route is None:
+        p1 = p0 + _dir(h0 + turn / 2) * length
+        curve = hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length)
+    else:
+        curve = route.polyline(p0, h0)
     xy, hd = walk(curve, speed or CARRY_SPEED, fps)
     if solo:
         face = hd - np.pi if backward else hd  # the heading starts where the lift left it
@@ -250,6 +332,8 @@ def _hold_lift_carry(
         obj = np.concatenate([xy, np.full((len(xy), 1), offset[2])], 1)
         tl.add(people, heads, np.ones(len(xy)), obj, yaw)
     people, heads, obj_end, yaw_end = tl.last()
+    if route is not None and route.hold > 0:  # stopped, the object held still
+        tl.add(people, heads, np.ones(_frames(route.hold, fps)), obj_end, yaw_end)
     ground = np.r_[obj_end[:2], c0[2]]
     n = _frames(1.6, fps)
     s = min_jerk(np.linspace(0, 1, n))[:, None]
@@ -266,9 +350,10 @@ def pair_script(
     fps: float,
     turn: float | None = None,
     speed: float | None = None,
+    route: Route | None = None,
 ):
     """Two people walk to the ends of a long object, lift it together, carry it, put it down
-    (``turn``, ``speed``: see :func:`_hold_lift_carry`)."""
+    (``turn``, ``speed``, ``route``: see :func:`_hold_lift_carry`)."""
     ext = np.ptp(asset.bounds, axis=0)
     closest = closest_on(asset.visual)
     axis = 0 if ext[0] >= ext[1] else 1
@@ -325,6 +410,7 @@ def pair_script(
         pair_offsets=offsets_local,
         turn=turn,
         speed=speed,
+        route=route,
     )
     return tl, grasps
 
