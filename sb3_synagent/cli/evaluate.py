@@ -74,7 +74,8 @@ def register(sub) -> None:
         default=[],
         metavar="NAME=SPEC",
         help="commanded paths after each clip's own (line:DX,DY, arc:R,DEG or a .json/.csv "
-        "of way-points), from:SPEC instead of it from the object's start, or turn:DEG",
+        "of way-points), from:SPEC instead of it from the object's start, ahead:SPEC the same "
+        "along the pair's heading, or turn:DEG",
     )
     add_pace_options(c)
     c.add_argument(

@@ -54,7 +54,8 @@ def register(sub) -> None:
         type=path_spec,
         help="with --model: line:DX,DY, arc:R,DEG or a .json/.csv of way-points (metres, "
         "world ground plane, from where the clip leaves the object); from:SPEC walks SPEC "
-        "from the object's start instead; turn:DEG the clip's own path turned",
+        "from the object's start instead; ahead:SPEC the same along the pair's heading "
+        "(ahead:line:1,0 is 1 m straight on); turn:DEG the clip's own path turned",
     )
     p.add_argument("--object", default=None, help="take the dataset's first clip of this object")
     add_pace_options(p)

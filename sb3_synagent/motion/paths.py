@@ -15,6 +15,10 @@ A path is given in the world's ground plane relative to the object's start, in m
   walked from the object's start (its first position, at that height), e.g.
   ``from:arc:1,45`` or ``from:route.csv``: a route of the user's own from where the clip
   begins.
+- ``ahead:SPEC``: as ``from:SPEC``, its x axis along the carriers' heading at the start
+  (:func:`start_heading`: where the clip's own object path first goes) instead of the
+  world's: ``ahead:line:1,0`` is 1 m straight on, ``ahead:arc:1,-90`` a right turn, whatever
+  way the pair faces.
 
 :func:`sample_path` walks the polyline at ``speed`` at the control rate, at the start's
 height, and holds the last point for ``hold`` seconds; with ``accel`` the walk starts from rest
@@ -36,6 +40,9 @@ import numpy as np
 SHAPES = ("line", "arc")
 TURN = "turn"
 FROM = "from"
+AHEAD = "ahead"
+#: How far (m, ground plane) the clip's own object path must go to give the start heading.
+HEADING_RUN = 0.1
 
 #: The longest path (m) a spec may describe: far beyond any carry (the anchors': 10 m).
 MAX_LENGTH = 1000.0
@@ -92,17 +99,32 @@ def check_path(spec: str | Path) -> None:
     """Read ``spec`` as :func:`commanded_path` will (a shape, a way-point file or a turn), so
     a bad one is named before any work."""
     if turn_degrees(spec) is None:
-        parse_path(from_start(spec) or spec)
+        parse_path(from_start(spec) or from_start(spec, AHEAD) or spec)
 
 
-def from_start(spec: str | Path) -> str | None:
-    """The inner spec of a ``from:SPEC`` spec (None for any other spec)."""
-    inner = _argument(spec, FROM)
+def from_start(spec: str | Path, kind: str = FROM) -> str | None:
+    """The inner spec of a ``from:SPEC`` (or ``kind:SPEC``) spec (None for any other)."""
+    inner = _argument(spec, kind)
     if inner is None:
         return None
     if not inner:
-        raise ValueError(f"path {str(spec)!r}: 'from:' takes a shape or a way-point file")
+        raise ValueError(f"path {str(spec)!r}: '{kind}:' takes a shape or a way-point file")
     return inner
+
+
+def start_heading(clip_path: np.ndarray, run: float = HEADING_RUN) -> float:
+    """The carriers' heading at the start (radians, world ground plane): the direction from
+    the object's first position to the first one ``run`` metres or more away from it, along
+    the clip's own object path ``(T, 3)``; an error where the object never moves that far."""
+    p = np.asarray(clip_path, np.float64)[:, :2]
+    far = np.flatnonzero(np.linalg.norm(p - p[0], axis=1) >= run)
+    if not len(far):
+        raise ValueError(
+            f"the clip's object never moves {run:g} m: it has no heading for an 'ahead:' path "
+            "(give a world-frame one, from:SPEC)"
+        )
+    d = p[far[0]] - p[0]
+    return float(np.arctan2(d[1], d[0]))
 
 
 def turned_path(clip_path: np.ndarray, degrees: float) -> np.ndarray:
@@ -258,13 +280,19 @@ def commanded_path(
 ) -> np.ndarray:
     """``(T, 3)`` targets of a commanded path ``spec`` for a clip whose own object path is
     ``clip_path``: a ``turn:DEG`` spec turns that path (:func:`turned_path`), a ``from:SPEC``
-    one walks ``SPEC`` from its first point instead, any other is walked after it
+    one walks ``SPEC`` from its first point instead, ``ahead:SPEC`` the same turned to the
+    start heading (:func:`start_heading`), any other is walked after it
     (:func:`continued_path`)."""
     degrees = turn_degrees(spec)
     if degrees is not None:
         return turned_path(clip_path, degrees)
+    start = np.asarray(clip_path, np.float64)[0]
     inner = from_start(spec)
     if inner is not None:
-        start = np.asarray(clip_path, np.float64)[0]
         return sample_path(parse_path(inner), start, dt, speed, hold, accel)
+    ahead = from_start(spec, AHEAD)
+    if ahead is not None:
+        a = start_heading(clip_path)
+        turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        return sample_path(parse_path(ahead) @ turn.T, start, dt, speed, hold, accel)
     return continued_path(clip_path, spec, dt, speed, hold, accel)

@@ -152,3 +152,24 @@ def test_a_walk_longer_than_the_step_limit_says_the_limit():
     for bad in ({"speed": float("nan")}, {"hold": float("inf")}, {"accel": float("nan")}):
         with pytest.raises(ValueError, match=f"{next(iter(bad))} = "):
             sample_path(np.array([[0.0, 0.0], [1.0, 0.0]]), np.zeros(3), 1 / 30, **bad)
+
+
+def test_ahead_paths_turn_with_the_carriers_heading():
+    """``ahead:SPEC`` is ``from:SPEC`` in the frame of where the object first goes: the same
+    command straight on for a pair facing any way."""
+    from sb3_synagent.motion.paths import start_heading
+
+    # a clip whose object rests, then moves along +y (heading 90 degrees)
+    clip = np.array([[1.0, 2.0, 0.8]] * 3 + [[1.0, 2.0 + 0.05 * k, 0.8] for k in range(1, 9)])
+    assert np.degrees(start_heading(clip)) == pytest.approx(90.0)
+    ahead = commanded_path(clip, "ahead:line:1,0", dt=0.5, speed=1.0, hold=0.0)
+    np.testing.assert_allclose(ahead[-1], [1.0, 3.0, 0.8], atol=1e-9)  # 1 m along +y
+    left = commanded_path(clip, "ahead:line:0,1", dt=0.5, speed=1.0, hold=0.0)
+    np.testing.assert_allclose(left[-1], [0.0, 2.0, 0.8], atol=1e-9)  # its left: -x
+    world = commanded_path(clip, "from:line:1,0", dt=0.5, speed=1.0, hold=0.0)
+    np.testing.assert_allclose(world[-1], [2.0, 2.0, 0.8], atol=1e-9)
+    check_path("ahead:arc:1,-90")
+    with pytest.raises(ValueError, match="'ahead:' takes a shape"):
+        check_path("ahead:")
+    with pytest.raises(ValueError, match="never moves 0.1 m"):
+        commanded_path(clip[:3], "ahead:line:1,0", dt=0.5)
