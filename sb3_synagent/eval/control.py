@@ -23,6 +23,9 @@ from sb3_synagent.envs.coop_env import CoopManipulationEnv
 
 Actor = Callable[[CoopManipulationEnv, dict], dict]
 THRESHOLDS = (0.2, 0.3, 0.5)
+#: Metres: a pair whose every root (pelvis) stands at least this high at the end is standing
+#: (a person standing holds it at about 0.9 m; the root-height rule ends an episode at 0.3 m).
+STANDING_ROOT = 0.6
 
 
 def control_thresholds(*asked: float) -> tuple[float, ...]:
@@ -43,6 +46,8 @@ class ControlEpisode:
     final_dist_2d: float  # metres
     final_dist_3d: float
     termination: str
+    fell: bool = False  # ended by the root-height rule (an agent down)
+    standing: bool = True  # every agent's root at least STANDING_ROOT high at the end
 
 
 def run_control_episode(
@@ -80,8 +85,10 @@ def run_control_episode(
             frame_hook(env)
         if any(term.values()) or any(trunc.values()):
             break
-    final = env.reader.read().object_pos
+    state = env.reader.read()
+    final = state.object_pos
     info = next(iter(infos.values()))
+    termination = str(info.get("termination"))
     return ControlEpisode(
         clip,
         env.object_name,
@@ -90,7 +97,9 @@ def run_control_episode(
         planned,
         float(np.linalg.norm(final[:2] - goal[:2])),
         float(np.linalg.norm(final - goal)),
-        str(info.get("termination")),
+        termination,
+        termination == "root_height",
+        bool(np.all(state.body_pos[:, 0, 2] >= STANDING_ROOT)),
     )
 
 
@@ -163,6 +172,8 @@ def summarize_control(
     for t in thresholds:
         row[f"succ_2d@{t:g}"] = float(np.mean(d2 <= t))
         row[f"succ_3d@{t:g}"] = float(np.mean(d3 <= t))
+    row["fell"] = float(np.mean([e.fell for e in episodes]))
+    row["standing"] = float(np.mean([e.standing for e in episodes]))
     return row
 
 

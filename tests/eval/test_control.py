@@ -33,6 +33,10 @@ def test_rows_by_hand():
     assert row["dist_2d"] == pytest.approx(0.3375) and row["dist_3d"] == pytest.approx(0.475)
     assert (row["succ_2d@0.2"], row["succ_2d@0.3"], row["succ_2d@0.5"]) == (0.25, 0.5, 0.75)
     assert (row["succ_3d@0.2"], row["succ_3d@0.3"], row["succ_3d@0.5"]) == (0.25, 0.25, 0.75)
+    assert (row["fell"], row["standing"]) == (0.0, 1.0)
+    down = ControlEpisode("c", "box", "line", 4, 10, 0.9, 1.0, "root_height", True, False)
+    row = summarize_control([*eps, down], "box")
+    assert (row["fell"], row["standing"]) == (0.2, 0.8)
     table = control_table(eps + [_ep("chair", 0.0, 0.0)])
     assert [r["group"] for r in table] == ["box", "chair", "all"]
     assert table[-1]["trials"] == 5 and table[-1]["succ_2d@0.2"] == pytest.approx(0.4)
@@ -51,6 +55,9 @@ def test_episodes_along_the_clip_and_a_commanded_path(agent_dataset, tmp_path):
     assert own.final_dist_3d == pytest.approx(float(np.linalg.norm(final - goal)))
     assert own.final_dist_2d == pytest.approx(float(np.linalg.norm(final[:2] - goal[:2])))
     assert own.planned == env.ref.n_steps - 1 and own.object == env.object_name
+    roots = env.reader.read().body_pos[:, 0, 2]
+    assert own.standing == bool((roots >= 0.6).all())
+    assert own.fell == (own.termination == "root_height")
     line = run_control_episode(env, ReferencePD(), clip, "line:1.5,0", "line")
     clip_steps = env.library.refs[clip].n_steps
     assert env.ref.n_steps > clip_steps and line.planned == env.ref.n_steps - 1
