@@ -173,3 +173,13 @@ def test_ahead_paths_turn_with_the_carriers_heading():
         check_path("ahead:")
     with pytest.raises(ValueError, match="never moves 0.1 m"):
         commanded_path(clip[:3], "ahead:line:1,0", dt=0.5)
+
+
+def test_a_route_shape_is_a_straight_a_turn_and_a_straight():
+    pts = parse_path("route:2,90,1,0.5")  # 2 m on, a left turn of radius 1, 0.5 m on
+    np.testing.assert_allclose(pts[-1], [3.0, 1.5], atol=1e-9)
+    check_path("ahead:route:2,-90,1,0")
+    with pytest.raises(ValueError, match="IN,TURN,RADIUS,OUT"):
+        check_path("route:2,90,1,0,1")
+    with pytest.raises(ValueError, match=r"path 'route:2,90,0,1': .*radius > 0"):
+        check_path("route:2,90,0,1")

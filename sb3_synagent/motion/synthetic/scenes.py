@@ -14,6 +14,7 @@ import trimesh
 
 from sb3_synagent.body.humanoid import standing_height
 from sb3_synagent.body.kinematics import Skeleton
+from sb3_synagent.motion.paths import Route
 from sb3_synagent.motion.synthetic.ik import min_jerk, yaw_matrix
 from sb3_synagent.motion.synthetic.person import (
     ARM_MARGIN,
@@ -75,83 +76,6 @@ def walk(path: np.ndarray, speed: float, fps: float) -> tuple[np.ndarray, np.nda
 
 def _dir(a: float) -> np.ndarray:
     return np.array([np.cos(a), np.sin(a)])
-
-
-@dataclass(frozen=True)
-class Route:
-    """A carry's route, from where the carriers stand with the object lifted: ``straight_in``
-    metres ahead, a turn of ``turn_deg`` degrees (+ to the left) on a circle of ``radius``
-    metres, ``straight_out`` metres; there they stop and hold the object for ``hold``
-    seconds before putting it down. Written ``IN,TURN,RADIUS,OUT[,HOLD]``
-    (:meth:`parse`), e.g. ``1.5,90,1.0,1.0,1.0``."""
-
-    straight_in: float
-    turn_deg: float
-    radius: float
-    straight_out: float
-    hold: float = 0.0
-
-    def __post_init__(self):
-        values = (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
-        if not np.isfinite(values).all():
-            raise ValueError(f"route {self.spec()}: every number must be finite")
-        if min(self.straight_in, self.straight_out, self.hold) < 0 or self.radius <= 0:
-            raise ValueError(
-                f"route {self.spec()}: straight stretches and hold >= 0, radius > 0 (m)"
-            )
-        if abs(self.turn_deg) > 180:
-            raise ValueError(f"route {self.spec()}: a turn of at most 180 degrees either way")
-        if self.length < 0.3:
-            raise ValueError(f"route {self.spec()}: {self.length:.2f} m; a carry of at least 0.3 m")
-
-    @classmethod
-    def parse(cls, spec: str) -> Route:
-        try:
-            values = [float(v) for v in str(spec).split(",")]
-        except ValueError:
-            raise ValueError(f"route {spec!r}: not IN,TURN,RADIUS,OUT[,HOLD] numbers") from None
-        if len(values) not in (4, 5):
-            raise ValueError(f"route {spec!r}: IN,TURN,RADIUS,OUT[,HOLD], got {len(values)}")
-        return cls(*values)
-
-    def spec(self) -> str:
-        return ",".join(
-            f"{v:g}"
-            for v in (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
-        )
-
-    @property
-    def length(self) -> float:
-        """Metres walked: both stretches and the arc."""
-        return self.straight_in + abs(np.radians(self.turn_deg)) * self.radius + self.straight_out
-
-    def suffix(self) -> str:
-        """The clip-name suffix: ``_s150t+090r100s100`` (cm, degrees), ``h10`` (tenths of a
-        second) where it holds."""
-        cm = lambda v: f"{round(v * 100):03d}"  # noqa: E731
-        hold = f"h{round(self.hold * 10):02d}" if self.hold else ""
-        turn = f"t{self.turn_deg:+04.0f}"
-        return f"_s{cm(self.straight_in)}{turn}r{cm(self.radius)}s{cm(self.straight_out)}{hold}"
-
-    def polyline(self, p0: np.ndarray, h0: float, step: float = 0.01) -> np.ndarray:
-        """``(K, 2)`` points every ``step`` metres or closer, from ``p0`` heading ``h0``."""
-        pts = [np.asarray(p0, float)[None]]
-        n = max(2, int(np.ceil(self.straight_in / step)) + 1)
-        pts.append(p0 + np.linspace(0, self.straight_in, n)[1:, None] * _dir(h0))
-        corner = pts[-1][-1]
-        turn = np.radians(self.turn_deg)
-        if turn:
-            side = np.sign(turn)
-            centre = corner + side * self.radius * _dir(h0 + np.pi / 2)
-            m = max(2, int(np.ceil(abs(turn) * self.radius / step)) + 1)
-            a = h0 - side * np.pi / 2 + np.linspace(0, turn, m)[1:]
-            pts.append(centre + self.radius * np.stack([np.cos(a), np.sin(a)], 1))
-        end, h1 = pts[-1][-1], h0 + turn
-        n = max(2, int(np.ceil(self.straight_out / step)) + 1)
-        pts.append(end + np.linspace(0, self.straight_out, n)[1:, None] * _dir(h1))
-        out = np.concatenate(pts)
-        keep = np.r_[True, np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9]
-        return out[keep]
 
 
 @dataclass
