@@ -77,6 +77,14 @@ def register(sub) -> None:
         "of way-points), from:SPEC instead of it from the object's start, ahead:SPEC the same "
         "along the pair's heading, or turn:DEG",
     )
+    c.add_argument(
+        "--path-set",
+        choices=("heldout",),
+        default=None,
+        help="also a named set of commanded paths: heldout = lines of 1.0 and 1.5 m at -45, "
+        "-20, 0, +20, +45 degrees to the pair's heading and a 2 m line then a 90-degree turn "
+        "left and right (ahead: paths; sb3_synagent/eval/steering.py)",
+    )
     add_pace_options(c)
     c.add_argument(
         "--threshold",
@@ -242,6 +250,7 @@ def _named_paths(items: list[str]) -> dict[str, str]:
 
 
 def cmd_eval_control(args: argparse.Namespace) -> int:
+    from sb3_synagent.common.io import atomic_write_text
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
     from sb3_synagent.eval.control import (
@@ -252,11 +261,19 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
         write_control,
     )
     from sb3_synagent.eval.imitation import eval_kwargs
+    from sb3_synagent.eval.steering import format_kinds, kind_rows
     from sb3_synagent.pipeline.plots import plot_control
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     paths = _named_paths(args.paths)
+    if args.path_set is not None:
+        from sb3_synagent.eval.steering import PATH_SETS
+
+        clash = sorted(set(paths) & set(PATH_SETS[args.path_set]))
+        if clash:
+            raise ValueError(f"--paths {clash[0]}: a name of --path-set {args.path_set}'s")
+        paths.update(PATH_SETS[args.path_set])
     runs = [resolve(m) for m in args.model]
     infos = [RunInfo.read(r) for r in runs]
     first = _scene_kwargs(infos[0].env_kwargs, args, runs[0])
@@ -294,6 +311,9 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     out = args.out or default_out(runs[0], "control")
     write_control(tables, episodes, out, args.threshold)
     plot_control(episodes, Path(f"{out}.png"), args.threshold)
+    kinds = {m: kind_rows(e, args.threshold) for m, e in episodes.items()}
+    atomic_write_text(Path(f"{out}.kinds.md"), format_kinds(kinds, args.threshold))
     print(Path(f"{out}.md").read_text(), end="")
-    print(f"tables: {out}.csv / .json / .md, bars: {out}.png")
+    print("\nPer kind of path:\n\n" + Path(f"{out}.kinds.md").read_text(), end="")
+    print(f"tables: {out}.csv / .json / .md / .kinds.md, bars: {out}.png")
     return 0

@@ -219,6 +219,18 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
         assert (tmp_path / f"wp_three.csv{ext}").exists(), ext
     assert not (tmp_path / "wp_three.json").exists()
     assert "success within 0.25 m" in (tmp_path / "wp_three.csv.md").read_text()
+    # the steering issue's held-out set, tabled per kind of path
+    held = tmp_path / "held"
+    one = ["eval", "control", "--model", str(out / "student"), "--dataset", str(agent_dataset.root)]
+    pace = ["--speed", "1.0", "--hold", "0.2", "--out", str(held)]
+    assert main([*one, "--path-set", "heldout", *pace]) == 0
+    kinds = (tmp_path / "held.kinds.md").read_text()
+    assert all(f"| {k} |" in kinds for k in ("line1.0", "line1.5", "turn", "all"))
+    run_episodes = json.loads((tmp_path / "held.json").read_text())["episodes"][
+        str(out / "student")
+    ]
+    names = {e["trajectory"] for e in run_episodes}
+    assert {"line1.0_-45", "line1.5_+45", "turn_left", "turn_right"} <= names
 
 
 @pytest.mark.parametrize(
