@@ -8,7 +8,8 @@ end held, and the table per kind of path.
 tables episodes (:class:`~sb3_synagent.eval.control.ControlEpisode`) per kind (the path
 name's part before ``_``): trials, the share ending within the threshold (2-D), the mean
 final distance, the share that fell, the share standing at the end, and of the arrivals
-(within the threshold) the share that did not fall and stands: held the end without falling.
+(within the threshold) the share that did not fall and stands: held the end without falling;
+the last row, ``commanded``, is every commanded path together (the held-out trials).
 """
 
 from __future__ import annotations
@@ -43,13 +44,18 @@ def path_kind(name: str) -> str:
     return name.split("_", 1)[0]
 
 
+OWN = ("clip", "new clip")  # the trajectories of the clips' own paths: not commanded
+
+
 def kind_rows(episodes: Sequence[ControlEpisode], threshold: float = 0.3) -> list[dict]:
-    """A row per path kind (in first-seen order), then ``all``."""
+    """A row per path kind (in first-seen order), then ``commanded``: every commanded path
+    together (the clips' own paths, kinds ``clip`` and ``new clip``, left out)."""
     kinds: dict[str, list[ControlEpisode]] = {}
     for e in episodes:
         kinds.setdefault(path_kind(e.trajectory), []).append(e)
     rows = [_row(k, eps, threshold) for k, eps in kinds.items()]
-    return rows + [_row("all", list(episodes), threshold)] if episodes else rows
+    commanded = [e for e in episodes if e.trajectory not in OWN]
+    return rows + [_row("commanded", commanded, threshold)] if commanded else rows
 
 
 def _row(kind: str, eps: list[ControlEpisode], threshold: float) -> dict:

@@ -30,18 +30,21 @@ def _ep(name, dist, fell=False, standing=True):
 
 def test_kinds_by_hand():
     eps = [
+        _ep("clip", 0.05),  # a clip's own path: a row of its own, not a commanded trial
         _ep("line1.0_+00", 0.1),
         _ep("line1.0_+20", 0.2, standing=False),  # arrived, then sank
         _ep("line1.0_-20", 0.5),
         _ep("turn_left", 0.25),
         _ep("turn_right", 1.2, fell=True, standing=False),
     ]
-    line, turn, every = kind_rows(eps, 0.3)
+    own, line, turn, every = kind_rows(eps, 0.3)
+    assert (own["kind"], own["trials"]) == ("clip", 1)
     assert (line["kind"], line["trials"], line["arrived"]) == ("line1.0", 3, 2)
     assert line["within"] == pytest.approx(2 / 3) and line["held"] == 0.5
     assert line["dist_2d"] == pytest.approx(0.8 / 3)
     assert (turn["within"], turn["fell"], turn["held"]) == (0.5, 0.5, 1.0)
     assert every["trials"] == 5 and every["within"] == pytest.approx(0.6)
+    assert every["kind"] == "commanded"
     text = format_kinds({"student": [line, turn, every]})
     assert "| student | turn | 2 | 50 % | 0.72 | 50 % | 50 % | 100 % of 1 |" in text
-    assert "| student | all | 5 | 60 % | 0.45 | 20 % | 60 % | 67 % of 3 |" in text
+    assert "| student | commanded | 5 | 60 % | 0.45 | 20 % | 60 % | 67 % of 3 |" in text

@@ -225,7 +225,7 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     pace = ["--speed", "1.0", "--hold", "0.2", "--out", str(held)]
     assert main([*one, "--path-set", "heldout", *pace]) == 0
     kinds = (tmp_path / "held.kinds.md").read_text()
-    assert all(f"| {k} |" in kinds for k in ("line1.0", "line1.5", "turn", "all"))
+    assert all(f"| {k} |" in kinds for k in ("line1.0", "line1.5", "turn", "commanded"))
     run_episodes = json.loads((tmp_path / "held.json").read_text())["episodes"][
         str(out / "student")
     ]
