@@ -320,12 +320,12 @@ def plan_stage1(
         settings = replace(settings, clips=tuple(clips))
     groups = clip_groups(dataset, settings)
     record = stage1_settings(dataset, conf, seed, env_overrides, steps, settings)
-    owned = [*groups, "stage1.json", "curves.png", "imitation.csv", "imitation.json"]
+    tables = ["imitation.csv", "imitation.json", "imitation.md"]
     return Stage1Plan(
         kind="stage1",
         out=out,
         record=record,
-        owned=[*owned, "imitation.md"],
+        owned=[*groups, "stage1.json", "curves.png", *tables],
         seed=seed,
         device=device,
         resolved={"groups": {g: len(n) for g, n in groups.items()}},
