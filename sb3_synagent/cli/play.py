@@ -171,6 +171,33 @@ def cmd_play(args: argparse.Namespace) -> int:
     return 0
 
 
+def _warn_outside_envelope(args: argparse.Namespace, run: Path, env, clip: str) -> None:
+    """A warning naming the envelope where the model's card states one and the commanded path
+    leaves it (:mod:`~sb3_synagent.eval.envelope`)."""
+    import json
+
+    from sb3_synagent.eval.control import control_options
+    from sb3_synagent.eval.envelope import Envelope, outside, path_measures
+
+    card_path = Path(run) / "card.json"
+    if not card_path.exists():
+        return
+    envelope = Envelope.from_card(json.loads(card_path.read_text()), str(card_path))
+    if envelope is None:
+        return
+    env.reset(options=control_options(clip, args.path, args.speed, args.hold, args.accel))
+    own = env.library.refs[clip].object_pos
+    why = outside(envelope, path_measures(env.ref.object_pos, env.ref.dt, own), env.object_name)
+    if why:
+        label = args.path or "the clip's own path"
+        print(
+            f"warning: {label} is outside {args.model}'s envelope "
+            f"({card_path}, 'envelope'): " + "; ".join(why) + ". It was not shown to carry "
+            "such paths: expect it to stray or fall",
+            file=sys.stderr,
+        )
+
+
 def _play_model(args: argparse.Namespace, clip: str) -> int:
     """A trajectory policy carries the object along ``--path`` from ``clip``'s first frame (a
     goal-task one toward the path's end)."""
@@ -194,6 +221,7 @@ def _play_model(args: argparse.Namespace, clip: str) -> int:
     if env.config.task not in ("trajectory", "goal"):
         raise ValueError(f"{args.model}: not a trajectory- or goal-task policy ({info.env_id})")
     actor = actor_from_run(run, env)
+    _warn_outside_envelope(args, run, env, clip)
     frames: list = []
 
     def grab(e) -> None:

@@ -139,3 +139,29 @@ def test_stage3_tiny_steering_carries_along_its_cards_commanded_path(tmp_path):
     )
     assert (ep.steps, ep.termination) == (ep.planned, "clip_end")  # carried to the path's end
     assert ep.final_dist_2d == pytest.approx(command["final_distance_2d_m"], abs=0.006)
+
+
+@pytest.mark.slow
+def test_play_warns_when_a_path_leaves_the_cards_envelope(tmp_path, capsys):
+    """The steering student's card states its envelope: a 2 m line is outside it (warned,
+    naming the envelope and the measure), the card's own demo path inside (no warning)."""
+    from types import SimpleNamespace
+
+    from sb3_synagent.cli.play import _warn_outside_envelope
+
+    card = pretrained.card("stage3-tiny-steering")
+    start, command = card["start_clip"], card["demo_path"]
+    starts = _pair_excerpts(tmp_path, [start], 2.5, -1.8, branches=[0], branch_speeds=[0.6])
+    env, _ = _shipped_on("stage3-tiny-steering", starts)
+    run = pretrained.resolve("pretrained:stage3-tiny-steering")
+    pace = {"speed": command["speed"], "hold": command["hold"], "accel": command["accel"]}
+    model = "pretrained:stage3-tiny-steering"
+    _warn_outside_envelope(
+        SimpleNamespace(path="ahead:line:2,0", model=model, **pace), run, env, start
+    )
+    err = capsys.readouterr().err
+    assert f"outside {model}'s envelope" in err and "2.00 m long (at most 0.85 m)" in err
+    _warn_outside_envelope(
+        SimpleNamespace(path=command["path"], model=model, **pace), run, env, start
+    )
+    assert capsys.readouterr().err == ""
