@@ -176,8 +176,8 @@ def _warn_outside_envelope(args: argparse.Namespace, run: Path, env, clip: str) 
     leaves it (:mod:`~sb3_synagent.eval.envelope`)."""
     import json
 
-    from sb3_synagent.eval.control import control_options
     from sb3_synagent.eval.envelope import Envelope, outside, path_measures
+    from sb3_synagent.motion.paths import commanded_path
 
     card_path = Path(run) / "card.json"
     if not card_path.exists():
@@ -185,9 +185,11 @@ def _warn_outside_envelope(args: argparse.Namespace, run: Path, env, clip: str) 
     envelope = Envelope.from_card(json.loads(card_path.read_text()), str(card_path))
     if envelope is None:
         return
-    env.reset(options=control_options(clip, args.path, args.speed, args.hold, args.accel))
-    own = env.library.refs[clip].object_pos
-    why = outside(envelope, path_measures(env.ref.object_pos, env.ref.dt, own), env.object_name)
+    own, dt = env.library.refs[clip].object_pos, env.ref.dt
+    path = own  # the targets the scene will set, as it sets them (CoopManipulationEnv)
+    if args.path is not None:
+        path = commanded_path(own, args.path, dt, args.speed, args.hold, args.accel)
+    why = outside(envelope, path_measures(path, dt, own), env.object_name)
     if why:
         label = args.path or "the clip's own path"
         print(

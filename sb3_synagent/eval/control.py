@@ -50,20 +50,6 @@ class ControlEpisode:
     standing: bool = True  # every agent's root at least STANDING_ROOT high at the end
 
 
-def control_options(
-    clip: str, path: Any = None, speed: float = 0.5, hold: float = 1.0, accel: float = 0.0
-) -> dict[str, Any]:
-    """The scene's reset options of a control episode: ``clip`` from frame 0 along ``path``."""
-    return {
-        "clip": clip,
-        "start": 0,
-        "path": path,
-        "path_speed": speed,
-        "path_hold": hold,
-        "path_accel": accel,
-    }
-
-
 def run_control_episode(
     env: CoopManipulationEnv,
     actor: Actor,
@@ -79,7 +65,15 @@ def run_control_episode(
     a shape spec or a way-point file walked at ``speed`` m/s after it, from rest at ``accel``
     m/s^2 where it is > 0, its end held ``hold`` s; or a ``(T, 3)`` array), acted by ``actor``
     to its end; ``frame_hook`` sees the first state and every step's."""
-    obs, _ = env.reset(options=control_options(clip, path, speed, hold, accel))
+    options = {
+        "clip": clip,
+        "start": 0,
+        "path": path,
+        "path_speed": speed,
+        "path_hold": hold,
+        "path_accel": accel,
+    }
+    obs, _ = env.reset(options=options)
     if frame_hook is not None:
         frame_hook(env)  # the first state too
     goal = env.ref.object_pos[-1].copy()

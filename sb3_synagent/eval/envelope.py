@@ -15,7 +15,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from sb3_synagent.motion.paths import HEADING_RUN, start_heading
+from sb3_synagent.motion.paths import start_heading
 
 
 @dataclass(frozen=True)
@@ -73,11 +73,11 @@ def path_measures(targets: np.ndarray, dt: float, clip_path: np.ndarray) -> dict
         "seconds": float((len(xy) - 1) * dt),
         "heading_deg": 0.0,
     }
-    far = np.flatnonzero(np.linalg.norm(xy - xy[0], axis=1) >= HEADING_RUN)
-    if len(far):
-        d = xy[far[0]] - xy[0]
-        off = np.arctan2(d[1], d[0]) - start_heading(clip_path)
-        measures["heading_deg"] = float(abs(np.degrees(np.angle(np.exp(1j * off)))))
+    try:  # the path's first direction, by the rule that gives the pair's heading
+        off = start_heading(targets) - start_heading(clip_path)
+    except ValueError:  # a path that never leaves its start has no direction to be off
+        return measures
+    measures["heading_deg"] = float(abs(np.degrees(np.angle(np.exp(1j * off)))))
     return measures
 
 

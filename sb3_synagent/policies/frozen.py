@@ -27,6 +27,7 @@ from stable_baselines3.common.policies import BasePolicy
 
 from sb3_synagent.common.normstats import read_obs_stats, read_settings
 from sb3_synagent.envs.config import ActionConvention
+from sb3_synagent.policies.protocols import NoisePolicy
 
 
 @dataclass
@@ -131,9 +132,8 @@ class PolicyActor:
         policy: Any = self.policy  # an actor-critic: its heads read by name
         with th.no_grad():
             inputs = self._inputs(obs, state, groups)
-            own = getattr(policy, "mean_actions", None)  # a cVAE: z at its posterior mean
-            if own is not None:
-                return own(inputs).cpu().numpy()
+            if isinstance(policy, NoisePolicy):  # a cVAE: z at its posterior mean
+                return policy.mean_actions(inputs).cpu().numpy()
             if isinstance(policy.action_dist, DiagGaussianDistribution):
                 # the Gaussian's mean is the action head's output: no distribution built
                 features = BasePolicy.extract_features(policy, inputs, policy.pi_features_extractor)

@@ -36,6 +36,11 @@ class NoisePolicy(Protocol):
         no noise), the values and the policy's loss terms by name (scalar tensors)."""
         ...
 
+    def mean_actions(self, obs: Any) -> th.Tensor:
+        """The deterministic actions: the noise at its deterministic point, the action mean
+        (what a trained policy acting answers)."""
+        ...
+
     def loss_term_weight(self, name: str, timesteps: float) -> float:
         """The weight of loss term ``name`` after ``timesteps`` environment steps; an unknown
         name is a ``KeyError`` naming the known ones."""

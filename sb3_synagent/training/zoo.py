@@ -99,8 +99,6 @@ def algorithm_types(algo: type) -> dict[str, Any]:
 
 
 def _schedule(value: Any, where: str):
-    if callable(value):
-        return value
     if isinstance(value, str) and value.startswith("lin_"):
         try:
             start = float(value[4:])
@@ -248,12 +246,11 @@ def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEn
     for name, value in raw.items():
         if name in RUN_KEYS:
             continue
+        value = _schedule(value, f"{source}: field '{key}.{name}'")  # "lin_x": x a number
         if name in BOUNDS and value is not None:  # the number, or a schedule's start
-            value = _schedule(value, f"{source}: field '{key}.{name}'")  # "lin_x": x a number
             start = value(1.0) if callable(value) else value
             if not isinstance(start, bool):
                 _check_bound(name, start, raw[name], source, f"{key}.{name}")
-        value = _schedule(value, f"{source}: field '{key}.{name}'")
         entry.algo_kwargs[name] = check_value(types[name], value, source, f"{key}.{name}")
     entry.gamma = float(entry.algo_kwargs.get("gamma", _default(algo, "gamma", 0.99)))
     if isinstance(entry.normalize, dict) and "gamma" in entry.normalize:
