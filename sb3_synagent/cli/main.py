@@ -18,6 +18,7 @@ from sb3_synagent.cli import (
     stage1,
     stage2,
     stage3,
+    steering,
     train,
 )
 
@@ -41,6 +42,7 @@ def build_parser() -> argparse.ArgumentParser:
     stage1.register(sub)
     stage2.register(sub)
     stage3.register(sub)
+    steering.register(sub)
     evaluate.register(sub)
     return parser
 

@@ -1,0 +1,91 @@
+"""The steering pipeline (``synagent steering``): from nothing to the held-out table on a few
+steps, a rerun that trains nothing, a refused rerun, and bad settings named first."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from sb3_synagent.common.folders import FolderSettingsError
+from sb3_synagent.common.schema import ConfigValueError
+from sb3_synagent.eval.steering import HELDOUT_PATHS
+from sb3_synagent.motion.dataset import MANIFEST, Dataset
+from sb3_synagent.pipeline.steering import PAIR, TRAJ, plan_steering, run_steering
+
+SHIPPED = Path(__file__).parents[2] / "zoo_configs" / "stage3_steering.yml"
+SMALL = {"n_steps": 64, "batch_size": 128, "n_epochs": 1, "n_envs": 2}
+
+
+def _conf(tmp_path: Path, **steering) -> Path:
+    """The shipped file on a few steps: one pair, one short route, 2 s excerpts."""
+    data = yaml.safe_load(SHIPPED.read_text())
+    small = {"pairs": 1, "routes": ["1,0,1,0,0.5"], "excerpt_seconds": 2.0, "excerpt_lead": -1.0}
+    small.update(heldout_pairs=1, heldout_route="1,0,1,0,0.5", heldout_seconds=2.0)
+    data["steering"].update({**small, **steering})
+    data[PAIR].update(n_timesteps=256, **SMALL)
+    data[TRAJ].update(n_timesteps=256, bc_rounds=1, **SMALL)
+    data["stage3"].update(switch_round=1)
+    path = tmp_path / "steering.yml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def test_the_shipped_file_plans():
+    plan = plan_steering(SHIPPED, "never_written", device="cpu")
+    assert plan.settings.base == "pretrained:stage1-tiny"
+    assert len(plan.settings.routes) == 5 and plan.settings.heldout_seed != plan.settings.seed
+    assert not Path("never_written").exists()
+
+
+@pytest.mark.parametrize(
+    "change, names",
+    [
+        ({"heldout_seed": 11}, "heldout_seed"),
+        ({"routes": ["1,200,1,1"]}, "routes"),
+        ({"heldout_speed": 50.0}, "heldout_speed"),
+        ({"compare": ["pretrained:no-such-model"]}, "no-such-model"),
+        ({"excerpt_second": 8.0}, "excerpt_second"),
+    ],
+)
+def test_a_bad_setting_is_named_before_any_folder(tmp_path, change, names):
+    with pytest.raises((ValueError, ConfigValueError), match=names):
+        plan_steering(_conf(tmp_path, **change), tmp_path / "run", device="cpu")
+    assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.slow  # synthesises, retargets and trains every phase
+def test_from_nothing_to_the_heldout_table_then_a_rerun(tmp_path):
+    conf, out = _conf(tmp_path), tmp_path / "run"
+    run_steering(conf, out, progress=False, device="cpu")
+    for name in ("people", "agent", "clips", "heldout/clips"):
+        assert (out / name / MANIFEST).exists(), name
+    report = json.loads((out / "filter.json").read_text())
+    assert report["kept"] and set(report["kept"]) <= set(report["lengths"])
+    assert min(report["lengths"][c] for c in report["kept"]) >= report["mean"]
+    student = yaml.safe_load((out / "configs" / "stage3.yml").read_text())
+    assert student[TRAJ]["env_kwargs"]["clips"] == report["kept"]
+    assert (out / "stage3" / "student" / "final.zip").exists()
+    table = json.loads((out / "heldout" / "control.json").read_text())
+    methods = set(table["episodes"])
+    assert {"zero action", "untrained student", "pretrained:stage3-tiny-steering"} <= methods
+    assert any(m.startswith("CooHOI") for m in methods) and len(methods) == 5
+    for episodes in table["episodes"].values():  # the start's own path, then every held-out one
+        assert sorted(e["trajectory"] for e in episodes) == sorted(["new clip", *HELDOUT_PATHS])
+    # the held-out starts come from their own seed: other people carrying (names can repeat)
+    trained, held = Dataset.load(out / "clips"), Dataset.load(out / "heldout" / "clips")
+    ours = trained.clip(trained.clips[0].name)
+    for entry in held.clips:
+        theirs = held.clip(entry.name)
+        assert not np.allclose(theirs.agents[0].root_pos[0], ours.agents[0].root_pos[0])
+    summary = json.loads((out / "steering.json").read_text())
+    assert summary["kept"] == report["kept"] and "git_revision" in json.dumps(summary)
+
+    before = (out / "teacher" / "final.zip").stat().st_mtime_ns
+    run_steering(conf, out, progress=False, device="cpu")  # every phase there: nothing redone
+    assert (out / "teacher" / "final.zip").stat().st_mtime_ns == before
+    with pytest.raises(FolderSettingsError):
+        run_steering(_conf(tmp_path, pairs=2), out, progress=False, device="cpu")

@@ -1,0 +1,113 @@
+# The steering student from nothing, one command (issue 30):
+#   synagent steering --config zoo_configs/stage3_steering.yml --out runs/steering
+# 1. pair carries along routes (synagent data synth --routes): straight, +-45 and +-90 degree
+#    turns on a 1 m radius, each ending in a 1 s hold, at 0.6 m/s, several subject pairs and
+#    both boxes; retargeted without fingers; excerpts of 8 s from 1.8 s after the lift;
+# 2. the teacher: the base model (the shipped Stage I duo policy) adapted to those carries by
+#    MAPPO (the pair entry below); then train-to-filter's rule: the clips it holds from frame 0
+#    at least as long as its mean are the student's;
+# 3. the student: Stage III (cVAE, DAgger schedule, reward switch) from that teacher on the
+#    kept clips, with the CooHOI-style baseline of the same budget (the 'stage3:' section);
+# 4. the held-out evaluation of docs/results/log/steering.md on starts of other seeds.
+# Resumable: the same command again continues where it stopped. About 2 h on a 2-core CPU.
+
+steering:
+  seed: 11                      # the training data's synthetic seed
+  pairs: 3                      # subject pairs (objects tried in turn)
+  pair_objects: [box_long, box_large]
+  routes: ["1.5,0,1,0,1", "1,45,1,1,1", "1,-45,1,1,1", "1,90,1,1,1", "1,-90,1,1,1"]
+  speeds: [0.6]
+  excerpt_seconds: 8.0
+  excerpt_lead: -1.8
+  base: pretrained:stage1-tiny  # the teacher's start (a run folder or a shipped model)
+  heldout_seed: 9001            # the held-out starts: never used in training or tuning
+  heldout_pairs: 6
+  heldout_route: "3,0,1,0,1"
+  heldout_seconds: 2.5
+  heldout_lead: -1.8
+  heldout_speed: 0.6
+  heldout_accel: 0.27
+  heldout_hold: 1.0
+  compare: [pretrained:stage3-tiny-steering]
+
+stage3:
+  switch_round: 140
+  ablations: []
+  baselines: [coohoi]
+  coohoi_solo_share: 0.25
+  paths: {}                     # the held-out set is step 4's
+  speed: 0.6
+  hold: 1.0
+  threshold: 0.3
+
+# The teacher: stage2_tiny_critic.yml's pair entry, lr 1e-4, terminating at 0.25 m object /
+# 0.3 m body error (the route teacher of docs/results/log/steering.md)
+SynAgent/PairImitation-v0:
+  n_envs: 4
+  n_timesteps: 3000000
+  policy: CentralValuePolicy
+  env_kwargs:
+    hands: none
+    action_mode: residual
+    residual_scale: 0.25
+    random_start: true
+    start_at_zero_prob: 0.5
+    termination: {object_error: 0.25, body_error: 0.3}
+  normalize: true
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 5
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  policy_kwargs:
+    critic_obs: local
+    log_std_init: -2.5
+    net_arch: {pi: [256, 256], vf: [256, 256]}
+
+# The student: stage3_tiny_steering.yml's entry on the longer budget (BC to round 140 of ~290)
+SynAgent/PairTrajectory-v0:
+  n_envs: 4
+  n_timesteps: 1200000
+  policy: CVAEPolicy
+  env_kwargs:
+    hands: none
+    action_mode: absolute
+    absolute_scale: 0.25
+    random_start: true
+    start_at_zero_prob: 0.5
+    trajectory_horizon: 10
+    trajectory_stride: 5
+    teacher_obs_terms: imitation
+    condition_terms: [trajectory]
+  normalize: true
+  n_steps: 512
+  batch_size: 1024
+  n_epochs: 15
+  learning_rate: 1.0e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  schedule: intermimic
+  kappa: 10
+  eps: 25
+  bc_coef: 1.0
+  bc_rounds: 140
+  critic_rounds: 10
+  ev_decay: 0.9
+  ev_threshold: 0.6
+  actor_steps: 200
+  bc_floor: 0.1
+  teacher_std: 0.08
+  surrogate: student
+  policy_kwargs:
+    critic_obs: local
+    log_std_init: -2.5
+    net_arch: {pi: [256, 256], vf: [256, 256]}
+    latent_dim: 32
+    encoder_arch: [256, 256]
+    kl_coef: [0.001, 0.001]
+    kl_window: [0, 300000]
