@@ -274,8 +274,12 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
     ``heldout/control.{csv,json,md,png}`` and ``control.kinds.md``."""
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
-    from sb3_synagent.eval.control import control_table, control_thresholds, evaluate_control
-    from sb3_synagent.eval.control import write_control
+    from sb3_synagent.eval.control import (
+        control_table,
+        control_thresholds,
+        evaluate_control,
+        write_control,
+    )
     from sb3_synagent.eval.imitation import eval_kwargs
     from sb3_synagent.eval.steering import HELDOUT_PATHS, format_kinds, kind_rows
     from sb3_synagent.pipeline.plots import plot_control
