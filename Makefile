@@ -22,7 +22,8 @@ $(BIN)/python:
 $(STAMP): $(BIN)/python setup.cfg pyproject.toml
 	@# torch pinned here: a local CPU build; an unpinned torch pulls a multi-GB CUDA build.
 	$(BIN)/pip install -q torch==2.13.0
-	$(BIN)/pip install -q -e ".[dev]"
+	@# gpu: MuJoCo Warp (its tests run on Warp's CPU device)
+	$(BIN)/pip install -q -e ".[dev,gpu]"
 	touch $(STAMP)
 
 venv install: system-deps $(STAMP)
