@@ -93,7 +93,9 @@ class WarpWorlds:
     def set_state(self, worlds, qpos, qvel, ctrl=None) -> None:
         """Write ``qpos (n, nq)``, ``qvel (n, nv)`` (and ``ctrl (n, nu)``) into ``worlds``
         (indices or a ``(K,)`` bool mask): each is first reset (time, warm start, forces,
-        contacts), then its kinematics recomputed; the other worlds are not written."""
+        contacts), then the forward dynamics of the new state computed (its contacts and
+        constraint forces, as ``mj_forward`` after a CPU reset); the other worlds' state and
+        warm start are not written (their derived arrays are recomputed from their state)."""
         import torch as th
 
         idx = self._indices(worlds)
@@ -107,7 +109,8 @@ class WarpWorlds:
             self._write(name, idx, values, width)
         if ctrl is not None:
             self._write("ctrl", idx, ctrl, self.nu)
-        self.forward_kinematics()
+        with self.wp.ScopedDevice(self.device):
+            self.mjw.forward(self.model, self.data)
 
     def set_ctrl(self, ctrl) -> None:
         """Every world's controls ``(K, nu)``."""
