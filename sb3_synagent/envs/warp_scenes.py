@@ -199,9 +199,9 @@ class WarpScenes:
             start = th.zeros_like(start)
         return clip, start
 
-    def reset(self, mask: th.Tensor | None = None, clip=None, start=None) -> th.Tensor:
+    def reset(self, mask: th.Tensor | None = None, clip=None, start=None) -> None:
         """Reset the worlds of ``mask`` (all where None) to a reference state (drawn, or the
-        given ``clip`` / ``start`` indices for them); returns every world's observation."""
+        given ``clip`` / ``start`` indices for them); :meth:`observe` then reads them."""
         mask = th.ones(self.n_worlds, dtype=th.bool, device=self.device) if mask is None else mask
         idx = th.nonzero(mask).flatten()
         if idx.numel():
@@ -214,7 +214,6 @@ class WarpScenes:
             self.worlds.set_state(
                 idx.cpu(), self.bank.qpos[clip, start], self.bank.qvel[clip, start]
             )
-        return self.observe()[0]
 
     # -- the terms -------------------------------------------------------------------------
     def contact_forces(self) -> th.Tensor:

@@ -119,8 +119,9 @@ def optimize(
         hp = {**base, **sample_mappo(trial)}
         gamma = float(hp.get("gamma", entry.gamma))  # the trial's discount, its normaliser's too
         env = make_env(
-            env_id, entry.n_envs, env_kwargs, seed + trial.number, entry.normalize, gamma
-        )
+            env_id, entry.n_envs, env_kwargs, seed + trial.number, entry.normalize, gamma,
+            entry.backend, device,
+        )  # fmt: skip
         evaluation = TrialEval(trial, env_id, env_kwargs, n_timesteps // n_evaluations)
         try:
             model = cls(entry.policy, env, seed=seed + trial.number, device=device, **hp)

@@ -93,11 +93,14 @@ def make_env(
     seed: int,
     normalize: Any,
     gamma: float | None = None,
+    backend: str = "mujoco",
+    device: str = "cpu",
 ) -> VecEnv:
     """The VecEnv of ``env_id``: the self-play one for several agents, else ``n_envs``
     copies of the Gymnasium env; normalised (``normalize``: True or ``VecNormalize``'s
     arguments) with the algorithm's discount ``gamma`` for the return statistics (a
-    ``normalize.gamma`` that differs from it is refused)."""
+    ``normalize.gamma`` that differs from it is refused). ``backend`` ``warp``: the scenes
+    batched on MuJoCo Warp on ``device`` (self-play ids only)."""
     if normalize and gamma is not None and isinstance(normalize, dict):
         if "gamma" in normalize and float(normalize["gamma"]) != float(gamma):
             raise ValueError(
@@ -108,6 +111,11 @@ def make_env(
     if env_id not in SCENES:
         raise KeyError(f"unknown environment id '{env_id}'; known: {', '.join(SCENES)}")
     vec: VecEnv
+    if backend != "mujoco" and env_id in GYM_IDS:
+        raise ValueError(
+            f"backend '{backend}': {env_id} is a one-agent Gymnasium id; the warp backend batches "
+            "the self-play scenes (use SynAgent/DuoImitation-v0 ... or backend 'mujoco')"
+        )
     if env_id in GYM_IDS:
         import gymnasium as gym
 
@@ -116,7 +124,7 @@ def make_env(
         vec = VecMonitor(vec)
         keys = None
     else:
-        vec = make_selfplay_env(env_id, n_envs, env_kwargs, seed)
+        vec = make_selfplay_env(env_id, n_envs, env_kwargs, seed, backend=backend, device=device)
         keys = ["obs"]
     if normalize:
         kwargs = dict(normalize) if isinstance(normalize, dict) else {}
@@ -245,7 +253,9 @@ def train(
     else:
         env_kwargs = given
     physics = scene_config(env_id, **env_kwargs).physics()  # every option checked first
-    env = make_env(env_id, entry.n_envs, env_kwargs, seed, entry.normalize, entry.gamma)
+    env = make_env(
+        env_id, entry.n_envs, env_kwargs, seed, entry.normalize, entry.gamma, entry.backend, device
+    )
     model = cls(
         entry.policy, env, seed=seed, device=device, **entry.model_kwargs(), **(model_kwargs or {})
     )

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import yaml
 from annotated_types import Gt, Le
@@ -40,6 +40,7 @@ from sb3_synagent.envs.config import EnvConfig
 
 RUN_KEYS = {
     "n_envs",
+    "backend",
     "n_timesteps",
     "policy",
     "policy_kwargs",
@@ -47,6 +48,7 @@ RUN_KEYS = {
     "normalize",
     "normalize_kwargs",
 }
+Backend = Literal["mujoco", "warp"]
 REFUSED = {"env_wrapper", "callback", "frame_stack", "vec_env_wrapper"}
 _NOT_FROM_FILES = {
     "self",
@@ -155,6 +157,9 @@ class ZooEntry:
     :param name: the entry used (the environment id, or ``default``)
     :param raw: its values as written (saved in a run's ``config.json``)
     :param n_envs: environments (scenes, for the self-play ids)
+    :param backend: the scenes' physics and terms: ``mujoco`` (C MuJoCo, numpy; the default
+        and the reference) or ``warp`` (all scenes batched on MuJoCo Warp, on the run's
+        device; ``pip install 'sb3-synagent[gpu]'``)
     :param n_timesteps: environment steps (0: not set in the file)
     :param policy: the policy alias
     :param policy_kwargs: the policy's arguments (checked, activation classes resolved)
@@ -168,6 +173,7 @@ class ZooEntry:
     name: str
     raw: dict[str, Any]
     n_envs: int = 1
+    backend: str = "mujoco"
     n_timesteps: int = 0
     policy: str = "MlpPolicy"
     policy_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -219,6 +225,8 @@ def check_entry(raw: dict[str, Any], key: str, algo: type, source: str) -> ZooEn
             )
     if "n_envs" in raw:
         entry.n_envs = check_value(PositiveInt, raw["n_envs"], source, f"{key}.n_envs")
+    if "backend" in raw:
+        entry.backend = check_value(Backend, raw["backend"], source, f"{key}.backend")
     if "n_timesteps" in raw:
         entry.n_timesteps = int(
             check_value(NonNegativeInt, _int_like(raw["n_timesteps"]), source, f"{key}.n_timesteps")
