@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 export MUJOCO_GL ?= egl
 
-.PHONY: venv install test test-fast demo bench check clean system-deps
+.PHONY: venv install test test-fast demo bench bench-gpu check clean system-deps
 
 system-deps:
 	@# Headless rendering (software EGL) and the PostgreSQL server the sweep test starts;
@@ -77,6 +77,13 @@ demo: install
 	@echo "shipped Stage I model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
 	@echo "shipped Stage III model along the box's path: runs/demo/stage3/own_path.mp4 (.png)"
 	@echo "shipped steering model along a commanded line: runs/demo/stage3/commanded_line.mp4 (.png)"
+
+# On a GPU machine: the warp backend's equality tests on the GPU, then its throughput (<10 min)
+bench-gpu: install
+	SB3_SYNAGENT_WARP_DEVICE=cuda $(BIN)/python -m pytest -q tests/sim/test_warp_batch.py \
+	    tests/envs/test_warp_scenes.py tests/wrappers/test_warp_vec.py \
+	    tests/training/test_warp_training.py
+	$(BIN)/python benchmarks/gpu_throughput.py --device cuda --seconds 60
 
 bench: install
 	$(BIN)/python benchmarks/env_throughput.py

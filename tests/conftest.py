@@ -13,6 +13,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SHARED = ROOT.parent / "shared" / "data"
 OMOMO = SHARED / "omomo_intermimic"
 REF_HUMANOID = SHARED / "intermimic_humanoid" / "omomo.xml"
+#: where the warp backend's tests run: Warp's CPU device, or the GPU ``make bench-gpu`` names
+WARP_DEVICE = os.environ.get("SB3_SYNAGENT_WARP_DEVICE", "cpu")
 
 
 def need_shared(path: Path) -> Path:

@@ -80,3 +80,16 @@ def test_stage3_throughput_prints_both_algorithms(monkeypatch, capsys):
     out = capsys.readouterr().out
     assert "| 1 | MAPPO (Stage I) |" in out and "| 1 | DAgger-PPO, cVAE student, 1 teacher |" in out
     assert "more time per step" in out
+
+
+@pytest.mark.slow
+def test_the_gpu_throughput_benchmark_prints_a_row_per_size(monkeypatch, capsys):
+    pytest.importorskip("mujoco_warp", reason="MuJoCo Warp not installed (pip install '.[gpu]')")
+    argv = ["gpu_throughput.py", "--device", "cpu", "--sizes", "2", "--updates", "1"]
+    monkeypatch.setattr(sys, "argv", [*argv, "--seconds", "60"])
+    runpy.run_path(str(ROOT / "benchmarks" / "gpu_throughput.py"), run_name="__main__")
+    out = capsys.readouterr().out
+    assert "CPU backend (C MuJoCo, 4 scenes), MAPPO training:" in out
+    row = [r.split() for r in out.splitlines() if r.strip().startswith("2 ")]
+    assert len(row) == 1 and len(row[0]) == 4, out
+    assert all(float(x.replace(",", "")) > 0 for x in row[0][1:]), out

@@ -13,6 +13,7 @@ pytest.importorskip("mujoco_warp", reason="MuJoCo Warp not installed (pip instal
 
 from sb3_synagent.envs import make_scene  # noqa: E402
 from sb3_synagent.envs.warp_scenes import WarpScenes  # noqa: E402
+from tests.conftest import WARP_DEVICE  # noqa: E402
 
 pytestmark = pytest.mark.slow  # compiles MuJoCo Warp's kernels (cached after the first run)
 ATOL = 1e-4  # float32 physics state (1e-5 m) through the terms
@@ -33,7 +34,7 @@ def both(request, agent_dataset):
     clips = [e.name for e in agent_dataset.clips if e.n_agents == 2]
     kwargs = {"dataset": str(agent_dataset.root), "clips": clips, "hands": "none"}
     env = make_scene(request.param, **kwargs, **TASKS[request.param])
-    batch = WarpScenes(make_scene(request.param, **kwargs, **TASKS[request.param]), 20)
+    batch = WarpScenes(make_scene(request.param, **kwargs, **TASKS[request.param]), 20, WARP_DEVICE)
     yield env, batch
     env.close()
 
@@ -58,19 +59,19 @@ def test_twenty_set_states_give_the_cpu_scenes_terms(both):
         want_obs, want_rewards, want_factors, reason = env.evaluate()
         _, _, want_contact, want_forces = env._observe_state(env.reader.read())
         touching += int(want_contact.sum())
-        assert np.array_equal(contact[k].numpy(), want_contact), k
-        assert np.allclose(forces[k].numpy(), want_forces, rtol=1e-3, atol=1e-2), k
+        assert np.array_equal(contact[k].cpu().numpy(), want_contact), k
+        assert np.allclose(forces[k].cpu().numpy(), want_forces, rtol=1e-3, atol=1e-2), k
         for name, (a, b) in env.obs_layout().items():
-            got = obs[k, :, a:b].double().numpy()
+            got = obs[k, :, a:b].double().cpu().numpy()
             assert np.allclose(got, want_obs[:, a:b], atol=ATOL), (k, name)
         if teacher is not None:
-            assert np.allclose(teacher[k].numpy(), env.teacher_observation(), atol=ATOL)
+            assert np.allclose(teacher[k].cpu().numpy(), env.teacher_observation(), atol=ATOL)
         if condition is not None:
-            assert np.allclose(condition[k].numpy(), env.condition_observation(), atol=ATOL)
-        assert np.allclose(rewards[k].numpy(), want_rewards, rtol=1e-4, atol=1e-6)
+            assert np.allclose(condition[k].cpu().numpy(), env.condition_observation(), atol=ATOL)
+        assert np.allclose(rewards[k].cpu().numpy(), want_rewards, rtol=1e-4, atol=1e-6)
         for j, name in enumerate(names):
             want = [f[name] for f in want_factors]
-            assert np.allclose(factors[k, :, j].numpy(), want, rtol=1e-3, atol=1e-6), name
+            assert np.allclose(factors[k, :, j].cpu().numpy(), want, rtol=1e-3, atol=1e-6), name
         assert (code[k].item() == 0) == (reason is None)
     assert touching > 0, "some states touch the object"
 
@@ -103,8 +104,8 @@ def test_a_step_equals_the_cpu_scenes_off_the_zero_distance_contacts(both):
         results.append(env.step_array(actions[-1]))
     step = batch.step(th.as_tensor(np.stack(actions)))
     for k, result in enumerate(results):
-        assert np.allclose(step.obs[k].numpy(), result.obs, atol=1e-3), k
-        assert np.allclose(step.rewards[k].numpy(), result.rewards, rtol=1e-2, atol=1e-4), k
+        assert np.allclose(step.obs[k].cpu().numpy(), result.obs, atol=1e-3), k
+        assert np.allclose(step.rewards[k].cpu().numpy(), result.rewards, rtol=1e-2, atol=1e-4), k
         assert bool(step.done[k]) == (result.terminated or result.truncated), k
     assert batch.t.tolist() == [min(t + 1, env.ref.n_steps - 1) for _, t in picks]
 
@@ -125,4 +126,4 @@ def test_the_goal_task_is_refused_naming_the_backend(agent_dataset):
     clips = [e.name for e in agent_dataset.clips if e.n_agents == 2]
     goal = make_scene("SynAgent/PairGoal-v0", dataset=str(agent_dataset.root), clips=clips)
     with pytest.raises(ValueError, match="goal task is not batched"):
-        WarpScenes(goal, 2)
+        WarpScenes(goal, 2, WARP_DEVICE)

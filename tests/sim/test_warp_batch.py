@@ -14,6 +14,7 @@ pytest.importorskip("mujoco_warp", reason="MuJoCo Warp not installed (pip instal
 
 from sb3_synagent.envs import make_scene  # noqa: E402
 from sb3_synagent.sim.warp_batch import WarpWorlds  # noqa: E402
+from tests.conftest import WARP_DEVICE  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))
 from warp_physics import compare, reference_rollout, starts  # noqa: E402
@@ -35,7 +36,7 @@ def test_resetting_some_worlds_leaves_the_others_bit_identical(pair_env):
     env = pair_env
     runs = [reference_rollout(env, c, s, 3) for c, s in starts(env, 4, seed=1)]
     q0, v0 = np.stack([r[0] for r in runs]), np.stack([r[1] for r in runs])
-    a, b = WarpWorlds(env.scene, 4), WarpWorlds(env.scene, 4)
+    a, b = WarpWorlds(env.scene, 4, WARP_DEVICE), WarpWorlds(env.scene, 4, WARP_DEVICE)
     for w in (a, b):
         w.set_state(np.arange(4), q0, v0)
     for j in range(3):
@@ -46,7 +47,7 @@ def test_resetting_some_worlds_leaves_the_others_bit_identical(pair_env):
     b.set_state(np.array([False, True, False, True]), q0[[1, 3]], v0[[1, 3]])
     for name in ("qpos", "qvel", "xpos", "ctrl"):
         assert np.array_equal(a.numpy(name)[[0, 2]], b.numpy(name)[[0, 2]]), name
-    fresh = WarpWorlds(env.scene, 4)
+    fresh = WarpWorlds(env.scene, 4, WARP_DEVICE)
     fresh.set_state(np.arange(4), q0, v0)
     fresh.set_ctrl(b.numpy("ctrl"))
     for w in (b, fresh):
@@ -60,7 +61,7 @@ def test_ten_control_steps_stay_within_the_stated_tolerance_of_c_mujoco(pair_env
     median body 2 mm, every root 20 mm, every body 50 mm (C MuJoCo moved 1e-7 from the same
     states differs from itself by up to 4 / 8 mm: contacts at zero distance switch)."""
     env = pair_env
-    warp, floor = compare(env, starts(env, 6, seed=0), 10)
+    warp, floor = compare(env, starts(env, 6, seed=0), 10, WARP_DEVICE)
     roots = [a.body_ids[0] for a in env.scene.agents]
     e = warp[:, -1]
     assert np.median(e[:, 1:]) < 2e-3
@@ -70,7 +71,7 @@ def test_ten_control_steps_stay_within_the_stated_tolerance_of_c_mujoco(pair_env
 
 
 def test_bad_worlds_and_shapes_are_named(pair_env):
-    w = WarpWorlds(pair_env.scene, 2)
+    w = WarpWorlds(pair_env.scene, 2, WARP_DEVICE)
     with pytest.raises(IndexError, match="outside 0..1"):
         w.set_state([2], np.zeros((1, w.nq)), np.zeros((1, w.nv)))
     with pytest.raises(ValueError, match=r"qvel: shape \(1, 3\)"):
@@ -100,7 +101,7 @@ def test_twenty_states_read_as_the_cpu_reader_reads_them(pair_env):
         cpu.append(reader.read())
         q.append(d.qpos.copy())
         v.append(d.qvel.copy())
-    worlds = WarpWorlds(env.scene, len(picks))
+    worlds = WarpWorlds(env.scene, len(picks), WARP_DEVICE)
     worlds.set_state(np.arange(len(picks)), np.stack(q), np.stack(v))
     batched = BatchedStateReader(worlds).read()
     tolerance = {"pos": 1e-5, "quat": 1e-5, "mat": 1e-5, "vel": 1e-4}

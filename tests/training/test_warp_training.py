@@ -17,6 +17,7 @@ from sb3_synagent.pipeline.stage3 import TRAJ, run_stage3  # noqa: E402
 from sb3_synagent.training.run import train  # noqa: E402
 from sb3_synagent.training.runs import RunInfo  # noqa: E402
 from sb3_synagent.wrappers.warp_vec import WarpSelfPlayVecEnv  # noqa: E402
+from tests.conftest import WARP_DEVICE  # noqa: E402
 
 pytestmark = pytest.mark.slow  # trains (and compiles MuJoCo Warp's kernels once)
 CONFIGS = Path(__file__).parents[2] / "zoo_configs"
@@ -36,7 +37,7 @@ def test_the_tiny_stage1_duo_entry_trains_on_warp(agent_dataset, tmp_path):
     conf.write_text(yaml.safe_dump({DUO: _entry("stage1_tiny.yml", DUO, n_timesteps=256)}))
     env = {"dataset": str(agent_dataset.root), "clips": clips}
     run = train("mappo", DUO, conf, 256, env_overrides=env, run_dir=tmp_path / "duo",
-                progress=False, device="cpu")  # fmt: skip
+                progress=False, device=WARP_DEVICE)  # fmt: skip
     info = RunInfo.read(run)
     assert info.entry["backend"] == "warp" and (run / "final.zip").exists()
     rows = (run / "progress.csv").read_text().splitlines()
@@ -53,7 +54,7 @@ def test_the_tiny_steering_student_trains_on_warp(agent_dataset, tmp_path):
     clips = [e.name for e in agent_dataset.clips if e.n_agents == 2]
     env = {"dataset": str(agent_dataset.root), "clips": clips}
     teacher = train("mappo", pair, teacher_conf, 64, env_overrides=env,
-                    run_dir=tmp_path / "teacher", progress=False, device="cpu")  # fmt: skip
+                    run_dir=tmp_path / "teacher", progress=False, device=WARP_DEVICE)  # fmt: skip
     student = _entry("stage3_tiny_steering.yml", TRAJ, n_timesteps=256, bc_rounds=1)
     student["policy_kwargs"] = {**student["policy_kwargs"], "net_arch": {"pi": [32], "vf": [32]},
                                 "latent_dim": 4, "encoder_arch": [16]}  # fmt: skip
@@ -61,7 +62,7 @@ def test_the_tiny_steering_student_trains_on_warp(agent_dataset, tmp_path):
     conf = tmp_path / "stage3.yml"
     conf.write_text(yaml.safe_dump({"stage3": settings, TRAJ: student}))
     out = run_stage3([teacher], agent_dataset.root, conf, tmp_path / "s3", progress=False,
-                     device="cpu")  # fmt: skip
+                     device=WARP_DEVICE)  # fmt: skip
     info = RunInfo.read(out / "student")
     assert info.entry["backend"] == "warp" and (out / "student" / "final.zip").exists()
     assert (out / "control.md").exists()
@@ -80,6 +81,8 @@ def test_the_factory_makes_the_warp_vec_env(agent_dataset):
 
     clips = [e.name for e in agent_dataset.clips if e.n_agents == 2]
     env = {"dataset": str(agent_dataset.root), "clips": clips}
-    vec = make_selfplay_env("SynAgent/PairImitation-v0", 2, env, seed=0, backend="warp")
+    vec = make_selfplay_env(
+        "SynAgent/PairImitation-v0", 2, env, seed=0, backend="warp", device=WARP_DEVICE
+    )
     assert isinstance(vec, WarpSelfPlayVecEnv) and vec.num_envs == 4
     vec.close()

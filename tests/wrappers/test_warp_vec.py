@@ -15,6 +15,7 @@ pytest.importorskip("mujoco_warp", reason="MuJoCo Warp not installed (pip instal
 from sb3_synagent.envs import make_scene  # noqa: E402
 from sb3_synagent.wrappers.selfplay import SelfPlayVecEnv  # noqa: E402
 from sb3_synagent.wrappers.warp_vec import WarpSelfPlayVecEnv  # noqa: E402
+from tests.conftest import WARP_DEVICE  # noqa: E402
 
 pytestmark = pytest.mark.slow  # compiles MuJoCo Warp's kernels (cached after the first run)
 
@@ -31,7 +32,7 @@ def test_the_same_slots_and_bookkeeping_as_selfplay(agent_dataset):
     the CPU one (a set state: 1e-4); terminal observations and returns within the physics'
     difference (feet at zero distance from the floor switch contacts: docs/results/warp.md)."""
     fn = _fn(agent_dataset, random_start=False, max_episode_steps=4)
-    cpu, warp = SelfPlayVecEnv([fn] * 3, threads=1), WarpSelfPlayVecEnv(fn, 3)
+    cpu, warp = SelfPlayVecEnv([fn] * 3, threads=1), WarpSelfPlayVecEnv(fn, 3, WARP_DEVICE)
     assert warp.observation_space == cpu.observation_space
     assert warp.action_space == cpu.action_space and warp.num_envs == cpu.num_envs == 6
     a, b = cpu.reset(), warp.reset()
@@ -67,7 +68,7 @@ def test_the_same_slots_and_bookkeeping_as_selfplay(agent_dataset):
 
 def test_the_methods_the_algorithms_call(agent_dataset):
     fn = _fn(agent_dataset, action_mode="absolute", absolute_scale=0.25)
-    warp, env = WarpSelfPlayVecEnv(fn, 2), fn()
+    warp, env = WarpSelfPlayVecEnv(fn, 2, WARP_DEVICE), fn()
     warp.reset()
     names = warp.get_attr("clip_name")
     assert len(names) == 4 and names[0] == names[1] and set(names) <= set(env.clip_names)
