@@ -45,7 +45,42 @@ def _picks(env, n: int):
 
 
 def test_twenty_set_states_give_the_cpu_scenes_terms(both):
-    env, batch = both
+    _same_terms_at_set_states(*both)
+
+
+@pytest.fixture(scope="module")
+def real_retargeted(real_dataset, tmp_path_factory):
+    """A real OMOMO carry (../shared; skipped without it) cut around its lift and retargeted
+    onto the agent without fingers, as two agents (the clip duplicated)."""
+    import shutil
+
+    from sb3_synagent.motion.dataset import Dataset
+    from sb3_synagent.motion.excerpt import lift_onset
+    from sb3_synagent.retarget.batch import retarget_dataset
+    from sb3_synagent.retarget.pipeline import RetargetConfig
+
+    tmp = tmp_path_factory.mktemp("real_warp")
+    ds = Dataset.create(tmp / "cut")
+    clip = real_dataset.clip("sub8_largebox_000")
+    shutil.copytree(real_dataset.root / "objects" / clip.object_name,
+                    ds.root / "objects" / clip.object_name)  # fmt: skip
+    ds.add_object(clip.object_name, real_dataset.objects[clip.object_name])
+    onset = lift_onset(clip) or clip.n_frames // 2
+    ds.add_clip(clip.frames(max(onset - 40, 0), min(onset + 50, clip.n_frames)))
+    ds.save()
+    retarget_dataset(ds.root, tmp / "agent", None, RetargetConfig(hands="none"), progress=False)
+    kwargs = {"dataset": str(tmp / "agent"), "hands": "none"}
+    env = make_scene("SynAgent/DuoImitation-v0", **kwargs)
+    yield env, WarpScenes(make_scene("SynAgent/DuoImitation-v0", **kwargs), 20, WARP_DEVICE)
+    env.close()
+
+
+@pytest.mark.shared_data
+def test_twenty_states_of_a_real_retargeted_carry_give_the_cpu_scenes_terms(real_retargeted):
+    _same_terms_at_set_states(*real_retargeted)
+
+
+def _same_terms_at_set_states(env, batch):
     picks = _picks(env, 20)
     clip = th.tensor([c for c, _ in picks])
     start = th.tensor([t for _, t in picks])
