@@ -7,7 +7,8 @@ differences after 10, 30 and 90 control steps (root, object, every body: median,
 percentile, max), beside C MuJoCo against itself started 1e-7 m / rad away (the floor:
 how far a float32 rounding alone carries these contact-rich states).
 
-    python benchmarks/warp_physics.py --dataset DATA [--worlds 8] [--device cpu]
+    python benchmarks/warp_physics.py --dataset DATA [--env ID] [--clips C ...] [--worlds 8]
+        [--device cpu]
 """
 
 from __future__ import annotations
@@ -85,11 +86,13 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--dataset", required=True)
     p.add_argument("--env", default="SynAgent/PairImitation-v0")
+    p.add_argument("--clips", nargs="+", default=None, help="clips of one object (default all)")
     p.add_argument("--worlds", type=int, default=8)
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args()
-    env = make_scene(args.env, dataset=args.dataset, hands="none")
+    extra = {"clips": args.clips} if args.clips else {}
+    env = make_scene(args.env, dataset=args.dataset, hands="none", **extra)
     picks = starts(env, args.worlds, args.seed)
     t0 = time.perf_counter()
     warp, floor = compare(env, picks, max(STEPS), args.device)
