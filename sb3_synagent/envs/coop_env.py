@@ -19,7 +19,7 @@ from sb3_synagent.body.skeleton import HAND_BODIES
 from sb3_synagent.common.rotations import quat_conj, quat_rotate
 from sb3_synagent.envs import actions as act_maps
 from sb3_synagent.envs.config import ActionConvention, EnvConfig
-from sb3_synagent.envs.library import SceneLibrary
+from sb3_synagent.envs.library import SceneLibrary, check_clip_pool
 from sb3_synagent.envs.reference import Reference
 from sb3_synagent.envs.sim_state import SimState
 from sb3_synagent.envs.terms import goal as goal_terms
@@ -263,14 +263,7 @@ class CoopManipulationEnv(ParallelEnv):
     def set_clips(self, names: list[str]) -> None:
         """Sample later episodes from ``names`` only (a subset of the configured clips; used
         by train-to-filter to drop clips between training rounds)."""
-        unknown = sorted(set(names) - set(self.library.clip_names))
-        if unknown or not names:
-            raise ValueError(
-                f"set_clips: '{unknown[0]}' is not one of this scene's clips"
-                if unknown
-                else "set_clips needs at least one clip"
-            )
-        self.clip_names = list(names)
+        self.clip_names = check_clip_pool(names, self.library.clip_names)
 
     def pd_targets(self, actions: np.ndarray, convention: ActionConvention | None = None):
         """``(N, A)`` radians: the PD targets that ``actions`` (``(N, A)``, in this env's

@@ -113,6 +113,19 @@ def agent_shapes(config: EnvConfig, clip: Clip) -> tuple | None:
     return tuple(tuple(float(v) for v in a.shape) for a in clip.agents)  # type: ignore[union-attr]
 
 
+def check_clip_pool(names, known, where: str = "this scene") -> list[str]:
+    """``names`` as a list, or a ValueError naming the first one not in ``known`` (or saying
+    that at least one is needed): what ``set_clips`` accepts."""
+    unknown = sorted(set(names) - set(known))
+    if unknown or not names:
+        raise ValueError(
+            f"set_clips: '{unknown[0]}' is not one of {where}'s clips"
+            if unknown
+            else "set_clips needs at least one clip"
+        )
+    return list(names)
+
+
 class SceneLibrary:
     """The clips of ``config`` in ``dataset`` (checked now) and their episodes' parts."""
 

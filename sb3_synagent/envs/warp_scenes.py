@@ -28,6 +28,7 @@ import numpy as np
 import torch as th
 
 from sb3_synagent.envs.coop_env import _INFO_KEYS, _RULES, CoopManipulationEnv
+from sb3_synagent.envs.library import check_clip_pool
 from sb3_synagent.envs.terms import batched
 from sb3_synagent.motion.contacts import CONTACT_NEAR
 from sb3_synagent.sim.scene import Scene
@@ -174,13 +175,7 @@ class WarpScenes:
     # -- clips and resets ------------------------------------------------------------------
     def set_clips(self, names: list[str]) -> None:
         """Later resets draw from ``names`` only (a subset of the template's clips)."""
-        unknown = sorted(set(names) - set(self.bank.clips))
-        if unknown or not names:
-            raise ValueError(
-                f"set_clips: '{unknown[0]}' is not one of this batch's clips"
-                if unknown
-                else "set_clips needs at least one clip"
-            )
+        names = check_clip_pool(names, self.bank.clips, "this batch")
         self.pool = th.as_tensor([self.bank.clips.index(n) for n in names], device=self.device)
 
     def draw(self, n: int) -> tuple[th.Tensor, th.Tensor]:
