@@ -38,6 +38,7 @@ def import_warp() -> tuple[Any, Any]:
         import warp
     except ImportError as exc:
         raise ImportError(f"{MISSING} ({exc})") from None
+    warp.config.quiet = True  # no line per kernel module loaded (hundreds, every process)
     return warp, mujoco_warp
 
 
@@ -55,10 +56,21 @@ class WarpWorlds:
     :param n_worlds: K
     :param device: ``cpu``, ``cuda`` or ``cuda:N``
     :param contacts_per_world: room for contacts (and 4 constraint rows each) per world
+    :param deterministic: MuJoCo Warp's deterministic contact and constraint ordering and
+        reductions (a seed repeats a run on a GPU too; Warp's CPU device is serial anyway)
+
+    The solver's iteration limits are the scene's, reached silently as C MuJoCo reaches them
+    (MuJoCo Warp would print each time); every other overflow (contacts, constraint rows)
+    is still reported.
     """
 
     def __init__(
-        self, scene: Scene, n_worlds: int, device: str = "cpu", contacts_per_world: int = 128
+        self,
+        scene: Scene,
+        n_worlds: int,
+        device: str = "cpu",
+        contacts_per_world: int = 128,
+        deterministic: bool = True,
     ):
         import mujoco
 
@@ -77,6 +89,10 @@ class WarpWorlds:
                 nconmax=contacts_per_world * n_worlds,
                 njmax=4 * contacts_per_world,
             )
+            quiet = self.mjw.OverflowType.ITERATIONS | self.mjw.OverflowType.LS_ITERATIONS
+            self.model.opt.warn_overflow = int(self.mjw.OverflowType.ALL & ~quiet)
+            if deterministic:
+                self.model.opt.deterministic = int(self.mjw.DeterminismType.ALL)
         self.nq, self.nv, self.nu = m.nq, m.nv, m.nu
 
     # -- torch views (no copies) ---------------------------------------------------------
