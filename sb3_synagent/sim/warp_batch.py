@@ -38,7 +38,9 @@ def import_warp() -> tuple[Any, Any]:
         import warp
     except ImportError as exc:
         raise ImportError(f"{MISSING} ({exc})") from None
-    warp.config.quiet = True  # no line per kernel module loaded (hundreds, every process)
+    # no start-up banner, no line per kernel module loaded (hundreds, in every process)
+    warp.config.quiet = True
+    warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)
     return warp, mujoco_warp
 
 
