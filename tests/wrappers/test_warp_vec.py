@@ -92,3 +92,19 @@ def test_the_methods_the_algorithms_call(agent_dataset):
     with pytest.raises(AttributeError, match="not offered by the warp backend"):
         warp.env_method("render")
     warp.close()
+
+
+def test_a_seed_repeats_the_draws_and_the_steps(agent_dataset):
+    fn = _fn(agent_dataset)
+    runs = []
+    for _ in range(2):
+        vec = WarpSelfPlayVecEnv(fn, 3, WARP_DEVICE)
+        vec.seed(7)
+        obs = [vec.reset()["obs"]]
+        actions = np.full((6,) + vec.action_space.shape, 0.05, np.float32)
+        for _ in range(3):
+            obs.append(vec.step(actions)[0]["obs"])
+        runs.append((vec.get_attr("clip_name"), vec.batch.t.tolist(), np.stack(obs)))
+        vec.close()
+    assert runs[0][0] == runs[1][0] and runs[0][1] == runs[1][1]
+    assert np.array_equal(runs[0][2], runs[1][2])
