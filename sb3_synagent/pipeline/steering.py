@@ -308,8 +308,8 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
     def new(clip: str) -> bool:  # no held-out start was trained on
         return False
 
-    models: dict[str, Path] = {LABELS["student"]: stage3 / "student"}
-    models.update({LABELS.get(k, k): stage3 / k for k in ("coohoi",) if (stage3 / k).exists()})
+    trained = json.loads((stage3 / "stage3.json").read_text())["runs"]  # student first
+    models = {LABELS.get(k, k): Path(v) for k, v in trained.items()}
     models.update({spec: resolve(spec) for spec in s.compare})
     episodes: dict[str, list] = {}
     for label, run in models.items():
@@ -318,7 +318,7 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
         kwargs.pop("clips", None)
         env = make_scene(info.env_id, **kwargs)
         actors = {label: actor_from_run(run, env, label, device=plan.device)}
-        if run == stage3 / "student":
+        if label == LABELS["student"]:
             actors[LABELS["zero"]] = ZeroAction(LABELS["zero"])
             actors[LABELS["untrained"]] = untrained_actor(run, env, plan.seed)
         for name, actor in actors.items():
