@@ -38,8 +38,7 @@ def import_warp() -> tuple[Any, Any]:
         import warp
     except ImportError as exc:
         raise ImportError(f"{MISSING} ({exc})") from None
-    # no start-up banner, no line per kernel module loaded (hundreds, in every process)
-    warp.config.quiet = True
+    # no line per kernel module loaded (hundreds, in every process)
     warp.config.log_level = max(warp.config.log_level, warp.LOG_WARNING)
     return warp, mujoco_warp
 
