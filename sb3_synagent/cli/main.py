@@ -61,6 +61,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     from sb3_synagent.common.schema import ConfigValueError
 
     args = build_parser().parse_args(argv)
+    from sb3_synagent.common.provenance import git_revision
+
+    git_revision()  # the code this process runs, before the checkout can move on
     logging.basicConfig(
         level=logging.DEBUG if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",

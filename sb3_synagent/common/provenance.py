@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import functools
 import subprocess
 import sys
 from pathlib import Path
@@ -10,8 +11,11 @@ from pathlib import Path
 from sb3_synagent import __version__
 
 
+@functools.cache
 def git_revision() -> str | None:
-    """The package checkout's git revision (with ``+dirty`` for local changes), if any."""
+    """The package checkout's git revision (with ``+dirty`` for local changes), if any: read
+    once per process, so a long run records the code it started with even when the checkout
+    moves on meanwhile (``synagent`` reads it as it starts)."""
     root = Path(__file__).resolve().parents[2]
     try:
         rev = subprocess.run(
