@@ -74,9 +74,21 @@ demo: install
 	$(BIN)/synagent play --dataset runs/demo/branch_start --object box_long \
 	    --model pretrained:stage3-tiny-steering --path from:line:0.566,0.566 --speed 0.7 \
 	    --accel 0.27 --hold 0 --every 2 --out runs/demo/stage3/commanded_line.mp4
+	@# The steering student of 'synagent steering', from a start of a seed it never saw, along a
+	@# path with a turn chosen before its result was seen (docs/results/log/steering.md)
+	$(BIN)/synagent data synth --out runs/demo/steer_people --solo-per-subject 0 --pairs 1 \
+	    --seed 4242 --pair-objects box_long --routes 3,0,1,0,1 --branch-speeds 0.6 --overwrite
+	$(BIN)/synagent retarget runs/demo/steer_people --out runs/demo/steer_agent --pair \
+	    --hands none --workers 1 --overwrite
+	$(BIN)/synagent data excerpt runs/demo/steer_agent --out runs/demo/steer_start --seconds 2.5 \
+	    --lead -1.8 --overwrite
+	$(BIN)/synagent play --dataset runs/demo/steer_start --model pretrained:stage3-steering \
+	    --path ahead:route:1,45,1.5,0.5 --speed 0.6 --accel 0.27 --hold 1 --every 2 \
+	    --out runs/demo/stage3/steering_turn.mp4
 	@echo "shipped Stage I model's carry: runs/demo/pretrained/imitation_agent_suitcase_002.mp4"
 	@echo "shipped Stage III model along the box's path: runs/demo/stage3/own_path.mp4 (.png)"
 	@echo "shipped steering model along a commanded line: runs/demo/stage3/commanded_line.mp4 (.png)"
+	@echo "steering student along a path with a turn: runs/demo/stage3/steering_turn.mp4 (.png)"
 
 # On a GPU machine: the warp backend's equality tests on the GPU, then its throughput (<10 min)
 bench-gpu: install

@@ -165,3 +165,28 @@ def test_play_warns_when_a_path_leaves_the_cards_envelope(tmp_path, capsys):
         SimpleNamespace(path=command["path"], model=model, **pace), run, env, start
     )
     assert capsys.readouterr().err == ""
+
+
+@pytest.mark.slow
+def test_stage3_steering_does_on_its_demo_start_what_its_card_says(tmp_path):
+    """The demo's start (a seed never trained on) made again as the card says; told the
+    demo's path (outside its envelope: a turn), the shipped student strays as the card says:
+    the same step and final distance (to the centimetre)."""
+    from sb3_synagent.eval.control import run_control_episode
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.retarget.batch import retarget_dataset
+    from sb3_synagent.retarget.pipeline import RetargetConfig
+
+    demo = pretrained.card("stage3-steering")["demo"]
+    route = {"pair_objects": ["box_long"], "routes": ["3,0,1,0,1"], "branch_speeds": [0.6]}
+    people = synthesize(tmp_path / "people", seed=4242, solo_per_subject=0, pairs=1, **route)
+    retarget_dataset(people.root, tmp_path / "agent", config=RetargetConfig(hands="none"),
+                     pair=True, progress=False)  # fmt: skip
+    starts, _ = excerpt_dataset(tmp_path / "agent", tmp_path / "start", 2.5, -1.8)
+    assert starts.names() == [demo["start_clip"]]
+    env, actor = _shipped_on("stage3-steering", starts)
+    pace = {k: demo[k] for k in ("speed", "hold", "accel")}
+    ep = run_control_episode(env, actor, demo["start_clip"], demo["path"], **pace)
+    assert ep.steps == demo["steps"] and ep.termination == "object_error"
+    assert ep.final_dist_2d == pytest.approx(demo["final_distance_2d_m"], abs=0.006)
