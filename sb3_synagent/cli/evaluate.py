@@ -250,19 +250,11 @@ def _named_paths(items: list[str]) -> dict[str, str]:
 
 
 def cmd_eval_control(args: argparse.Namespace) -> int:
-    from sb3_synagent.common.io import atomic_write_text
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
-    from sb3_synagent.eval.control import (
-        control_table,
-        control_thresholds,
-        evaluate_control,
-        trained_clips,
-        write_control,
-    )
+    from sb3_synagent.eval.control import evaluate_control, trained_clips
     from sb3_synagent.eval.imitation import eval_kwargs
-    from sb3_synagent.eval.steering import format_kinds, kind_rows
-    from sb3_synagent.pipeline.plots import plot_control
+    from sb3_synagent.pipeline.steering import write_tables
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
 
@@ -306,13 +298,8 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
             env, ZeroAction(), None, paths, args.speed, args.hold, args.accel, trained=trained
         )
         env.close()
-    thresholds = control_thresholds(args.threshold)
-    tables = {name: control_table(e, thresholds) for name, e in episodes.items()}
     out = args.out or default_out(runs[0], "control")
-    write_control(tables, episodes, out, args.threshold)
-    plot_control(episodes, Path(f"{out}.png"), args.threshold)
-    kinds = {m: kind_rows(e, args.threshold) for m, e in episodes.items()}
-    atomic_write_text(Path(f"{out}.kinds.md"), format_kinds(kinds, args.threshold))
+    write_tables(episodes, Path(out), args.threshold)
     print(Path(f"{out}.md").read_text(), end="")
     print("\nPer kind of path:\n\n" + Path(f"{out}.kinds.md").read_text(), end="")
     print(f"tables: {out}.csv / .json / .md / .kinds.md, bars: {out}.png")

@@ -274,15 +274,9 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
     ``heldout/control.{csv,json,md,png}`` and ``control.kinds.md``."""
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.actors import ZeroAction
-    from sb3_synagent.eval.control import (
-        control_table,
-        control_thresholds,
-        evaluate_control,
-        write_control,
-    )
+    from sb3_synagent.eval.control import evaluate_control
     from sb3_synagent.eval.imitation import eval_kwargs
-    from sb3_synagent.eval.steering import HELDOUT_PATHS, format_kinds, kind_rows
-    from sb3_synagent.pipeline.plots import plot_control
+    from sb3_synagent.eval.steering import HELDOUT_PATHS
     from sb3_synagent.pipeline.stage3 import LABELS, untrained_actor
     from sb3_synagent.training.pretrained import resolve
     from sb3_synagent.training.runs import RunInfo, actor_from_run
@@ -326,6 +320,17 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
                 env, actor, None, HELDOUT_PATHS, *pace, progress=progress, trained=new
             )
         env.close()
+    return write_tables(episodes, out, threshold)
+
+
+def write_tables(episodes: dict[str, list], out: Path, threshold: float) -> dict[str, list]:
+    """Control episodes per method as ``out.{csv,json,md}`` (every threshold and
+    ``threshold``), ``out.png`` (bars) and ``out.kinds.md`` (per kind of path): what the
+    held-out phase and ``synagent eval control`` write; returns the tables."""
+    from sb3_synagent.eval.control import control_table, control_thresholds, write_control
+    from sb3_synagent.eval.steering import format_kinds, kind_rows
+    from sb3_synagent.pipeline.plots import plot_control
+
     tables = {m: control_table(e, control_thresholds(threshold)) for m, e in episodes.items()}
     write_control(tables, episodes, out, threshold)
     plot_control(episodes, prefixed(out, ".png"), threshold)
