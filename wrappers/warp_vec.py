@@ -118,7 +118,7 @@ class WarpSelfPlayVecEnv(VecEnv):
         done = step.done.cpu().numpy()
         truncated = step.truncated.cpu().numpy()
         factors = step.factors.detach().cpu().numpy().tolist()
-        labels = self.batch.labels(step)
+        labels, success = self.batch.labels(step), step.success.tolist()
         clips, frames = self.batch.clip_names(), self.batch.t.tolist()
         self._returns += rewards.reshape(-1)
         self._lengths += 1
@@ -132,7 +132,7 @@ class WarpSelfPlayVecEnv(VecEnv):
                     slot = w * n + i
                     info.update(
                         {
-                            "success": bool(step.success[w]),
+                            "success": success[w],
                             "termination": labels[w],
                             "clip": clips[w],
                             "frame": frames[w],

@@ -22,7 +22,6 @@ each, not yet made). The goal task (the CooHOI-style baseline) is not batched ye
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 import torch as th
@@ -162,6 +161,7 @@ class WarpScenes:
         self.steps = th.zeros(k, dtype=th.long, device=dev)
         self.mismatch = th.zeros((k, n), dtype=th.long, device=dev)
         self.last_obs: th.Tensor | None = None
+        self._now: dict[str, th.Tensor] = {}
 
     def _contact_tables(self, scene) -> None:
         dev = self.device
@@ -256,6 +256,7 @@ class WarpScenes:
         last = bank.lengths[self.clip] - 1
         nxt = th.minimum(self.t + 1, last)
         now, ahead = bank.at(self.clip, self.t), bank.at(self.clip, nxt)
+        self._now = now  # the reference at t: rewards and terminations of this state read it
         steps = th.arange(1, c.trajectory_horizon + 1, device=self.device) * c.trajectory_stride
         horizon = th.minimum(self.t[:, None] + steps[None], last[:, None])
         ctx = {
@@ -298,9 +299,10 @@ class WarpScenes:
         return obs, teacher, condition, ctx, contact, forces, state
 
     def rewards(self, ctx, contact, forces, state) -> tuple[th.Tensor, th.Tensor, tuple]:
-        """Rewards ``(K, N)`` of the reward task and its factors ``(K, N, F)`` with names."""
+        """Rewards ``(K, N)`` of the reward task and its factors ``(K, N, F)`` with names, of
+        the state :meth:`observe` read last (its reference at ``t``)."""
         c, n = self.config, self.n_agents
-        now = self.bank.at(self.clip, self.t)
+        now = self._now
         if self.reward_task == "trajectory":
             dist = th.linalg.vector_norm(state.object_pos - now["object_pos"], dim=-1)
             f = th.exp(-c.reward.trajectory * dist)[:, None].expand(-1, n)
@@ -322,7 +324,7 @@ class WarpScenes:
     def terminations(self, ctx, contact, state) -> th.Tensor:
         c = self.config
         rule = c.termination
-        now = self.bank.at(self.clip, self.t)
+        now = self._now
         code, self.mismatch = batched.first_termination(
             state.body_pos[..., 0, 2],
             rule.root_height,
@@ -391,6 +393,3 @@ class WarpScenes:
 
     def clip_names(self) -> list[str]:
         return [self.bank.clips[i] for i in self.clip.tolist()]
-
-    def info(self) -> dict[str, Any]:
-        return {"worlds": self.n_worlds, "clips": len(self.bank.clips), "device": str(self.device)}

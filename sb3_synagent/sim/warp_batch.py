@@ -121,7 +121,9 @@ class WarpWorlds:
         mask = th.zeros(self.n_worlds, dtype=th.bool)
         mask[idx] = True
         with self.wp.ScopedDevice(self.device):
-            self.mjw.reset_data(self.model, self.data, reset=self.wp.from_torch(mask.to(self._dev)))
+            self.mjw.reset_data(
+                self.model, self.data, reset=self.wp.from_torch(mask.to(self.device))
+            )
         for name, values, width in (("qpos", qpos, self.nq), ("qvel", qvel, self.nv)):
             self._write(name, idx, values, width)
         if ctrl is not None:
@@ -159,10 +161,6 @@ class WarpWorlds:
         if w.numel() and (w.min() < 0 or w.max() >= self.n_worlds):
             raise IndexError(f"world indices {w.tolist()} outside 0..{self.n_worlds - 1}")
         return w
-
-    @property
-    def _dev(self) -> str:
-        return "cpu" if self.device == "cpu" else self.device
 
     # -- stepping ------------------------------------------------------------------------
     def forward_kinematics(self) -> None:
