@@ -137,3 +137,31 @@ def sole_corners(shape: np.ndarray | None) -> dict[str, np.ndarray]:
             [[cx + sx * hx, cy + sy * hy, cz - hz] for sx in (-1, 1) for sy in (-1, 1)]
         )
     return out
+
+
+def hand_box(shape: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """The left closed hand's box (the 22-body variant's wrist geom): half sizes and centre in
+    the wrist's frame (the right hand's: :func:`mirror_hand`)."""
+    from sb3_synagent.body.shape import girth_scale, offsets_for_shape
+    from sb3_synagent.body.skeleton import BODY_NAMES
+
+    offsets = dict(zip(BODY_NAMES, offsets_for_shape(shape)))
+    (box,) = body_geoms("L_Wrist", offsets, girth_scale(shape), hand_geoms=False)
+    return np.array(box.size), np.abs(np.array(box.pos)) * np.array([1.0, 1.0, -1.0])
+
+
+def hand_box_points(shape: np.ndarray | None, n: int = 3) -> tuple[np.ndarray, np.ndarray]:
+    """Points on the left closed hand's box (:func:`hand_box`), in the wrist's frame: an
+    ``n x n`` grid on each of its two broad faces, ``(2 n^2, 3)``, and a mask of those on the
+    palm (the face at ``-z``, the side a T-posed hand faces the floor with)."""
+    (hx, hy, hz), (cx, cy, cz) = hand_box(shape)
+    u = np.linspace(-1.0, 1.0, n)
+    faces = [[cx + a * hx, cy + b * hy, cz + side * hz] for side in (-1, 1) for a in u for b in u]
+    points = np.array(faces)
+    return points, points[:, 2] < cz
+
+
+def mirror_hand(points: np.ndarray, side: str) -> np.ndarray:
+    """:func:`hand_box_points` (made for the left hand, fingers along ``+y``) for ``side``
+    (``L`` or ``R``: the right hand's fingers point along ``-y``)."""
+    return points if side == "L" else points * np.array([1.0, -1.0, 1.0])

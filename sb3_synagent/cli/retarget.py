@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sb3_synagent.cli.options import positive_float, positive_int
+from sb3_synagent.cli.options import nonnegative_float, positive_float, positive_int
+from sb3_synagent.retarget.palms import GRIP_DEPTH
 
 
 def register(sub) -> None:
@@ -59,6 +60,13 @@ def register(sub) -> None:
         default=20,
         help="Levenberg-Marquardt iterations per frame (at most)",
     )
+    p.add_argument(
+        "--grip-depth",
+        type=nonnegative_float,
+        default=GRIP_DEPTH,
+        help="with --hands none: metres inside the object a touching closed hand is laid, so "
+        "the PD controller squeezes what it carries (0: on the surface)",
+    )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
     p.add_argument(
@@ -107,6 +115,7 @@ def cmd_retarget(args: argparse.Namespace) -> int:
         mesh_form=args.mesh,
         mesh_weights=args.weights,
         solver=SolverConfig(iters=args.iters),
+        grip_depth=args.grip_depth,
     )
     smooth = (
         SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) if args.smooth else None

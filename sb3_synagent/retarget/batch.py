@@ -22,6 +22,7 @@ from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.dataset import Dataset, dataset_writer
 from sb3_synagent.retarget import report as rp
 from sb3_synagent.retarget.direct import direct_clip
+from sb3_synagent.retarget.palms import edge_points
 from sb3_synagent.retarget.pipeline import (
     RetargetConfig,
     RetargetResult,
@@ -89,7 +90,13 @@ def retarget_one(
         shapes = [shape] * clip.n_agents
         planes = rp.part_planes(asset)
         result = retarget_clip(
-            clip, asset.surface_points, shapes, config, smooth=smooth, object_planes=planes
+            clip,
+            asset.surface_points,
+            shapes,
+            config,
+            smooth=smooth,
+            object_planes=planes,
+            object_edges=edge_points(asset),
         )
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]

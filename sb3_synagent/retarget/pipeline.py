@@ -19,6 +19,7 @@ from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
 from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
+from sb3_synagent.retarget.palms import GRIP_DEPTH, place_palms
 from sb3_synagent.retarget.smoothing import SmoothConfig, smooth_motion
 from sb3_synagent.retarget.soles import level_toes
 from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
@@ -32,6 +33,8 @@ class RetargetConfig:
     :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
         still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
     :param floor_anchors: floor points under the source's feet join the mesh
+    :param grip_depth: with ``hands: none``, metres inside the object's surface a touching
+        closed hand is laid (:func:`~sb3_synagent.retarget.palms.place_palms`)
     """
 
     hands: HandsMode = "full"
@@ -40,6 +43,7 @@ class RetargetConfig:
     object_points: int = 64
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
+    grip_depth: float = GRIP_DEPTH
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -164,9 +168,12 @@ def retarget_clip(
     progress=None,
     smooth: SmoothConfig | None = None,
     object_planes: list[np.ndarray] | None = None,
+    object_edges: np.ndarray | None = None,
 ) -> RetargetResult:
     """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None);
-    ``object_planes``: the object's convex parts, to keep the joints out of it.
+    ``object_planes``: the object's convex parts, to keep the joints out of it; with
+    ``object_edges`` (:func:`~sb3_synagent.retarget.palms.edge_points`) as well, the closed
+    hands of ``hands: none`` are laid on it (:func:`~sb3_synagent.retarget.palms.place_palms`).
 
     Frames where the solver failed (not finite, or ended worse than it started) are listed
     in ``bad_frames``; the caller decides (the CLI never writes such a clip silently)."""
@@ -188,6 +195,21 @@ def retarget_clip(
         skel = Skeleton.from_shape(beta, config.hands)
         root_quat = world_quats(sol.root_rot[:, i])
         sol.angles[:, i] = level_toes(skel, sol.root_pos[:, i], root_quat, sol.angles[:, i])
+        if object_planes is not None and object_edges is not None and config.hands == "none":
+            assert problem.hand_contact is not None and problem.object_pos is not None
+            assert problem.object_rot is not None
+            sol.angles[:, i] = place_palms(
+                skel,
+                sol.root_pos[:, i],
+                root_quat,
+                sol.angles[:, i],
+                problem.hand_contact[:, i],
+                problem.object_pos,
+                problem.object_rot,
+                object_planes,
+                object_edges,
+                config.grip_depth,
+            )
         pos, rot = skel.forward_angles(sol.root_pos[:, i], root_quat, sol.angles[:, i])
         labels = person.contact[:, [person.body_index(n) for n in skel.names]]
         agents.append(
@@ -203,6 +225,7 @@ def retarget_clip(
             "mesh": config.mesh_form,
             "weights": config.mesh_weights,
             "hands": config.hands,
+            "grip_depth": config.grip_depth if config.hands == "none" else None,
             "source_skeleton": clip.agents[0].skeleton,
             "smooth": None if smooth is None else smooth.__dict__,
         },
