@@ -62,6 +62,77 @@ def edge_points(asset: ObjectAsset, spacing: float = 0.01) -> np.ndarray:
     return np.concatenate(out) if out else np.zeros((0, 3))
 
 
+class HandBox:
+    """One closed hand's box (left or right) and what overlaps it: the object's points inside
+    it, its points inside the object.
+
+    :param side: ``L`` or ``R``; ``shape``: the agent's shape vector
+    """
+
+    def __init__(self, side: str, shape: np.ndarray | None):
+        base, self.palm = hand_box_points(shape)
+        half, centre = hand_box(shape)
+        self.points = mirror_hand(base, side)
+        self.half, self.mid = half, mirror_hand(centre[None], side)[0]
+        self.reach = float(np.linalg.norm(np.abs(centre) + half)) + 0.01  # wrist to any point
+
+    def overlap(
+        self,
+        world: np.ndarray,
+        wrist: np.ndarray,
+        object_pos: np.ndarray,
+        object_rot: np.ndarray,
+        planes: list[np.ndarray],
+        edges: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """For ``G`` wrist rotations ``world`` ``(G, 3, 3)`` (hand-to-world) at wrist position
+        ``wrist``: the deepest overlap with the object ``(G,)`` (metres: a hand point inside the
+        object, or an edge point inside the hand) and every hand point's signed distance
+        ``(G, P)``. ``edges`` in the object's frame (:func:`edge_points`)."""
+        pts = wrist + np.swapaxes(world @ self.points.T, 1, 2)
+        sd = signed_distance((pts - object_pos) @ object_rot, planes)
+        depth = np.maximum(-sd, 0.0).max(axis=1)
+        world_edges = object_pos + edges @ object_rot.T
+        near = world_edges[np.linalg.norm(world_edges - wrist, axis=1) < self.reach]
+        if len(near):
+            rel = np.swapaxes(np.swapaxes(world, 1, 2) @ (near - wrist).T, 1, 2) - self.mid
+            depth = np.maximum(depth, (self.half - np.abs(rel)).min(axis=2).max(axis=1))
+        return depth, sd
+
+
+def leaf_wrists(skel_names, parents) -> list[tuple[int, str]]:
+    """``(index, name)`` of the wrists without fingers below them (the closed hands)."""
+    return [
+        (h, hand)
+        for h, hand in enumerate(HAND_BODIES)
+        if hand in skel_names and skel_names.index(hand) not in set(parents)
+    ]
+
+
+def hand_overlap(
+    body_names,
+    parents,
+    body_pos: np.ndarray,
+    body_rot: np.ndarray,
+    shape: np.ndarray | None,
+    object_pos: np.ndarray,
+    object_rot: np.ndarray,
+    planes: list[np.ndarray],
+    edges: np.ndarray,
+) -> np.ndarray:
+    """``(T, 2)`` the deepest overlap of each closed hand (left, right) with the object per
+    frame, metres (0 where a hand has fingers or is absent); ``body_rot`` ``(T, B, 3, 3)``."""
+    out = np.zeros((len(body_pos), 2))
+    for h, hand in leaf_wrists(list(body_names), list(parents)):
+        k = list(body_names).index(hand)
+        box = HandBox(hand[0], shape)
+        for t in range(len(body_pos)):
+            out[t, h] = box.overlap(
+                body_rot[t, k][None], body_pos[t, k], object_pos[t], object_rot[t], planes, edges
+            )[0][0]
+    return out
+
+
 def place_palms(
     skel: Skeleton,
     root_pos: np.ndarray,
@@ -87,54 +158,47 @@ def place_palms(
     """
     out = angles.copy()
     pos, rot = skel.forward_angles(root_pos, root_quat, angles)
-    base, palm = hand_box_points(skel.shape)
-    half, centre = hand_box(skel.shape)
-    for h, hand in enumerate(HAND_BODIES):
-        if hand not in skel.names or _children(skel, hand):
-            continue  # a wrist with fingers: the solve places it
+    refine = np.array(list(itertools.product(*[np.linspace(-1, 1, 5)] * 3)))
+    for h, hand in leaf_wrists(skel.names, skel.parents):
         k = skel.names.index(hand)
-        points = mirror_hand(base, hand[0])
-        mid = mirror_hand(centre[None], hand[0])[0]
-        reach = np.linalg.norm(np.abs(centre) + half) + 0.01
+        box = HandBox(hand[0], skel.shape)
         lo, hi = np.deg2rad(joint_range_deg(hand)).T
         grid = np.array(list(itertools.product(*np.linspace(lo, hi, COARSE).T)))
         prev = angles[0, k - 1]
         for t in range(len(angles)):
             solved = angles[t, k - 1]
-            world_edges = object_pos[t] + edges @ object_rot[t].T
-            near = world_edges[np.linalg.norm(world_edges - pos[t, k], axis=1) < reach]
             wrist = (pos[t, k] - object_pos[t]) @ object_rot[t]
-            lay = touching[t, h] and signed_distance(wrist[None], planes)[0] < reach
+            gap = signed_distance(wrist[None], planes)[0]
+            if gap > box.reach:  # no point of the hand can meet the object
+                out[t, k - 1] = prev = solved
+                continue
+            lay = bool(touching[t, h])
 
             def cost(cand: np.ndarray, t: int = t, solved: np.ndarray = solved, prev=prev, lay=lay):
-                world = np.einsum("ij,gjk->gik", rot[t, skel.parents[k]], euler_xyz_to_matrix(cand))
-                pts = pos[t, k] + np.einsum("gij,pj->gpi", world, points)
-                sd = signed_distance((pts - object_pos[t]) @ object_rot[t], planes)
-                depth = np.maximum(-sd, 0.0).max(axis=1)
-                if len(near):  # the object's edges inside the hand box
-                    rel = np.einsum("gji,ej->gei", world, near - pos[t, k]) - mid
-                    inside = (half - np.abs(rel)).min(axis=2)
-                    depth = np.maximum(depth, inside.max(axis=1))
+                world = rot[t, skel.parents[k]] @ euler_xyz_to_matrix(cand)
+                depth, sd = box.overlap(
+                    world, pos[t, k], object_pos[t], object_rot[t], planes, edges
+                )
                 if lay:  # labelled touching, and within a hand's reach of the surface
                     c = DEPTH_COST * np.maximum(depth - grip_depth, 0.0)
-                    c = c + FLUSH_COST * np.abs(sd[:, palm] + grip_depth).mean(axis=1)
+                    c = c + FLUSH_COST * np.abs(sd[:, box.palm] + grip_depth).mean(axis=1)
                 else:
                     c = DEPTH_COST * depth
                 c = c + SOLVED_COST * np.linalg.norm(cand - solved, axis=1)
                 return c + PREVIOUS_COST * np.linalg.norm(cand - prev, axis=1)
 
-            cand = np.vstack([grid, solved, prev])
-            best = cand[np.argmin(cost(cand))]
+            # around the previous frame's choice first (motion is smooth); the whole range's
+            # grid where that leaves the hand in the object
             step = (hi - lo) / (COARSE - 1)
+            cand = np.vstack([np.clip(prev + refine * step, lo, hi), solved])
+            costs = cost(cand)
+            if DEPTH_COST * 0.005 < costs.min() - (FLUSH_COST * 0.05 if lay else 0.0):
+                cand = np.vstack([grid, cand])
+                costs = np.concatenate([cost(grid), costs])
+            best = cand[np.argmin(costs)]
             for _ in range(2):  # refine: a 5 x 5 x 5 grid of half the spacing around the best
-                offsets = np.array(list(itertools.product(*[np.linspace(-1, 1, 5)] * 3)))
-                cand = np.clip(best + offsets * step / 2, lo, hi)
+                cand = np.clip(best + refine * step / 2, lo, hi)
                 best = cand[np.argmin(cost(cand))]
                 step = step / 2
             out[t, k - 1] = prev = best
     return out
-
-
-def _children(skel: Skeleton, body: str) -> list[int]:
-    k = skel.names.index(body)
-    return [i for i, p in enumerate(skel.parents) if p == k]

@@ -12,7 +12,12 @@ Per clip (all people of it):
 - ``foot_skate_mm``: horizontal foot-joint displacement per stance frame (as ``data check``);
 - ``limit_violation_pct``: hinge angles more than ``LIMIT_TOLERANCE_DEG`` outside the joint
   ranges, % of all hinge values (the solver's limits are penalties: a solution may rest a
-  hair outside), and ``limit_excess_deg``: the largest excess.
+  hair outside), and ``limit_excess_deg``: the largest excess;
+- ``hand_overlap_mm``: for the closed hands of the 22-body agent (``hands: none``), the
+  deepest overlap of each hand box with the object (:func:`~sb3_synagent.retarget.palms.
+  hand_overlap`), mean over the frames the source labels that hand as touching
+  (``hand_frames``), and ``hand_overlap_max_mm`` its largest on any frame: the physics meets
+  this overlap (retargeting lays a touching palm ``grip_depth`` in on purpose).
 """
 
 from __future__ import annotations
@@ -23,13 +28,14 @@ import numpy as np
 from scipy.spatial import ConvexHull
 
 from sb3_synagent.body.geoms import sole_corners
-from sb3_synagent.body.skeleton import FOOT_BODIES, HAND_BODIES, joint_range_deg
-from sb3_synagent.common.rotations import quat_conj, quat_rotate
+from sb3_synagent.body.skeleton import FOOT_BODIES, HAND_BODIES, joint_range_deg, parent_indices
+from sb3_synagent.common.rotations import quat_conj, quat_rotate, quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.motion.contacts import surface_distances
 from sb3_synagent.motion.quality import foot_skate
 from sb3_synagent.objects.asset import ObjectAsset
 from sb3_synagent.retarget.mesh import InteractMesh
+from sb3_synagent.retarget.palms import edge_points, hand_overlap
 
 LIMIT_TOLERANCE_DEG = 1.0
 
@@ -50,6 +56,9 @@ class RetargetQuality:
     limit_violation_pct: float
     limit_excess_deg: float
     fps: float | None = None
+    hand_overlap_mm: float = 0.0
+    hand_overlap_max_mm: float = 0.0
+    hand_frames: int = 0
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -120,7 +129,9 @@ def evaluate(
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
     sole_depth = 0.0
     excess_max = 0.0
-    for a in candidate.agents:
+    edges = edge_points(asset)
+    hand_sum, hand_max, hand_n = 0.0, 0.0, 0
+    for a, a_src in zip(candidate.agents, source.agents):
         rel = quat_rotate(
             quat_conj(candidate.object_quat)[:, None], a.body_pos - candidate.object_pos[:, None]
         )
@@ -137,6 +148,22 @@ def evaluate(
             outside += int((excess > LIMIT_TOLERANCE_DEG).sum())
             total += ang.size
             excess_max = max(excess_max, float(excess.max()))
+        if a.skeleton == "synagent":
+            over = hand_overlap(
+                a.body_names,
+                parent_indices(tuple(a.body_names)),
+                a.body_pos,
+                quat_to_matrix(a.body_quat),
+                a.shape,
+                candidate.object_pos,
+                quat_to_matrix(candidate.object_quat),
+                planes,
+                edges,
+            )
+            on = a_src.contact[:, [a_src.body_index(h) for h in HAND_BODIES]] == 1
+            hand_sum += float(over[on].sum())
+            hand_n += int(on.sum())
+            hand_max = max(hand_max, float(over.max()))
     energy = float(mesh.frame_energy(mesh_source, mesh_target, source.n_frames).mean())
     return RetargetQuality(
         candidate.name,
@@ -153,6 +180,9 @@ def evaluate(
         100 * outside / max(total, 1),
         excess_max,
         fps,
+        1000 * hand_sum / max(hand_n, 1),
+        1000 * hand_max,
+        hand_n,
     )
 
 
@@ -181,6 +211,8 @@ def summarize(rows: list[RetargetQuality]) -> dict:
             "foot_skate_mm": mean("foot_skate_mm", "stance_frames"),
             "limit_violation_pct": mean("limit_violation_pct"),
             "limit_excess_deg_max": max(r.limit_excess_deg for r in rs),
+            "hand_overlap_mm": mean("hand_overlap_mm", "hand_frames"),
+            "hand_overlap_max_mm": max(r.hand_overlap_max_mm for r in rs),
             "fps": float(np.mean(fps)) if fps else None,
         }
     return out
@@ -196,6 +228,8 @@ _COLUMNS = (
     ("foot_skate_mm", "skate mm/fr", "{:.2f}"),
     ("limit_violation_pct", "limits %", "{:.2f}"),
     ("limit_excess_deg_max", "limit excess deg", "{:.1f}"),
+    ("hand_overlap_mm", "hand overlap mm (touching)", "{:.1f}"),
+    ("hand_overlap_max_mm", "hand overlap mm (max)", "{:.1f}"),
     ("fps", "frames/s", "{:.1f}"),
 )
 

@@ -42,7 +42,12 @@ def _pierced(grip_depth: float):
     from sb3_synagent.body.geoms import hand_box_points
     from sb3_synagent.body.kinematics import Skeleton
     from sb3_synagent.objects.catalogue import make_object
-    from sb3_synagent.retarget.palms import edge_points, place_palms, signed_distance
+    from sb3_synagent.retarget.palms import (
+        edge_points,
+        hand_overlap,
+        place_palms,
+        signed_distance,
+    )
     from sb3_synagent.retarget.report import part_planes
 
     skel = Skeleton.from_shape(None, "none")
@@ -68,6 +73,15 @@ def _pierced(grip_depth: float):
         world = pos[:, k, None] + np.einsum("tij,pj->tpi", rot[:, k], points)
         return signed_distance(world - centre, planes)
 
+    def overlap(a):  # what the retargeting report reads, (T, 2)
+        p, rot = skel.forward_angles(root, root_quat, a)
+        return hand_overlap(
+            skel.names, skel.parents, p, rot, skel.shape, object_pos, object_rot, planes, edges
+        )
+
+    fixed_overlap = overlap(fixed)
+    assert overlap(angles)[:, 0].min() > 0.05 and (overlap(angles)[:, 1] == 0).all()
+    assert fixed_overlap[:, 0] == pytest.approx(-palm_sd(fixed).min(axis=1), abs=2e-3)
     return angles, fixed, palm_sd(angles), palm_sd(fixed), palm, pos, skel, root, root_quat
 
 
