@@ -2,7 +2,8 @@
 
 One person + object and two people + object, hands off (22 bodies) and on (52), on synthetic
 clips made on bodies other than the agent's (the 'tall' and 'stocky' subjects), retargeted onto
-the template agent. Times the whole clip: mesh building, solve, output FK.
+the template agent. Times the whole clip as `synagent retarget` runs it: mesh building, solve,
+the closed hands laid on the object (hands off), output FK.
 
     python benchmarks/retarget_speed.py [--frames 150] [--dataset DIR]
 """
@@ -16,6 +17,7 @@ import torch
 
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.motion.synthetic import synthesize
+from sb3_synagent.retarget.palms import edge_points
 from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
 from sb3_synagent.retarget.report import part_planes
 
@@ -35,10 +37,15 @@ def main() -> None:
         clip = next(c for c in ds.iter_clips() if c.n_agents == people)
         clip = clip.frames(0, args.frames)
         asset = ds.object_asset(clip.object_name)
-        planes = part_planes(asset)
+        planes, edges = part_planes(asset), edge_points(asset)
         for hands in ("none", "full"):
             res = retarget_clip(
-                clip, asset.surface_points, None, RetargetConfig(hands=hands), object_planes=planes
+                clip,
+                asset.surface_points,
+                None,
+                RetargetConfig(hands=hands),
+                object_planes=planes,
+                object_edges=edges,
             )
             label = f"{people} person{'s' if people > 1 else ''} + {clip.object_name}"
             print(f"{label:<28} {hands:<5} {clip.n_frames:>6} {res.seconds:>8.2f} {res.fps:>9.1f}")
