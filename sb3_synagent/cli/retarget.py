@@ -6,7 +6,6 @@ import argparse
 from pathlib import Path
 
 from sb3_synagent.cli.options import nonnegative_float, positive_float, positive_int
-from sb3_synagent.retarget.palms import GRIP_DEPTH
 
 
 def register(sub) -> None:
@@ -63,9 +62,12 @@ def register(sub) -> None:
     p.add_argument(
         "--grip-depth",
         type=nonnegative_float,
-        default=GRIP_DEPTH,
-        help="with --hands none: metres inside the object a touching closed hand is laid, so "
-        "the PD controller squeezes what it carries (0: on the surface)",
+        default=None,
+        metavar="M",
+        help="with --hands none: lay each closed hand on the object, a touching one M metres "
+        "inside its surface so the PD controller squeezes what it carries (e.g. 0.02; 0: on the "
+        "surface). Default: the wrists as solved (what the shipped models were trained on), "
+        "the hand box piercing what it carries",
     )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")

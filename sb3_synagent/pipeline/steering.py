@@ -52,7 +52,8 @@ OWNED += ["stage3", "heldout", "steering.json"]
 class SteeringSettings:
     """The ``steering:`` section: the training data (synthetic ``seed``, subject ``pairs``,
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
-    of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift), the teacher's start
+    of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
+    ``grip_depth``: closed hands laid on the box, None: as solved), the teacher's start
     ``base`` (a run folder or ``pretrained:<name>``), the held-out starts (``heldout_*``: their
     seed, pairs, route and excerpt) and how the held-out paths are walked (speed, accel, hold),
     and the shipped or trained models ``compare``-d on them."""
@@ -64,6 +65,7 @@ class SteeringSettings:
     speeds: tuple[PositiveFloat, ...] = (0.6,)
     excerpt_seconds: PositiveFloat = 8.0
     excerpt_lead: float = -1.8
+    grip_depth: NonNegativeFloat | None = None
     base: str = "pretrained:stage1-tiny"
     heldout_seed: NonNegativeInt = 9001
     heldout_pairs: PositiveInt = 6
@@ -157,10 +159,21 @@ def run_steering(conf, out, seed=0, progress=True, overwrite=False, device="auto
 
 
 def make_starts(
-    out: Path, seed: int, pairs: int, objects, routes, speeds, seconds, lead, progress: bool
+    out: Path,
+    seed: int,
+    pairs: int,
+    objects,
+    routes,
+    speeds,
+    seconds,
+    lead,
+    progress: bool,
+    grip_depth: float | None = None,
 ) -> Path:
-    """Synthesise, retarget (pairs, no fingers) and excerpt: ``out/{people,agent,clips}``,
-    each phase skipped where its dataset is there (every one is moved into place whole)."""
+    """Synthesise, retarget (pairs, no fingers, ``grip_depth``: see
+    :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`) and excerpt:
+    ``out/{people,agent,clips}``, each phase skipped where its dataset is there (every one is
+    moved into place whole)."""
     from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
@@ -181,7 +194,14 @@ def make_starts(
         )
     if not (agent / MANIFEST).exists():
         report = retarget_dataset(
-            people, agent, None, RetargetConfig(hands="none"), None, 2, True, progress=progress
+            people,
+            agent,
+            None,
+            RetargetConfig(hands="none", grip_depth=grip_depth),
+            None,
+            2,
+            True,
+            progress=progress,
         )
         if report.failures:
             print(f"retargeting: {len(report.failures)} clip(s) failed: {report.failures}")
@@ -234,6 +254,7 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         s.excerpt_seconds,
         s.excerpt_lead,
         progress,
+        s.grip_depth,
     )
     teacher_conf = out / "configs" / "teacher.yml"
     atomic_write_text(teacher_conf, yaml.safe_dump({PAIR: plan.teacher_entry}, sort_keys=False))
@@ -295,6 +316,7 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
         s.heldout_seconds,
         s.heldout_lead,
         progress,
+        s.grip_depth,  # the held-out starts made as the training data are
     )
     pace = (s.heldout_speed, s.heldout_hold, s.heldout_accel)
     threshold = float((plan.raw.get("stage3") or {}).get("threshold", 0.3))

@@ -19,7 +19,7 @@ from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
 from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
-from sb3_synagent.retarget.palms import GRIP_DEPTH, place_palms
+from sb3_synagent.retarget.palms import place_palms
 from sb3_synagent.retarget.smoothing import SmoothConfig, smooth_motion
 from sb3_synagent.retarget.soles import level_toes
 from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
@@ -33,8 +33,10 @@ class RetargetConfig:
     :param foot_still_speed: a source foot moving slower than this (m/s, horizontal) is held
         still (the paper's "0.01", read as 0.01 m per frame at 30 fps)
     :param floor_anchors: floor points under the source's feet join the mesh
-    :param grip_depth: with ``hands: none``, metres inside the object's surface a touching
-        closed hand is laid (:func:`~sb3_synagent.retarget.palms.place_palms`)
+    :param grip_depth: with ``hands: none``, lay each closed hand on the object, a touching one
+        this many metres inside its surface (:func:`~sb3_synagent.retarget.palms.place_palms`;
+        e.g. 0.02); None (the default, what the shipped models were trained on): the wrists
+        as solved, which leaves the closed hand box piercing what it carries
     """
 
     hands: HandsMode = "full"
@@ -43,7 +45,7 @@ class RetargetConfig:
     object_points: int = 64
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
-    grip_depth: float = GRIP_DEPTH
+    grip_depth: float | None = None
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -195,7 +197,8 @@ def retarget_clip(
         skel = Skeleton.from_shape(beta, config.hands)
         root_quat = world_quats(sol.root_rot[:, i])
         sol.angles[:, i] = level_toes(skel, sol.root_pos[:, i], root_quat, sol.angles[:, i])
-        if object_planes is not None and object_edges is not None and config.hands == "none":
+        grip = config.grip_depth if config.hands == "none" else None
+        if grip is not None and object_planes is not None and object_edges is not None:
             assert problem.hand_contact is not None and problem.object_pos is not None
             assert problem.object_rot is not None
             sol.angles[:, i] = place_palms(
@@ -208,7 +211,7 @@ def retarget_clip(
                 problem.object_rot,
                 object_planes,
                 object_edges,
-                config.grip_depth,
+                grip,
             )
         pos, rot = skel.forward_angles(sol.root_pos[:, i], root_quat, sol.angles[:, i])
         labels = person.contact[:, [person.body_index(n) for n in skel.names]]
@@ -225,7 +228,7 @@ def retarget_clip(
             "mesh": config.mesh_form,
             "weights": config.mesh_weights,
             "hands": config.hands,
-            "grip_depth": config.grip_depth if config.hands == "none" else None,
+            "grip_depth": config.grip_depth if config.hands == "none" else None,  # None: as solved
             "source_skeleton": clip.agents[0].skeleton,
             "smooth": None if smooth is None else smooth.__dict__,
         },

@@ -123,3 +123,52 @@ def test_a_hand_off_the_object_keeps_its_angles():
         np.zeros((0, 3)),
     )
     np.testing.assert_array_equal(fixed, angles)
+
+
+def test_grip_depth_lays_a_retargeted_pair_carrys_hands_and_moves_no_joint(tmp_path):
+    """A synthetic pair carry (the short subject, whose closed hands pierced the long box by
+    up to 11 cm) retargeted as solved and with ``grip_depth`` 2 cm: the same joints, only the
+    wrists turned, and the hands' overlap with the box on touching frames from several
+    centimetres down to the grip depth."""
+    from sb3_synagent.body.skeleton import HAND_BODIES, parent_indices
+    from sb3_synagent.common.rotations import quat_to_matrix
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.retarget.palms import edge_points, hand_overlap
+    from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
+    from sb3_synagent.retarget.report import part_planes
+
+    ds = synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
+        routes=["1,0,1,0,1"], branch_speeds=[0.6],
+    )  # fmt: skip
+    clip = next(ds.iter_clips())
+    on = clip.agents[1].contact[:, [clip.agents[1].body_index(h) for h in HAND_BODIES]] == 1
+    middle = int(np.flatnonzero(on.all(axis=1))[len(np.flatnonzero(on.all(axis=1))) // 2])
+    clip = clip.frames(middle, middle + 6)  # carrying
+    asset = ds.object_asset(clip.object_name)
+    planes, edges = part_planes(asset), edge_points(asset)
+
+    def run(grip):
+        config = RetargetConfig(hands="none", grip_depth=grip)
+        res = retarget_clip(
+            clip, asset.surface_points, None, config, object_planes=planes, object_edges=edges
+        )
+        return res.clip
+
+    def overlap(c):
+        return np.concatenate([
+            hand_overlap(a.body_names, parent_indices(tuple(a.body_names)), a.body_pos,
+                         quat_to_matrix(a.body_quat), a.shape, c.object_pos,
+                         quat_to_matrix(c.object_quat), planes, edges)
+            for a in c.agents
+        ])  # fmt: skip
+
+    solved, laid = run(None), run(0.02)
+    assert laid.meta["retarget"]["grip_depth"] == 0.02
+    assert solved.meta["retarget"]["grip_depth"] is None
+    for a, b in zip(solved.agents, laid.agents):
+        np.testing.assert_allclose(a.body_pos, b.body_pos, atol=1e-9)
+        moved = np.flatnonzero(np.abs(a.joint_angles - b.joint_angles).sum(axis=(0, 2)) > 0)
+        assert {a.body_names[i + 1] for i in moved} <= set(HAND_BODIES)
+    assert overlap(solved).max() > 0.04
+    assert overlap(laid).max() == pytest.approx(0.02, abs=0.004)
