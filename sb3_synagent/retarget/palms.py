@@ -13,7 +13,8 @@ twice) to the angles of least cost:
 - for a hand the source labels as touching, within a hand's reach of the surface: the mean
   distance of the palm's points from a plane ``grip_depth`` inside the surface (1 cm costs
   0.1), that much overlap being free: the palm laid on the object, pressing into it;
-- the turn away from the solved angles and from the previous frame's (0.1 and 0.05 a radian).
+- the turn away from the solved angles and from the previous frame's (0.1 and 0.5 a radian:
+  smooth wrists, at most a few degrees a frame but where a hand meets or leaves the object).
 
 Joint positions, and so every figure measured on them (mesh energy, contacts, foot skate), are
 unchanged.
@@ -34,7 +35,7 @@ from sb3_synagent.objects.asset import ObjectAsset
 DEPTH_COST = 100.0  # per metre of the deepest point inside the object
 FLUSH_COST = 10.0  # per metre of the palm's mean distance from the surface (touching hands)
 SOLVED_COST = 0.1  # per radian from the solved angles
-PREVIOUS_COST = 0.05  # per radian from the previous frame's choice
+PREVIOUS_COST = 0.5  # per radian from the previous frame's choice (10 degrees: 0.09, a 1 cm gap)
 COARSE = 9  # grid points per hinge
 GRIP_DEPTH = 0.02  # m: a touching palm is laid this far inside the surface (the PD squeezes)
 
@@ -164,7 +165,7 @@ def place_palms(
         box = HandBox(hand[0], skel.shape)
         lo, hi = np.deg2rad(joint_range_deg(hand)).T
         grid = np.array(list(itertools.product(*np.linspace(lo, hi, COARSE).T)))
-        prev = angles[0, k - 1]
+        prev: np.ndarray | None = None  # the first frame has none
         for t in range(len(angles)):
             solved = angles[t, k - 1]
             wrist = (pos[t, k] - object_pos[t]) @ object_rot[t]
@@ -185,14 +186,18 @@ def place_palms(
                 else:
                     c = DEPTH_COST * depth
                 c = c + SOLVED_COST * np.linalg.norm(cand - solved, axis=1)
+                if prev is None:
+                    return c
                 return c + PREVIOUS_COST * np.linalg.norm(cand - prev, axis=1)
 
             # around the previous frame's choice first (motion is smooth); the whole range's
             # grid where that leaves the hand in the object
             step = (hi - lo) / (COARSE - 1)
-            cand = np.vstack([np.clip(prev + refine * step, lo, hi), solved])
+            centre = solved if prev is None else prev
+            cand = np.vstack([np.clip(centre + refine * step, lo, hi), solved])
             costs = cost(cand)
-            if DEPTH_COST * 0.005 < costs.min() - (FLUSH_COST * 0.05 if lay else 0.0):
+            worst = DEPTH_COST * 0.005 + (FLUSH_COST * 0.05 if lay else 0.0)
+            if prev is None or costs.min() > worst:
                 cand = np.vstack([grid, cand])
                 costs = np.concatenate([cost(grid), costs])
             best = cand[np.argmin(costs)]
