@@ -3,7 +3,7 @@
 One person + object and two people + object, hands off (22 bodies) and on (52), on synthetic
 clips made on bodies other than the agent's (the 'tall' and 'stocky' subjects), retargeted onto
 the template agent. Times the whole clip as `synagent retarget` runs it: mesh building, solve,
-the closed hands laid on the object (hands off), output FK.
+the closed hands laid on the object (hands off, with --grip-depth), output FK.
 
     python benchmarks/retarget_speed.py [--frames 150] [--dataset DIR]
 """
@@ -38,17 +38,18 @@ def main() -> None:
         clip = clip.frames(0, args.frames)
         asset = ds.object_asset(clip.object_name)
         planes, edges = part_planes(asset), edge_points(asset)
-        for hands in ("none", "full"):
+        for hands, grip in (("none", None), ("none", 0.02), ("full", None)):
             res = retarget_clip(
                 clip,
                 asset.surface_points,
                 None,
-                RetargetConfig(hands=hands),
+                RetargetConfig(hands=hands, grip_depth=grip),
                 object_planes=planes,
                 object_edges=edges,
             )
             label = f"{people} person{'s' if people > 1 else ''} + {clip.object_name}"
-            print(f"{label:<28} {hands:<5} {clip.n_frames:>6} {res.seconds:>8.2f} {res.fps:>9.1f}")
+            what = hands if grip is None else f"{hands}, hands laid (--grip-depth {grip})"
+            print(f"{label:<28} {what:<5} {clip.n_frames:>6} {res.seconds:>8.2f} {res.fps:>9.1f}")
 
 
 if __name__ == "__main__":

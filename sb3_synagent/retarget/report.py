@@ -35,7 +35,7 @@ from sb3_synagent.motion.contacts import surface_distances
 from sb3_synagent.motion.quality import foot_skate
 from sb3_synagent.objects.asset import ObjectAsset
 from sb3_synagent.retarget.mesh import InteractMesh
-from sb3_synagent.retarget.palms import edge_points, hand_overlap
+from sb3_synagent.retarget.palms import edge_points, hand_overlap, signed_distance
 
 LIMIT_TOLERANCE_DEG = 1.0
 
@@ -84,12 +84,7 @@ def part_planes(asset: ObjectAsset) -> list[np.ndarray]:
 
 def penetration_depth(points: np.ndarray, planes: list[np.ndarray]) -> np.ndarray:
     """``(...,)`` depth of each point (object frame) inside the deepest part, 0 outside."""
-    flat = points.reshape(-1, 3)
-    depth = np.zeros(len(flat))
-    for eq in planes:
-        signed = flat @ eq[:, :3].T + eq[:, 3]  # (P, F)
-        depth = np.maximum(depth, np.maximum(-signed.max(1), 0.0))
-    return depth.reshape(points.shape[:-1])
+    return np.maximum(-signed_distance(points, planes), 0.0)
 
 
 def _wrist_distances(clip: Clip, points: np.ndarray) -> list[np.ndarray]:
