@@ -49,14 +49,27 @@ def signed_distance(local: np.ndarray, planes: list[np.ndarray]) -> np.ndarray:
     return np.min(per_part, axis=0)
 
 
+def nearby_planes(planes: list[np.ndarray], centre: np.ndarray, radius: float) -> list:
+    """The faces of ``planes`` that can decide :func:`signed_distance` anywhere within
+    ``radius`` of ``centre`` (object frame): signed distances change by at most the distance
+    moved (unit normals), so a face more than ``2 radius`` below its part's largest value at
+    the centre never is the largest there, and a part whose least possible value exceeds
+    another's greatest never is the least. Exact; a scanned mesh's thousands of faces become
+    the few near a hand."""
+    values = [eq[:, :3] @ centre + eq[:, 3] for eq in planes]
+    tops = np.array([v.max() for v in values])
+    keep = tops - radius <= (tops + radius).min()
+    return [eq[v >= v.max() - 2 * radius] for eq, v, k in zip(planes, values, keep) if k]
+
+
 def edge_points(asset: ObjectAsset, spacing: float = 0.01) -> np.ndarray:
-    """Points every ``spacing`` metres along the sharp edges (faces meeting at over 5 degrees)
+    """Points every ``spacing`` metres along the sharp edges (faces meeting at over 20 degrees)
     of the object's convex parts, ``(E, 3)`` in its frame: where an object's edge crosses a
     palm, no point of the hand is inside the object, but these are inside the hand."""
     out = []
     for part in asset.parts:
         hull = part.mesh().convex_hull
-        sharp = hull.face_adjacency_edges[hull.face_adjacency_angles > np.deg2rad(5.0)]
+        sharp = hull.face_adjacency_edges[hull.face_adjacency_angles > np.deg2rad(20.0)]
         for a, b in hull.vertices[sharp]:
             n = int(np.ceil(np.linalg.norm(b - a) / spacing)) + 1
             out.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
@@ -128,8 +141,10 @@ def hand_overlap(
         k = list(body_names).index(hand)
         box = HandBox(hand[0], shape)
         for t in range(len(body_pos)):
+            wrist = (body_pos[t, k] - object_pos[t]) @ object_rot[t]
+            near = nearby_planes(planes, wrist, box.reach)
             out[t, h] = box.overlap(
-                body_rot[t, k][None], body_pos[t, k], object_pos[t], object_rot[t], planes, edges
+                body_rot[t, k][None], body_pos[t, k], object_pos[t], object_rot[t], near, edges
             )[0][0]
     return out
 
@@ -174,12 +189,11 @@ def place_palms(
                 out[t, k - 1] = prev = solved
                 continue
             lay = bool(touching[t, h])
+            near = nearby_planes(planes, wrist, box.reach)
 
             def cost(cand: np.ndarray, t: int = t, solved: np.ndarray = solved, prev=prev, lay=lay):
                 world = rot[t, skel.parents[k]] @ euler_xyz_to_matrix(cand)
-                depth, sd = box.overlap(
-                    world, pos[t, k], object_pos[t], object_rot[t], planes, edges
-                )
+                depth, sd = box.overlap(world, pos[t, k], object_pos[t], object_rot[t], near, edges)
                 if lay:  # labelled touching, and within a hand's reach of the surface
                     c = DEPTH_COST * np.maximum(depth - grip_depth, 0.0)
                     c = c + FLUSH_COST * np.abs(sd[:, box.palm] + grip_depth).mean(axis=1)

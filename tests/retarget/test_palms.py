@@ -172,3 +172,22 @@ def test_grip_depth_lays_a_retargeted_pair_carrys_hands_and_moves_no_joint(tmp_p
         assert {a.body_names[i + 1] for i in moved} <= set(HAND_BODIES)
     assert overlap(solved).max() > 0.04
     assert overlap(laid).max() == pytest.approx(0.02, abs=0.004)
+
+
+def test_nearby_planes_leave_every_signed_distance_within_the_radius_unchanged():
+    """Two random convex parts of many faces; at random points within the radius of a centre
+    the faces kept give the very signed distances all of them give, and far fewer are kept."""
+    from scipy.spatial import ConvexHull
+
+    from sb3_synagent.retarget.palms import nearby_planes, signed_distance
+
+    rng = np.random.default_rng(3)
+    parts = [ConvexHull(rng.normal(size=(400, 3)) * 0.3 + off).equations for off in (0.0, 0.5)]
+    for centre in (np.array([0.35, 0.0, 0.0]), np.array([0.0, 0.0, 0.9]), np.zeros(3)):
+        near = nearby_planes(parts, centre, 0.15)
+        direction = rng.normal(size=(2000, 3))
+        pts = centre + direction / np.linalg.norm(direction, axis=1, keepdims=True) * (
+            0.15 * rng.uniform(size=(2000, 1)) ** (1 / 3)
+        )
+        np.testing.assert_array_equal(signed_distance(pts, near), signed_distance(pts, parts))
+        assert sum(len(p) for p in near) < 0.5 * sum(len(p) for p in parts)
