@@ -51,9 +51,10 @@ def score_motion(
     planes,
     method: str,
     fps: float | None = None,
+    edges: np.ndarray | None = None,
 ) -> rp.RetargetQuality:
     """The quality row of ``candidate`` (a motion of ``clip`` on our humanoid), scored with the
-    Interact Mesh ``result`` was solved on."""
+    Interact Mesh ``result`` was solved on (``planes`` / ``edges``: the object's, made once)."""
     joints = np.stack([a.body_pos for a in candidate.agents], 1)
     verts, _ = mesh_vertices(
         joints,
@@ -73,6 +74,7 @@ def score_motion(
         method,
         fps,
         planes,
+        edges,
     )
 
 
@@ -88,7 +90,7 @@ def retarget_one(
         clip = ds.clip(name)
         asset = ds.object_asset(clip.object_name)
         shapes = [shape] * clip.n_agents
-        planes = rp.part_planes(asset)
+        planes, edges = rp.part_planes(asset), edge_points(asset)
         result = retarget_clip(
             clip,
             asset.surface_points,
@@ -96,14 +98,14 @@ def retarget_one(
             config,
             smooth=smooth,
             object_planes=planes,
-            object_edges=edge_points(asset),
+            object_edges=edges,
         )
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
         direct = direct_clip(clip, skels)
         rows = [
-            score_motion(clip, direct, asset, result, config, planes, "direct"),
-            score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps),
+            score_motion(clip, direct, asset, result, config, planes, "direct", None, edges),
+            score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps, edges),
         ]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"

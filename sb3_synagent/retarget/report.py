@@ -109,6 +109,7 @@ def evaluate(
     method: str,
     fps: float | None = None,
     planes: list[np.ndarray] | None = None,
+    edges: np.ndarray | None = None,
 ) -> RetargetQuality:
     """Figures of ``candidate`` (on our humanoid) against ``source``; ``mesh_target`` are the
     candidate's mesh vertices laid out as ``mesh_source``."""
@@ -124,7 +125,7 @@ def evaluate(
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
     sole_depth = 0.0
     excess_max = 0.0
-    edges = edge_points(asset)
+    edges = edges if edges is not None else edge_points(asset)
     hand_sum, hand_max, hand_n = 0.0, 0.0, 0
     for a, a_src in zip(candidate.agents, source.agents):
         rel = quat_rotate(
