@@ -184,12 +184,11 @@ def place_palms(
         for t in range(len(angles)):
             solved = angles[t, k - 1]
             wrist = (pos[t, k] - object_pos[t]) @ object_rot[t]
-            gap = signed_distance(wrist[None], planes)[0]
-            if gap > box.reach:  # no point of the hand can meet the object
+            near = nearby_planes(planes, wrist, box.reach)  # exact within reach (the wrist too)
+            if signed_distance(wrist[None], near)[0] > box.reach:  # the hand cannot meet it
                 out[t, k - 1] = prev = solved
                 continue
             lay = bool(touching[t, h])
-            near = nearby_planes(planes, wrist, box.reach)
 
             def cost(cand: np.ndarray, t: int = t, solved: np.ndarray = solved, prev=prev, lay=lay):
                 world = rot[t, skel.parents[k]] @ euler_xyz_to_matrix(cand)
