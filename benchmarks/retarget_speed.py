@@ -17,7 +17,7 @@ import torch
 
 from sb3_synagent.motion.dataset import Dataset
 from sb3_synagent.motion.synthetic import synthesize
-from sb3_synagent.retarget.palms import edge_points
+from sb3_synagent.retarget.palms import convex_solids
 from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
 from sb3_synagent.retarget.report import part_planes
 
@@ -37,7 +37,7 @@ def main() -> None:
         clip = next(c for c in ds.iter_clips() if c.n_agents == people)
         clip = clip.frames(0, args.frames)
         asset = ds.object_asset(clip.object_name)
-        planes, edges = part_planes(asset), edge_points(asset)
+        planes, solids = part_planes(asset), convex_solids(asset)
         for hands, grip in (("none", None), ("none", 0.02), ("full", None)):
             res = retarget_clip(
                 clip,
@@ -45,7 +45,7 @@ def main() -> None:
                 None,
                 RetargetConfig(hands=hands, grip_depth=grip),
                 object_planes=planes,
-                object_edges=edges,
+                object_solids=solids,
             )
             label = f"{people} person{'s' if people > 1 else ''} + {clip.object_name}"
             what = hands if grip is None else f"{hands}, hands laid (--grip-depth {grip})"

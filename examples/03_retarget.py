@@ -12,7 +12,7 @@ from sb3_synagent.motion import Dataset
 from sb3_synagent.motion.synthetic import synthesize
 from sb3_synagent.retarget.batch import score_motion
 from sb3_synagent.retarget.direct import direct_clip
-from sb3_synagent.retarget.palms import edge_points
+from sb3_synagent.retarget.palms import convex_solids
 from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
 from sb3_synagent.retarget.report import format_summary, part_planes, summarize
 from sb3_synagent.retarget.shape_fit import fit_shape, humanoid_tpose
@@ -31,9 +31,9 @@ fit = fit_shape(*humanoid_tpose(source.shape, "none"), align=False)
 print(f"source shape fitted, residual {100 * fit.mean_residual:.4f} cm")
 
 config = RetargetConfig(hands="none")
-planes, edges = part_planes(asset), edge_points(asset)  # closed hands laid on the object
+planes, solids = part_planes(asset), convex_solids(asset)  # closed hands laid on the object
 result = retarget_clip(
-    clip, asset.surface_points, None, config, object_planes=planes, object_edges=edges
+    clip, asset.surface_points, None, config, object_planes=planes, object_solids=solids
 )
 print(f"retargeted {clip.n_frames} frames at {result.fps:.0f} frames/s")
 direct = direct_clip(clip, [Skeleton.from_shape(None, "none")])

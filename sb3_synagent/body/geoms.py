@@ -139,6 +139,13 @@ def sole_corners(shape: np.ndarray | None) -> dict[str, np.ndarray]:
     return out
 
 
+def sole_heights(shape: np.ndarray | None) -> dict[str, float]:
+    """How high each foot body's origin (ankles and toes) stands above the floor when its
+    sole lies flat on it, metres (the humanoid with ``shape``; body frames are level at rest):
+    a joint any lower puts its foot box into the floor."""
+    return {name: float(-c[:, 2].min()) for name, c in sole_corners(shape).items()}
+
+
 def hand_box(shape: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
     """The left closed hand's box (the 22-body variant's wrist geom): half sizes and centre in
     the wrist's frame (the right hand's: :func:`mirror_hand`)."""

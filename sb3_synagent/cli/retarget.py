@@ -69,6 +69,14 @@ def register(sub) -> None:
         "surface). Default: the wrists as solved (what the shipped models were trained on), "
         "the hand box piercing what it carries",
     )
+    p.add_argument(
+        "--sole-floor",
+        action="store_true",
+        help="keep the agent's soles out of the floor in the solve (each foot joint at least "
+        "its flat sole's height), not only its joints: without it a source person shorter than "
+        "the agent sinks the agent's feet into the floor. Default off (what the shipped models "
+        "were trained on)",
+    )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
     p.add_argument(
@@ -118,6 +126,7 @@ def cmd_retarget(args: argparse.Namespace) -> int:
         mesh_weights=args.weights,
         solver=SolverConfig(iters=args.iters),
         grip_depth=args.grip_depth,
+        sole_floor=args.sole_floor,
     )
     smooth = (
         SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) if args.smooth else None

@@ -53,7 +53,8 @@ class SteeringSettings:
     """The ``steering:`` section: the training data (synthetic ``seed``, subject ``pairs``,
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
     of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
-    ``grip_depth``: closed hands laid on the box, None: as solved), the teacher's start
+    ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
+    kept out of the floor), the teacher's start
     ``base`` (a run folder or ``pretrained:<name>``), the held-out starts (``heldout_*``: their
     seed, pairs, route and excerpt) and how the held-out paths are walked (speed, accel, hold),
     and the shipped or trained models ``compare``-d on them."""
@@ -66,6 +67,7 @@ class SteeringSettings:
     excerpt_seconds: PositiveFloat = 8.0
     excerpt_lead: float = -1.8
     grip_depth: NonNegativeFloat | None = None
+    sole_floor: bool = False
     base: str = "pretrained:stage1-tiny"
     heldout_seed: NonNegativeInt = 9001
     heldout_pairs: PositiveInt = 6
@@ -169,8 +171,9 @@ def make_starts(
     lead,
     progress: bool,
     grip_depth: float | None = None,
+    sole_floor: bool = False,
 ) -> Path:
-    """Synthesise, retarget (pairs, no fingers, ``grip_depth``: see
+    """Synthesise, retarget (pairs, no fingers, ``grip_depth`` and ``sole_floor``: see
     :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`) and excerpt:
     ``out/{people,agent,clips}``, each phase skipped where its dataset is there (every one is
     moved into place whole)."""
@@ -197,7 +200,7 @@ def make_starts(
             people,
             agent,
             None,
-            RetargetConfig(hands="none", grip_depth=grip_depth),
+            RetargetConfig(hands="none", grip_depth=grip_depth, sole_floor=sole_floor),
             None,
             2,
             True,
@@ -255,6 +258,7 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         s.excerpt_lead,
         progress,
         s.grip_depth,
+        s.sole_floor,
     )
     teacher_conf = out / "configs" / "teacher.yml"
     atomic_write_text(teacher_conf, yaml.safe_dump({PAIR: plan.teacher_entry}, sort_keys=False))
@@ -317,6 +321,7 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
         s.heldout_lead,
         progress,
         s.grip_depth,  # the held-out starts made as the training data are
+        s.sole_floor,
     )
     pace = (s.heldout_speed, s.heldout_hold, s.heldout_accel)
     threshold = float((plan.raw.get("stage3") or {}).get("threshold", 0.3))

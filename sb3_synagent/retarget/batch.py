@@ -22,7 +22,7 @@ from sb3_synagent.motion.clip import Clip
 from sb3_synagent.motion.dataset import Dataset, dataset_writer
 from sb3_synagent.retarget import report as rp
 from sb3_synagent.retarget.direct import direct_clip
-from sb3_synagent.retarget.palms import edge_points
+from sb3_synagent.retarget.palms import Solid, convex_solids
 from sb3_synagent.retarget.pipeline import (
     RetargetConfig,
     RetargetResult,
@@ -51,10 +51,10 @@ def score_motion(
     planes,
     method: str,
     fps: float | None = None,
-    edges: np.ndarray | None = None,
+    solids: list[Solid] | None = None,
 ) -> rp.RetargetQuality:
     """The quality row of ``candidate`` (a motion of ``clip`` on our humanoid), scored with the
-    Interact Mesh ``result`` was solved on (``planes`` / ``edges``: the object's, made once)."""
+    Interact Mesh ``result`` was solved on (``planes`` / ``solids``: the object's, made once)."""
     joints = np.stack([a.body_pos for a in candidate.agents], 1)
     verts, _ = mesh_vertices(
         joints,
@@ -74,7 +74,7 @@ def score_motion(
         method,
         fps,
         planes,
-        edges,
+        solids,
     )
 
 
@@ -90,7 +90,7 @@ def retarget_one(
         clip = ds.clip(name)
         asset = ds.object_asset(clip.object_name)
         shapes = [shape] * clip.n_agents
-        planes, edges = rp.part_planes(asset), edge_points(asset)
+        planes, solids = rp.part_planes(asset), convex_solids(asset)
         result = retarget_clip(
             clip,
             asset.surface_points,
@@ -98,14 +98,16 @@ def retarget_one(
             config,
             smooth=smooth,
             object_planes=planes,
-            object_edges=edges,
+            object_solids=solids,
         )
         out = result.clip
         skels = [Skeleton.from_shape(shape, config.hands) for _ in clip.agents]
         direct = direct_clip(clip, skels)
         rows = [
-            score_motion(clip, direct, asset, result, config, planes, "direct", None, edges),
-            score_motion(clip, out, asset, result, config, planes, "retargeted", result.fps, edges),
+            score_motion(clip, direct, asset, result, config, planes, "direct", None, solids),
+            score_motion(
+                clip, out, asset, result, config, planes, "retargeted", result.fps, solids
+            ),
         ]
     except (ValueError, KeyError) as exc:
         return None, [], f"{exc}"

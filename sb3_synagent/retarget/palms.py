@@ -8,8 +8,9 @@ to 11 cm; simulated, that overlap throws the object out of the hands in the firs
 :func:`place_palms` sets each wrist's hinges frame by frame (a grid over their ranges, refined
 twice) to the angles of least cost:
 
-- the deepest overlap of the hand box and the object (1 cm costs 1): points of the hand
-  inside the object, or points of the object's edges inside the hand;
+- the hand box's depth in the object (1 cm costs 1): how far it must move to leave it, by
+  the separating axes of two convex solids, the depth the simulator's contact will have (a
+  hand straddling the object's edge is deeper than any one point of either shows);
 - for a hand the source labels as touching, within a hand's reach of the surface: the mean
   distance of the palm's points from a plane ``grip_depth`` inside the surface (1 cm costs
   0.1), that much overlap being free: the palm laid on the object, pressing into it;
@@ -23,6 +24,7 @@ unchanged.
 from __future__ import annotations
 
 import itertools
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -62,18 +64,73 @@ def nearby_planes(planes: list[np.ndarray], centre: np.ndarray, radius: float) -
     return [eq[v >= v.max() - 2 * radius] for eq, v, k in zip(planes, values, keep) if k]
 
 
-def edge_points(asset: ObjectAsset, spacing: float = 0.01) -> np.ndarray:
-    """Points every ``spacing`` metres along the sharp edges (faces meeting at over 20 degrees)
-    of the object's convex parts, ``(E, 3)`` in its frame: where an object's edge crosses a
-    palm, no point of the hand is inside the object, but these are inside the hand."""
+SHARP_DEG = 20.0  # hull edges whose faces meet at more than this are tested edge on edge
+MERGE_DEG = 5.0  # sharp-edge directions closer than this are tested as one
+
+
+@dataclass(frozen=True)
+class Solid:
+    """One convex part of an object, as the separating-axis test reads it (object frame):
+    its hull's ``vertices`` ``(V, 3)``, its distinct face ``normals`` ``(N, 3)`` with the
+    part's ``extent`` ``(N, 2)`` (least and greatest of ``vertices @ n``), the distinct
+    directions of its sharp edges ``(S, 3)``, and a bounding sphere."""
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    extent: np.ndarray
+    edges: np.ndarray
+    centre: np.ndarray
+    radius: float
+
+
+def _distinct(directions: np.ndarray, degrees: float) -> np.ndarray:
+    """Unit ``directions`` with those within ``degrees`` of one kept (either sign) left out."""
+    kept: list[np.ndarray] = []
+    cos = np.cos(np.deg2rad(degrees))
+    for u in directions / np.linalg.norm(directions, axis=1, keepdims=True):
+        if not kept or np.abs(np.array(kept) @ u).max() < cos:
+            kept.append(u)
+    return np.array(kept).reshape(-1, 3)
+
+
+def convex_solids(asset: ObjectAsset) -> list[Solid]:
+    """The object's convex parts for :func:`solid_overlap` (made once per object)."""
     out = []
     for part in asset.parts:
         hull = part.mesh().convex_hull
-        sharp = hull.face_adjacency_edges[hull.face_adjacency_angles > np.deg2rad(20.0)]
-        for a, b in hull.vertices[sharp]:
-            n = int(np.ceil(np.linalg.norm(b - a) / spacing)) + 1
-            out.append(a + np.linspace(0.0, 1.0, n)[:, None] * (b - a))
-    return np.concatenate(out) if out else np.zeros((0, 3))
+        v = np.asarray(hull.vertices, float)
+        normals = _distinct(np.asarray(hull.face_normals, float), 1e-3)
+        proj = v @ normals.T
+        sharp = hull.face_adjacency_edges[hull.face_adjacency_angles > np.deg2rad(SHARP_DEG)]
+        edges = _distinct(v[sharp[:, 1]] - v[sharp[:, 0]], MERGE_DEG) if len(sharp) else v[:0]
+        centre = v.mean(axis=0)
+        radius = float(np.linalg.norm(v - centre, axis=1).max())
+        extent = np.stack([proj.min(0), proj.max(0)], 1)
+        out.append(Solid(v, normals, extent, edges, centre, radius))
+    return out
+
+
+def solid_overlap(centre: np.ndarray, axes: np.ndarray, half: np.ndarray, solid: Solid):
+    """How far ``G`` boxes (``centre`` ``(G, 3)``, ``axes`` ``(G, 3, 3)`` whose rows are the
+    box's axes, ``half`` sizes ``(3,)``, object frame) must move to leave ``solid``: the least
+    overlap of their projections over the separating axes (the solid's face normals, the box's
+    axes, their cross products with the solid's sharp edges), 0 where one separates them. The
+    depth a simulator's box-on-convex contact reports (MuJoCo's: checked in the tests); exact
+    where every hull edge is sharp (a box), else never less than the true depth."""
+    n = solid.normals
+    rad = np.einsum("i,gin->gn", half, np.abs(axes @ n.T))
+    c = centre @ n.T
+    lo, hi = solid.extent[:, 0], solid.extent[:, 1]
+    best = np.minimum(hi - (c - rad), (c + rad) - lo).min(axis=1)
+    cross = np.cross(axes[:, :, None, :], solid.edges[None, None]).reshape(len(axes), -1, 3)
+    length = np.linalg.norm(cross, axis=2, keepdims=True)
+    u = np.concatenate([axes, cross / np.maximum(length, 1e-9)], axis=1)  # (G, K, 3)
+    proj = u @ solid.vertices.T
+    c = np.einsum("gkj,gj->gk", u, centre)
+    rad = np.einsum("i,gki->gk", half, np.abs(u @ np.swapaxes(axes, 1, 2)))
+    ov = np.minimum(proj.max(2) - (c - rad), (c + rad) - proj.min(2))
+    degenerate = np.concatenate([np.zeros((len(axes), 3), bool), length[..., 0] < 1e-6], 1)
+    return np.maximum(np.minimum(best, np.where(degenerate, np.inf, ov).min(axis=1)), 0.0)
 
 
 class HandBox:
@@ -97,20 +154,21 @@ class HandBox:
         object_pos: np.ndarray,
         object_rot: np.ndarray,
         planes: list[np.ndarray],
-        edges: np.ndarray,
+        solids: list[Solid],
     ) -> tuple[np.ndarray, np.ndarray]:
         """For ``G`` wrist rotations ``world`` ``(G, 3, 3)`` (hand-to-world) at wrist position
-        ``wrist``: the deepest overlap with the object ``(G,)`` (metres: a hand point inside the
-        object, or an edge point inside the hand) and every hand point's signed distance
-        ``(G, P)``. ``edges`` in the object's frame (:func:`edge_points`)."""
+        ``wrist``: the hand box's depth in the object ``(G,)`` (metres: the deepest of its
+        convex parts, :func:`solid_overlap`) and every hand point's signed distance ``(G, P)``.
+        ``solids``: :func:`convex_solids`, in the object's frame."""
         pts = wrist + np.swapaxes(world @ self.points.T, 1, 2)
         sd = signed_distance((pts - object_pos) @ object_rot, planes)
-        depth = np.maximum(-sd, 0.0).max(axis=1)
-        world_edges = object_pos + edges @ object_rot.T
-        near = world_edges[np.linalg.norm(world_edges - wrist, axis=1) < self.reach]
-        if len(near):
-            rel = np.swapaxes(np.swapaxes(world, 1, 2) @ (near - wrist).T, 1, 2) - self.mid
-            depth = np.maximum(depth, (self.half - np.abs(rel)).min(axis=2).max(axis=1))
+        centre = (wrist + world @ self.mid - object_pos) @ object_rot
+        axes = np.swapaxes(object_rot.T @ world, 1, 2)  # rows: the hand's axes, object frame
+        local = (wrist - object_pos) @ object_rot
+        depth = np.zeros(len(world))
+        for solid in solids:  # those the hand can reach from its wrist
+            if np.linalg.norm(local - solid.centre) < solid.radius + self.reach:
+                depth = np.maximum(depth, solid_overlap(centre, axes, self.half, solid))
         return depth, sd
 
 
@@ -132,7 +190,7 @@ def hand_overlap(
     object_pos: np.ndarray,
     object_rot: np.ndarray,
     planes: list[np.ndarray],
-    edges: np.ndarray,
+    solids: list[Solid],
 ) -> np.ndarray:
     """``(T, 2)`` the deepest overlap of each closed hand (left, right) with the object per
     frame, metres (0 where a hand has fingers or is absent); ``body_rot`` ``(T, B, 3, 3)``."""
@@ -144,7 +202,7 @@ def hand_overlap(
             wrist = (body_pos[t, k] - object_pos[t]) @ object_rot[t]
             near = nearby_planes(planes, wrist, box.reach)
             out[t, h] = box.overlap(
-                body_rot[t, k][None], body_pos[t, k], object_pos[t], object_rot[t], near, edges
+                body_rot[t, k][None], body_pos[t, k], object_pos[t], object_rot[t], near, solids
             )[0][0]
     return out
 
@@ -158,15 +216,15 @@ def place_palms(
     object_pos: np.ndarray,
     object_rot: np.ndarray,
     planes: list[np.ndarray],
-    edges: np.ndarray,
+    solids: list[Solid],
     grip_depth: float = GRIP_DEPTH,
 ) -> np.ndarray:
     """``angles`` ``(T, B-1, 3)`` with the hinges of each leaf wrist re-chosen per frame.
 
     :param touching: ``(T, 2)`` the source's labels of (left, right) hand touching the object
     :param object_pos: ``(T, 3)``; ``object_rot``: ``(T, 3, 3)`` object-to-world
-    :param planes: the object's convex parts as face planes in its frame; ``edges``: points
-        on its edges (:func:`edge_points`), in its frame
+    :param planes: the object's convex parts as face planes in its frame; ``solids``: the
+        same parts for the depth test (:func:`convex_solids`)
     :param grip_depth: metres inside the surface a touching palm is laid: a reference never
         says how hard a hand presses, and a palm on the surface under PD control holds a
         carried box with no normal force, so it slides out; a few centimetres of overlap make
@@ -192,7 +250,8 @@ def place_palms(
 
             def cost(cand: np.ndarray, t: int = t, solved: np.ndarray = solved, prev=prev, lay=lay):
                 world = rot[t, skel.parents[k]] @ euler_xyz_to_matrix(cand)
-                depth, sd = box.overlap(world, pos[t, k], object_pos[t], object_rot[t], near, edges)
+                at = (pos[t, k], object_pos[t], object_rot[t])
+                depth, sd = box.overlap(world, *at, near, solids)
                 if lay:  # labelled touching, and within a hand's reach of the surface
                     c = DEPTH_COST * np.maximum(depth - grip_depth, 0.0)
                     c = c + FLUSH_COST * np.abs(sd[:, box.palm] + grip_depth).mean(axis=1)

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from sb3_synagent.body.geoms import sole_heights
 from sb3_synagent.body.kinematics import Skeleton, world_quats
 from sb3_synagent.body.shape import check_shape
 from sb3_synagent.body.skeleton import FOOT_BODIES, HAND_BODIES, HandsMode, body_names
@@ -19,7 +20,7 @@ from sb3_synagent.common.rotations import quat_to_matrix
 from sb3_synagent.motion.clip import AgentMotion, Clip
 from sb3_synagent.retarget.direct import source_angles
 from sb3_synagent.retarget.mesh import MeshForm, Weights, build_mesh, farthest_points
-from sb3_synagent.retarget.palms import place_palms
+from sb3_synagent.retarget.palms import Solid, place_palms
 from sb3_synagent.retarget.smoothing import SmoothConfig, smooth_motion
 from sb3_synagent.retarget.soles import level_toes
 from sb3_synagent.retarget.solver import Problem, SolverConfig, solve
@@ -37,6 +38,11 @@ class RetargetConfig:
         this many metres inside its surface (:func:`~sb3_synagent.retarget.palms.place_palms`;
         e.g. 0.02); None (the default, what the shipped models were trained on): the wrists
         as solved, which leaves the closed hand box piercing what it carries
+    :param sole_floor: the floor term keeps each foot joint as high as its flat sole needs
+        (:func:`~sb3_synagent.body.geoms.sole_heights`), not only at or above the floor: a
+        source person shorter than the agent otherwise sinks the agent's feet into it (the
+        synthetic short subject's by up to 10 cm). False (the default, what the shipped models
+        were trained on): joints at or above the floor only
     """
 
     hands: HandsMode = "full"
@@ -46,6 +52,7 @@ class RetargetConfig:
     foot_still_speed: float = 0.3
     floor_anchors: bool = True
     grip_depth: float | None = None
+    sole_floor: bool = False
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -158,8 +165,18 @@ def build_problem(
         object_planes,
         clip.object_pos,
         quat_to_matrix(clip.object_quat),
+        _floor(names, shapes) if config.sole_floor else None,
     )
     return problem, src
+
+
+def _floor(names: tuple[str, ...], shapes: list[np.ndarray]) -> np.ndarray:
+    """``(N, B)`` each joint's least height: its flat sole's for a foot joint, else 0."""
+    out = np.zeros((len(shapes), len(names)))
+    for i, beta in enumerate(shapes):
+        for name, height in sole_heights(beta).items():
+            out[i, names.index(name)] = height
+    return out
 
 
 def retarget_clip(
@@ -170,11 +187,11 @@ def retarget_clip(
     progress=None,
     smooth: SmoothConfig | None = None,
     object_planes: list[np.ndarray] | None = None,
-    object_edges: np.ndarray | None = None,
+    object_solids: list[Solid] | None = None,
 ) -> RetargetResult:
     """``clip`` on our humanoid with ``shapes`` (one ``(10,)`` per person; template for None);
     ``object_planes``: the object's convex parts, to keep the joints out of it; with
-    ``object_edges`` (:func:`~sb3_synagent.retarget.palms.edge_points`) as well, the closed
+    ``object_solids`` (:func:`~sb3_synagent.retarget.palms.convex_solids`) as well, the closed
     hands of ``hands: none`` are laid on it (:func:`~sb3_synagent.retarget.palms.place_palms`).
 
     Frames where the solver failed (not finite, or ended worse than it started) are listed
@@ -198,7 +215,7 @@ def retarget_clip(
         root_quat = world_quats(sol.root_rot[:, i])
         sol.angles[:, i] = level_toes(skel, sol.root_pos[:, i], root_quat, sol.angles[:, i])
         grip = config.grip_depth if config.hands == "none" else None
-        if grip is not None and object_planes is not None and object_edges is not None:
+        if grip is not None and object_planes is not None and object_solids is not None:
             assert problem.hand_contact is not None and problem.object_pos is not None
             assert problem.object_rot is not None
             sol.angles[:, i] = place_palms(
@@ -210,7 +227,7 @@ def retarget_clip(
                 problem.object_pos,
                 problem.object_rot,
                 object_planes,
-                object_edges,
+                object_solids,
                 grip,
             )
         pos, rot = skel.forward_angles(sol.root_pos[:, i], root_quat, sol.angles[:, i])
@@ -229,6 +246,7 @@ def retarget_clip(
             "weights": config.mesh_weights,
             "hands": config.hands,
             "grip_depth": config.grip_depth if config.hands == "none" else None,  # None: as solved
+            "sole_floor": config.sole_floor,
             "source_skeleton": clip.agents[0].skeleton,
             "smooth": None if smooth is None else smooth.__dict__,
         },

@@ -35,7 +35,7 @@ from sb3_synagent.motion.contacts import surface_distances
 from sb3_synagent.motion.quality import foot_skate
 from sb3_synagent.objects.asset import ObjectAsset
 from sb3_synagent.retarget.mesh import InteractMesh
-from sb3_synagent.retarget.palms import edge_points, hand_overlap, signed_distance
+from sb3_synagent.retarget.palms import Solid, convex_solids, hand_overlap, signed_distance
 
 LIMIT_TOLERANCE_DEG = 1.0
 
@@ -109,7 +109,7 @@ def evaluate(
     method: str,
     fps: float | None = None,
     planes: list[np.ndarray] | None = None,
-    edges: np.ndarray | None = None,
+    solids: list[Solid] | None = None,
 ) -> RetargetQuality:
     """Figures of ``candidate`` (on our humanoid) against ``source``; ``mesh_target`` are the
     candidate's mesh vertices laid out as ``mesh_source``."""
@@ -125,7 +125,7 @@ def evaluate(
     obj_depth, ground_depth, skate, stance, outside, total = 0.0, 0.0, 0.0, 0, 0, 0
     sole_depth = 0.0
     excess_max = 0.0
-    edges = edges if edges is not None else edge_points(asset)
+    solids = solids if solids is not None else convex_solids(asset)
     hand_sum, hand_max, hand_n = 0.0, 0.0, 0
     for a, a_src in zip(candidate.agents, source.agents):
         rel = quat_rotate(
@@ -154,7 +154,7 @@ def evaluate(
                 candidate.object_pos,
                 quat_to_matrix(candidate.object_quat),
                 planes,
-                edges,
+                solids,
             )
             on = a_src.contact[:, [a_src.body_index(h) for h in HAND_BODIES]] == 1
             hand_sum += float(over[on].sum())

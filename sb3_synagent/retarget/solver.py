@@ -74,6 +74,8 @@ class Problem:
     :param object_planes: per convex part of the object, its face planes ``(F, 4)`` (object
         frame, ``n . x + d <= 0`` inside); ``object_pos`` ``(T, 3)``, ``object_rot``
         ``(T, 3, 3)``: the object's pose
+    :param floor: ``(N, B)`` the least height of each joint (the floor term's): 0, or for a
+        foot joint its height above a flat sole (None: 0 for every joint)
     """
 
     names: tuple[str, ...]
@@ -92,6 +94,7 @@ class Problem:
     object_planes: list[np.ndarray] | None = None
     object_pos: np.ndarray | None = None
     object_rot: np.ndarray | None = None
+    floor: np.ndarray | None = None
 
 
 @dataclass
@@ -142,6 +145,7 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
     eye_ang = eye[ang_idx]
     lo, hi = np.tile(ranges[:, 0], n_people), np.tile(ranges[:, 1], n_people)
     speed = config.joint_speed_limit / p.fps
+    floor = 0.0 if p.floor is None else p.floor
     root_pos = p.init_root_pos.copy()
     root_rot = p.init_root_rot.copy()
     angles = p.init_angles.reshape(t_total, n_people, -1).copy()
@@ -245,7 +249,7 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                         jacs.append(
                             -np.sqrt(w.penetration) * np.einsum("jc,jcv->jv", normal, jflat[inside])
                         )
-            depth = np.minimum(pos[..., 2], 0.0).reshape(-1)
+            depth = np.minimum(pos[..., 2] - floor, 0.0).reshape(-1)
             res.append(np.sqrt(w.ground) * depth)
             if need_jac:
                 jacs.append(

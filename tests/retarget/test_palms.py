@@ -1,5 +1,7 @@
 """Laying the closed hands on the object (retarget/palms.py) against hand-worked poses."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -21,18 +23,87 @@ def test_signed_distance_of_a_cube_and_of_two_parts():
     np.testing.assert_allclose(signed_distance(np.array([[2.0, 0, 0]]), planes + shifted), [-0.5])
 
 
-def test_edge_points_lie_on_the_twelve_edges_of_a_box():
-    from sb3_synagent.objects.catalogue import make_object
-    from sb3_synagent.retarget.palms import edge_points
+def _two_geoms(part_xml: str) -> tuple:
+    """A MuJoCo model of a free closed-hand box (the agent's) and ``part_xml`` at the origin."""
+    import mujoco
 
-    asset = make_object("box_large")  # 0.6 x 0.45 x 0.42 m
-    half = np.array([0.3, 0.225, 0.21])
-    pts = edge_points(asset, spacing=0.01)
-    on_face = np.isclose(np.abs(pts), half, atol=1e-6)
-    assert (on_face.sum(axis=1) >= 2).all()  # every point on two faces at once: an edge
-    # each of the 12 edges sampled at most 1 cm apart, ends included
-    assert len(pts) >= 4 * sum(int(np.ceil(2 * h / 0.01)) + 1 for h in half)
-    assert np.abs(pts).max(axis=0) == pytest.approx(half, abs=1e-6)
+    from sb3_synagent.body.geoms import hand_box
+
+    half, _ = hand_box(None)
+    xml = f"""<mujoco><asset>{part_xml[0]}</asset><worldbody>{part_xml[1]}
+      <body name="hand"><freejoint/><geom name="hand" type="box" size="{" ".join(map(str, half))}"/>
+      </body></worldbody></mujoco>"""
+    model = mujoco.MjModel.from_xml_string(xml)
+    return model, mujoco.MjData(model), half
+
+
+def _random_poses(rng, n: int, half: np.ndarray, out=(-0.02, 0.12)) -> tuple:
+    """Random rotations at centres near the surface of a box of ``half`` sizes: off a face's
+    plane by ``out`` (metres, outward), anywhere over the face and 5 cm beyond its edges."""
+    from scipy.spatial.transform import Rotation
+
+    centres = rng.uniform(-half - 0.05, half + 0.05, (n, 3))
+    face = rng.integers(0, 3, n)
+    sign = rng.choice([-1.0, 1.0], n)
+    centres[np.arange(n), face] = sign * (half[face] + rng.uniform(*out, n))
+    return centres, Rotation.random(n, random_state=rng).as_matrix()
+
+
+def _mujoco_depth(model, data, centre: np.ndarray, rot: np.ndarray) -> float:
+    import mujoco
+
+    data.qpos[:3], data.qpos[3:7] = centre, 0.0
+    mujoco.mju_mat2Quat(data.qpos[3:7], rot.reshape(-1))
+    mujoco.mj_kinematics(model, data)
+    return -mujoco.mj_geomDistance(model, data, 1, 0, 0.5, None)
+
+
+def test_a_hand_box_s_depth_in_a_box_is_the_one_mujoco_s_contact_reports():
+    """The separating-axis depth of the agent's hand box in the large box, at 300 random poses
+    around its surface (edges and corners straddled too), against MuJoCo's own box-box
+    distance on the same two geoms."""
+    from sb3_synagent.objects.catalogue import make_object
+    from sb3_synagent.retarget.palms import convex_solids, solid_overlap
+
+    half_box = np.array([0.3, 0.225, 0.21])  # box_large
+    (solid,) = convex_solids(make_object("box_large"))
+    model, data, half = _two_geoms(
+        ("", f'<geom type="box" size="{" ".join(map(str, half_box))}"/>')
+    )
+    centres, rots = _random_poses(np.random.default_rng(0), 300, half_box)
+    ours = solid_overlap(centres, np.swapaxes(rots, 1, 2), half, solid)
+    theirs = np.array([_mujoco_depth(model, data, c, r) for c, r in zip(centres, rots)])
+    inside = theirs > 0
+    assert 60 < inside.sum() < 290  # both touching and apart among the poses
+    np.testing.assert_allclose(ours[inside], theirs[inside], atol=1e-6)
+    assert (ours[~inside] == 0).all()
+
+
+def test_on_a_convex_mesh_the_depth_is_never_less_than_mujoco_s():
+    """A convex mesh of many faces (a rounded blob): the depth skips near-flat edges' axes, so
+    it may exceed the true one, never fall short of it; on most poses it is within 2 mm."""
+    import trimesh
+
+    from sb3_synagent.objects.asset import ConvexPart
+    from sb3_synagent.retarget.palms import convex_solids, solid_overlap
+
+    blob = trimesh.creation.icosphere(subdivisions=2, radius=0.2)
+    blob.apply_scale([1.2, 1.0, 0.8])
+    part = ConvexPart("mesh", vertices=np.asarray(blob.vertices))
+    (solid,) = convex_solids(SimpleNamespace(parts=[part]))
+    vertex = " ".join(f"{x:.9f}" for x in np.asarray(blob.vertices).reshape(-1))
+    model, data, half = _two_geoms(
+        (f'<mesh name="blob" vertex="{vertex}"/>', '<geom type="mesh" mesh="blob"/>')
+    )
+    centres, rots = _random_poses(
+        np.random.default_rng(1), 200, np.array([0.24, 0.2, 0.16]), (-0.06, 0.06)
+    )
+    ours = solid_overlap(centres, np.swapaxes(rots, 1, 2), half, solid)
+    theirs = np.array([_mujoco_depth(model, data, c, r) for c, r in zip(centres, rots)])
+    inside = theirs > 0.002
+    assert inside.sum() > 40
+    assert (ours[inside] >= theirs[inside] - 1e-4).all()
+    assert np.median(ours[inside] - theirs[inside]) < 0.002
 
 
 def _pierced(grip_depth: float):
@@ -43,7 +114,7 @@ def _pierced(grip_depth: float):
     from sb3_synagent.body.kinematics import Skeleton
     from sb3_synagent.objects.catalogue import make_object
     from sb3_synagent.retarget.palms import (
-        edge_points,
+        convex_solids,
         hand_overlap,
         place_palms,
         signed_distance,
@@ -62,10 +133,10 @@ def _pierced(grip_depth: float):
     level_palm_z = pos[0, k, 2] + points[palm, 2].max()  # the palm of an unbent hand
     centre = pos[0, k] + np.array([0.0, 0.08, level_palm_z - pos[0, k, 2] - 0.21])
     object_pos, object_rot = np.tile(centre, (3, 1)), np.tile(np.eye(3), (3, 1, 1))
-    planes, edges = part_planes(asset), edge_points(asset)
+    planes, solids = part_planes(asset), convex_solids(asset)
     touching = np.ones((3, 2), bool)
     fixed = place_palms(
-        skel, root, root_quat, angles, touching, object_pos, object_rot, planes, edges, grip_depth
+        skel, root, root_quat, angles, touching, object_pos, object_rot, planes, solids, grip_depth
     )
 
     def palm_sd(a):
@@ -76,7 +147,7 @@ def _pierced(grip_depth: float):
     def overlap(a):  # what the retargeting report reads, (T, 2)
         p, rot = skel.forward_angles(root, root_quat, a)
         return hand_overlap(
-            skel.names, skel.parents, p, rot, skel.shape, object_pos, object_rot, planes, edges
+            skel.names, skel.parents, p, rot, skel.shape, object_pos, object_rot, planes, solids
         )
 
     fixed_overlap = overlap(fixed)
@@ -120,7 +191,7 @@ def test_a_hand_off_the_object_keeps_its_angles():
         far,
         np.tile(np.eye(3), (4, 1, 1)),
         _cube_planes(0.2),
-        np.zeros((0, 3)),
+        [],
     )
     np.testing.assert_array_equal(fixed, angles)
 
@@ -133,7 +204,7 @@ def test_grip_depth_lays_a_retargeted_pair_carrys_hands_and_moves_no_joint(tmp_p
     from sb3_synagent.body.skeleton import HAND_BODIES, parent_indices
     from sb3_synagent.common.rotations import quat_to_matrix
     from sb3_synagent.motion.synthetic import synthesize
-    from sb3_synagent.retarget.palms import edge_points, hand_overlap
+    from sb3_synagent.retarget.palms import convex_solids, hand_overlap
     from sb3_synagent.retarget.pipeline import RetargetConfig, retarget_clip
     from sb3_synagent.retarget.report import part_planes
 
@@ -146,12 +217,12 @@ def test_grip_depth_lays_a_retargeted_pair_carrys_hands_and_moves_no_joint(tmp_p
     middle = int(np.flatnonzero(on.all(axis=1))[len(np.flatnonzero(on.all(axis=1))) // 2])
     clip = clip.frames(middle, middle + 6)  # carrying
     asset = ds.object_asset(clip.object_name)
-    planes, edges = part_planes(asset), edge_points(asset)
+    planes, solids = part_planes(asset), convex_solids(asset)
 
     def run(grip):
         config = RetargetConfig(hands="none", grip_depth=grip)
         res = retarget_clip(
-            clip, asset.surface_points, None, config, object_planes=planes, object_edges=edges
+            clip, asset.surface_points, None, config, object_planes=planes, object_solids=solids
         )
         return res.clip
 
@@ -159,7 +230,7 @@ def test_grip_depth_lays_a_retargeted_pair_carrys_hands_and_moves_no_joint(tmp_p
         return np.concatenate([
             hand_overlap(a.body_names, parent_indices(tuple(a.body_names)), a.body_pos,
                          quat_to_matrix(a.body_quat), a.shape, c.object_pos,
-                         quat_to_matrix(c.object_quat), planes, edges)
+                         quat_to_matrix(c.object_quat), planes, solids)
             for a in c.agents
         ])  # fmt: skip
 

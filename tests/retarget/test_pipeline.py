@@ -198,3 +198,35 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
     _check_against_direct(
         str(ds.root), ds.names(), RetargetConfig(hands="none"), skate_tolerance=0.0
     )
+
+
+def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path):
+    """A synthetic pair carry whose short subject stands lower than the agent: solved with
+    only the joints kept above the floor, that agent's foot boxes sink several centimetres
+    into it; with ``sole_floor`` each foot joint keeps its flat sole's height (hand-worked:
+    the template's ankle 7.5 cm, toe 2 cm above its sole) and the soles stay within a
+    toe-levelling's reach of the floor."""
+    from sb3_synagent.body.geoms import sole_heights
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.retarget.report import sole_lowest
+
+    assert sole_heights(None) == pytest.approx(
+        {"L_Ankle": 0.075, "R_Ankle": 0.075, "L_Toe": 0.02, "R_Toe": 0.02}
+    )
+    ds = synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
+        routes=["1,0,1,0,1"], branch_speeds=[0.6],
+    )  # fmt: skip
+    clip = next(ds.iter_clips())
+    clip = clip.frames(clip.n_frames // 2, clip.n_frames // 2 + 6)  # carrying
+    points = ds.object_asset(clip.object_name).surface_points
+
+    def lowest(sole_floor: bool) -> list[float]:
+        config = RetargetConfig(hands="none", sole_floor=sole_floor)
+        out = retarget_clip(clip, points, None, config).clip
+        assert out.meta["retarget"]["sole_floor"] is sole_floor
+        return [sole_lowest(a) for a in out.agents]
+
+    sunk, kept = lowest(False), lowest(True)
+    assert min(sunk) < -0.05  # the short subject's agent
+    assert min(kept) > -0.02
