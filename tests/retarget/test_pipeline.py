@@ -203,9 +203,9 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
 def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path):
     """A synthetic pair carry whose short subject stands lower than the agent: solved with
     only the joints kept above the floor, that agent's foot boxes sink several centimetres
-    into it; with ``sole_floor`` each foot joint keeps its flat sole's height (hand-worked:
-    the template's ankle 7.5 cm, toe 2 cm above its sole) and the soles stay within a
-    toe-levelling's reach of the floor."""
+    into it; with ``sole_floor`` each foot joint keeps its flat sole's height (the template's
+    foot boxes: ankle 7.5 cm, toe 2 cm above the box's bottom) and the soles stay within 2 cm
+    of the floor."""
     from sb3_synagent.body.geoms import sole_heights
     from sb3_synagent.motion.synthetic import synthesize
     from sb3_synagent.retarget.report import sole_lowest
