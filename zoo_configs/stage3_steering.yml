@@ -23,6 +23,7 @@ steering:
   grip_depth: 0.04              # closed hands laid 4 cm into the box (retarget --grip-depth)
   sole_floor: true              # the soles kept out of the floor (retarget --sole-floor)
   base: pretrained:stage1-tiny  # the teacher's start (a run folder or a shipped model)
+  teachers: one                 # or per_pair: a teacher per pair of people, each n_timesteps
   heldout_seed: 9001            # the held-out starts: never used in training or tuning
   heldout_pairs: 6
   heldout_route: "3,0,1,0,1"

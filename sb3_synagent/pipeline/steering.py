@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -45,7 +45,8 @@ from sb3_synagent.training.zoo import read_zoo_file
 PAIR = "SynAgent/PairImitation-v0"
 TRAJ = "SynAgent/PairTrajectory-v0"
 OWNED = ["people", "agent", "clips", "teacher", "filter.json", "filter.md", "configs"]
-OWNED += ["stage3", "heldout", "steering.json"]
+OWNED += ["teachers", "stage3", "heldout", "steering.json"]
+TeacherGroups = Literal["one", "per_pair"]
 
 
 @dataclass(frozen=True)
@@ -54,10 +55,11 @@ class SteeringSettings:
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
     of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
     ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
-    kept out of the floor), the teacher's start
-    ``base`` (a run folder or ``pretrained:<name>``), the held-out starts (``heldout_*``: their
-    seed, pairs, route and excerpt) and how the held-out paths are walked (speed, accel, hold),
-    and the shipped or trained models ``compare``-d on them."""
+    kept out of the floor), the ``teachers`` (``one`` for every clip, or ``per_pair``: one
+    per pair of people on its pair's clips, each for its entry's ``n_timesteps``) and their
+    start ``base`` (a run folder or ``pretrained:<name>``), the held-out starts
+    (``heldout_*``: their seed, pairs, route and excerpt) and how the held-out paths are
+    walked (speed, accel, hold), and the shipped or trained models ``compare``-d on them."""
 
     seed: NonNegativeInt = 11
     pairs: PositiveInt = 3
@@ -69,6 +71,7 @@ class SteeringSettings:
     grip_depth: NonNegativeFloat | None = None
     sole_floor: bool = False
     base: str = "pretrained:stage1-tiny"
+    teachers: TeacherGroups = "one"
     heldout_seed: NonNegativeInt = 9001
     heldout_pairs: PositiveInt = 6
     heldout_route: str = "3,0,1,0,1"
@@ -230,12 +233,51 @@ def teacher_filter(teacher: Path, dataset: Path) -> dict[str, Any]:
     return {"lengths": lengths, "mean": mean, "kept": kept}
 
 
+def teacher_groups(dataset: Path, how: str) -> dict[str, list[str] | None]:
+    """The teachers' names and clips: ``one`` teacher (``teacher``) for all (None), or
+    ``per_pair``: one per pair of people (the clips' ``meta["people"]``, which the synthetic
+    generator records), named ``<name>+<name>``, in the dataset's order."""
+    from sb3_synagent.motion.dataset import Dataset
+
+    if how == "one":
+        return {"teacher": None}
+    ds = Dataset.load(dataset)
+    groups: dict[str, list[str] | None] = {}
+    for entry in ds.clips:
+        people = ds.clip(entry.name).meta.get("people")
+        if not people:
+            raise ValueError(
+                f"{dataset}: clip '{entry.name}' has no 'people' in its meta (made before the "
+                "generator recorded them?): 'teachers: per_pair' groups clips by it; make the "
+                "data again or use 'teachers: one'"
+            )
+        members = groups.setdefault("+".join(map(str, people)), [])
+        assert members is not None
+        members.append(entry.name)
+    return groups
+
+
+def merge_filters(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """One filter report from each teacher's (:func:`teacher_filter`, on its own clips): every
+    length, their mean, the clips some teacher kept (each by its own mean), and per teacher
+    its mean and kept clips."""
+    lengths = {c: n for r in reports.values() for c, n in r["lengths"].items()}
+    kept = [c for c in lengths if any(c in r["kept"] for r in reports.values())]
+    mean = float(np.mean(list(lengths.values())))
+    per = {name: {"mean": r["mean"], "kept": r["kept"]} for name, r in reports.items()}
+    return {"lengths": lengths, "mean": mean, "kept": kept, "teachers": per}
+
+
 def filter_markdown(report: dict[str, Any]) -> str:
     lines = ["# The teacher from frame 0, per clip", "", "| clip | steps held | kept |"]
     lines.append("|---|---|---|")
     for clip, n in report["lengths"].items():
         lines.append(f"| {clip} | {n} | {'yes' if clip in report['kept'] else 'no'} |")
-    lines += ["", f"Mean {report['mean']:.1f} steps; kept {len(report['kept'])} clips.", ""]
+    lines += ["", f"Mean {report['mean']:.1f} steps; kept {len(report['kept'])} clips."]
+    per = report.get("teachers") or {}
+    if len(per) > 1:  # each teacher keeps its own clips held at least its own mean
+        lines += [f"- {n}: mean {t['mean']:.1f}, kept {len(t['kept'])}" for n, t in per.items()]
+    lines.append("")
     return "\n".join(lines)
 
 
@@ -262,19 +304,25 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
     )
     teacher_conf = out / "configs" / "teacher.yml"
     atomic_write_text(teacher_conf, yaml.safe_dump({PAIR: plan.teacher_entry}, sort_keys=False))
-    teacher = train_or_resume(
-        out / "teacher",
-        algo="mappo",
-        env_id=PAIR,
-        conf=teacher_conf,
-        seed=plan.seed,
-        env_overrides={"dataset": str(clips.resolve())},
-        progress=progress,
-        init=continue_from(resolve(s.base)),
-        device=plan.device,
-    )
+    teachers = {
+        name: train_or_resume(
+            out / "teacher" if members is None else out / "teachers" / name,
+            algo="mappo",
+            env_id=PAIR,
+            conf=teacher_conf,
+            seed=plan.seed,
+            env_overrides={
+                "dataset": str(clips.resolve()),
+                **({} if members is None else {"clips": members}),
+            },
+            progress=progress,
+            init=continue_from(resolve(s.base)),
+            device=plan.device,
+        )
+        for name, members in teacher_groups(clips, s.teachers).items()
+    }
     if not (out / "filter.json").exists():
-        report = teacher_filter(teacher, clips.resolve())
+        report = merge_filters({n: teacher_filter(t, clips.resolve()) for n, t in teachers.items()})
         atomic_write_text(out / "filter.md", filter_markdown(report))
         atomic_write_json(out / "filter.json", report)
     kept = json.loads((out / "filter.json").read_text())["kept"]
@@ -286,7 +334,13 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         yaml.safe_dump({"stage3": plan.raw.get("stage3") or {}, TRAJ: student}, sort_keys=False),
     )
     stage3 = run_stage3(
-        [teacher], clips, student_conf, out / "stage3", plan.seed, progress, device=plan.device
+        list(teachers.values()),
+        clips,
+        student_conf,
+        out / "stage3",
+        plan.seed,
+        progress,
+        device=plan.device,
     )
     table = heldout_table(plan, stage3, progress)
     summary = {**plan.record, "settings": asdict(s), "kept": kept, "heldout": table}

@@ -4,6 +4,7 @@ steps, a rerun that trains nothing, a refused rerun, and bad settings named firs
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +50,7 @@ def test_the_shipped_file_plans():
         ({"heldout_speed": 50.0}, "heldout_speed"),
         ({"compare": ["pretrained:no-such-model"]}, "no-such-model"),
         ({"excerpt_second": 8.0}, "excerpt_second"),
+        ({"teachers": "per_person"}, "teachers"),
     ],
 )
 def test_a_bad_setting_is_named_before_any_folder(tmp_path, change, names):
@@ -89,3 +91,59 @@ def test_from_nothing_to_the_heldout_table_then_a_rerun(tmp_path):
     assert (out / "teacher" / "final.zip").stat().st_mtime_ns == before
     with pytest.raises(FolderSettingsError):
         run_steering(_conf(tmp_path, pairs=2), out, progress=False, device="cpu")
+
+
+def test_teachers_per_pair_group_the_clips_by_their_people(tmp_path):
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.pipeline.steering import teacher_groups
+
+    synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=2, pair_objects=["box_long"],
+        routes=["1,0,1,0,1", "1,45,1,1,1"], branch_speeds=[0.6], progress=False,
+    )  # fmt: skip
+    groups = teacher_groups(tmp_path / "people", "per_pair")
+    assert list(groups) == ["subj_tall+subj_short", "subj_short+subj_longarm"]
+    assert all(len(v or []) == 2 for v in groups.values())  # a pair's two routes each
+    for name, clips in groups.items():
+        assert all(c.startswith("pair_" + name.replace("+", "_")) for c in clips or [])
+    assert teacher_groups(tmp_path / "people", "one") == {"teacher": None}
+    ds = Dataset.load(tmp_path / "people")  # a clip made without the people recorded
+    clip = ds.clip(ds.clips[0].name)
+    clip.meta.pop("people")
+    ds.add_clip(clip)
+    ds.save()
+    with pytest.raises(ValueError, match=re.escape(f"'{clip.name}' has no 'people'")):
+        teacher_groups(tmp_path / "people", "per_pair")
+
+
+def test_each_teacher_keeps_its_clips_by_its_own_mean():
+    from sb3_synagent.pipeline.steering import filter_markdown, merge_filters
+
+    a = {"lengths": {"a1": 10, "a2": 30}, "mean": 20.0, "kept": ["a2"]}
+    b = {"lengths": {"b1": 90, "b2": 70, "b3": 80}, "mean": 80.0, "kept": ["b1", "b3"]}
+    report = merge_filters({"A": a, "B": b})
+    assert report["kept"] == ["a2", "b1", "b3"]  # a2 (30) is below the mean of all (56)
+    assert report["mean"] == pytest.approx(56.0)
+    assert report["teachers"]["A"] == {"mean": 20.0, "kept": ["a2"]}
+    assert "- B: mean 80.0, kept 2" in filter_markdown(report)
+
+
+@pytest.mark.slow  # two teachers trained, then the student from both
+def test_a_teacher_per_pair_each_on_its_own_clips_then_one_student(tmp_path):
+    conf = _conf(tmp_path, pairs=2, teachers="per_pair", compare=[])
+    data = yaml.safe_load(conf.read_text())
+    data["stage3"]["baselines"] = []
+    conf.write_text(yaml.safe_dump(data, sort_keys=False))
+    out = tmp_path / "run"
+    run_steering(conf, out, progress=False, device="cpu")
+    names = ["subj_tall+subj_short", "subj_short+subj_longarm"]
+    report = json.loads((out / "filter.json").read_text())
+    assert list(report["teachers"]) == names and not (out / "teacher").exists()
+    for name in names:
+        config = json.loads((out / "teachers" / name / "config.json").read_text())
+        own = config["env_kwargs"]["clips"]
+        assert own and all(c.startswith("pair_" + name.replace("+", "_")) for c in own)
+        assert set(report["teachers"][name]["kept"]) <= set(own)
+    summary = json.loads((out / "stage3" / "stage3.json").read_text())
+    assert sorted(t["name"] for t in summary["teachers"]) == sorted(names)
+    assert (out / "stage3" / "student" / "final.zip").exists()

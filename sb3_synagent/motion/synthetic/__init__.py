@@ -100,6 +100,7 @@ def make_clip(
     carry_speed: float | None = None,
     backward: bool = False,
     route: Route | None = None,
+    people: Sequence[str] | None = None,
 ) -> Clip:
     """One synthetic clip: a solo carry for one shape, a joint carry for two.
 
@@ -109,6 +110,8 @@ def make_clip(
     :param backward: a solo carry walked backwards (as the front carrier of a pair walks)
     :param route: a two-person carry along this :class:`~.scenes.Route` (straight, turn at a
         radius, straight, a held stop) instead of the drawn curve
+    :param people: the subjects' names, one per shape, recorded in the clip's ``meta``
+        (``people``: what groups a pair's clips, e.g. one teacher per pair)
 
     :raises ScriptError: when the object cannot be carried that way by those bodies
     """
@@ -148,6 +151,7 @@ def make_clip(
             **({} if carry_speed is None else {"carry_speed": float(carry_speed)}),
             **({"backward": True} if backward else {}),
             **({} if route is None else {"route": route.spec()}),
+            **({} if people is None else {"people": list(people)}),
         },
     )
 
@@ -156,7 +160,7 @@ class _Job(NamedTuple):
     """One clip to make: its name pattern (``{obj}`` filled in), the bodies' shapes, the
     subset (the subject's name, or ``pair``), the candidate (object, seed) pairs tried in turn
     until one can be played, the carry's turn (radians; None: drawn) and speed (m/s; None: the
-    default), and whether it is walked backwards."""
+    default), whether it is walked backwards, its route and the subjects' names."""
 
     pattern: str
     shapes: list
@@ -166,6 +170,7 @@ class _Job(NamedTuple):
     speed: float | None
     backward: bool
     route: Route | None = None
+    people: tuple[str, ...] = ()
 
 
 def synthesize(
@@ -247,7 +252,7 @@ def synthesize(
         for j in range(min(solo_per_subject, len(order))):
             cands = [(str(o), int(sd)) for o, sd in zip(np.roll(order, -j), np.roll(seeds, -j))]
             name = f"{s}_{{obj}}{back}_{j:03d}"
-            jobs.append(_Job(name, [shapes[s]], s, cands, None, None, solo_backward))
+            jobs.append(_Job(name, [shapes[s]], s, cands, None, None, solo_backward, None, (s,)))
     for k in range(pairs if subjects else 0):
         a, b = subjects[k % len(subjects)], subjects[(k + 1) % len(subjects)]
         order = np.roll(np.array(pair_pool), -k)
@@ -260,7 +265,7 @@ def synthesize(
                     name = f"pair_{a}_{b}_{{obj}}_{k:03d}" + suffix
                     rad = None if t is None else float(np.radians(t))
                     pair = [shapes[a], shapes[b]]
-                    jobs.append(_Job(name, pair, "pair", cands, rad, v, False, route))
+                    jobs.append(_Job(name, pair, "pair", cands, rad, v, False, route, (a, b)))
     with dataset_writer(out, overwrite) as root:
         ds = Dataset.create(
             root,
@@ -320,7 +325,7 @@ def _play_jobs(ds: Dataset, jobs: list[_Job], fps: float, progress: bool) -> Non
         from tqdm import tqdm
 
         items = tqdm(jobs, desc="synth", unit="clip")
-    for pattern, body_shapes, subset, cands, turn, speed, back, route in items:
+    for pattern, body_shapes, subset, cands, turn, speed, back, route, people in items:
         for obj, clip_seed in cands:
             key = (subset, obj) if subset != "pair" else (pattern, obj)
             if key in used:
@@ -329,7 +334,7 @@ def _play_jobs(ds: Dataset, jobs: list[_Job], fps: float, progress: bool) -> Non
             try:
                 name = pattern.format(obj=obj)
                 clip = make_clip(
-                    name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back, route
+                    name, obj, body_shapes, clip_seed, fps, sub, turn, speed, back, route, people
                 )
             except ScriptError as exc:
                 log.info("%s cannot be played with %s: %s", pattern, obj, exc)
