@@ -72,10 +72,11 @@ def register(sub) -> None:
     p.add_argument(
         "--sole-floor",
         action="store_true",
-        help="keep the agent's soles out of the floor in the solve (each foot joint at least "
-        "its flat sole's height), not only its joints: without it a source person shorter than "
-        "the agent sinks the agent's feet into the floor. Default off (what the shipped models "
-        "were trained on)",
+        help="keep the agent's soles on the floor in the solve (each foot joint at least its "
+        "flat sole's height, and as high above it as the source's foot is above its own "
+        "lowest), not only its joints above it: without it a source person shorter than the "
+        "agent sinks the agent's feet into the floor and a taller one lifts them off it. "
+        "Default off (what the shipped models were trained on)",
     )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")

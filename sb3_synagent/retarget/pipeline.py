@@ -39,10 +39,12 @@ class RetargetConfig:
         e.g. 0.02); None (the default, what the shipped models were trained on): the wrists
         as solved, which leaves the closed hand box piercing what it carries
     :param sole_floor: the floor term keeps each foot joint as high as its flat sole needs
-        (:func:`~sb3_synagent.body.geoms.sole_heights`), not only at or above the floor: a
-        source person shorter than the agent otherwise sinks the agent's feet into it (the
-        synthetic short subject's by up to 10 cm). False (the default, what the shipped models
-        were trained on): joints at or above the floor only
+        (:func:`~sb3_synagent.body.geoms.sole_heights`), not only at or above the floor, and
+        each foot joint as high above that as the source's is above its own lowest: the mesh
+        keeps the source's pelvis height, so a source person shorter than the agent otherwise
+        sinks the agent's feet into the floor (the synthetic short subject's by up to 10 cm)
+        and a taller one lifts them off it. False (the default, what the shipped models were
+        trained on): joints at or above the floor only
     """
 
     hands: HandsMode = "full"
@@ -165,18 +167,23 @@ def build_problem(
         object_planes,
         clip.object_pos,
         quat_to_matrix(clip.object_quat),
-        _floor(names, shapes) if config.sole_floor else None,
+        *(_feet(names, shapes, src[..., 2]) if config.sole_floor else (None, None)),
     )
     return problem, src
 
 
-def _floor(names: tuple[str, ...], shapes: list[np.ndarray]) -> np.ndarray:
-    """``(N, B)`` each joint's least height: its flat sole's for a foot joint, else 0."""
-    out = np.zeros((len(shapes), len(names)))
+def _feet(names: tuple[str, ...], shapes: list[np.ndarray], src_z: np.ndarray):
+    """The floor terms' heights: ``(N, B)`` each joint's least (its flat sole's for a foot
+    joint, else 0) and ``(T, N, F)`` each foot joint's to keep: that least height plus the
+    source's joint height above its own lowest in the clip (``src_z`` ``(T, N, B)``), so a
+    foot planted in the source is planted on the agent, whatever either's leg length."""
+    floor = np.zeros((len(shapes), len(names)))
     for i, beta in enumerate(shapes):
         for name, height in sole_heights(beta).items():
-            out[i, names.index(name)] = height
-    return out
+            floor[i, names.index(name)] = height
+    feet = [names.index(f) for f in FOOT_BODIES]
+    lift = src_z[..., feet] - src_z[..., feet].min(axis=0)
+    return floor, floor[:, feet] + lift
 
 
 def retarget_clip(

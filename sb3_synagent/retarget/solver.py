@@ -29,7 +29,9 @@ class SolverWeights:
     ``contact`` is ours, not the paper's: a hand the source labels as touching the object is
     held where the source's hand is relative to the object (the same object, so the same
     place); the mesh alone trades hand placement against the whole body's shape. So is
-    ``penetration``: the squared depth of joints inside the object's convex parts."""
+    ``penetration``: the squared depth of joints inside the object's convex parts; and
+    ``sole``: each foot joint as high above its flat sole's height as the source's is above
+    its own lowest (where the problem gives those heights: ``Problem.foot_height``)."""
 
     mesh: float = 1.0
     smooth: float = 0.02
@@ -39,6 +41,7 @@ class SolverWeights:
     ground: float = 10000.0
     contact: float = 100.0
     penetration: float = 10000.0
+    sole: float = 1000.0
 
 
 @dataclass
@@ -76,6 +79,8 @@ class Problem:
         ``(T, 3, 3)``: the object's pose
     :param floor: ``(N, B)`` the least height of each joint (the floor term's): 0, or for a
         foot joint its height above a flat sole (None: 0 for every joint)
+    :param foot_height: ``(T, N, F)`` the height each foot joint is to keep (the ``sole``
+        term; None: no such term)
     """
 
     names: tuple[str, ...]
@@ -95,6 +100,7 @@ class Problem:
     object_pos: np.ndarray | None = None
     object_rot: np.ndarray | None = None
     floor: np.ndarray | None = None
+    foot_height: np.ndarray | None = None
 
 
 @dataclass
@@ -249,6 +255,11 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
                         jacs.append(
                             -np.sqrt(w.penetration) * np.einsum("jc,jcv->jv", normal, jflat[inside])
                         )
+            if p.foot_height is not None:
+                res.append(np.sqrt(w.sole) * (pos[:, p.foot_index, 2] - p.foot_height[t]).ravel())
+                if need_jac:
+                    jz = jx[:, p.foot_index, 2]
+                    jacs.append(np.sqrt(w.sole) * jz.reshape(-1, n_people * n_vars))
             depth = np.minimum(pos[..., 2] - floor, 0.0).reshape(-1)
             res.append(np.sqrt(w.ground) * depth)
             if need_jac:

@@ -201,11 +201,12 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
 
 
 def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path):
-    """A synthetic pair carry whose short subject stands lower than the agent: solved with
-    only the joints kept above the floor, that agent's foot boxes sink several centimetres
-    into it; with ``sole_floor`` each foot joint keeps its flat sole's height (the template's
-    foot boxes: ankle 7.5 cm, toe 2 cm above the box's bottom) and the soles stay within 2 cm
-    of the floor."""
+    """A synthetic pair carry of a tall and a short subject: solved with only the joints kept
+    above the floor, the short one's agent sinks its foot boxes several centimetres into the
+    floor and the tall one's never puts a sole on it (the mesh keeps each source's pelvis
+    height); with ``sole_floor`` each foot joint keeps its flat sole's height above the
+    source's lift (the template's foot boxes: ankle 7.5 cm, toe 2 cm above their bottom)
+    and both agents' lowest soles are within 2 cm of the floor."""
     from sb3_synagent.body.geoms import sole_heights
     from sb3_synagent.motion.synthetic import synthesize
     from sb3_synagent.retarget.report import sole_lowest
@@ -227,6 +228,6 @@ def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path
         assert out.meta["retarget"]["sole_floor"] is sole_floor
         return [sole_lowest(a) for a in out.agents]
 
-    sunk, kept = lowest(False), lowest(True)
-    assert min(sunk) < -0.05  # the short subject's agent
-    assert min(kept) > -0.02
+    before, after = lowest(False), lowest(True)
+    assert before[1] < -0.05 and before[0] > 0.02  # short: in the floor; tall: above it
+    assert max(abs(h) for h in after) < 0.02
