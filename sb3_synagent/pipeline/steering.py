@@ -55,7 +55,7 @@ class SteeringSettings:
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
     of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
     ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
-    kept out of the floor), the ``teachers`` (``one`` for every clip, or ``per_pair``: one
+    kept on the floor), the ``teachers`` (``one`` for every clip, or ``per_pair``: one
     per pair of people on its pair's clips, each for its entry's ``n_timesteps``) and their
     start ``base`` (a run folder or ``pretrained:<name>``), the held-out starts
     (``heldout_*``: their seed, pairs, route and excerpt) and how the held-out paths are
