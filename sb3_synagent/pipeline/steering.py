@@ -242,7 +242,7 @@ def teacher_groups(dataset: Path, how: str) -> dict[str, list[str] | None]:
     if how == "one":
         return {"teacher": None}
     ds = Dataset.load(dataset)
-    groups: dict[str, list[str] | None] = {}
+    groups: dict[str, list[str]] = {}
     for entry in ds.clips:
         people = ds.clip(entry.name).meta.get("people")
         if not people:
@@ -251,10 +251,8 @@ def teacher_groups(dataset: Path, how: str) -> dict[str, list[str] | None]:
                 "generator recorded them?): 'teachers: per_pair' groups clips by it; make the "
                 "data again or use 'teachers: one'"
             )
-        members = groups.setdefault("+".join(map(str, people)), [])
-        assert members is not None
-        members.append(entry.name)
-    return groups
+        groups.setdefault("+".join(map(str, people)), []).append(entry.name)
+    return {name: members for name, members in groups.items()}
 
 
 def merge_filters(reports: dict[str, dict[str, Any]]) -> dict[str, Any]:

@@ -167,21 +167,21 @@ def build_problem(
         object_planes,
         clip.object_pos,
         quat_to_matrix(clip.object_quat),
-        *(_feet(names, shapes, src[..., 2]) if config.sole_floor else (None, None)),
+        *(_feet(names, feet, shapes, src[..., 2]) if config.sole_floor else (None, None)),
     )
     return problem, src
 
 
-def _feet(names: tuple[str, ...], shapes: list[np.ndarray], src_z: np.ndarray):
+def _feet(names: tuple[str, ...], feet: np.ndarray, shapes: list[np.ndarray], src_z):
     """The floor terms' heights: ``(N, B)`` each joint's least (its flat sole's for a foot
     joint, else 0) and ``(T, N, F)`` each foot joint's to keep: that least height plus the
-    source's joint height above its own lowest in the clip (``src_z`` ``(T, N, B)``), so a
-    foot planted in the source is planted on the agent, whatever either's leg length."""
+    source's joint height above its own lowest in the clip (``src_z`` ``(T, N, B)``; ``feet``:
+    the foot joints' indices), so a foot planted in the source is planted on the agent,
+    whatever either's leg length."""
     floor = np.zeros((len(shapes), len(names)))
     for i, beta in enumerate(shapes):
         for name, height in sole_heights(beta).items():
             floor[i, names.index(name)] = height
-    feet = [names.index(f) for f in FOOT_BODIES]
     lift = src_z[..., feet] - src_z[..., feet].min(axis=0)
     return floor, floor[:, feet] + lift
 
