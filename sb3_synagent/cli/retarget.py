@@ -78,6 +78,14 @@ def register(sub) -> None:
         "agent sinks the agent's feet into the floor and a taller one lifts them off it. "
         "Default off (what the shipped models were trained on)",
     )
+    p.add_argument(
+        "--scale-heights",
+        action="store_true",
+        help="build the Interact Mesh on each source person's heights scaled by the agent's "
+        "leg length over theirs (the object and the touching hands' places on it unchanged): "
+        "without it the agent keeps a shorter source person's pelvis height and walks "
+        "crouched. Default off (what the shipped models were trained on)",
+    )
     p.add_argument("--workers", type=positive_int, default=1, help="clips retargeted in parallel")
     p.add_argument("--clips", nargs="+", default=None, help="only these clips")
     p.add_argument(
@@ -128,6 +136,7 @@ def cmd_retarget(args: argparse.Namespace) -> int:
         solver=SolverConfig(iters=args.iters),
         grip_depth=args.grip_depth,
         sole_floor=args.sole_floor,
+        scale_heights=args.scale_heights,
     )
     smooth = (
         SmoothConfig(args.root_cutoff, args.angle_cutoff, args.smoothnet) if args.smooth else None

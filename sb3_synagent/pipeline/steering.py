@@ -40,6 +40,7 @@ from sb3_synagent.common.schema import (
     build_dataclass,
 )
 from sb3_synagent.pipeline.plan import StagePlan, run_plan
+from sb3_synagent.retarget.pipeline import RetargetConfig
 from sb3_synagent.training.zoo import read_zoo_file
 
 PAIR = "SynAgent/PairImitation-v0"
@@ -55,8 +56,10 @@ class SteeringSettings:
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
     of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
     ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
-    kept on the floor), the ``teachers`` (``one`` for every clip, or ``per_pair``: one
-    per pair of people on its pair's clips, each for its entry's ``n_timesteps``) and their
+    kept on the floor; ``scale_heights``: the mesh on the people's heights scaled to the
+    agent's legs: :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`), the
+    ``teachers`` (``one`` for every clip, or ``per_pair``: one per pair of people on its
+    pair's clips, each for its entry's ``n_timesteps``) and their
     start ``base`` (a run folder or ``pretrained:<name>``), the held-out starts
     (``heldout_*``: their seed, pairs, route and excerpt) and how the held-out paths are
     walked (speed, accel, hold), and the shipped or trained models ``compare``-d on them."""
@@ -70,6 +73,7 @@ class SteeringSettings:
     excerpt_lead: float = -1.8
     grip_depth: NonNegativeFloat | None = None
     sole_floor: bool = False
+    scale_heights: bool = False
     base: str = "pretrained:stage1-tiny"
     teachers: TeacherGroups = "one"
     heldout_seed: NonNegativeInt = 9001
@@ -101,6 +105,17 @@ class SteeringSettings:
             why = pace_error(key, getattr(self, name))
             if why:
                 raise ValueError(f"field '{name}'{why[len(key) :]}")
+
+    def retarget_config(self) -> RetargetConfig:
+        """How the training data (and the held-out starts, made as it is) are retargeted:
+        pairs without fingers, with this section's ``grip_depth``, ``sole_floor`` and
+        ``scale_heights``."""
+        return RetargetConfig(
+            hands="none",
+            grip_depth=self.grip_depth,
+            sole_floor=self.sole_floor,
+            scale_heights=self.scale_heights,
+        )
 
 
 @dataclass(kw_only=True)
@@ -173,18 +188,15 @@ def make_starts(
     seconds,
     lead,
     progress: bool,
-    grip_depth: float | None = None,
-    sole_floor: bool = False,
+    retarget: RetargetConfig,
 ) -> Path:
-    """Synthesise, retarget (pairs, no fingers, ``grip_depth`` and ``sole_floor``: see
-    :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`) and excerpt:
+    """Synthesise, retarget (pairs, with ``retarget``) and excerpt:
     ``out/{people,agent,clips}``, each phase skipped where its dataset is there (every one is
     moved into place whole)."""
     from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
     from sb3_synagent.retarget.batch import retarget_dataset
-    from sb3_synagent.retarget.pipeline import RetargetConfig
 
     people, agent, clips = out / "people", out / "agent", out / "clips"
     if not (people / MANIFEST).exists():
@@ -203,7 +215,7 @@ def make_starts(
             people,
             agent,
             None,
-            RetargetConfig(hands="none", grip_depth=grip_depth, sole_floor=sole_floor),
+            retarget,
             None,
             2,
             True,
@@ -297,8 +309,7 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         s.excerpt_seconds,
         s.excerpt_lead,
         progress,
-        s.grip_depth,
-        s.sole_floor,
+        s.retarget_config(),
     )
     teacher_conf = out / "configs" / "teacher.yml"
     atomic_write_text(teacher_conf, yaml.safe_dump({PAIR: plan.teacher_entry}, sort_keys=False))
@@ -372,8 +383,7 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
         s.heldout_seconds,
         s.heldout_lead,
         progress,
-        s.grip_depth,  # the held-out starts made as the training data are
-        s.sole_floor,
+        s.retarget_config(),  # the held-out starts made as the training data are
     )
     pace = (s.heldout_speed, s.heldout_hold, s.heldout_accel)
     threshold = float((plan.raw.get("stage3") or {}).get("threshold", 0.3))

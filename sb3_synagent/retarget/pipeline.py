@@ -8,7 +8,7 @@ The mesh's vertices per frame: each person's joints, ``object_points`` of the ob
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -45,6 +45,12 @@ class RetargetConfig:
         sinks the agent's feet into the floor (the synthetic short subject's by up to 10 cm)
         and a taller one lifts them off it. False (the default, what the shipped models were
         trained on): joints at or above the floor only
+    :param scale_heights: the mesh is built on each source person's heights scaled by the
+        agent's leg length over theirs (their joints' ``z``, the floor's at 0; the object and
+        the touching hands' places on it as they are): the mesh otherwise keeps a source
+        person's pelvis height, so the agent of a shorter person walks crouched; the solve's
+        ``contact`` weight is then at least :data:`SCALED_CONTACT`. False (the default, what
+        the shipped models were trained on): the heights as they are
     """
 
     hands: HandsMode = "full"
@@ -55,6 +61,7 @@ class RetargetConfig:
     floor_anchors: bool = True
     grip_depth: float | None = None
     sole_floor: bool = False
+    scale_heights: bool = False
     solver: SolverConfig = field(default_factory=SolverConfig)
 
 
@@ -82,6 +89,15 @@ def _leg_length(pos: np.ndarray, names: tuple[str, ...]) -> float:
         total += np.linalg.norm(pos[:, hip] - pos[:, knee], axis=-1).mean()
         total += np.linalg.norm(pos[:, knee] - pos[:, ankle], axis=-1).mean()
     return total / 2
+
+
+def _leg_ratio(
+    beta: np.ndarray, pos: np.ndarray, hands: HandsMode, names: tuple[str, ...]
+) -> float:
+    """The agent's (shape ``beta``) hip-knee-ankle length over the source's (``pos``
+    ``(T, B, 3)``)."""
+    target = _leg_length(Skeleton.from_shape(beta, hands).tpose_positions()[None], names)
+    return target / _leg_length(pos, names)
 
 
 def mesh_vertices(
@@ -128,6 +144,11 @@ def build_problem(
             f"clip '{clip.name}': field 'body_pos' is not finite (first at frame "
             f"{frame}); nothing to retarget there"
         )
+    unscaled = src
+    if config.scale_heights:  # each person's heights to the agent's leg length
+        src = src.copy()
+        for i, beta in enumerate(shapes):
+            src[:, i, :, 2] *= _leg_ratio(beta, src[:, i], config.hands, names)
     verts, fixed = mesh_vertices(src, clip, surface_points, config, names)
     n_joints = src.shape[1] * src.shape[2]
     movable = np.zeros(verts.shape[1], bool)
@@ -140,15 +161,17 @@ def build_problem(
     still[0] = False
     root_pos = src[:, :, 0].copy()
     for i, beta in enumerate(shapes):
-        target_leg = _leg_length(
-            Skeleton.from_shape(beta, config.hands).tpose_positions()[None], names
-        )
-        root_pos[:, i, 2] += target_leg - _leg_length(src[:, i], names)
+        if not config.scale_heights:  # the start: the pelvis raised by the legs' difference
+            ratio = _leg_ratio(beta, src[:, i], config.hands, names)
+            root_pos[:, i, 2] += (ratio - 1.0) * _leg_length(src[:, i], names)
     root_rot = np.stack([quat_to_matrix(a.root_quat) for a in clip.agents], 1)
     angles = np.stack([source_angles(a, names) for a in clip.agents], 1)
     hand_idx = np.array([names.index(h) for h in HAND_BODIES])
     touching = np.stack(
         [a.contact[:, [a.body_index(h) for h in HAND_BODIES]] == 1 for a in clip.agents], 1
+    )
+    floor, foot_height = (
+        _feet(names, feet, shapes, src[..., 2]) if config.sole_floor else (None, None)
     )
     problem = Problem(
         names,
@@ -167,9 +190,24 @@ def build_problem(
         object_planes,
         clip.object_pos,
         quat_to_matrix(clip.object_quat),
-        *(_feet(names, feet, shapes, src[..., 2]) if config.sole_floor else (None, None)),
+        floor,
+        foot_height,
+        hand_source=unscaled[:, :, hand_idx] if config.scale_heights else None,
     )
     return problem, src
+
+
+SCALED_CONTACT = 1000.0  #: the least ``contact`` weight with ``scale_heights``
+
+
+def _solver_config(config: RetargetConfig) -> SolverConfig:
+    """``config.solver``, its ``contact`` weight at least :data:`SCALED_CONTACT` with
+    ``scale_heights`` (the scaled mesh pulls the hands towards the scaled heights: at the
+    default 100 the synthetic short subject's ended 10 cm above its places on the box)."""
+    w = config.solver.weights
+    if not config.scale_heights or w.contact >= SCALED_CONTACT:
+        return config.solver
+    return replace(config.solver, weights=replace(w, contact=SCALED_CONTACT))
 
 
 def _feet(names: tuple[str, ...], feet: np.ndarray, shapes: list[np.ndarray], src_z):
@@ -209,7 +247,7 @@ def retarget_clip(
         raise ValueError(f"clip '{clip.name}' has {clip.n_agents} people, got {len(shapes)} shapes")
     start = time.perf_counter()
     problem, src = build_problem(clip, surface_points, shapes, config, object_planes)
-    sol = solve(problem, config.solver, progress)
+    sol = solve(problem, _solver_config(config), progress)
     if smooth is not None:
         root, quat, angles = smooth_motion(
             sol.root_pos, world_quats(sol.root_rot), sol.angles, clip.fps, smooth
@@ -254,6 +292,7 @@ def retarget_clip(
             "hands": config.hands,
             "grip_depth": config.grip_depth if config.hands == "none" else None,  # None: as solved
             "sole_floor": config.sole_floor,
+            "scale_heights": config.scale_heights,
             "source_skeleton": clip.agents[0].skeleton,
             "smooth": None if smooth is None else smooth.__dict__,
         },

@@ -81,6 +81,8 @@ class Problem:
         foot joint its height above a flat sole (None: 0 for every joint)
     :param foot_height: ``(T, N, F)`` the height each foot joint is to keep (the ``sole``
         term; None: no such term)
+    :param hand_source: ``(T, N, H, 3)`` where the ``contact`` term holds the touching hands
+        (None: the source's hand joints in ``source``)
     """
 
     names: tuple[str, ...]
@@ -101,6 +103,7 @@ class Problem:
     object_rot: np.ndarray | None = None
     floor: np.ndarray | None = None
     foot_height: np.ndarray | None = None
+    hand_source: np.ndarray | None = None
 
 
 @dataclass
@@ -179,9 +182,11 @@ def _solve(problem: Problem, config: SolverConfig, progress) -> Solution:
             and p.hand_contact[t].any()
         ):
             touch = p.hand_contact[t]
-            src_hands = p.source[t, : n_people * n_bodies].reshape(n_people, n_bodies, 3)[
-                :, p.hand_index
-            ]
+            src_hands = (
+                p.source[t, : n_people * n_bodies].reshape(n_people, n_bodies, 3)[:, p.hand_index]
+                if p.hand_source is None
+                else p.hand_source[t]
+            )
 
         def residuals(rp, rr, an, need_jac):
             res, jacs = [], []

@@ -231,3 +231,53 @@ def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path
     before, after = lowest(False), lowest(True)
     assert before[1] < -0.05 and before[0] > 0.02  # short: in the floor; tall: above it
     assert max(abs(h) for h in after) < 0.02
+
+
+def test_leg_ratio_of_a_scaled_template_is_its_inverse_scale():
+    """The template's own T-pose shrunk to 80 %: the agent's legs are 1 / 0.8 of its."""
+    from sb3_synagent.body.kinematics import Skeleton
+    from sb3_synagent.retarget.pipeline import _leg_ratio, body_names
+
+    names = body_names("none")
+    pos = Skeleton.from_shape(None, "none").tpose_positions()[None] * 0.8
+    assert _leg_ratio(np.zeros(10), pos, "none", names) == pytest.approx(1.25, rel=1e-12)
+
+
+def test_scale_heights_stands_a_short_subject_s_agent_up(tmp_path):
+    """The tall + short carry of the sole-floor test: the mesh keeps each source's pelvis
+    height, so the short subject's agent walks crouched (its pelvis 12 cm under the tall
+    one's); built on the heights scaled to the agent's legs, both stand within 3 cm of each
+    other and the touching hands stay within 3 cm (height) of the source's places on the box
+    (the contact term holds the unscaled hands, at least at weight 1,000: at the default 100
+    the short one's rose 10 cm)."""
+    from sb3_synagent.motion.synthetic import synthesize
+
+    ds = synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
+        routes=["1,0,1,0,1"], branch_speeds=[0.6],
+    )  # fmt: skip
+    clip = next(ds.iter_clips())
+    clip = clip.frames(clip.n_frames // 2, clip.n_frames // 2 + 6)  # carrying
+    points = ds.object_asset(clip.object_name).surface_points
+    wrists = [clip.agents[0].body_index(n) for n in ("L_Wrist", "R_Wrist")]
+
+    def solve(scale: bool) -> tuple[list[float], float]:
+        config = RetargetConfig(hands="none", sole_floor=True, scale_heights=scale)
+        out = retarget_clip(clip, points, None, config).clip
+        assert out.meta["retarget"]["scale_heights"] is scale
+        pelvis = [float(a.body_pos[:, 0, 2].mean()) for a in out.agents]
+        hands = max(
+            float(
+                np.abs(o.body_pos[:, o.body_index(n), 2] - s.body_pos[:, s.body_index(n), 2]).max()
+            )
+            for o, s in zip(out.agents, clip.agents)
+            for n in ("L_Wrist", "R_Wrist")
+        )
+        return pelvis, hands
+
+    (tall0, short0), _ = solve(False)
+    (tall1, short1), hands = solve(True)
+    assert all(clip.agents[i].contact[:, wrists].all() for i in range(2))  # touching throughout
+    assert tall0 - short0 > 0.1
+    assert abs(tall1 - short1) < 0.03 and short1 > short0 + 0.06
+    assert hands < 0.03
