@@ -200,6 +200,21 @@ def test_real_omomo_clips_keep_their_interaction(real_dataset, tmp_path):
     )
 
 
+def _tall_short_carry(tmp_path):
+    """Six carrying frames of the synthetic tall + short subjects' box carry, and the box's
+    surface points."""
+    from sb3_synagent.motion.synthetic import synthesize
+
+    ds = synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
+        routes=["1,0,1,0,1"], branch_speeds=[0.6],
+    )  # fmt: skip
+    clip = next(ds.iter_clips())
+    clip = clip.frames(clip.n_frames // 2, clip.n_frames // 2 + 6)  # carrying
+    points = ds.object_asset(clip.object_name).surface_points
+    return clip, points
+
+
 def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path):
     """A synthetic pair carry of a tall and a short subject: solved with only the joints kept
     above the floor, the short one's agent sinks its foot boxes several centimetres into the
@@ -208,19 +223,12 @@ def test_sole_floor_keeps_a_short_subject_s_agent_feet_out_of_the_floor(tmp_path
     source's lift (the template's foot boxes: ankle 7.5 cm, toe 2 cm above their bottom)
     and both agents' lowest soles are within 2 cm of the floor."""
     from sb3_synagent.body.geoms import sole_heights
-    from sb3_synagent.motion.synthetic import synthesize
     from sb3_synagent.retarget.report import sole_lowest
 
     assert sole_heights(None) == pytest.approx(
         {"L_Ankle": 0.075, "R_Ankle": 0.075, "L_Toe": 0.02, "R_Toe": 0.02}
     )
-    ds = synthesize(
-        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
-        routes=["1,0,1,0,1"], branch_speeds=[0.6],
-    )  # fmt: skip
-    clip = next(ds.iter_clips())
-    clip = clip.frames(clip.n_frames // 2, clip.n_frames // 2 + 6)  # carrying
-    points = ds.object_asset(clip.object_name).surface_points
+    clip, points = _tall_short_carry(tmp_path)
 
     def lowest(sole_floor: bool) -> list[float]:
         config = RetargetConfig(hands="none", sole_floor=sole_floor)
@@ -250,15 +258,7 @@ def test_scale_heights_stands_a_short_subject_s_agent_up(tmp_path):
     other and the touching hands stay within 3 cm (height) of the source's places on the box
     (the contact term holds the unscaled hands, at least at weight 1,000: at the default 100
     the short one's rose 10 cm)."""
-    from sb3_synagent.motion.synthetic import synthesize
-
-    ds = synthesize(
-        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
-        routes=["1,0,1,0,1"], branch_speeds=[0.6],
-    )  # fmt: skip
-    clip = next(ds.iter_clips())
-    clip = clip.frames(clip.n_frames // 2, clip.n_frames // 2 + 6)  # carrying
-    points = ds.object_asset(clip.object_name).surface_points
+    clip, points = _tall_short_carry(tmp_path)
     wrists = [clip.agents[0].body_index(n) for n in ("L_Wrist", "R_Wrist")]
 
     def solve(scale: bool) -> tuple[list[float], float]:
