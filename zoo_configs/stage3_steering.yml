@@ -3,7 +3,8 @@
 # 1. pair carries along routes (synagent data synth --routes): straight, +-45 and +-90 degree
 #    turns on a 1 m radius, each ending in a 1 s hold, at 0.6 m/s, several subject pairs and
 #    both boxes; retargeted without fingers, the closed hands laid 4 cm into the box, the soles
-#    kept on the floor; excerpts of 8 s from 1.8 s after the lift;
+#    kept on the floor, each person's heights scaled to the agent's legs; excerpts of 8 s from
+#    1.8 s after the lift;
 # 2. the teacher: the base model (the shipped Stage I duo policy) adapted to those carries by
 #    MAPPO (the pair entry below); then train-to-filter's rule: the clips it holds from frame 0
 #    at least as long as its mean are the student's;
@@ -22,6 +23,7 @@ steering:
   excerpt_lead: -1.8
   grip_depth: 0.04              # closed hands laid 4 cm into the box (retarget --grip-depth)
   sole_floor: true              # the soles kept on the floor (retarget --sole-floor)
+  scale_heights: true           # every agent standing (retarget --scale-heights)
   base: pretrained:stage1-tiny  # the teacher's start (a run folder or a shipped model)
   teachers: one                 # or per_pair: a teacher per pair of people, each n_timesteps
   heldout_seed: 9001            # the held-out starts: never used in training or tuning
