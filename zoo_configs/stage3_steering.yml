@@ -11,7 +11,8 @@
 # 3. the student: Stage III (cVAE, DAgger schedule, reward switch) from that teacher on the
 #    kept clips, with the CooHOI-style baseline of the same budget (the 'stage3:' section);
 # 4. the held-out evaluation of docs/results/log/steering.md on starts of other seeds.
-# Resumable: the same command again continues where it stopped. About 2 h on a 2-core CPU.
+# Resumable: the same command again continues where it stopped. About 2 h on a 2-core CPU
+# (measured: 1 h 15 min of phases without the baseline, docs/results/log/steering.md).
 
 steering:
   seed: 11                      # the training data's synthetic seed
@@ -73,10 +74,11 @@ SynAgent/PairImitation-v0:
     log_std_init: -2.5
     net_arch: {pi: [256, 256], vf: [256, 256]}
 
-# The student: stage3_tiny_steering.yml's entry on the longer budget (BC to round 140 of ~290)
+# The student: stage3_tiny_steering.yml's entry on the longer budget (BC to round 140 of ~580;
+# at 1.2 M steps, 140 of ~290: one arrival fewer in 72 held-out trials, 2 cm farther)
 SynAgent/PairTrajectory-v0:
   n_envs: 4
-  n_timesteps: 1200000
+  n_timesteps: 2400000
   policy: CVAEPolicy
   env_kwargs:
     hands: none

@@ -169,7 +169,8 @@ def test_play_warns_when_a_path_leaves_the_cards_envelope(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_stage3_steering_does_on_its_demo_start_what_its_card_says(tmp_path):
-    """The demo's start (a seed never trained on) made again as the card says; told the
+    """The demo's start (a seed never trained on) made again as the card says (retargeted as
+    the student's data were); told the
     demo's path (outside its envelope: a turn), the shipped student strays as the card says:
     the same step and final distance (to the centimetre)."""
     from sb3_synagent.eval.control import run_control_episode
@@ -181,8 +182,8 @@ def test_stage3_steering_does_on_its_demo_start_what_its_card_says(tmp_path):
     demo = pretrained.card("stage3-steering")["demo"]
     route = {"pair_objects": ["box_long"], "routes": ["3,0,1,0,1"], "branch_speeds": [0.6]}
     people = synthesize(tmp_path / "people", seed=4242, solo_per_subject=0, pairs=1, **route)
-    retarget_dataset(people.root, tmp_path / "agent", config=RetargetConfig(hands="none"),
-                     pair=True, progress=False)  # fmt: skip
+    config = RetargetConfig(hands="none", grip_depth=0.04, sole_floor=True, scale_heights=True)
+    retarget_dataset(people.root, tmp_path / "agent", config=config, pair=True, progress=False)
     starts, _ = excerpt_dataset(tmp_path / "agent", tmp_path / "start", 2.5, -1.8)
     assert starts.names() == [demo["start_clip"]]
     env, actor = _shipped_on("stage3-steering", starts)
