@@ -170,9 +170,8 @@ def test_play_warns_when_a_path_leaves_the_cards_envelope(tmp_path, capsys):
 @pytest.mark.slow
 def test_stage3_steering_does_on_its_demo_start_what_its_card_says(tmp_path):
     """The demo's start (a seed never trained on) made again as the card says (retargeted as
-    the student's data were); told the
-    demo's path (outside its envelope: a turn), the shipped student strays as the card says:
-    the same step and final distance (to the centimetre)."""
+    the student's data were); told the demo's path (outside its envelope: a turn), the shipped
+    student strays as the card says: the same step and final distance (to the centimetre)."""
     from sb3_synagent.eval.control import run_control_episode
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
