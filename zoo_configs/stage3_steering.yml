@@ -2,7 +2,7 @@
 #   synagent steering --config zoo_configs/stage3_steering.yml --out runs/steering
 # 1. pair carries along routes (synagent data synth --routes): straight, +-45 and +-90 degree
 #    turns on a 1 m radius, each ending in a 1 s hold, at 0.6 m/s, several subject pairs and
-#    both boxes; retargeted without fingers, the closed hands laid 4 cm into the box, the soles
+#    both boxes; retargeted without fingers, the closed hands laid 7 cm into the box, the soles
 #    kept on the floor, each person's heights scaled to the agent's legs; excerpts of 8 s from
 #    1.8 s after the lift;
 # 2. the teacher: the base model (the shipped Stage I duo policy) adapted to those carries by
@@ -22,7 +22,7 @@ steering:
   speeds: [0.6]
   excerpt_seconds: 8.0
   excerpt_lead: -1.8
-  grip_depth: 0.04              # closed hands laid 4 cm into the box (retarget --grip-depth)
+  grip_depth: 0.07              # closed hands laid 7 cm into the box (retarget --grip-depth)
   sole_floor: true              # the soles kept on the floor (retarget --sole-floor)
   scale_heights: true           # every agent standing (retarget --scale-heights)
   base: pretrained:stage1-tiny  # the teacher's start (a run folder or a shipped model)
