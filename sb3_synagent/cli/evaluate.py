@@ -302,5 +302,5 @@ def cmd_eval_control(args: argparse.Namespace) -> int:
     write_tables(episodes, Path(out), args.threshold)
     print(Path(f"{out}.md").read_text(), end="")
     print("\nPer kind of path:\n\n" + Path(f"{out}.kinds.md").read_text(), end="")
-    print(f"tables: {out}.csv / .json / .md / .kinds.md, bars: {out}.png")
+    print(f"tables: {out}.csv / .json / .md / .kinds.md / .starts.md, bars: {out}.png")
     return 0

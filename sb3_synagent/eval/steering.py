@@ -10,6 +10,9 @@ name's part before ``_``): trials, the share ending within the threshold (2-D), 
 final distance, the share that fell, the share standing at the end, and of the arrivals
 (within the threshold) the share that did not fall and stands: held the end without falling;
 the last row, ``commanded``, is every commanded path together (the held-out trials).
+:func:`start_rows` tables the commanded paths per start, with the fewest and most steps its
+episodes lasted: a start whose every episode ends within a few steps loses the object at once,
+whatever it is told.
 """
 
 from __future__ import annotations
@@ -58,6 +61,17 @@ def kind_rows(episodes: Sequence[ControlEpisode], threshold: float = 0.3) -> lis
     return rows + [_row("commanded", commanded, threshold)] if commanded else rows
 
 
+def start_rows(episodes: Sequence[ControlEpisode], threshold: float = 0.3) -> list[dict]:
+    """A row per start (clip, in first-seen order) over its commanded paths, with the steps
+    its episodes lasted: whether a start is lost at once (the object out of the hands in the
+    first steps) or late."""
+    starts: dict[str, list[ControlEpisode]] = {}
+    for e in episodes:
+        if e.trajectory not in OWN:
+            starts.setdefault(e.clip, []).append(e)
+    return [_row(c, eps, threshold) for c, eps in starts.items()]
+
+
 def _row(kind: str, eps: list[ControlEpisode], threshold: float) -> dict:
     arrived = [e for e in eps if e.final_dist_2d <= threshold]
     held = [e for e in arrived if e.standing and not e.fell]
@@ -70,16 +84,20 @@ def _row(kind: str, eps: list[ControlEpisode], threshold: float) -> dict:
         "standing": float(np.mean([e.standing for e in eps])),
         "arrived": len(arrived),
         "held": len(held) / len(arrived) if arrived else float("nan"),
+        "steps": (min(e.steps for e in eps), max(e.steps for e in eps)),
     }
 
 
-def format_kinds(tables: dict[str, list[dict]], threshold: float = 0.3) -> str:
-    """Markdown: per method and path kind, trials, within ``threshold``, mean final distance,
-    falls, standing at the end, and of the arrivals the share that held the end standing."""
+def format_kinds(
+    tables: dict[str, list[dict]], threshold: float = 0.3, column: str = "path kind"
+) -> str:
+    """Markdown: per method and path kind (or start: ``column`` names it), trials, within
+    ``threshold``, mean final distance, falls, standing at the end, of the arrivals the share
+    that held the end standing, and the fewest and most steps an episode lasted."""
     lines = [
-        f"| method | path kind | trials | within {threshold:g} m | mean final dist. (m) | fell "
-        "| standing at the end | arrivals held standing |",
-        "|---|---|---|---|---|---|---|---|",
+        f"| method | {column} | trials | within {threshold:g} m | mean final dist. (m) | fell "
+        "| standing at the end | arrivals held standing | steps |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for method, rows in tables.items():
         for r in rows:
@@ -87,6 +105,6 @@ def format_kinds(tables: dict[str, list[dict]], threshold: float = 0.3) -> str:
             lines.append(
                 f"| {method} | {r['kind']} | {r['trials']} | {100 * r['within']:.0f} % | "
                 f"{r['dist_2d']:.2f} | {100 * r['fell']:.0f} % | {100 * r['standing']:.0f} % "
-                f"| {held} |"
+                f"| {held} | {r['steps'][0]}-{r['steps'][1]} |"
             )
     return "\n".join(lines) + "\n"

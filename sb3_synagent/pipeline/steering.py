@@ -414,10 +414,11 @@ def heldout_table(plan: SteeringPlan, stage3: Path, progress: bool) -> dict[str,
 
 def write_tables(episodes: dict[str, list], out: Path, threshold: float) -> dict[str, list]:
     """Control episodes per method as ``out.{csv,json,md}`` (every threshold and
-    ``threshold``), ``out.png`` (bars) and ``out.kinds.md`` (per kind of path): what the
+    ``threshold``), ``out.png`` (bars), ``out.kinds.md`` (per kind of path) and
+    ``out.starts.md`` (per start, with how long its episodes lasted): what the
     held-out phase and ``synagent eval control`` write; returns the tables."""
     from sb3_synagent.eval.control import control_table, control_thresholds, write_control
-    from sb3_synagent.eval.steering import format_kinds, kind_rows
+    from sb3_synagent.eval.steering import format_kinds, kind_rows, start_rows
     from sb3_synagent.pipeline.plots import plot_control
 
     tables = {m: control_table(e, control_thresholds(threshold)) for m, e in episodes.items()}
@@ -425,4 +426,6 @@ def write_tables(episodes: dict[str, list], out: Path, threshold: float) -> dict
     plot_control(episodes, prefixed(out, ".png"), threshold)
     kinds = {m: kind_rows(e, threshold) for m, e in episodes.items()}
     atomic_write_text(prefixed(out, ".kinds.md"), format_kinds(kinds, threshold))
+    starts = {m: start_rows(e, threshold) for m, e in episodes.items()}
+    atomic_write_text(prefixed(out, ".starts.md"), format_kinds(starts, threshold, "start"))
     return tables

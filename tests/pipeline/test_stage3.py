@@ -226,6 +226,8 @@ def test_play_carries_along_a_commanded_path_and_eval_control_tables_runs(
     assert main([*one, "--path-set", "heldout", *pace]) == 0
     kinds = (tmp_path / "held.kinds.md").read_text()
     assert all(f"| {k} |" in kinds for k in ("line1.0", "line1.5", "turn", "commanded"))
+    starts = (tmp_path / "held.starts.md").read_text()  # a row per start: its 12 trials
+    assert "| method | start |" in starts and "| 12 |" in starts
     run_episodes = json.loads((tmp_path / "held.json").read_text())["episodes"][
         str(out / "student")
     ]
