@@ -11,8 +11,8 @@
 # 3. the student: Stage III (cVAE, DAgger schedule, reward switch) from that teacher on the
 #    kept clips, with the CooHOI-style baseline of the same budget (the 'stage3:' section);
 # 4. the held-out evaluation of docs/results/log/steering.md on starts of other seeds.
-# Resumable: the same command again continues where it stopped. About 1 h 46 min on a 2-core
-# CPU (its phases as measured: docs/results/log/steering.md, the seventh run).
+# Resumable: the same command again continues where it stopped. 1 h 34 min in one piece on a
+# 2-core CPU (docs/results/log/steering.md, the eighth run).
 
 steering:
   seed: 11                      # the training data's synthetic seed
