@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import json
+import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -176,7 +177,7 @@ class Clip:
         """Read a clip written by :meth:`save`, validating every field."""
         path = Path(path)
         try:
-            with np.load(path, allow_pickle=False) as z:
+            with _NPZ_READ, np.load(path, allow_pickle=False) as z:
                 data = {k: z[k] for k in z.files}
         except Exception as exc:
             raise MotionFormatError(path, "<file>", f"not a readable .npz ({exc})") from exc
@@ -229,11 +230,17 @@ class Clip:
         return clip
 
 
+#: One clip file read at a time: numpy parses each array's header with ``ast.literal_eval``,
+#: and CPython 3.11's AST state is not thread-safe (scenes reset on physics threads load clips
+#: side by side: "SystemError: AST constructor recursion depth mismatch" seen in CI).
+_NPZ_READ = threading.RLock()
+
+
 @functools.lru_cache(maxsize=4096)
 def _header_text(path: str, mtime_ns: int, size: int) -> str:
     """A clip file's header JSON, cached by path and version (mtime and size in the key)."""
     try:
-        with np.load(path, allow_pickle=False) as z:
+        with _NPZ_READ, np.load(path, allow_pickle=False) as z:
             return str(z["header"])
     except KeyError:
         raise MotionFormatError(path, "header", "missing") from None
