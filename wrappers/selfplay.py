@@ -45,13 +45,18 @@ def default_physics_threads() -> int:
     return min(2, cores)
 
 
-def set_physics_threads(n: int) -> None:
+def set_physics_threads(n: int | None) -> None:
     """The threads of every later :class:`SelfPlayVecEnv` made without ``threads`` (the CLI's
-    ``--physics-threads``)."""
+    ``--physics-threads``; None: :func:`default_physics_threads` again)."""
     global _PHYSICS_THREADS
-    if n < 1:
+    if n is not None and n < 1:
         raise ValueError(f"physics threads must be at least 1, got {n}")
-    _PHYSICS_THREADS = int(n)
+    _PHYSICS_THREADS = None if n is None else int(n)
+
+
+def physics_threads_setting() -> int | None:
+    """What :func:`set_physics_threads` last set (None: the default)."""
+    return _PHYSICS_THREADS
 
 
 def slot_space(scene: ParallelEnv) -> spaces.Dict:

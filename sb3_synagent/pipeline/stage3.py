@@ -47,6 +47,7 @@ from sb3_synagent.envs.registry import scene_config
 from sb3_synagent.eval.actors import ZeroAction
 from sb3_synagent.eval.imitation import eval_kwargs
 from sb3_synagent.pipeline import coohoi
+from sb3_synagent.pipeline.beside import beside
 from sb3_synagent.pipeline.plan import StagePlan, run_plan
 from sb3_synagent.pipeline.runs import (
     dataset_fingerprint,
@@ -108,12 +109,16 @@ class Stage3Settings:
         one, :mod:`~sb3_synagent.pipeline.coohoi`), the same step budget each
     :param coohoi_solo_share: the part of the baseline's budget spent on its one-agent run
         (0: two agents from scratch; below 1)
+    :param baselines_beside: train the baselines in a second process while the runs train,
+        each on one physics thread (:mod:`~sb3_synagent.pipeline.beside`: on 2 cores the
+        pair takes about 40 % less wall time than one after the other); False: after them
     """
 
     switch_round: NonNegativeInt = 20
     ablations: tuple[Ablation, ...] = ABLATIONS
     baselines: tuple[Baseline, ...] = ("coohoi",)
     coohoi_solo_share: Probability = 0.25
+    baselines_beside: bool = False
     paths: dict[str, str] = field(default_factory=lambda: dict(DEFAULT_PATHS))
     speed: PositiveFloat = 0.5
     hold: float = 1.0
@@ -343,13 +348,39 @@ def run_stage3(
 
 
 def execute_stage3(plan: Stage3Plan, progress: bool = True) -> Path:
-    """The runs, the baseline and the control table, as planned, into the claimed folder."""
+    """The runs, the baseline (beside them, with ``baselines_beside``) and the control table,
+    as planned, into the claimed folder."""
+    out, seed, settings = plan.out, plan.seed, plan.settings
+    overrides = {"dataset": str(plan.dataset), "clips": plan.clips}
+    goal_runs = {}
+    baseline = (out, plan.baseline_runs, overrides, seed)
+    wanted = "coohoi" in settings.baselines
+    if wanted and settings.baselines_beside and not (out / "coohoi" / "final.zip").exists():
+        args = (*baseline, False, plan.device)
+        with beside("the CooHOI-style baseline", coohoi.train_coohoi, *args):
+            trained = _train_runs(plan, overrides, progress)
+    else:
+        trained = _train_runs(plan, overrides, progress)
+    if wanted:  # trained here, or (beside) finished: read back
+        goal_runs["coohoi"] = coohoi.train_coohoi(*baseline, progress, plan.device)
+    rows = control_tables(trained, plan.env_kwargs, settings, out / "control", seed, goal_runs)
+    summary = {
+        **plan.record,
+        "runs": {k: str(v) for k, v in {**trained, **goal_runs}.items()},
+        "control": rows,
+        **provenance(seed=seed),
+    }
+    atomic_write_json(out / "stage3.json", summary)
+    return out
+
+
+def _train_runs(plan: Stage3Plan, overrides: dict[str, Any], progress: bool) -> dict[str, Path]:
+    """The student and its ablations, each trained, resumed or kept."""
     from sb3_synagent.callbacks.dagger import DAggerSchedule
     from sb3_synagent.callbacks.reward_switch import RewardSwitch
 
     out, seed, settings = plan.out, plan.seed, plan.settings
     trained: dict[str, Path] = {}
-    overrides = {"dataset": str(plan.dataset), "clips": plan.clips}
     for name in plan.names:
         algo, variant = plan.variants[name]
         path = out / "configs" / f"{name}.yml"
@@ -374,20 +405,7 @@ def execute_stage3(plan: Stage3Plan, progress: bool = True) -> Path:
             callbacks=callbacks,
             device=plan.device,
         )
-    goal_runs = {}
-    if "coohoi" in settings.baselines:
-        goal_runs["coohoi"] = coohoi.train_coohoi(
-            out, plan.baseline_runs, overrides, seed, progress, plan.device
-        )
-    rows = control_tables(trained, plan.env_kwargs, settings, out / "control", seed, goal_runs)
-    summary = {
-        **plan.record,
-        "runs": {k: str(v) for k, v in {**trained, **goal_runs}.items()},
-        "control": rows,
-        **provenance(seed=seed),
-    }
-    atomic_write_json(out / "stage3.json", summary)
-    return out
+    return trained
 
 
 def control_tables(

@@ -10,8 +10,9 @@ teacher, the Stage III entry and ``stage3:`` section for the student) and one fo
    ``SynAgent/PairImitation-v0`` (its weights and observation statistics as the start); then
    ``filter.{json,md}``: every clip tracked from frame 0, the clips held at least as long as
    the mean kept (train-to-filter's rule, :mod:`~sb3_synagent.callbacks.filtering`);
-3. ``stage3/`` the student distilled from that teacher on the kept clips
-   (:mod:`~sb3_synagent.pipeline.stage3`, with its baselines), from ``configs/stage3.yml``;
+3. ``stage3/`` the student distilled from that teacher on the kept clips (or on every clip:
+   ``student_clips: all``) (:mod:`~sb3_synagent.pipeline.stage3`, with its baselines), from
+   ``configs/stage3.yml``;
 4. ``heldout/`` starts of another seed (never trained or tuned on) and the held-out control
    table (:data:`~sb3_synagent.eval.steering.HELDOUT_PATHS`): the student, the untrained
    student, the zero action, the baselines and the shipped models of ``compare``.
@@ -48,6 +49,7 @@ TRAJ = "SynAgent/PairTrajectory-v0"
 OWNED = ["people", "agent", "clips", "teacher", "filter.json", "filter.md", "configs"]
 OWNED += ["teachers", "stage3", "heldout", "steering.json"]
 TeacherGroups = Literal["one", "per_pair"]
+StudentClips = Literal["kept", "all"]
 
 
 @dataclass(frozen=True)
@@ -60,7 +62,8 @@ class SteeringSettings:
     agent's legs: :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`), the
     ``teachers`` (``one`` for every clip, or ``per_pair``: one per pair of people on its
     pair's clips, each for its entry's ``n_timesteps``) and their
-    start ``base`` (a run folder or ``pretrained:<name>``), the held-out starts
+    start ``base`` (a run folder or ``pretrained:<name>``), the ``student_clips`` (``kept``:
+    those the filter kept; ``all``: every clip, the filter then only reported), the held-out starts
     (``heldout_*``: their seed, pairs, route and excerpt) and how the held-out paths are
     walked (speed, accel, hold), and the shipped or trained models ``compare``-d on them."""
 
@@ -76,6 +79,7 @@ class SteeringSettings:
     scale_heights: bool = False
     base: str = "pretrained:stage1-tiny"
     teachers: TeacherGroups = "one"
+    student_clips: StudentClips = "kept"
     heldout_seed: NonNegativeInt = 9001
     heldout_pairs: PositiveInt = 6
     heldout_route: str = "3,0,1,0,1"
@@ -336,7 +340,8 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         atomic_write_json(out / "filter.json", report)
     kept = json.loads((out / "filter.json").read_text())["kept"]
     student = dict(plan.raw[TRAJ])
-    student["env_kwargs"] = {**(student.get("env_kwargs") or {}), "clips": kept}
+    if s.student_clips == "kept":
+        student["env_kwargs"] = {**(student.get("env_kwargs") or {}), "clips": kept}
     student_conf = out / "configs" / "stage3.yml"
     atomic_write_text(
         student_conf,

@@ -3,9 +3,13 @@ the reward switch, the ablations, the control table, a rerun and a refused rerun
 
 from __future__ import annotations
 
+import io
 import json
+import zipfile
+from pathlib import Path
 
 import pytest
+import torch
 import yaml
 
 from sb3_synagent.common.folders import FolderSettingsError
@@ -278,3 +282,20 @@ def test_the_students_clips_are_the_entrys_when_given_and_must_have_a_teacher(
     with pytest.raises(ValueError, match="'no_such_clip' has no teacher"):
         run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "x", progress=False)
     assert not (tmp_path / "x").exists()
+
+
+def _weights(run: Path) -> dict:
+    with zipfile.ZipFile(run / "final.zip") as z:
+        return torch.load(io.BytesIO(z.read("policy.pth")), weights_only=True)
+
+
+def test_the_baseline_trained_beside_the_student_is_the_one_trained_after_it(
+    agent_dataset, pair_teacher, stage3, tmp_path
+):
+    conf = _conf(tmp_path, ablations=[], baselines_beside=True)
+    out = run_stage3([pair_teacher], agent_dataset.root, conf, tmp_path / "s3", progress=False)
+    after, beside = _weights(stage3[1] / "coohoi"), _weights(out / "coohoi")
+    assert after.keys() == beside.keys()
+    assert all(torch.equal(after[k], beside[k]) for k in after)
+    ours = _weights(out / "student")
+    assert all(torch.equal(ours[k], v) for k, v in _weights(stage3[1] / "student").items())

@@ -51,6 +51,7 @@ def test_the_shipped_file_plans():
         ({"compare": ["pretrained:no-such-model"]}, "no-such-model"),
         ({"excerpt_second": 8.0}, "excerpt_second"),
         ({"teachers": "per_person"}, "teachers"),
+        ({"student_clips": "every"}, "student_clips"),
     ],
 )
 def test_a_bad_setting_is_named_before_any_folder(tmp_path, change, names):
@@ -73,8 +74,9 @@ def test_from_nothing_to_the_heldout_table_then_a_rerun(tmp_path):
     assert (out / "stage3" / "student" / "final.zip").exists()
     table = json.loads((out / "heldout" / "control.json").read_text())
     methods = set(table["episodes"])
-    assert {"zero action", "untrained student", "pretrained:stage3-tiny-steering"} <= methods
-    assert any(m.startswith("CooHOI") for m in methods) and len(methods) == 5
+    shipped = {"pretrained:stage3-steering", "pretrained:stage3-tiny-steering"}
+    assert {"zero action", "untrained student", *shipped} <= methods
+    assert any(m.startswith("CooHOI") for m in methods) and len(methods) == 6
     for episodes in table["episodes"].values():  # the start's own path, then every held-out one
         assert sorted(e["trajectory"] for e in episodes) == sorted(["new clip", *HELDOUT_PATHS])
     # the held-out starts come from their own seed: other people carrying (names can repeat)
@@ -129,8 +131,8 @@ def test_each_teacher_keeps_its_clips_by_its_own_mean():
 
 
 @pytest.mark.slow  # two teachers trained, then the student from both
-def test_a_teacher_per_pair_each_on_its_own_clips_then_one_student(tmp_path):
-    conf = _conf(tmp_path, pairs=2, teachers="per_pair", compare=[])
+def test_a_teacher_per_pair_each_on_its_own_clips_then_one_student_on_every_clip(tmp_path):
+    conf = _conf(tmp_path, pairs=2, teachers="per_pair", student_clips="all", compare=[])
     data = yaml.safe_load(conf.read_text())
     data["stage3"]["baselines"] = []
     conf.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -147,3 +149,8 @@ def test_a_teacher_per_pair_each_on_its_own_clips_then_one_student(tmp_path):
     summary = json.loads((out / "stage3" / "stage3.json").read_text())
     assert sorted(t["name"] for t in summary["teachers"]) == sorted(names)
     assert (out / "stage3" / "student" / "final.zip").exists()
+    every = [e.name for e in Dataset.load(out / "clips").clips]
+    student = json.loads((out / "stage3" / "student" / "config.json").read_text())
+    assert sorted(student["env_kwargs"]["clips"]) == sorted(every)  # not only the kept ones
+    written = yaml.safe_load((out / "configs" / "stage3.yml").read_text())[TRAJ]
+    assert "clips" not in written["env_kwargs"]
