@@ -62,7 +62,7 @@ def test_a_bad_setting_is_named_before_any_folder(tmp_path, change, names):
 
 @pytest.mark.slow  # synthesises, retargets and trains every phase
 def test_from_nothing_to_the_heldout_table_then_a_rerun(tmp_path):
-    conf, out = _conf(tmp_path), tmp_path / "run"
+    conf, out = _conf(tmp_path, student_clips="kept"), tmp_path / "run"
     run_steering(conf, out, progress=False, device="cpu")
     for name in ("people", "agent", "clips", "heldout/clips"):
         assert (out / name / MANIFEST).exists(), name
@@ -92,7 +92,7 @@ def test_from_nothing_to_the_heldout_table_then_a_rerun(tmp_path):
     run_steering(conf, out, progress=False, device="cpu")  # every phase there: nothing redone
     assert (out / "teacher" / "final.zip").stat().st_mtime_ns == before
     with pytest.raises(FolderSettingsError):
-        run_steering(_conf(tmp_path, pairs=2), out, progress=False, device="cpu")
+        run_steering(_conf(tmp_path, student_clips="all"), out, progress=False, device="cpu")
 
 
 def test_teachers_per_pair_group_the_clips_by_their_people(tmp_path):
