@@ -19,7 +19,7 @@
 
 steering:
   seed: 11                      # the training data's synthetic seed
-  pairs: 3                      # subject pairs (objects tried in turn)
+  pairs: 5                      # subject pairs: each of the 5 subjects with the next one
   pair_objects: [box_long, box_large]
   routes: ["1.5,0,1,0,1", "1,45,1,1,1", "1,-45,1,1,1", "1,90,1,1,1", "1,-90,1,1,1"]
   speeds: [0.4, 0.6]
