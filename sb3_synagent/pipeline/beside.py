@@ -50,6 +50,8 @@ def beside(what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Iter
         raise
     finally:
         set_physics_threads(before)
+    if second.is_alive():
+        print(f"waiting for {what} (training in a second process, pid {second.pid})")
     second.join()
     if second.exitcode != 0:
         raise RuntimeError(
