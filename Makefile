@@ -79,7 +79,7 @@ demo: install
 	$(BIN)/synagent data synth --out runs/demo/steer_people --solo-per-subject 0 --pairs 1 \
 	    --seed 4242 --pair-objects box_long --routes 3,0,1,0,1 --branch-speeds 0.6 --overwrite
 	$(BIN)/synagent retarget runs/demo/steer_people --out runs/demo/steer_agent --pair \
-	    --hands none --grip-depth 0.04 --sole-floor --scale-heights --workers 1 --overwrite
+	    --hands none --grip-depth 0.07 --sole-floor --scale-heights --workers 1 --overwrite
 	$(BIN)/synagent data excerpt runs/demo/steer_agent --out runs/demo/steer_start --seconds 2.5 \
 	    --lead -1.8 --overwrite
 	$(BIN)/synagent play --dataset runs/demo/steer_start --model pretrained:stage3-steering \

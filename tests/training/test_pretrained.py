@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 from sb3_synagent.training import pretrained
@@ -181,7 +183,8 @@ def test_stage3_steering_does_on_its_demo_start_what_its_card_says(tmp_path):
     demo = pretrained.card("stage3-steering")["demo"]
     route = {"pair_objects": ["box_long"], "routes": ["3,0,1,0,1"], "branch_speeds": [0.6]}
     people = synthesize(tmp_path / "people", seed=4242, solo_per_subject=0, pairs=1, **route)
-    config = RetargetConfig(hands="none", grip_depth=0.04, sole_floor=True, scale_heights=True)
+    depth = float(re.search(r"--grip-depth (\S+)", " ".join(demo["start_recipe"])).group(1))
+    config = RetargetConfig(hands="none", grip_depth=depth, sole_floor=True, scale_heights=True)
     retarget_dataset(people.root, tmp_path / "agent", config=config, pair=True, progress=False)
     starts, _ = excerpt_dataset(tmp_path / "agent", tmp_path / "start", 2.5, -1.8)
     assert starts.names() == [demo["start_clip"]]
