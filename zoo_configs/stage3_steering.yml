@@ -14,8 +14,8 @@
 #    CooHOI-style baseline of the same budget trained beside it in a second process (the
 #    'stage3:' section);
 # 4. the held-out evaluation of docs/results/log/steering.md on starts of other seeds.
-# Resumable: the same command again continues where it stopped. 1 h 34 min in one piece on a
-# 2-core CPU (docs/results/log/steering.md, the eighth run).
+# Resumable: the same command again continues where it stopped. 1 h 38 min in one piece on a
+# 2-core CPU (docs/results/log/steering.md, the tenth run).
 
 steering:
   seed: 11                      # the training data's synthetic seed
