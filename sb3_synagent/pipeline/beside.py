@@ -5,8 +5,9 @@ A training here steps its physics on up to 2 threads, but the second one adds on
 two trainings side by side, each on one physics thread, finish sooner than one after the other
 (a stage's student and its baselines, which share nothing until the table). The second process
 is started by ``spawn`` (no state inherited but what is passed), with this process's torch
-threads; an error in it is raised here once the block ends, and a killed pair resumes each run
-from its own checkpoint when the same command runs again.
+threads, and it ends when this one does, however this one ends; an error in it is raised
+here once the block ends, and a killed pair resumes each run from its own checkpoint when the
+same command runs again.
 """
 
 from __future__ import annotations
@@ -17,8 +18,24 @@ from contextlib import contextmanager
 from typing import Any
 
 
+def _die_with_parent() -> None:
+    """Linux: be sent SIGTERM when the process that started this one dies (killed too), so a
+    rerun of the command never finds this run still training; elsewhere nothing."""
+    import ctypes
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        except OSError:
+            pass
+
+
 def _second(threads: int, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
     import torch
+
+    _die_with_parent()
 
     from sb3_synagent.wrappers.selfplay import set_physics_threads
 
@@ -38,7 +55,7 @@ def beside(what: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Iter
 
     before = physics_threads_setting()
     second = multiprocessing.get_context("spawn").Process(
-        target=_second, args=(torch.get_num_threads(), fn, args, kwargs), name=what
+        target=_second, args=(torch.get_num_threads(), fn, args, kwargs), name=what, daemon=True
     )
     set_physics_threads(1)
     second.start()
