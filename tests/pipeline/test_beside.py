@@ -41,9 +41,8 @@ def _alive(pid: int) -> bool:
         os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    return Path(f"/proc/{pid}/status").exists() and "zombie" not in Path(
-        f"/proc/{pid}/status"
-    ).read_text()
+    status = Path(f"/proc/{pid}/status")  # a killed child not yet reaped is a zombie
+    return status.exists() and "zombie" not in status.read_text()
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
