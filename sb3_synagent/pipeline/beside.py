@@ -33,9 +33,8 @@ def _die_with_parent() -> None:
 
 
 def _second(threads: int, fn: Callable[..., Any], args: tuple, kwargs: dict) -> None:
+    _die_with_parent()  # first: importing torch takes seconds
     import torch
-
-    _die_with_parent()
 
     from sb3_synagent.wrappers.selfplay import set_physics_threads
 

@@ -3,9 +3,7 @@ the reward switch, the ablations, the control table, a rerun and a refused rerun
 
 from __future__ import annotations
 
-import io
 import json
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -285,8 +283,9 @@ def test_the_students_clips_are_the_entrys_when_given_and_must_have_a_teacher(
 
 
 def _weights(run: Path) -> dict:
-    with zipfile.ZipFile(run / "final.zip") as z:
-        return torch.load(io.BytesIO(z.read("policy.pth")), weights_only=True)
+    from sb3_synagent.training.runs import read_weights
+
+    return read_weights(run / "final.zip")
 
 
 def test_the_baseline_trained_beside_the_student_is_the_one_trained_after_it(
