@@ -80,10 +80,12 @@ def register(sub) -> None:
         nargs="+",
         type=route_spec,
         default=None,
-        metavar="IN,TURN,RADIUS,OUT[,HOLD]",
+        metavar="IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]",
         help="one two-person clip per carry route (instead of --branches): IN m straight, a "
         "TURN-degree turn (+ left) on a RADIUS m circle, OUT m straight, then the object held "
-        "HOLD s before it is put down; e.g. 1.5,90,1.0,1.0,1.0",
+        "HOLD s before it is put down; ACCEL m/s^2: walked from rest at that rate to the "
+        "speed, slowing at it to the stop (default: one minimum-jerk sweep); e.g. "
+        "1.5,90,1.0,1.0,1.0 or 1,45,1,1,1,0.27",
     )
     s.add_argument(
         "--solo-backward",
@@ -201,7 +203,7 @@ def register(sub) -> None:
 
 
 def route_spec(text: str):
-    """A carry route ``IN,TURN,RADIUS,OUT[,HOLD]``, read when parsed."""
+    """A carry route ``IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]``, read when parsed."""
     from sb3_synagent.motion.synthetic.scenes import Route
 
     try:

@@ -77,8 +77,8 @@ def add_pace_options(parser) -> None:
         type=pace("accel"),
         default=0.0,
         help="m/s^2: a commanded path starts from rest and speeds up at this rate to --speed "
-        "(what a carried object can follow; the clips' own carries start so); 0: at --speed "
-        "from the first step",
+        "(what a carried object can follow; a synthetic route with ACCEL starts so); 0: at "
+        "--speed from the first step",
     )
     parser.add_argument(
         "--hold", type=pace("hold"), default=1.0, help="seconds a commanded path's end is held"

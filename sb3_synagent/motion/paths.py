@@ -25,7 +25,7 @@ A path is given in the world's ground plane relative to the object's start, in m
 :func:`sample_path` walks the polyline at ``speed`` at the control rate, at the start's
 height, and holds the last point for ``hold`` seconds; with ``accel`` the walk starts from rest
 and speeds up at ``accel`` m/s^2 until it reaches ``speed`` (what a carried object can follow:
-the clips' own carries start so), without it at ``speed`` from the first step.
+a synthetic route with ``ACCEL`` starts so), without it at ``speed`` from the first step.
 :func:`continued_path` puts it after a clip's own object path (Stage III's new trajectories:
 lift and carry as the clip does, then go where the command says); :func:`commanded_path`
 either that or a turned route.
@@ -68,22 +68,38 @@ class Route:
     """A carry's route, from where the carriers stand with the object lifted: ``straight_in``
     metres ahead, a turn of ``turn_deg`` degrees (+ to the left) on a circle of ``radius``
     metres, ``straight_out`` metres; there they stop and hold the object for ``hold``
-    seconds before putting it down. Written ``IN,TURN,RADIUS,OUT[,HOLD]``
-    (:meth:`parse`), e.g. ``1.5,90,1.0,1.0,1.0``."""
+    seconds before putting it down. ``accel`` (m/s^2): the synthetic carry's pace, from rest
+    speeding up at that rate to its walking speed, on at that speed, slowing down at the same
+    rate to the stop (the pace of :func:`sample_path`'s commanded paths, which start so); 0:
+    one minimum-jerk sweep of the whole route. Written ``IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]``
+    (:meth:`parse`), e.g. ``1.5,90,1.0,1.0,1.0`` or ``1,45,1,1,1,0.27``."""
 
     straight_in: float
     turn_deg: float
     radius: float
     straight_out: float
     hold: float = 0.0
+    accel: float = 0.0
 
     def __post_init__(self):
-        values = (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
+        values = (
+            self.straight_in,
+            self.turn_deg,
+            self.radius,
+            self.straight_out,
+            self.hold,
+            self.accel,
+        )
         if not np.isfinite(values).all():
             raise ValueError(f"route {self.spec()}: every number must be finite")
         if min(self.straight_in, self.straight_out, self.hold) < 0 or self.radius <= 0:
             raise ValueError(
                 f"route {self.spec()}: straight stretches and hold >= 0, radius > 0 (m)"
+            )
+        if not 0 <= self.accel <= PACE["accel"][1]:
+            raise ValueError(
+                f"route {self.spec()}: ACCEL in [0, {PACE['accel'][1]:g}] m/s^2 "
+                "(0: a minimum-jerk sweep)"
             )
         if abs(self.turn_deg) > 180:
             raise ValueError(f"route {self.spec()}: a turn of at most 180 degrees either way")
@@ -95,16 +111,18 @@ class Route:
         try:
             values = [float(v) for v in str(spec).split(",")]
         except ValueError:
-            raise ValueError(f"route {spec!r}: not IN,TURN,RADIUS,OUT[,HOLD] numbers") from None
-        if len(values) not in (4, 5):
-            raise ValueError(f"route {spec!r}: IN,TURN,RADIUS,OUT[,HOLD], got {len(values)}")
+            raise ValueError(
+                f"route {spec!r}: not IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]] numbers"
+            ) from None
+        if len(values) not in (4, 5, 6):
+            raise ValueError(
+                f"route {spec!r}: IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]], got {len(values)} numbers"
+            )
         return cls(*values)
 
     def spec(self) -> str:
-        return ",".join(
-            f"{v:g}"
-            for v in (self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold)
-        )
+        values = [self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold]
+        return ",".join(f"{v:g}" for v in values + ([self.accel] if self.accel else []))
 
     @property
     def length(self) -> float:
@@ -113,11 +131,13 @@ class Route:
 
     def suffix(self) -> str:
         """The clip-name suffix: ``_s150t+090r100s100`` (cm, degrees), ``h10`` (tenths of a
-        second) where it holds."""
+        second) where it holds, ``a027`` (cm/s^2) where it is paced by ``accel``."""
         cm = lambda v: f"{round(v * 100):03d}"  # noqa: E731
         hold = f"h{round(self.hold * 10):02d}" if self.hold else ""
+        pace = f"a{cm(self.accel)}" if self.accel else ""
         turn = f"t{self.turn_deg:+04.0f}"
-        return f"_s{cm(self.straight_in)}{turn}r{cm(self.radius)}s{cm(self.straight_out)}{hold}"
+        legs = f"_s{cm(self.straight_in)}{turn}r{cm(self.radius)}s{cm(self.straight_out)}"
+        return legs + hold + pace
 
     def polyline(self, p0: np.ndarray, h0: float, step: float = 0.01) -> np.ndarray:
         """``(K, 2)`` points every ``step`` metres or closer, from ``p0`` heading ``h0``."""

@@ -55,8 +55,8 @@ StudentClips = Literal["kept", "all"]
 @dataclass(frozen=True)
 class SteeringSettings:
     """The ``steering:`` section: the training data (synthetic ``seed``, subject ``pairs``,
-    ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD]`` at each of ``speeds``, excerpts
-    of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
+    ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]`` at each of ``speeds``,
+    excerpts of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
     ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
     kept on the floor; ``scale_heights``: the mesh on the people's heights scaled to the
     agent's legs: :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`), the

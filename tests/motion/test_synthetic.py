@@ -268,6 +268,52 @@ def test_a_route_by_hand():
             Route.parse(bad)
 
 
+def test_the_trapezoid_pace_by_hand():
+    """1.5 m at 0.6 m/s, 0.27 m/s^2: 2.222 s up over 0.667 m, 0.278 s on, 2.222 s down; 0.5 m
+    never reaches 0.6 m/s: a peak of sqrt(0.27 * 0.5) = 0.367 m/s at 1.361 s."""
+    from sb3_synagent.motion.synthetic.scenes import trapezoid
+
+    fps = 30.0
+    s = trapezoid(1.5, 0.6, 0.27, fps)
+    assert len(s) == int(np.ceil((2 * 0.6 / 0.27 + (1.5 - 0.6**2 / 0.27) / 0.6) * fps)) + 1
+    assert s[0] == 0.0 and s[-1] == pytest.approx(1.5) and np.all(np.diff(s) >= 0)
+    assert s[30] == pytest.approx(0.5 * 0.27 * 1.0**2)  # 1 s in: still speeding up
+    assert s[75] == pytest.approx(0.6**2 / 0.27 / 2 + 0.6 * (2.5 - 0.6 / 0.27))  # cruising
+    v = np.diff(s) * fps
+    assert v.max() == pytest.approx(0.6, abs=0.005) and v[-1] < 0.01  # at rest at the end
+    short = trapezoid(0.5, 0.6, 0.27, fps)
+    peak = np.sqrt(0.27 * 0.5)
+    assert (np.diff(short) * fps).max() == pytest.approx(peak, abs=0.005)
+    assert len(short) == int(np.ceil(2 * peak / 0.27 * fps)) + 1 and short[-1] == 0.5
+
+
+def test_a_paced_route_walks_the_trapezoid():
+    from sb3_synagent.motion.synthetic.scenes import Route, walk
+
+    paced = Route.parse("1.5,0,1,0,1,0.27")
+    assert paced.accel == 0.27 and paced.spec() == "1.5,0,1,0,1,0.27"
+    assert paced.suffix() == "_s150t+000r100s000h10a027"
+    assert Route.parse("1.5,0,1,0,1").suffix() == "_s150t+000r100s000h10"  # names unchanged
+    xy, _ = walk(paced.polyline(np.zeros(2), 0.0), 0.6, 30.0, paced.accel)
+    np.testing.assert_allclose(xy[[30, -1], 0], [0.135, 1.5], atol=1e-6)
+    with pytest.raises(ValueError, match="ACCEL"):
+        Route.parse("1.5,0,1,0,1,-1")
+    with pytest.raises(ValueError, match="7 numbers"):
+        Route.parse("1.5,0,1,0,1,0.2,3")
+
+
+def test_a_paced_route_clip_carries_at_that_pace(tmp_path):
+    ds = _branched(tmp_path, routes=["1.0,0,1,0,0.5,0.27"], branch_speeds=[0.6])
+    clip = ds.clip(ds.names()[0])
+    assert clip.name.endswith("_s100t+000r100s000h05a027_v060")
+    assert clip.meta["route"] == "1,0,1,0,0.5,0.27"
+    z = clip.object_pos[:, 2]
+    carried = np.flatnonzero(z > z.max() - 1e-6)
+    v = np.linalg.norm(np.diff(clip.object_pos[carried, :2], axis=0), axis=1) * clip.fps
+    assert v.max() == pytest.approx(np.sqrt(0.27 * 1.0), abs=0.01)  # 1 m: a triangle's peak
+    assert v[:15].max() < 0.27 * 0.5 + 0.01  # from rest at 0.27 m/s^2
+
+
 def test_routes_carry_their_path_then_hold_the_object_still(tmp_path):
     """Each route's clip: the same start, then the object carried along the route (its end
     where the route says, turned by its turn) and held still before it is put down."""

@@ -208,10 +208,10 @@ def synthesize(
         0.75 m/s), with ``branches`` one per turn and speed
     :param solo_backward: every solo carry walked backwards (named ``..._back_000``), as the
         front carrier of a two-person carry walks; forward ones are the default
-    :param routes: carry routes (:class:`~.scenes.Route`, or their ``IN,TURN,RADIUS,OUT[,HOLD]``
-        specs): every two-person clip becomes one clip per route (and per speed of
-        ``branch_speeds``), identical up to its carry, named by the route
-        (``..._s150t+090r100s100h10``); instead of ``branches``
+    :param routes: carry routes (:class:`~.scenes.Route`, or their
+        ``IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]`` specs): every two-person clip becomes one clip
+        per route (and per speed of ``branch_speeds``), identical up to its carry, named by the
+        route (``..._s150t+090r100s100h10``); instead of ``branches``
     """
     subjects = list(subjects) if subjects is not None else list(SUBJECT_SHAPES)
     shapes: dict[str, tuple[float, ...]] = {}

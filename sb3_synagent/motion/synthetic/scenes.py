@@ -60,14 +60,34 @@ def hermite(p0, d0, p1, d1, n: int = 400) -> np.ndarray:
     return h00 * p0 + h10 * d0 + h01 * p1 + h11 * d1
 
 
-def walk(path: np.ndarray, speed: float, fps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Positions ``(T, 2)`` and tangent headings ``(T,)`` along a dense path, minimum-jerk
-    in time (starting and stopping at rest)."""
+def trapezoid(length: float, speed: float, accel: float, fps: float) -> np.ndarray:
+    """Distance walked at each frame ``(T,)``: from rest at ``accel`` m/s^2 up to ``speed``, on
+    at ``speed``, down at ``accel`` to a stop at ``length`` (a peak below ``speed`` where the
+    route is too short to reach it); the last frame at ``length``."""
+    peak = min(speed, float(np.sqrt(accel * length)))
+    ramp = peak / accel
+    cruise = (length - peak * ramp) / peak
+    total = 2 * ramp + cruise
+    t = np.r_[np.arange(int(np.ceil(total * fps))) / fps, total]
+    up = 0.5 * accel * np.minimum(t, ramp) ** 2
+    on = peak * np.clip(t - ramp, 0.0, cruise)
+    down = np.maximum(t - ramp - cruise, 0.0)
+    return np.minimum(up + on + peak * down - 0.5 * accel * down**2, length)
+
+
+def walk(
+    path: np.ndarray, speed: float, fps: float, accel: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Positions ``(T, 2)`` and tangent headings ``(T,)`` along a dense path, starting and
+    stopping at rest: minimum-jerk in time, or with ``accel`` > 0 :func:`trapezoid`'s pace."""
     seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
     arc = np.r_[0.0, np.cumsum(seg)]
-    duration = arc[-1] / speed * 1.6 + 0.4
-    n = max(2, int(round(duration * fps)))
-    s = min_jerk(np.linspace(0, 1, n)) * arc[-1]
+    if accel > 0:
+        s = trapezoid(float(arc[-1]), speed, accel, fps)
+    else:
+        duration = arc[-1] / speed * 1.6 + 0.4
+        n = max(2, int(round(duration * fps)))
+        s = min_jerk(np.linspace(0, 1, n)) * arc[-1]
     xy = np.stack([np.interp(s, arc, path[:, 0]), np.interp(s, arc, path[:, 1])], axis=1)
     tangent = np.gradient(path, axis=0)
     ang = np.unwrap(np.arctan2(tangent[:, 1], tangent[:, 0]))
@@ -242,7 +262,7 @@ def _hold_lift_carry(
         curve = hermite(p0, _dir(h0) * length, p1, _dir(h0 + turn) * length)
     else:
         curve = route.polyline(p0, h0)
-    xy, hd = walk(curve, speed or CARRY_SPEED, fps)
+    xy, hd = walk(curve, speed or CARRY_SPEED, fps, route.accel if route else 0.0)
     if solo:
         face = hd - np.pi if backward else hd  # the heading starts where the lift left it
         obj = np.concatenate([xy, np.zeros((len(xy), 1))], 1) + np.einsum(
