@@ -249,7 +249,8 @@ def parse_path(spec: str | Path) -> np.ndarray:
     if sep and kind == "route":
         if len(args.split(",")) != 4:
             raise ValueError(
-                f"path {text!r}: 'route' takes IN,TURN,RADIUS,OUT (the end's hold is --hold)"
+                f"path {text!r}: 'route' takes IN,TURN,RADIUS,OUT (the end's hold is --hold, "
+                "its pace --speed and --accel)"
             )
         try:
             return _within_length(Route.parse(args).polyline(np.zeros(2), 0.0), text)

@@ -181,5 +181,7 @@ def test_a_route_shape_is_a_straight_a_turn_and_a_straight():
     check_path("ahead:route:2,-90,1,0")
     with pytest.raises(ValueError, match="IN,TURN,RADIUS,OUT"):
         check_path("route:2,90,1,0,1")
+    with pytest.raises(ValueError, match="--accel"):  # a route's ACCEL is a synthetic carry's
+        check_path("route:2,90,1,0,1,0.27")
     with pytest.raises(ValueError, match=r"path 'route:2,90,0,1': .*radius > 0"):
         check_path("route:2,90,0,1")
