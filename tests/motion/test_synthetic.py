@@ -285,6 +285,7 @@ def test_the_trapezoid_pace_by_hand():
     peak = np.sqrt(0.27 * 0.5)
     assert (np.diff(short) * fps).max() == pytest.approx(peak, abs=0.005)
     assert len(short) == int(np.ceil(2 * peak / 0.27 * fps)) + 1 and short[-1] == 0.5
+    np.testing.assert_array_equal(trapezoid(0.0, 0.6, 0.27, fps), [0.0])  # nowhere to go
 
 
 def test_a_paced_route_walks_the_trapezoid():

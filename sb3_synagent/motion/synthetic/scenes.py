@@ -64,6 +64,8 @@ def trapezoid(length: float, speed: float, accel: float, fps: float) -> np.ndarr
     """Distance walked at each frame ``(T,)``: from rest at ``accel`` m/s^2 up to ``speed``, on
     at ``speed``, down at ``accel`` to a stop at ``length`` (a peak below ``speed`` where the
     route is too short to reach it); the last frame at ``length``."""
+    if length <= 0:
+        return np.zeros(1)
     peak = min(speed, float(np.sqrt(accel * length)))
     ramp = peak / accel
     cruise = (length - peak * ramp) / peak
