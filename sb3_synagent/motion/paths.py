@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -82,15 +82,7 @@ class Route:
     accel: float = 0.0
 
     def __post_init__(self):
-        values = (
-            self.straight_in,
-            self.turn_deg,
-            self.radius,
-            self.straight_out,
-            self.hold,
-            self.accel,
-        )
-        if not np.isfinite(values).all():
+        if not np.isfinite(astuple(self)).all():
             raise ValueError(f"route {self.spec()}: every number must be finite")
         if min(self.straight_in, self.straight_out, self.hold) < 0 or self.radius <= 0:
             raise ValueError(
@@ -121,8 +113,8 @@ class Route:
         return cls(*values)
 
     def spec(self) -> str:
-        values = [self.straight_in, self.turn_deg, self.radius, self.straight_out, self.hold]
-        return ",".join(f"{v:g}" for v in values + ([self.accel] if self.accel else []))
+        values = astuple(self)
+        return ",".join(f"{v:g}" for v in (values if self.accel else values[:-1]))
 
     @property
     def length(self) -> float:
