@@ -179,7 +179,7 @@ class DAggerPPO(MAPPO):
 
     # -- rollout ---------------------------------------------------------------------------
     def rollout_extras(self) -> dict[str, tuple[int, ...]]:
-        return {"label": tuple(self.action_space.shape or ()), "teacher_acted": ()}
+        return {"label": tuple(self.action_space.shape or ()), "teacher_acted": (), "commanded": ()}
 
     def _raw_observations(self) -> Any:
         """The VecEnv's last observations before any ``VecNormalize`` (teachers normalise
@@ -205,6 +205,10 @@ class DAggerPPO(MAPPO):
             self.teachers.labels(np.asarray(own), route, state), route
         )
         acted = self._dagger_rng.random(self.n_envs) < self.weights.beta
+        # a slot walking a drawn path (command_paths): its teacher tracks the clip's own
+        # motion, so it neither acts nor labels there
+        commanded = np.array([c is not None for c in self.env.get_attr("command")])
+        acted &= ~commanded
         noisy = labels + self.teacher_std * self._dagger_rng.standard_normal(labels.shape)
         executed = th.where(
             th.as_tensor(acted, device=student.device)[:, None],
@@ -214,7 +218,11 @@ class DAggerPPO(MAPPO):
         return RolloutAction(
             executed,
             distribution.log_prob(executed),
-            {"label": labels, "teacher_acted": acted.astype(np.float32)},
+            {
+                "label": labels,
+                "teacher_acted": acted.astype(np.float32),
+                "commanded": commanded.astype(np.float32),
+            },
         )
 
     def _in_student_actions(self, labels: np.ndarray, route: np.ndarray) -> np.ndarray:
@@ -250,7 +258,9 @@ class DAggerPPO(MAPPO):
         self, batch: HookedSamples, out: dict[str, Any], logs: dict[str, list]
     ) -> dict[str, th.Tensor]:
         mean = out["distribution"].mode()
-        err = ((mean - batch.extras["label"]) ** 2).sum(dim=1).mean()
+        labelled = 1.0 - batch.extras["commanded"].flatten()  # no label on a drawn path
+        sq = ((mean - batch.extras["label"]) ** 2).sum(dim=1)
+        err = (sq * labelled).sum() / labelled.sum().clamp_min(1.0)
         self.grad_steps += 1
         logs.setdefault("bc_mse", []).append(float(err.detach()))
         return {"bc": self.weights.bc * err}

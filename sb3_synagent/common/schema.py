@@ -100,6 +100,17 @@ def _is_dataclass_type(tp: Any) -> bool:
     return isinstance(tp, type) and dataclasses.is_dataclass(tp)
 
 
+def _nested_dataclass(tp: Any) -> type | None:
+    """The dataclass of a field typed ``X`` or ``X | None`` (None for any other type)."""
+    if _is_dataclass_type(tp):
+        return tp
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        members = [a for a in typing.get_args(tp) if a is not type(None)]
+        if len(members) == 1 and _is_dataclass_type(members[0]):
+            return members[0]
+    return None
+
+
 def check_fields(
     types: Mapping[str, Any], values: Mapping[str, Any], source: str, prefix: str = ""
 ) -> dict[str, Any]:
@@ -118,8 +129,9 @@ def check_fields(
                 f"{source}: field '{path}' is unknown (known: {', '.join(sorted(types))})"
             )
         tp = types[name]
-        if _is_dataclass_type(tp) and isinstance(value, Mapping):
-            out[name] = build_dataclass(tp, value, source, f"{path}.")
+        nested = _nested_dataclass(tp)
+        if nested is not None and isinstance(value, Mapping):
+            out[name] = build_dataclass(nested, value, source, f"{path}.")
         else:
             out[name] = check_value(tp, value, source, path)
     return out

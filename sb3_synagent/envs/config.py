@@ -19,6 +19,7 @@ from sb3_synagent.common.schema import (
 from sb3_synagent.envs.terms.goal import GoalReward
 from sb3_synagent.envs.terms.rewards import RewardWeights
 from sb3_synagent.envs.terms.terminations import TerminationThresholds
+from sb3_synagent.motion.commands import CommandPaths
 from sb3_synagent.sim.scene import physics_record
 
 Task = Literal["imitation", "trajectory", "goal"]
@@ -78,6 +79,10 @@ class EnvConfig:
         the +1 label distance of the surface, so a kinematic replay matches its labels) or
         ``"force"``
     :param render_size: (width, height) of ``render()`` frames
+    :param command_paths: trajectory task only: a share of the frame-0 episodes walks a path
+        drawn at random (:class:`~sb3_synagent.motion.commands.CommandPaths`) instead of the
+        clip's own object path, while the trajectory reward is paid (after Stage III's
+        reward switch; the imitation reward scores the clip's own motion); None: never
     """
 
     dataset: str
@@ -113,6 +118,14 @@ class EnvConfig:
     goal_reward: GoalReward = field(default_factory=GoalReward)
     termination: TerminationThresholds = field(default_factory=TerminationThresholds)
     render_size: tuple[PositiveInt, PositiveInt] = (480, 360)
+    command_paths: CommandPaths | None = None
+
+    def __post_init__(self):
+        if self.command_paths is not None and self.task != "trajectory":
+            raise ValueError(
+                f"command_paths: only for task 'trajectory' (this config's task is "
+                f"{self.task!r}); the imitation and goal tasks follow the clip's own path"
+            )
 
     @classmethod
     def from_dict(cls, values: dict[str, Any], source: str = "<config>") -> EnvConfig:

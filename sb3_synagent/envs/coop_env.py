@@ -68,6 +68,7 @@ class CoopManipulationEnv(ParallelEnv):
 
     metadata = {"render_modes": ["rgb_array"], "name": "synagent_coop_v0"}
     ref: Reference  #: the current episode's reference (a commanded path replaces its object's)
+    command: str | None = None  #: the path drawn for this episode (``command_paths``), or None
     _n_bodies: int
 
     def __init__(
@@ -130,8 +131,12 @@ class CoopManipulationEnv(ParallelEnv):
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         options = options or {}
+        c = self.config
         name = options.get("clip") or self.clip_names[self._rng.integers(len(self.clip_names))]
         self._load(name)
+        picked = "start" in options
+        random_frame = not picked and c.random_start and self._rng.random() >= c.start_at_zero_prob
+        self.command = None
         if options.get("path") is not None:  # a commanded object path for this episode
             path = self._object_path(
                 options["path"],
@@ -140,11 +145,13 @@ class CoopManipulationEnv(ParallelEnv):
                 options.get("path_accel", 0.0),
             )
             self.ref = self.ref.with_object_path(path)
+        elif self._draws_commands() and not (picked or random_frame):
+            self._draw_command()
         ref = self.ref
-        last = max(ref.n_steps - 1 - self.config.min_remaining_steps, 0)
-        if "start" in options:
+        last = max(ref.n_steps - 1 - c.min_remaining_steps, 0)
+        if picked:
             start = int(options["start"])
-        elif self.config.random_start and self._rng.random() >= self.config.start_at_zero_prob:
+        elif random_frame:
             start = int(self._rng.integers(0, last + 1))
         else:
             start = 0
@@ -320,6 +327,24 @@ class CoopManipulationEnv(ParallelEnv):
         state, ref, t = self.reader.read(), self.ref, self.t
         body = np.linalg.norm(state.body_pos - ref.body_pos[t], axis=-1).mean(axis=1)
         return body, float(np.linalg.norm(state.object_pos - ref.object_pos[t]))
+
+    def _draws_commands(self) -> bool:
+        """Whether this episode may walk a drawn path (``command_paths``, while the
+        trajectory reward is paid)."""
+        return self.config.command_paths is not None and self.reward_task == "trajectory"
+
+    def _draw_command(self) -> None:
+        """With ``command_paths.prob``, a drawn path replaces the clip's object path
+        (``self.command`` names it; None: the clip's own)."""
+        from sb3_synagent.motion.paths import ahead_path
+
+        cp = self.config.command_paths
+        assert cp is not None
+        if self._rng.random() >= cp.prob:
+            return
+        points, speed, self.command = cp.draw(self._rng)
+        path = ahead_path(self.ref.object_pos, points, self.ref.dt, speed, cp.hold, cp.accel)
+        self.ref = self.ref.with_object_path(path)
 
     def _object_path(self, path: Any, speed: float, hold: float, accel: float) -> np.ndarray:
         """``(T, 3)`` targets of ``reset(options={"path": ..., "path_speed": m/s,

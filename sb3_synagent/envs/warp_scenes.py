@@ -132,6 +132,8 @@ class WarpScenes:
         c = template.config
         if c.task == "goal" or template.reward_task == "goal" or template._uses_goal:
             raise ValueError("the goal task is not batched on warp yet: use backend 'mujoco'")
+        if c.command_paths is not None:
+            raise ValueError("command_paths are not batched on warp yet: use backend 'mujoco'")
         self.env, self.config, self.n_worlds = template, c, n_worlds
         self.bank = ReferenceBank(template, list(template.library.clip_names), device)
         self.pool = th.arange(len(self.bank.clips), device=device)

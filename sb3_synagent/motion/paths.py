@@ -398,7 +398,21 @@ def commanded_path(
         return sample_path(parse_path(inner), start, dt, speed, hold, accel)
     ahead = from_start(spec, AHEAD)
     if ahead is not None:
-        a = start_heading(clip_path)
-        turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
-        return sample_path(parse_path(ahead) @ turn.T, start, dt, speed, hold, accel)
+        return ahead_path(clip_path, parse_path(ahead), dt, speed, hold, accel)
     return continued_path(clip_path, spec, dt, speed, hold, accel)
+
+
+def ahead_path(
+    clip_path: np.ndarray,
+    waypoints: np.ndarray,
+    dt: float,
+    speed: float = 0.5,
+    hold: float = 1.0,
+    accel: float = 0.0,
+) -> np.ndarray:
+    """``(T, 3)``: ``waypoints`` ``(K, 2)`` (x along the carriers' heading at the start of
+    ``clip_path``, :func:`start_heading`) walked from the clip's first object position."""
+    start = np.asarray(clip_path, np.float64)[0]
+    a = start_heading(clip_path)
+    turn = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    return sample_path(np.asarray(waypoints) @ turn.T, start, dt, speed, hold, accel)

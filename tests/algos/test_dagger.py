@@ -73,7 +73,7 @@ def vec(agent_dataset):
 
 def _model(vec, cls=None, **kw):
     kwargs = dict(
-        teachers=_bank(vec),
+        teachers=kw.pop("teachers", None) or _bank(vec),
         teacher_std=0.0,
         kappa=-50,
         eps=100,  # beta(l) = clip(1 - (l + 50) / 100, 0, 1): 0.5 at round 0, 0.49 at 1
@@ -250,7 +250,7 @@ def test_teachers_read_their_own_observation_group_beside_a_cvae_student(agent_d
     for want, (_, extras, executed) in zip(seen_obs, model.seen):
         np.testing.assert_allclose(extras["label"][:, 0], want, rtol=1e-5, atol=1e-6)
         np.testing.assert_allclose(executed, extras["label"], rtol=1e-5, atol=1e-6)  # beta 1
-    assert set(model.rollout_buffer.extras) == {"label", "teacher_acted", "z_noise"}
+    assert set(model.rollout_buffer.extras) == {"label", "teacher_acted", "commanded", "z_noise"}
     vec.close()
 
 
@@ -338,3 +338,51 @@ def test_a_custom_schedule_drives_the_rollout_the_losses_and_the_logs(vec, tmp_p
     assert abs(acted - 0.25) < 3 * np.sqrt(0.25 * 0.75 / 360)
     with pytest.raises(TypeError, match="RoundSchedule"):
         _model(vec, round_schedule="prose")
+
+
+class BCSeen(Recorded):
+    """Records the first minibatch's BC term with its means, labels and drawn-path flags."""
+
+    def auxiliary_losses(self, batch, out, logs):
+        terms = super().auxiliary_losses(batch, out, logs)
+        if not hasattr(self, "bc_seen"):
+            mean = out["distribution"].mode().detach()
+            self.bc_seen = (terms["bc"].detach(), mean, batch.extras)
+        return terms
+
+
+def test_slots_walking_a_drawn_path_are_neither_acted_nor_labelled_by_teachers(agent_dataset):
+    """``command_paths``: a teacher tracks its clip's own motion, so on a drawn path it does
+    not act, and its label there is left out of the BC term (the mean over the others)."""
+    pair = next(e.name for e in agent_dataset.clips if e.n_agents == 2)
+    config = EnvConfig.from_dict(
+        {
+            "dataset": str(agent_dataset.root),
+            "clips": [pair],
+            "hands": "none",
+            "task": "trajectory",
+            "random_start": False,
+            "max_episode_steps": 5,
+            "command_paths": {"prob": 0.5},
+        }
+    )
+    v = SelfPlayVecEnv([functools.partial(CoopManipulationEnv, config)] * 4, threads=1)
+    try:
+        from tests.policies.test_teachers import constant_policy
+
+        space = slot_space(v.scenes[0])
+        teacher = PolicyActor(constant_policy(0.3, space, v.action_space), name="a")
+        model = _model(v, BCSeen, teachers=TeacherBank({"a": teacher}, {"a": [pair]}))
+        model.learn(model.n_steps * model.n_envs)
+        commanded = np.concatenate([e["commanded"] for _, e, _ in model.seen]).astype(bool)
+        acted = np.concatenate([e["teacher_acted"] for _, e, _ in model.seen]).astype(bool)
+        assert 0 < commanded.sum() < len(commanded)  # both kinds of episode ran
+        assert not (acted & commanded).any() and acted[~commanded].any()
+        bc, mean, extras = model.bc_seen
+        keep = extras["commanded"].flatten() < 0.5
+        assert 0 < int(keep.sum()) < len(keep)
+        sq = ((mean - extras["label"]) ** 2).sum(dim=1)
+        want = model.weights.bc * float(sq[keep].mean())  # prose: weight beta c_bc = 0.5
+        assert model.weights.bc == 0.5 and float(bc) == pytest.approx(want, rel=1e-5)
+    finally:
+        v.close()
