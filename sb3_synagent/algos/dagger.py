@@ -5,7 +5,9 @@ TeacherBank`) acts with probability beta(l) (l: the rollout round,
 :mod:`~sb3_synagent.algos.schedules`), its executed action drawn around its mean with
 ``teacher_std``; otherwise the student's own sample acts. Every sample stores the teacher's
 mean (the label) and whether the teacher acted. The BC term, ``sum over action dims of
-(student mean - label)^2``, batch mean, is on every sample whoever acted.
+(student mean - label)^2``, batch mean, is on every sample whoever acted, except a slot that
+walks a drawn path (the scene's ``command_paths``): its teacher tracks the clip's own motion,
+so there it neither acts nor labels.
 
 PPO on teacher-executed samples: the buffer keeps the student's log-prob of the action actually
 executed (not of its own sample, InterMimic's flaw), so the ratio starts at 1 for every sample.
@@ -21,7 +23,10 @@ Hyperparameters: MAPPO's (PPO's names) plus ``teachers``, ``teacher_std`` (Inter
 exp(-2.9) = 0.055) and the schedule's (:class:`~sb3_synagent.algos.schedules.DAggerSettings`):
 ``schedule`` (``"prose"`` | ``"intermimic"``), ``kappa``, ``eps``, ``bc_coef``, ``bc_rounds``,
 ``critic_rounds``, ``ev_decay``, ``ev_threshold``, ``actor_steps``, ``bc_floor``; and
-``surrogate``. The schedule is an object the algorithm holds
+``surrogate``; ``ppo_learning_rate``: the step size once the PPO actor loss is in (blended
+from ``learning_rate`` by the actor's weight): a PPO step on a Gaussian of small std in many
+dimensions moves the ratio far more than a BC step of the same size does. The schedule is an
+object the algorithm holds
 (:class:`~sb3_synagent.algos.schedules.RoundSchedule`; the built-in one from those numbers, or
 ``round_schedule=`` your own): it sets the round's beta and weights at each rollout's start
 (:meth:`DAggerPPO.begin_round`) and again at each update's, and those are the weights used
@@ -38,7 +43,7 @@ import numpy as np
 import torch as th
 from annotated_types import Ge, Lt
 from stable_baselines3.common.distributions import Distribution
-from stable_baselines3.common.utils import explained_variance
+from stable_baselines3.common.utils import explained_variance, update_learning_rate
 
 from sb3_synagent.algos.base import RolloutAction
 from sb3_synagent.algos.buffers import HookedSamples
@@ -78,6 +83,9 @@ class DAggerPPO(MAPPO):
     :param bc_floor: ``intermimic``: the BC weight's floor, as a fraction of ``bc_coef``
     :param surrogate: only the samples the ``"student"`` executed in the PPO surrogate (its
         advantage normalisation and KL included), or ``"all"`` samples
+    :param ppo_learning_rate: the learning rate of an update whose PPO actor weight is 1
+        (between: blended linearly by that weight from ``learning_rate``'s); None:
+        ``learning_rate`` throughout
     :param round_schedule: the schedule object (default: the built-in one of ``schedule`` and
         its numbers); an object, never read from files (saved with the model as SB3 saves
         its other attributes)
@@ -100,6 +108,7 @@ class DAggerPPO(MAPPO):
         actor_steps: NonNegativeInt = 4000,
         bc_floor: NonNegativeFloat = 0.1,
         surrogate: Literal["all", "student"] = "student",
+        ppo_learning_rate: PositiveFloat | None = None,
         round_schedule: RoundSchedule | None = None,
         **kwargs: Any,
     ):
@@ -111,6 +120,9 @@ class DAggerPPO(MAPPO):
             )
         if surrogate not in ("all", "student"):
             raise ValueError(f"surrogate must be 'all' or 'student', got {surrogate!r}")
+        if ppo_learning_rate is not None and not ppo_learning_rate > 0:
+            raise ValueError(f"ppo_learning_rate must be > 0, got {ppo_learning_rate}")
+        self.ppo_learning_rate = ppo_learning_rate
         self.teachers = teachers
         self.teacher_std = teacher_std
         self.surrogate = surrogate
@@ -166,6 +178,11 @@ class DAggerPPO(MAPPO):
         for name, value in self.weights.as_dict().items():  # the weights this update uses
             if name != "beta":
                 self.logger.record(f"train/w_{name}", value)
+        if self.ppo_learning_rate is not None:  # the step blended by the actor's weight
+            base = self.lr_schedule(self._current_progress_remaining)
+            lr = base + self.weights.policy * (self.ppo_learning_rate - base)
+            update_learning_rate(self.policy.optimizer, lr)
+            self.logger.record("train/learning_rate", lr)
 
     def loss_weights(self) -> tuple[float, float]:
         return self.weights.policy, self.weights.value

@@ -40,6 +40,7 @@ _STUDENT_ONLY_ENV = (
     "trajectory_stride",
     "obs_terms",
     "task",
+    "command_paths",  # drawn paths are the trajectory task's: the goal task is told its end
 )
 
 

@@ -386,3 +386,22 @@ def test_slots_walking_a_drawn_path_are_neither_acted_nor_labelled_by_teachers(a
         assert model.weights.bc == 0.5 and float(bc) == pytest.approx(want, rel=1e-5)
     finally:
         v.close()
+
+
+def test_the_ppo_learning_rate_is_blended_in_by_the_actors_weight(vec, tmp_path):
+    import csv
+
+    from stable_baselines3.common.logger import configure
+
+    model = _model(vec, round_schedule=FixedSchedule(), learning_rate=1e-3, ppo_learning_rate=1e-4)
+    model.set_logger(configure(str(tmp_path), ["csv"]))
+    model.learn(3 * model.n_steps * model.n_envs)  # the updates' logs are written a round on
+    want = 1e-3 + 0.7 * (1e-4 - 1e-3)  # the fixed schedule's actor weight: 0.7
+    assert model.policy.optimizer.param_groups[0]["lr"] == pytest.approx(want, rel=1e-9)
+    rows = list(csv.DictReader(open(tmp_path / "progress.csv")))
+    assert float(rows[-1]["train/learning_rate"]) == pytest.approx(want, rel=1e-6)
+    plain = _model(vec, round_schedule=FixedSchedule(), learning_rate=1e-3)
+    plain.learn(plain.n_steps * plain.n_envs)
+    assert plain.policy.optimizer.param_groups[0]["lr"] == pytest.approx(1e-3, rel=1e-9)
+    with pytest.raises(ValueError, match="ppo_learning_rate must be > 0"):
+        _model(vec, ppo_learning_rate=0.0)
