@@ -140,6 +140,7 @@ class DAggerPPO(MAPPO):
         )
         self.round_schedule = round_schedule or SettingsSchedule(self.dagger)
         self.grad_steps = 0
+        self._draws_paths = False
         self.round = 0
         self.weights = self.round_schedule.weights(0, 0)
         self._dagger_rng = np.random.default_rng(0)
@@ -167,6 +168,8 @@ class DAggerPPO(MAPPO):
 
     def _collect(self, env, callback, rollout_buffer, n_rollout_steps) -> bool:
         self.begin_round()
+        # whether any scene may walk a drawn path (read once a rollout, not every step)
+        self._draws_paths = any(c.command_paths is not None for c in env.get_attr("config"))
         return super()._collect(env, callback, rollout_buffer, n_rollout_steps)
 
     def begin_update(self) -> None:
@@ -224,7 +227,9 @@ class DAggerPPO(MAPPO):
         acted = self._dagger_rng.random(self.n_envs) < self.weights.beta
         # a slot walking a drawn path (command_paths): its teacher tracks the clip's own
         # motion, so it neither acts nor labels there
-        commanded = np.array([c is not None for c in self.env.get_attr("command")])
+        commanded = np.zeros(self.n_envs, bool)
+        if self._draws_paths:
+            commanded = np.array([c is not None for c in self.env.get_attr("command")])
         acted &= ~commanded
         noisy = labels + self.teacher_std * self._dagger_rng.standard_normal(labels.shape)
         executed = th.where(
