@@ -147,7 +147,7 @@ class DAggerPPO(MAPPO):
         super().__init__(policy, env, **kwargs)
 
     def _excluded_save_params(self) -> list[str]:
-        return [*super()._excluded_save_params(), "teachers", "_dagger_rng"]
+        return [*super()._excluded_save_params(), "teachers", "_dagger_rng", "_draws_paths"]
 
     @property
     def gate(self) -> GateState:

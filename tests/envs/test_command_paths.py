@@ -43,15 +43,21 @@ def test_a_drawn_line_is_walked_from_the_objects_start_along_the_heading(agent_d
     env.close()
 
 
+def _drawn(env, seed: int) -> bool:
+    """Whether the episode of ``seed`` walks a drawn path."""
+    env.reset(seed=seed)
+    return env.command is not None
+
+
 def test_drawn_paths_only_at_frame_0_while_the_trajectory_reward_is_paid(agent_dataset, pair_clip):
     half = {**STRAIGHT, "prob": 0.5}
     env = _scene(agent_dataset, pair_clip, command_paths=half)
-    drawn = [env.reset(seed=s) is not None and env.command is not None for s in range(60)]
+    drawn = [_drawn(env, s) for s in range(60)]
     assert 15 < sum(drawn) < 45
     env.reset(options={"path": "ahead:line:0.5,0"})  # a given path is walked as given
     assert env.command is None
     env.set_reward_task("imitation")  # before Stage III's reward switch: the clip's own
-    assert not any(env.reset(seed=s) is not None and env.command for s in range(20))
+    assert not any(_drawn(env, s) for s in range(20))
     env.close()
     env = _scene(agent_dataset, pair_clip, command_paths=STRAIGHT, random_start=True)
     # random starts at later frames keep the clip's own path
