@@ -1,9 +1,10 @@
-"""The shipped tiny Stage I model, used by name, carries the objects it was trained on."""
+"""The shipped models, used by name, do on their clips what their cards say."""
 
 from __future__ import annotations
 
 import re
 
+import numpy as np
 import pytest
 
 from sb3_synagent.training import pretrained
@@ -36,8 +37,48 @@ def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
     assert done == sorted(card["completes"])
 
 
+@pytest.mark.slow
+def test_stage1_carry_holds_its_cards_carries_twice_as_long_as_stage1_tiny(tmp_path):
+    from sb3_synagent.envs import make_scene
+    from sb3_synagent.eval.imitation import eval_kwargs, evaluate
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.merge import merge_datasets
+    from sb3_synagent.motion.synthetic import synthesize
+    from sb3_synagent.training.runs import RunInfo, actor_from_run
+
+    card = pretrained.card("stage1-carry")
+    parts = []
+    for backward in (False, True):
+        full = synthesize(
+            tmp_path / f"full{int(backward)}",
+            seed=21,
+            subjects=["agent"],
+            solo_per_subject=10,
+            pairs=0,
+            solo_backward=backward,
+        )
+        part, _ = excerpt_dataset(full.root, tmp_path / f"carry{int(backward)}", 8.0, lead=-1.8)
+        parts.append(part.root)
+    carry = merge_datasets(parts, tmp_path / "carry")
+    assert sorted(carry.names()) == card["clips"]
+    lengths = {}
+    for name in ("stage1-carry", "stage1-tiny"):
+        info = RunInfo.read(f"pretrained:{name}")
+        kwargs = eval_kwargs({**info.env_kwargs, "dataset": str(carry.root)})
+        env = make_scene(info.env_id, **kwargs)
+        episodes = evaluate(env, actor_from_run(f"pretrained:{name}", env))
+        env.close()
+        lengths[name] = {e.clip: e.length for e in episodes}
+    assert lengths["stage1-carry"] == card["episode_lengths"]
+    assert lengths["stage1-tiny"] == card["stage1_tiny_episode_lengths"]
+    mean = {k: np.mean(list(v.values())) for k, v in lengths.items()}
+    assert mean["stage1-carry"] > 1.8 * mean["stage1-tiny"]
+    backward = [c for c in card["clips"] if "_back_" in c]
+    assert min(lengths["stage1-carry"][c] - lengths["stage1-tiny"][c] for c in backward) > 0
+
+
 def test_unknown_names_list_what_is_shipped():
-    with pytest.raises(KeyError, match="shipped: stage1-tiny"):
+    with pytest.raises(KeyError, match="shipped: stage1-carry, stage1-tiny"):
         pretrained.resolve("pretrained:stage9")
 
 
