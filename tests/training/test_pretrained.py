@@ -38,7 +38,7 @@ def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
 
 
 @pytest.mark.slow
-def test_stage1_carry_holds_its_cards_carries_twice_as_long_as_stage1_tiny(tmp_path):
+def test_stage1_carry_holds_its_cards_carries_about_twice_as_long_as_stage1_tiny(tmp_path):
     from sb3_synagent.envs import make_scene
     from sb3_synagent.eval.imitation import eval_kwargs, evaluate
     from sb3_synagent.motion.excerpt import excerpt_dataset
