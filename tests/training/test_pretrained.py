@@ -12,11 +12,9 @@ from sb3_synagent.training import pretrained
 
 @pytest.mark.slow
 def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
-    from sb3_synagent.envs import make_scene
-    from sb3_synagent.eval.imitation import eval_kwargs, evaluate
+    from sb3_synagent.eval.imitation import evaluate
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
-    from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     card = pretrained.card("stage1-tiny")
     full = synthesize(
@@ -29,22 +27,16 @@ def test_stage1_tiny_completes_the_carries_its_card_claims(tmp_path):
     )
     carry, _ = excerpt_dataset(full.root, tmp_path / "carry", 2.0, lead=-1.5)
     assert sorted(carry.names()) == sorted(card["clips"])
-    info = RunInfo.read("pretrained:stage1-tiny")
-    kwargs = eval_kwargs({**info.env_kwargs, "dataset": str(carry.root)})
-    env = make_scene(info.env_id, **kwargs)
-    episodes = evaluate(env, actor_from_run("pretrained:stage1-tiny", env))
-    done = sorted(e.clip for e in episodes if e.success)
+    done = sorted(e.clip for e in evaluate(*_shipped_on("stage1-tiny", carry)) if e.success)
     assert done == sorted(card["completes"])
 
 
 @pytest.mark.slow
 def test_stage1_carry_holds_its_cards_carries_about_twice_as_long_as_stage1_tiny(tmp_path):
-    from sb3_synagent.envs import make_scene
-    from sb3_synagent.eval.imitation import eval_kwargs, evaluate
+    from sb3_synagent.eval.imitation import evaluate
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.merge import merge_datasets
     from sb3_synagent.motion.synthetic import synthesize
-    from sb3_synagent.training.runs import RunInfo, actor_from_run
 
     card = pretrained.card("stage1-carry")
     parts = []
@@ -61,14 +53,10 @@ def test_stage1_carry_holds_its_cards_carries_about_twice_as_long_as_stage1_tiny
         parts.append(part.root)
     carry = merge_datasets(parts, tmp_path / "carry")
     assert sorted(carry.names()) == card["clips"]
-    lengths = {}
-    for name in ("stage1-carry", "stage1-tiny"):
-        info = RunInfo.read(f"pretrained:{name}")
-        kwargs = eval_kwargs({**info.env_kwargs, "dataset": str(carry.root)})
-        env = make_scene(info.env_id, **kwargs)
-        episodes = evaluate(env, actor_from_run(f"pretrained:{name}", env))
-        env.close()
-        lengths[name] = {e.clip: e.length for e in episodes}
+    lengths = {
+        name: {e.clip: e.length for e in evaluate(*_shipped_on(name, carry))}
+        for name in ("stage1-carry", "stage1-tiny")
+    }
     assert lengths["stage1-carry"] == card["episode_lengths"]
     assert lengths["stage1-tiny"] == card["stage1_tiny_episode_lengths"]
     mean = {k: np.mean(list(v.values())) for k, v in lengths.items()}
