@@ -109,6 +109,12 @@ def register(sub) -> None:
         default=0.02,
         help="metres above its first height at which the object counts as lifted",
     )
+    e.add_argument(
+        "--before-set-down",
+        action="store_true",
+        help="end each excerpt sooner where its object starts back to the ground (5 cm below "
+        "its carried height on its last way down), for tasks that carry and hold only",
+    )
     e.add_argument("--subsets", nargs="+", default=None, help="only these subsets")
     e.add_argument(
         "--max-agents",
@@ -248,10 +254,12 @@ def cmd_excerpt(args: argparse.Namespace) -> int:
         args.subsets,
         args.max_agents,
         args.overwrite,
+        args.before_set_down,
     )
     for line in skipped:
         print(f"skipped {line}", file=sys.stderr)
-    print(f"wrote {len(ds)} excerpts of {args.seconds:g} s to {args.out}")
+    cut = " (or to the set-down)" if args.before_set_down else ""
+    print(f"wrote {len(ds)} excerpts of {args.seconds:g} s{cut} to {args.out}")
     return 0
 
 

@@ -1,7 +1,9 @@
 """Short excerpts of clips around the moment the object leaves the ground.
 
 Small training runs (the ``tiny`` configurations) imitate a few seconds of motion where the
-object really moves; :func:`excerpt_dataset` writes such a dataset from any native one.
+object really moves; :func:`excerpt_dataset` writes such a dataset from any native one. An
+excerpt may also end where the object starts its way back to the ground
+(:func:`set_down_onset`), for tasks that carry and hold but never put down.
 """
 
 from __future__ import annotations
@@ -22,21 +24,54 @@ def lift_onset(clip: Clip, rise: float = 0.02) -> int | None:
     return int(up[0]) if len(up) else None
 
 
-def excerpt(clip: Clip, seconds: float, lead: float = 1.0, rise: float = 0.02) -> Clip | None:
+def set_down_onset(clip: Clip, onset: int, rise: float = 0.02, drop: float = 0.05) -> int | None:
+    """After a lift at frame ``onset``: the first frame of the object's way back to the ground,
+    where it is first more than ``drop`` metres below its carried height (the median height
+    between the lift's top and the landing), on its last descent before it is back within
+    ``rise`` of its height at frame 0; None when it is not put back on the ground (set on a
+    table, still carried at the clip's end)."""
+    z = clip.object_pos[:, 2] - clip.object_pos[0, 2]
+    top = onset + int(np.argmax(z[onset:] >= 0.5 * z[onset:].max()))
+    landed = np.flatnonzero(z[top:] <= rise)
+    if not len(landed):
+        return None
+    land = top + int(landed[0])
+    carried = float(np.median(z[top:land]))
+    high = np.flatnonzero(z[top:land] >= carried - drop)
+    return top + int(high[-1]) + 1
+
+
+def excerpt(
+    clip: Clip,
+    seconds: float,
+    lead: float = 1.0,
+    rise: float = 0.02,
+    before_set_down: bool = False,
+) -> Clip | None:
     """``seconds`` of ``clip`` starting ``lead`` seconds before its lift onset (moved later if
-    the clip ends sooner), or None for a clip whose object is never lifted."""
+    the clip ends sooner), with ``before_set_down`` ending sooner where the object starts its
+    way back to the ground (:func:`set_down_onset`); None for a clip whose object is never
+    lifted, or (``before_set_down``) set down again before the excerpt would start."""
     onset = lift_onset(clip, rise)
     if onset is None:
         return None
     length = int(round(seconds * clip.fps)) + 1
-    if length > clip.n_frames:
+    down = set_down_onset(clip, onset, rise) if before_set_down else None
+    if length > clip.n_frames and down is None:
         return clip
-    start = max(0, min(onset - int(round(lead * clip.fps)), clip.n_frames - length))
-    part = clip.frames(start, start + length)
-    meta = {
-        **clip.meta,
-        "excerpt": {"from": clip.name, "start": start, "stop": start + length, "lift_onset": onset},
-    }
+    if length > clip.n_frames:
+        start, stop = 0, clip.n_frames
+    else:
+        start = max(0, min(onset - int(round(lead * clip.fps)), clip.n_frames - length))
+        stop = start + length
+    window = {"from": clip.name, "start": start, "stop": stop, "lift_onset": onset}
+    if down is not None:
+        if down <= start + 1:
+            return None
+        stop = min(stop, down)
+        window.update(stop=stop, set_down_onset=down)
+    part = clip.frames(start, stop)
+    meta = {**clip.meta, "excerpt": window}
     return Clip(
         part.name,
         part.fps,
@@ -58,20 +93,23 @@ def excerpt_dataset(
     subsets: list[str] | None = None,
     max_agents: int | None = None,
     overwrite: bool = False,
+    before_set_down: bool = False,
 ) -> tuple[Dataset, list[str]]:
     """Write the excerpts of ``src``'s clips (optionally only ``subsets`` and clips of at most
-    ``max_agents`` people) into a new dataset ``out`` (built aside, moved into place at the
-    end); returns it and the skipped clips' reasons."""
+    ``max_agents`` people; with ``before_set_down`` each ending where its object starts back
+    to the ground) into a new dataset ``out`` (built aside, moved into place at the end);
+    returns it and the skipped clips' reasons."""
     source = Dataset.load(src)
     skipped = []
+    how = {"source": str(src), "seconds": seconds, "lead": lead, "rise": rise}
+    if before_set_down:  # recorded only when set, so earlier datasets keep their fingerprint
+        how["before_set_down"] = True
     with dataset_writer(out, overwrite) as root:
         dest = Dataset.create(
             root,
             name=Path(out).name,
             description=f"{seconds:g} s lift excerpts of {source.name}",
-            created_by={
-                "excerpt": {"source": str(src), "seconds": seconds, "lead": lead, "rise": rise}
-            },
+            created_by={"excerpt": how},
         )
         if (source.root / "objects").is_dir():
             shutil.copytree(source.root / "objects", dest.root / "objects", dirs_exist_ok=True)
@@ -80,9 +118,13 @@ def excerpt_dataset(
                 continue
             if max_agents is not None and entry.n_agents > max_agents:
                 continue
-            part = excerpt(source.clip(entry.name), seconds, lead, rise)
+            part = excerpt(source.clip(entry.name), seconds, lead, rise, before_set_down)
             if part is None:
-                skipped.append(f"{entry.name}: object never rises {rise * 100:g} cm")
+                clip = source.clip(entry.name)
+                why = f"object never rises {rise * 100:g} cm"
+                if lift_onset(clip, rise) is not None:
+                    why = "object set down again before the excerpt's start"
+                skipped.append(f"{entry.name}: {why}")
                 continue
             dest.add_object(part.object_name, source.objects[part.object_name])
             dest.add_clip(part)

@@ -56,7 +56,9 @@ StudentClips = Literal["kept", "all"]
 class SteeringSettings:
     """The ``steering:`` section: the training data (synthetic ``seed``, subject ``pairs``,
     ``pair_objects``, ``routes`` ``IN,TURN,RADIUS,OUT[,HOLD[,ACCEL]]`` at each of ``speeds``,
-    excerpts of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift, the retargeting's
+    excerpts of ``excerpt_seconds`` from ``excerpt_lead`` s before the lift (with
+    ``excerpt_before_set_down``: ending sooner where the box starts back to the floor after the
+    route's hold, :func:`~sb3_synagent.motion.excerpt.set_down_onset`), the retargeting's
     ``grip_depth``: closed hands laid on the box, None: as solved; ``sole_floor``: the soles
     kept on the floor; ``scale_heights``: the mesh on the people's heights scaled to the
     agent's legs: :class:`~sb3_synagent.retarget.pipeline.RetargetConfig`), the
@@ -74,6 +76,7 @@ class SteeringSettings:
     speeds: tuple[PositiveFloat, ...] = (0.6,)
     excerpt_seconds: PositiveFloat = 8.0
     excerpt_lead: float = -1.8
+    excerpt_before_set_down: bool = False
     grip_depth: NonNegativeFloat | None = None
     sole_floor: bool = False
     scale_heights: bool = False
@@ -193,10 +196,11 @@ def make_starts(
     lead,
     progress: bool,
     retarget: RetargetConfig,
+    before_set_down: bool = False,
 ) -> Path:
-    """Synthesise, retarget (pairs, with ``retarget``) and excerpt:
-    ``out/{people,agent,clips}``, each phase skipped where its dataset is there (every one is
-    moved into place whole)."""
+    """Synthesise, retarget (pairs, with ``retarget``) and excerpt (``before_set_down``: each
+    excerpt ending where the box starts back to the floor): ``out/{people,agent,clips}``, each
+    phase skipped where its dataset is there (every one is moved into place whole)."""
     from sb3_synagent.motion.dataset import MANIFEST
     from sb3_synagent.motion.excerpt import excerpt_dataset
     from sb3_synagent.motion.synthetic import synthesize
@@ -228,7 +232,7 @@ def make_starts(
         if report.failures:
             print(f"retargeting: {len(report.failures)} clip(s) failed: {report.failures}")
     if not (clips / MANIFEST).exists():
-        excerpt_dataset(agent, clips, seconds, lead)
+        excerpt_dataset(agent, clips, seconds, lead, before_set_down=before_set_down)
     return clips
 
 
@@ -314,6 +318,7 @@ def execute_steering(plan: SteeringPlan, progress: bool = True) -> Path:
         s.excerpt_lead,
         progress,
         s.retarget_config(),
+        s.excerpt_before_set_down,
     )
     teacher_conf = out / "configs" / "teacher.yml"
     atomic_write_text(teacher_conf, yaml.safe_dump({PAIR: plan.teacher_entry}, sort_keys=False))

@@ -52,6 +52,7 @@ def test_the_shipped_file_plans():
         ({"excerpt_second": 8.0}, "excerpt_second"),
         ({"teachers": "per_person"}, "teachers"),
         ({"student_clips": "every"}, "student_clips"),
+        ({"excerpt_before_set_down": "maybe"}, "excerpt_before_set_down"),
     ],
 )
 def test_a_bad_setting_is_named_before_any_folder(tmp_path, change, names):
@@ -154,3 +155,25 @@ def test_a_teacher_per_pair_each_on_its_own_clips_then_one_student_on_every_clip
     assert sorted(student["env_kwargs"]["clips"]) == sorted(every)  # not only the kept ones
     written = yaml.safe_load((out / "configs" / "stage3.yml").read_text())[TRAJ]
     assert "clips" not in written["env_kwargs"]
+
+
+def test_the_generators_put_down_is_cut_from_the_excerpts_when_asked(tmp_path):
+    """A straight 1.5 m carry at 0.6 m/s held 1 s: 8 s from 1.8 s after the lift run on into
+    the put-down squat, unless ``before_set_down`` ends them where the box starts down."""
+    from sb3_synagent.motion.excerpt import excerpt_dataset
+    from sb3_synagent.motion.synthetic import synthesize
+
+    synthesize(
+        tmp_path / "people", seed=11, solo_per_subject=0, pairs=1, pair_objects=["box_long"],
+        routes=["1.5,0,1,0,1"], branch_speeds=[0.6], progress=False,
+    )  # fmt: skip
+    for name, cut in (("whole", False), ("cut", True)):
+        excerpt_dataset(tmp_path / "people", tmp_path / name, 8.0, -1.8, before_set_down=cut)
+    whole, cut = (Dataset.load(tmp_path / n) for n in ("whole", "cut"))
+    a, b = whole.clip(whole.clips[0].name), cut.clip(cut.clips[0].name)
+    carried = np.median(a.object_pos[:60, 2])
+    assert a.n_frames == 241 and a.object_pos[-1, 2] < carried - 0.5  # the box back down
+    assert 100 < b.n_frames < 241 and b.object_pos[-1, 2] > carried - 0.05
+    np.testing.assert_array_equal(b.object_pos, a.object_pos[: b.n_frames])
+    pelvis = [c.agents[i].body_pos[:, 0, 2] for c in (a, b) for i in range(2)]
+    assert min(p.min() for p in pelvis[:2]) < 0.6 < min(p.min() for p in pelvis[2:])  # no squat
