@@ -33,7 +33,7 @@ def set_down_onset(clip: Clip, onset: int, rise: float = 0.02, drop: float = 0.0
     z = clip.object_pos[:, 2] - clip.object_pos[0, 2]
     top = onset + int(np.argmax(z[onset:] >= 0.5 * z[onset:].max()))
     landed = np.flatnonzero(z[top:] <= rise)
-    if not len(landed):
+    if not len(landed):  # z[top] > rise (the lift onset's), so a landing comes after top
         return None
     land = top + int(landed[0])
     carried = float(np.median(z[top:land]))
@@ -118,9 +118,9 @@ def excerpt_dataset(
                 continue
             if max_agents is not None and entry.n_agents > max_agents:
                 continue
-            part = excerpt(source.clip(entry.name), seconds, lead, rise, before_set_down)
+            clip = source.clip(entry.name)
+            part = excerpt(clip, seconds, lead, rise, before_set_down)
             if part is None:
-                clip = source.clip(entry.name)
                 why = f"object never rises {rise * 100:g} cm"
                 if lift_onset(clip, rise) is not None:
                     why = "object set down again before the excerpt's start"

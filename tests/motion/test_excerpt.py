@@ -75,9 +75,7 @@ def test_set_down_onset_is_the_first_frame_5_cm_below_the_carried_height(agent_d
     assert excerpt(clip, seconds=5.0, lead=0.5).n_frames == 151
 
 
-def test_an_object_not_put_back_down_is_not_cut_and_one_set_down_early_is_skipped(
-    agent_dataset, tmp_path
-):
+def test_an_object_not_put_back_down_is_not_cut_and_one_set_down_early_is_skipped(agent_dataset):
     from sb3_synagent.motion.excerpt import set_down_onset
 
     base = agent_dataset.clip(agent_dataset.names()[0]).frames(0, 200)
