@@ -113,7 +113,7 @@ def register(sub) -> None:
         "--before-set-down",
         action="store_true",
         help="end each excerpt sooner where its object starts back to the ground (5 cm below "
-        "its carried height on its last way down), for tasks that carry and hold only",
+        "its carried height on its first way down), for tasks that carry and hold only",
     )
     e.add_argument("--subsets", nargs="+", default=None, help="only these subsets")
     e.add_argument(

@@ -27,7 +27,7 @@ def lift_onset(clip: Clip, rise: float = 0.02) -> int | None:
 def set_down_onset(clip: Clip, onset: int, rise: float = 0.02, drop: float = 0.05) -> int | None:
     """After a lift at frame ``onset``: the first frame of the object's way back to the ground,
     where it is first more than ``drop`` metres below its carried height (the median height
-    between the lift's top and the landing), on its last descent before it is back within
+    between the lift's top and the landing), on its first descent after the lift to within
     ``rise`` of its height at frame 0; None when it is not put back on the ground (set on a
     table, still carried at the clip's end)."""
     z = clip.object_pos[:, 2] - clip.object_pos[0, 2]
